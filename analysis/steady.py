@@ -1,0 +1,179 @@
+"""The steady-state response of the beam at one drive frequency, from sensor records.
+
+Reports the fundamental-harmonic velocity amplitude (the "amplitude" of harmonic balance),
+half the peak-to-peak velocity (what a scope shows; they differ by tens of percent near the
+3:1 superharmonic resonance), the mean offset, and whether the response is symmetric and
+periodic at the drive frequency at all.
+
+The response is the beam relative to its supports. A lab-frame vibrometer sees base plus beam;
+the base motion is then taken out harmonic by harmonic, using the accelerometer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from analysis.harmonics import fit_harmonics
+
+#: Harmonics used to describe a steady state (the 100 Hz analysis filter would keep fewer).
+N_HARMONICS = 15
+
+
+@dataclass(frozen=True)
+class SteadyResponse:
+    """Steady-state response, SI units inside; ``as_report`` gives people's units.
+
+    Attributes
+    ----------
+    velocity_amplitude : float
+        Fundamental-harmonic velocity amplitude at the drive frequency, m/s.
+    velocity_half_pp : float
+        Half the peak-to-peak velocity, m/s.
+    offset : float
+        Mean displacement of the beam centre relative to the flat beam, m.
+    displacement_amplitude : float
+        Fundamental-harmonic displacement amplitude, m.
+    third_harmonic_ratio : float
+        Third-harmonic velocity amplitude over the fundamental.
+    symmetric, periodic : bool
+    frame : str
+        ``"relative"``: beam relative to its supports (what every number here is).
+    """
+
+    frequency_hz: float
+    velocity_amplitude: float
+    velocity_half_pp: float
+    offset: float
+    displacement_amplitude: float
+    third_harmonic_ratio: float
+    symmetric: bool
+    periodic: bool
+    aperiodic_fraction: float
+    frame: str = "relative"
+
+    def as_report(self) -> dict:
+        return {
+            "frequency_hz": self.frequency_hz,
+            "velocity_amplitude_mm_s": self.velocity_amplitude * 1e3,
+            "velocity_half_pp_mm_s": self.velocity_half_pp * 1e3,
+            "offset_mm": self.offset * 1e3,
+            "displacement_amplitude_mm": self.displacement_amplitude * 1e3,
+            "third_harmonic_ratio": self.third_harmonic_ratio,
+            "symmetric": self.symmetric,
+            "periodic": self.periodic,
+            "aperiodic_fraction": self.aperiodic_fraction,
+            "frame": self.frame,
+        }
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def base_motion(
+    accel: np.ndarray, sample_rate_hz: float, frequency_hz: float, *, first_index: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Base velocity and displacement (zero mean) from the accelerometer, harmonic by harmonic.
+
+    Exact for a base that moves periodically at the drive frequency; the accelerometer's AC
+    coupling and any drift are left out with the mean.
+    """
+    fit = fit_harmonics(
+        accel, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS, first_index=first_index
+    )
+    t = (first_index + np.arange(accel.size)) / sample_rate_hz
+    w = 2.0 * math.pi * frequency_hz
+    vel = np.zeros(accel.size)
+    disp = np.zeros(accel.size)
+    for k, (amp, ph) in enumerate(zip(fit.amplitudes, fit.phases, strict=True), start=1):
+        arg = k * w * t + ph
+        vel += amp / (k * w) * np.sin(arg)
+        disp -= amp / (k * w) ** 2 * np.cos(arg)
+    return vel, disp
+
+
+def relative_motion(
+    accel: np.ndarray,
+    velocity: np.ndarray,
+    displacement: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    *,
+    frame: str,
+    first_index: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Beam velocity and displacement relative to the supports.
+
+    ``frame`` is the vibrometer's: ``"table"`` (already relative) or ``"lab"`` (the base motion
+    from the accelerometer is subtracted).
+    """
+    if frame == "table":
+        return velocity, displacement
+    if frame != "lab":
+        raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
+    bv, bd = base_motion(accel, sample_rate_hz, frequency_hz, first_index=first_index)
+    return velocity - bv, displacement - bd
+
+
+def steady_response(
+    velocity: np.ndarray,
+    displacement: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    *,
+    displacement_reference: float = 0.0,
+    first_index: int = 0,
+    periodic_tolerance: float = 0.1,
+) -> SteadyResponse:
+    """Describe a steady state from relative velocity and displacement records.
+
+    Parameters
+    ----------
+    velocity, displacement : ndarray
+        Beam-centre motion relative to the supports (m/s, m), a few drive cycles or more.
+    displacement_reference : float
+        Where the displacement reading was zeroed, relative to the flat beam (m): a fringe
+        counter counts from its reset, so the offset is reading + reference.
+    periodic_tolerance : float
+        Largest share of the velocity (rms) not explained by harmonics of the drive, and
+        largest change of the amplitude between the record's halves, for a periodic verdict.
+    """
+    fit_v = fit_harmonics(
+        velocity, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS, first_index=first_index
+    )
+    fit_d = fit_harmonics(
+        displacement, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+        first_index=first_index,
+    )
+    half = velocity.size // 2
+    a1 = fit_harmonics(velocity[:half], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+                       first_index=first_index).amplitude
+    a2 = fit_harmonics(velocity[half:], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+                       first_index=first_index + half).amplitude
+    drift = abs(a1 - a2) / max(a1, a2, 1e-300)
+    aperiodic = fit_v.residual_rms / max(fit_v.rms, 1e-300)
+    periodic = aperiodic < periodic_tolerance and drift < periodic_tolerance / 5
+    offset = fit_d.offset + displacement_reference
+    symmetric = abs(offset) < 0.1 * fit_d.amplitude
+    return SteadyResponse(
+        frequency_hz=frequency_hz,
+        velocity_amplitude=fit_v.amplitude,
+        velocity_half_pp=_half_peak_to_peak(fit_v),
+        offset=offset,
+        displacement_amplitude=fit_d.amplitude,
+        third_harmonic_ratio=fit_v.harmonic_ratio(3),
+        symmetric=bool(symmetric),
+        periodic=bool(periodic),
+        aperiodic_fraction=float(max(aperiodic, drift)),
+    )
+
+
+def _half_peak_to_peak(fit) -> float:
+    """Half the peak-to-peak of the fitted periodic waveform (free of the sensor noise)."""
+    phase = np.linspace(0.0, 2.0 * math.pi, 2048, endpoint=False)
+    wave = np.zeros_like(phase)
+    for k, (amp, ph) in enumerate(zip(fit.amplitudes, fit.phases, strict=True), start=1):
+        wave += amp * np.cos(k * phase + ph)
+    return 0.5 * float(wave.max() - wave.min())

@@ -1,0 +1,309 @@
+"""The backend contract: one streaming interface for every rig, real or simulated.
+
+A backend moves drive samples (volts) out and sensor samples (engineering units, SI) in.
+It owns no physics and no control. Time is the integer sample index from the run's start;
+seconds are ``index / info.sample_rate_hz`` and nothing else.
+
+Backends are chosen by a spec string in the manner of pyvisa's ``"...@sim"``: ``sim``,
+``sim:faults=accel_open@12s``, ``nidaq:cDAQ1``. The registry finds backend classes through the
+``rig.backends`` entry-point group, so this package never imports the simulator or a vendor
+library at import time.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+# --------------------------------------------------------------------------------------------
+# Exceptions: one root, builtin bases, codes as attributes.
+# --------------------------------------------------------------------------------------------
+
+
+class BackendError(OSError):
+    """Root of every error a backend raises.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, for a person.
+    code : int or None
+        The vendor's error code (NI-DAQmx codes are negative integers), kept as an attribute.
+    sample_index : int or None
+        The sample index at which the error was detected, when known.
+    """
+
+    def __init__(self, message: str, *, code: int | None = None, sample_index: int | None = None):
+        self.code = code
+        self.sample_index = sample_index
+        text = message if code is None else f"{message} (error {code})"
+        super().__init__(text)
+
+
+class DriveUnderflowError(BackendError):
+    """The output ran out of queued drive samples: the runner fell behind the hardware."""
+
+
+class InputOverflowError(BackendError):
+    """Input samples were overwritten or lost before they were read."""
+
+
+class ReadTimeoutError(BackendError):
+    """The requested samples did not arrive within the timeout."""
+
+
+class SensorOverrangeError(BackendError):
+    """A sensor or ADC channel is beyond its range (raised only by callers that choose to)."""
+
+
+class SensorFaultError(BackendError):
+    """A sensor is open, shorted or has lost its signal."""
+
+
+class DeviceError(BackendError):
+    """The device reported an error not covered by a more specific class."""
+
+
+class DeviceNotFoundError(DeviceError):
+    """The device, or the vendor driver it needs, is absent."""
+
+
+class BackendSpecError(ValueError):
+    """A backend spec string cannot be understood."""
+
+
+# --------------------------------------------------------------------------------------------
+# Data carried across the contract.
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ChannelInfo:
+    """One analog input channel as delivered in a :class:`Block`.
+
+    Attributes
+    ----------
+    name : str
+        ``"acceleration"``, ``"velocity"``, ``"displacement"`` for this rig.
+    unit : str
+        SI unit of the delivered values (``"m/s^2"``, ``"m/s"``, ``"m"``).
+    full_scale : float
+        The largest magnitude the channel can deliver before it is flagged overrange, in ``unit``.
+    """
+
+    name: str
+    unit: str
+    full_scale: float
+
+
+@dataclass(frozen=True)
+class BackendInfo:
+    """What a started backend really does (after rate coercion and range selection)."""
+
+    sample_rate_hz: float
+    requested_rate_hz: float
+    channels: tuple[ChannelInfo, ...]
+    ao_range_v: float
+    ai_latency_samples: int = 0
+    description: str = ""
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def channel_index(self, name: str) -> int:
+        for i, ch in enumerate(self.channels):
+            if ch.name == name:
+                return i
+        raise KeyError(f"no channel {name!r}; channels are {[c.name for c in self.channels]}")
+
+    @property
+    def rate_coerced(self) -> bool:
+        return abs(self.sample_rate_hz - self.requested_rate_hz) > 1e-9 * self.requested_rate_hz
+
+
+# Channel flags, one bit each, per channel per block.
+FLAG_OVERRANGE = 1
+FLAG_FAULT = 2
+
+
+@dataclass(frozen=True)
+class Block:
+    """Consecutive input samples of every AI channel.
+
+    Attributes
+    ----------
+    index : int
+        Sample index of the first column, counted from the run's start.
+    data : ndarray, shape (channels, n), float64
+        Engineering units (SI), rows in the order of ``BackendInfo.channels``.
+    flags : ndarray, shape (channels,), uint8
+        OR of ``FLAG_OVERRANGE`` / ``FLAG_FAULT`` seen anywhere in the block, per channel.
+    """
+
+    index: int
+    data: np.ndarray
+    flags: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.data.shape[1]
+
+    def overrange(self, channel: int) -> bool:
+        return bool(self.flags[channel] & FLAG_OVERRANGE)
+
+    def fault(self, channel: int) -> bool:
+        return bool(self.flags[channel] & FLAG_FAULT)
+
+
+@dataclass(frozen=True)
+class ChannelRequest:
+    """One input channel a run wants, in SI. Backends map it onto their hardware."""
+
+    name: str
+    kind: str  # "iepe_accelerometer" | "voltage"
+    physical: str = ""  # e.g. "cDAQ1Mod1/ai0"; ignored by the simulator
+    sensitivity: float = 1.0  # volts per SI unit (V per m/s^2, V per m/s, V per m)
+    full_scale: float = 10.0  # SI units
+    excitation_current_a: float = 0.0
+    ac_coupled: bool = False
+
+
+@dataclass(frozen=True)
+class BackendRequest:
+    """What the run asks of any backend. Backend-specific parameters travel in ``extras``."""
+
+    sample_rate_hz: float = 4096.0
+    block_size: int = 256
+    channels: tuple[ChannelRequest, ...] = ()
+    ao_physical: str = ""
+    ao_range_v: float = 10.0
+    extras: Mapping[str, Any] = field(default_factory=dict)
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """The streaming contract every rig implements."""
+
+    info: BackendInfo
+
+    def start(self, first_block: np.ndarray) -> None:
+        """Queue the first drive block (volts), then start output and input together."""
+
+    def write(self, drive: np.ndarray) -> None:
+        """Queue the next drive block (volts). The output never regenerates old samples."""
+
+    def read(self, n: int, timeout: float = 10.0) -> Block:
+        """Return the next ``n`` samples of every input channel."""
+
+    def stop(self) -> None:
+        """Bring the output to 0 V and stop the tasks. Idempotent; safe after any error."""
+
+    @property
+    def drive_queued(self) -> int:
+        """Drive samples written but not yet output."""
+
+
+# --------------------------------------------------------------------------------------------
+# Spec strings and the registry.
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BackendSpec:
+    """A parsed spec string: ``prefix[:target][,key=value...]``.
+
+    ``nidaq:cDAQ1`` has target ``cDAQ1``; ``sim:faults=accel_open@12s,seed=3`` has options
+    ``faults`` and ``seed``. A first field with ``=`` is an option, otherwise it is the target.
+    """
+
+    prefix: str
+    target: str = ""
+    options: Mapping[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def parse(cls, text: str) -> BackendSpec:
+        text = text.strip()
+        if not text:
+            raise BackendSpecError("empty backend spec; expected e.g. 'sim' or 'nidaq:Dev1'")
+        prefix, _, rest = text.partition(":")
+        prefix = prefix.strip().lower()
+        if not prefix.isidentifier():
+            raise BackendSpecError(f"backend spec {text!r}: {prefix!r} is not a backend name")
+        target = ""
+        options: dict[str, str] = {}
+        fields = [f.strip() for f in rest.split(",")] if rest else []
+        for i, part in enumerate(fields):
+            if not part:
+                raise BackendSpecError(f"backend spec {text!r}: empty field")
+            key, eq, value = part.partition("=")
+            if not eq:
+                if i != 0:
+                    raise BackendSpecError(
+                        f"backend spec {text!r}: field {part!r} must be key=value"
+                    )
+                target = part
+                continue
+            key = key.strip()
+            if not key.isidentifier():
+                raise BackendSpecError(f"backend spec {text!r}: bad option name {key!r}")
+            if key in options:
+                raise BackendSpecError(f"backend spec {text!r}: option {key!r} given twice")
+            options[key] = value.strip()
+        return cls(prefix, target, options)
+
+
+BackendFactory = Callable[[BackendSpec, BackendRequest], Backend]
+
+ENTRY_POINT_GROUP = "rig.backends"
+
+
+class BackendRegistry:
+    """Maps spec prefixes to backend factories.
+
+    A factory is a class (or callable) with a ``from_spec(spec, request)`` classmethod, or a
+    plain callable ``factory(spec, request)``. Build one with :meth:`from_entry_points` to get
+    every installed backend; tests build their own.
+    """
+
+    def __init__(self) -> None:
+        self._factories: dict[str, Callable[[], Any]] = {}
+
+    def register(self, prefix: str, factory: Any) -> None:
+        self._factories[prefix.lower()] = lambda: factory
+
+    def register_lazy(self, prefix: str, load: Callable[[], Any]) -> None:
+        self._factories[prefix.lower()] = load
+
+    @classmethod
+    def from_entry_points(cls) -> BackendRegistry:
+        reg = cls()
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            reg.register_lazy(ep.name, ep.load)
+        return reg
+
+    @property
+    def prefixes(self) -> list[str]:
+        return sorted(self._factories)
+
+    def open(self, spec: str | BackendSpec, request: BackendRequest) -> Backend:
+        parsed = BackendSpec.parse(spec) if isinstance(spec, str) else spec
+        try:
+            load = self._factories[parsed.prefix]
+        except KeyError:
+            raise BackendSpecError(
+                f"unknown backend {parsed.prefix!r}; known backends: {', '.join(self.prefixes)}"
+            ) from None
+        factory = load()
+        build = getattr(factory, "from_spec", factory)
+        return build(parsed, request)
+
+
+def parse_bool(text: str, *, key: str) -> bool:
+    low = text.strip().lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise BackendSpecError(f"option {key}={text!r}: expected true or false")

@@ -1,0 +1,158 @@
+"""Quantities as people write them (``16 Hz``, ``30.4 mN``, ``0.5 g``, ``42.1 kN/m``), in SI.
+
+Parsing is pint's; this module adds what a vibration lab means: ``g`` next to an acceleration
+is standard gravity (pint reads it as the gram), and an excitation may be given as a modal
+force or as a base acceleration.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from dataclasses import dataclass
+
+import pint
+
+#: The dimensions the product uses, each with its SI unit.
+DIMENSIONS = {
+    "frequency": "Hz",
+    "force": "N",
+    "acceleration": "m/s^2",
+    "length": "m",
+    "velocity": "m/s",
+    "stiffness": "N/m",
+    "time": "s",
+    "voltage": "V",
+    "current": "A",
+    "rate": "dB/s",
+    "dimensionless": "",
+    "sensitivity_accel": "V/(m/s^2)",
+}
+
+_LONE_G = re.compile(r"(?<![A-Za-z_])g(?![A-Za-z_0-9])")
+
+
+class QuantityError(ValueError):
+    """A quantity that cannot be read, or has the wrong dimension."""
+
+
+@functools.lru_cache(maxsize=1)
+def registry() -> pint.UnitRegistry:
+    """The unit registry (built once per process: it takes a few hundred milliseconds)."""
+    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+    ureg.define("decibel_per_second = [] = dB/s")
+    return ureg
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A value in SI with the dimension it was read as."""
+
+    value: float
+    dimension: str
+
+    def __float__(self) -> float:
+        return self.value
+
+
+def _dimension_of(q: pint.Quantity) -> str:
+    ureg = registry()
+    for name, unit in DIMENSIONS.items():
+        if name in ("rate", "dimensionless"):
+            continue
+        if q.dimensionality == ureg.Quantity(1, unit).dimensionality:
+            return name
+    if q.dimensionless:
+        return "dimensionless"
+    return str(q.dimensionality)
+
+
+def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
+    """Read ``text`` as one of the ``expected`` dimensions and return it in SI.
+
+    A bare number is accepted only when ``"dimensionless"`` is expected. ``g`` means standard
+    gravity wherever an acceleration is expected.
+    """
+    if not expected:
+        raise ValueError("parse_quantity needs at least one expected dimension")
+    for e in expected:
+        if e not in DIMENSIONS:
+            raise ValueError(f"unknown dimension {e!r}")
+    allowed = " or ".join(expected)
+    if isinstance(text, bool):
+        raise QuantityError(f"expected a quantity ({allowed}), got {text!r}")
+    if isinstance(text, int | float):
+        if "dimensionless" in expected:
+            return Quantity(float(text), "dimensionless")
+        raise QuantityError(
+            f"{text!r} has no unit; expected {allowed}, e.g. '{_example(expected[0])}'"
+        )
+    if not isinstance(text, str) or not text.strip():
+        raise QuantityError(f"expected a quantity ({allowed}), got {text!r}")
+    raw = text.strip()
+    if "rate" in expected:
+        m = re.fullmatch(r"([-+]?[0-9.eE+-]+)\s*dB/s", raw)
+        if m:
+            return Quantity(_number(m.group(1), raw), "rate")
+    ureg = registry()
+    gravity = "acceleration" in expected or "sensitivity_accel" in expected
+    src = _LONE_G.sub("g_n", raw) if gravity else raw
+    try:
+        q = ureg.Quantity(src)
+    except Exception as exc:  # pint raises several unrelated types for bad input
+        raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {exc}") from None
+    if not isinstance(q, pint.Quantity):
+        q = ureg.Quantity(q)
+    dim = _dimension_of(q)
+    if dim == "dimensionless" and "dimensionless" not in expected and q.unitless:
+        example = _example(expected[0])
+        raise QuantityError(f"{raw!r} has no unit; expected {allowed}, e.g. '{example}'")
+    if dim not in expected:
+        raise QuantityError(f"{raw!r} is a {dim}; expected {allowed}")
+    unit = DIMENSIONS[dim]
+    value = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
+    if value != value or value in (float("inf"), float("-inf")):
+        raise QuantityError(f"{raw!r} is not a finite number")
+    return Quantity(value, dim)
+
+
+def _number(s: str, raw: str) -> float:
+    try:
+        return float(s)
+    except ValueError:
+        raise QuantityError(f"cannot read {raw!r}") from None
+
+
+def _example(dim: str) -> str:
+    return {
+        "frequency": "16 Hz",
+        "force": "30 mN",
+        "acceleration": "0.5 g",
+        "length": "0.26 mm",
+        "velocity": "1500 mm/s",
+        "stiffness": "42.1 kN/m",
+        "time": "5 s",
+        "voltage": "2 V",
+        "current": "2 mA",
+        "rate": "6 dB/s",
+        "dimensionless": "0.95",
+        "sensitivity_accel": "100 mV/g",
+    }.get(dim, "1")
+
+
+def parse_range(text: str, *expected: str) -> tuple[Quantity, Quantity, int]:
+    """``from:to:count`` (e.g. ``0mN:40mN:401``) -> (start, stop, count)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise QuantityError(f"{text!r}: expected START:STOP:COUNT, e.g. 0mN:40mN:401")
+    a = parse_quantity(parts[0], *expected)
+    b = parse_quantity(parts[1], *expected)
+    if a.dimension != b.dimension:
+        raise QuantityError(f"{text!r}: start and stop have different dimensions")
+    try:
+        count = int(parts[2])
+    except ValueError:
+        raise QuantityError(f"{text!r}: count {parts[2]!r} is not a whole number") from None
+    if count < 1:
+        raise QuantityError(f"{text!r}: count must be >= 1")
+    return a, b, count

@@ -1,0 +1,396 @@
+"""The simulated rig as a :class:`drivers.base.Backend`, registered as ``sim``.
+
+A virtual clock advanced by :meth:`SimBackend.read`: each read consumes as many queued drive
+samples as it returns input samples, pushes them through amplifier, shaker, specimen, sensors
+and ADC, and delivers the readings ``latency`` samples later, as a delta-sigma DAQ does. It
+raises the project's exceptions where hardware would raise its own: drive underflow when the
+queue runs dry, input overflow when a paced run falls behind, device errors on request.
+
+Spec options (``sim:key=value,...``): ``faults`` (see :mod:`sim.faults`), ``seed``,
+``pace`` (real-time factor, 0 = unpaced), ``latency`` (samples), ``substeps``, ``ideal``
+(stiff shaker), ``frame`` (lab|table), ``module`` (delta_sigma|multiplexed).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from drivers.base import (
+    FLAG_FAULT,
+    BackendInfo,
+    BackendRequest,
+    BackendSpec,
+    BackendSpecError,
+    Block,
+    ChannelInfo,
+    DeviceError,
+    DriveUnderflowError,
+    InputOverflowError,
+    ReadTimeoutError,
+    parse_bool,
+)
+from sim.adc import AdcParams
+from sim.config import SimConfig
+from sim.faults import parse_faults
+from sim.plant import OUT_ROWS, P_YLIM, STATE_SIZE, advance, plant_vector
+from sim.sensors import (
+    CHANNELS,
+    FAULT_ACCEL_OPEN,
+    FAULT_VIBROMETER_LOSS,
+    SENSOR_STATE,
+    UNITS,
+    full_scales,
+    sense,
+    sensor_vector,
+)
+
+CODE_DRIVE_UNDERFLOW = -200290
+CODE_INPUT_OVERWRITTEN = -200279
+#: Faults that happen once, at their time, rather than lasting.
+_EVENT_FAULTS = ("device_error", "drive_underflow", "lost_samples")
+
+
+class SimBackend:
+    """Simulated rig. See the module docstring.
+
+    Parameters
+    ----------
+    config : SimConfig
+        The rig's physics and sensors.
+    request : BackendRequest
+        Sample rate and block size asked for by the run (the rate is coerced by the ADC model).
+    clock, sleep : callables
+        Wall-clock source and sleep for paced runs; injectable so tests never wait.
+    """
+
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        request: BackendRequest | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.config = config or SimConfig()
+        self.request = request or BackendRequest()
+        cfg = self.config
+        rate = cfg.adc.coerce_rate(self.request.sample_rate_hz)
+        self._rate = rate
+        self._plant = plant_vector(cfg.motor, cfg.shaker, rate, cfg.substeps)
+        self._sensors = sensor_vector(cfg.accelerometer, cfg.vibrometer, cfg.adc, rate)
+        scales = full_scales(cfg.accelerometer, cfg.vibrometer, cfg.adc)
+        self.info = BackendInfo(
+            sample_rate_hz=rate,
+            requested_rate_hz=self.request.sample_rate_hz,
+            channels=tuple(
+                ChannelInfo(n, u, s) for n, u, s in zip(CHANNELS, UNITS, scales, strict=True)
+            ),
+            ao_range_v=self.request.ao_range_v,
+            ai_latency_samples=cfg.adc.latency_samples,
+            description=f"simulated rig ({cfg.adc.module} ADC, {cfg.vibrometer.frame} frame)",
+            settings={
+                "velocity_scale_m_s_per_v": cfg.vibrometer.velocity_scale,
+                "displacement_scale_m_per_v": cfg.vibrometer.displacement_scale,
+                "accelerometer_sensitivity_v_per_g": cfg.accelerometer.sensitivity_v_per_g,
+                "vibrometer_frame": cfg.vibrometer.frame,
+                "rest_displacement_m": cfg.rest_displacement,
+            },
+        )
+        self._clock = clock
+        self._sleep = sleep
+        self._rng = np.random.default_rng(cfg.seed)
+        self._state = np.zeros(STATE_SIZE)
+        self._state[2] = cfg.rest_displacement
+        self._state[3] = cfg.initial_velocity
+        self._sstate = np.zeros(SENSOR_STATE)
+        self._sstate[3] = cfg.rest_displacement  # the displacement decoder is reset at rest
+        self._queue: deque[np.ndarray] = deque()
+        self._queued = 0
+        self._head_offset = 0  # samples already consumed from the first queued array
+        self._plant_index = 0  # samples of drive consumed by the plant
+        self._delivered = 0  # AI samples delivered so far
+        self._lost = 0  # AI samples lost by an injected fault (the index jumps over them)
+        self._fifo: np.ndarray | None = None  # latency line, (3, latency)
+        self._fifo_flags: np.ndarray | None = None
+        self._started = False
+        self._stopped = False
+        self._failed: Exception | None = None
+        self._t0 = 0.0
+        self._last_drive_v = 0.0
+        self._faults = cfg.faults
+        self._fired: set[int] = set()
+        self.last_plant: np.ndarray | None = None  # plant states of the last read, for diagnosis
+        self.keep_plant = False
+
+    # ---- construction from a spec string --------------------------------------------------
+
+    @classmethod
+    def from_spec(cls, spec: BackendSpec, request: BackendRequest) -> SimBackend:
+        base = request.extras.get("sim")
+        cfg = base if isinstance(base, SimConfig) else SimConfig()
+        opts = dict(spec.options)
+        try:
+            if "faults" in opts:
+                cfg = replace(cfg, faults=cfg.faults + parse_faults(opts.pop("faults")))
+            if "seed" in opts:
+                cfg = replace(cfg, seed=int(opts.pop("seed")))
+            if "pace" in opts:
+                cfg = replace(cfg, pace=float(opts.pop("pace")))
+            if "substeps" in opts:
+                cfg = replace(cfg, substeps=int(opts.pop("substeps")))
+            if "latency" in opts:
+                cfg = replace(cfg, adc=replace(cfg.adc, latency_samples=int(opts.pop("latency"))))
+            if "module" in opts:
+                module = opts.pop("module")
+                cfg = replace(
+                    cfg, adc=AdcParams.x_series() if module == "multiplexed" else AdcParams()
+                )
+            if "ideal" in opts:
+                ideal = parse_bool(opts.pop("ideal"), key="ideal")
+                cfg = replace(cfg, shaker=replace(cfg.shaker, ideal=ideal))
+            if "frame" in opts:
+                cfg = replace(cfg, vibrometer=replace(cfg.vibrometer, frame=opts.pop("frame")))
+        except ValueError as exc:
+            raise BackendSpecError(f"backend spec {spec.prefix}: {exc}") from None
+        if spec.target:
+            raise BackendSpecError(f"the simulated rig takes no target, got {spec.target!r}")
+        if opts:
+            raise BackendSpecError(
+                f"unknown option(s) for the simulated rig: {', '.join(sorted(opts))}; known: "
+                "faults, seed, pace, substeps, latency, module, ideal, frame"
+            )
+        return cls(cfg, request)
+
+    # ---- the contract ---------------------------------------------------------------------
+
+    @property
+    def drive_queued(self) -> int:
+        return self._queued
+
+    @property
+    def output_voltage(self) -> float:
+        """The voltage at the AO terminal now (0 after stop)."""
+        return 0.0 if self._stopped else self._last_drive_v
+
+    @property
+    def samples_read(self) -> int:
+        return self._delivered
+
+    def start(self, first_block: np.ndarray) -> None:
+        if self._started:
+            raise DeviceError("backend already started")
+        if self._stopped:
+            raise DeviceError("backend was stopped; open a new one")
+        self._enqueue(first_block)
+        self._started = True
+        lat = self.config.adc.latency_samples
+        rest = self._rest_phys(lat)
+        self._fifo, self._fifo_flags = self._measure(rest, 0)
+        self._t0 = self._clock()
+
+    def write(self, drive: np.ndarray) -> None:
+        self._check_running()
+        self._enqueue(drive)
+
+    def read(self, n: int, timeout: float = 10.0) -> Block:
+        self._check_running()
+        if n < 1:
+            raise ValueError(f"read needs n >= 1, got {n}")
+        rate = self._rate
+        start = self._delivered
+        if self.config.pace > 0:
+            self._pace(start + n, timeout)
+        t_end = (start + n) / rate
+        for i, f in enumerate(self._faults):
+            if i in self._fired or f.kind not in _EVENT_FAULTS:
+                continue
+            if f.at_s < t_end:
+                self._fired.add(i)
+                if f.kind == "device_error":
+                    code = int(f.effective_value)
+                    self._fail(DeviceError(
+                        "simulated device error", code=code, sample_index=self._plant_index
+                    ))
+                if f.kind == "drive_underflow":
+                    self._fail(DriveUnderflowError(
+                        "output stopped: the host did not write drive data in time",
+                        code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
+                    ))
+                self._skip(int(f.effective_value))
+        if self._queued < n:
+            self._fail(DriveUnderflowError(
+                f"drive underflow at sample {self._plant_index}: {self._queued} samples queued, "
+                f"{n} needed (regeneration is not allowed)",
+                code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
+            ))
+        drive = self._take(n)
+        self._apply_amp_faults(self._plant_index)
+        phys = np.empty((OUT_ROWS, n))
+        advance(self._state, drive, self._plant, self.config.substeps, phys)
+        self._last_drive_v = float(drive[-1])
+        if self.keep_plant:
+            self.last_plant = phys
+        data, flags = self._measure(phys, self._plant_index)
+        self._plant_index += n
+        lat = self._fifo.shape[1]
+        if lat:
+            data = np.concatenate((self._fifo, data), axis=1)
+            flags = np.concatenate((self._fifo_flags, flags), axis=1)
+            self._fifo, data = data[:, n:], data[:, :n]
+            self._fifo_flags, flags = flags[:, n:], flags[:, :n]
+        self._delivered = start + n
+        block_flags = np.bitwise_or.reduce(flags, axis=1).astype(np.uint8)
+        return Block(index=self._delivered_index(start), data=data, flags=block_flags)
+
+    def stop(self) -> None:
+        """Output to 0 V and stop. Idempotent; the simulated rig cannot fail to stop."""
+        self._stopped = True
+        self._queue.clear()
+        self._queued = 0
+        self._last_drive_v = 0.0
+
+    # ---- internals ------------------------------------------------------------------------
+
+    def _check_running(self) -> None:
+        if self._failed is not None:
+            raise self._failed
+        if self._stopped:
+            raise DeviceError("backend is stopped")
+        if not self._started:
+            raise DeviceError("backend not started: call start(first_block) first")
+
+    def _fail(self, exc: Exception):
+        """Hardware stops on an error: output to 0 V, every later call re-raises."""
+        self._failed = exc
+        self._queue.clear()
+        self._queued = 0
+        self._last_drive_v = 0.0
+        raise exc
+
+    def _enqueue(self, drive: np.ndarray) -> None:
+        arr = np.asarray(drive, dtype=np.float64)
+        if arr.ndim != 1 or arr.size == 0:
+            raise ValueError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("drive contains NaN or inf")
+        lim = self.info.ao_range_v
+        if np.max(np.abs(arr)) > lim * (1 + 1e-9):
+            raise DeviceError(f"drive sample beyond the AO range of +-{lim:g} V")
+        self._queue.append(arr.copy())
+        self._queued += arr.size
+
+    def _take(self, n: int) -> np.ndarray:
+        head = self._queue[0]
+        off = self._head_offset
+        if head.size - off >= n:
+            out = head[off : off + n]
+            if head.size - off == n:
+                self._queue.popleft()
+                self._head_offset = 0
+            else:
+                self._head_offset = off + n
+            self._queued -= n
+            return out
+        parts, need = [], n
+        while need:
+            head = self._queue[0]
+            avail = head.size - self._head_offset
+            take = min(avail, need)
+            parts.append(head[self._head_offset : self._head_offset + take])
+            need -= take
+            if take == avail:
+                self._queue.popleft()
+                self._head_offset = 0
+            else:
+                self._head_offset += take
+        self._queued -= n
+        return np.concatenate(parts)
+
+    def _skip(self, n_lost: int) -> None:
+        """Lose ``n_lost`` input samples: the plant runs on, nothing is delivered for them."""
+        if n_lost <= 0:
+            return
+        if self._queued < n_lost:
+            self._fail(DriveUnderflowError(
+                "drive underflow while samples were lost", code=CODE_DRIVE_UNDERFLOW,
+                sample_index=self._plant_index,
+            ))
+        drive = self._take(n_lost)
+        phys = np.empty((OUT_ROWS, n_lost))
+        advance(self._state, drive, self._plant, self.config.substeps, phys)
+        self._measure(phys, self._plant_index)
+        self._plant_index += n_lost
+        self._lost += n_lost
+
+    def _delivered_index(self, start: int) -> int:
+        return start + self._lost
+
+    def _rest_phys(self, n: int) -> np.ndarray:
+        phys = np.zeros((OUT_ROWS, n))
+        phys[3, :] = self._state[2]
+        phys[4, :] = self._state[3]
+        return phys
+
+    def _fault_mask(self, first_index: int, n: int) -> int:
+        rate = self._rate
+        t0, t1 = first_index / rate, (first_index + n) / rate
+        mask = 0
+        for f in self._faults:
+            end = math.inf if f.duration_s is None else f.at_s + f.duration_s
+            if f.at_s < t1 and end > t0:
+                if f.kind == "accel_open":
+                    mask |= FAULT_ACCEL_OPEN
+                elif f.kind == "vibrometer_loss":
+                    mask |= FAULT_VIBROMETER_LOSS
+        return mask
+
+    def _apply_amp_faults(self, first_index: int) -> None:
+        clip = self.config.shaker.input_limit_v
+        t = first_index / self._rate
+        for f in self._faults:
+            if f.kind == "amplifier_clip" and f.active(t):
+                clip = min(clip, float(f.effective_value))
+        self._plant[P_YLIM] = clip
+
+    def _measure(self, phys: np.ndarray, first_index: int):
+        n = phys.shape[1]
+        noise = self._rng.standard_normal((3, n))
+        out = np.empty((3, n))
+        flags = np.zeros((3, n), dtype=np.uint8)
+        mask = self._fault_mask(first_index, n)
+        block_flags = np.zeros(3, dtype=np.uint8)
+        sense(phys, noise, self._sensors, self._sstate, mask, out, block_flags)
+        # the kernel reports per block; spread faults over the block, overrange where it clips
+        for ch in range(3):
+            if block_flags[ch] & FLAG_FAULT:
+                flags[ch, :] |= FLAG_FAULT
+            if block_flags[ch] & 1:
+                flags[ch, :] |= 1
+        return out, flags
+
+    def _pace(self, upto_index: int, timeout: float) -> None:
+        """Hold the virtual clock to wall-clock time, as hardware would."""
+        rate = self._rate * self.config.pace
+        hw_index = (self._clock() - self._t0) * rate
+        behind = hw_index - self._delivered
+        if behind > self.config.buffer_seconds * self._rate:
+            self._fail(InputOverflowError(
+                f"input buffer overwritten: the reader is {behind / self._rate:.1f} s behind",
+                code=CODE_INPUT_OVERWRITTEN, sample_index=self._delivered,
+            ))
+        if hw_index > self._plant_index + self._queued:
+            self._fail(DriveUnderflowError(
+                "output stopped to prevent regeneration: drive was not written in time",
+                code=CODE_DRIVE_UNDERFLOW, sample_index=int(hw_index),
+            ))
+        wait = (upto_index - hw_index) / rate
+        if wait > timeout:
+            raise ReadTimeoutError(f"read of {upto_index} samples would exceed the timeout")
+        if wait > 0:
+            self._sleep(wait)

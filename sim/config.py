@@ -1,0 +1,66 @@
+"""Everything the simulated rig is made of, in one typed object (defaults: the paper's rig)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from sim.adc import AdcParams
+from sim.faults import Fault
+from sim.motor import MotorParams
+from sim.sensors import AccelerometerParams, VibrometerParams
+from sim.shaker import ShakerParams
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulated rig.
+
+    Attributes
+    ----------
+    initial_displacement, initial_velocity : float or None
+        Beam-centre state relative to the supports at the start (m, m/s). ``None`` displacement
+        means at rest in a static equilibrium: the flat beam if monostable, the well chosen
+        by ``initial_well`` (+1 or -1) if bistable.
+    substeps : int
+        RK4 steps per sample interval.
+    seed : int
+        Seed of the sensor noise.
+    pace : float
+        0: as fast as possible (virtual clock only). x > 0: the virtual clock is held to
+        x times wall-clock time, for rehearsals.
+    buffer_seconds : float
+        Input buffer of the acquisition in paced mode; falling further behind overflows it.
+    """
+
+    motor: MotorParams = field(default_factory=MotorParams)
+    shaker: ShakerParams = field(default_factory=ShakerParams)
+    accelerometer: AccelerometerParams = field(default_factory=AccelerometerParams)
+    vibrometer: VibrometerParams = field(default_factory=VibrometerParams)
+    adc: AdcParams = field(default_factory=AdcParams)
+    faults: tuple[Fault, ...] = ()
+    initial_displacement: float | None = None
+    initial_velocity: float = 0.0
+    initial_well: int = 1
+    substeps: int = 2
+    seed: int = 0
+    pace: float = 0.0
+    buffer_seconds: float = 10.0
+
+    def __post_init__(self) -> None:
+        if self.initial_well not in (1, -1):
+            raise ValueError(f"SimConfig.initial_well must be +1 or -1, got {self.initial_well!r}")
+        if self.substeps < 1:
+            raise ValueError(f"SimConfig.substeps must be >= 1, got {self.substeps!r}")
+        if self.pace < 0:
+            raise ValueError(f"SimConfig.pace must be >= 0, got {self.pace!r}")
+
+    def with_(self, **changes) -> SimConfig:
+        return replace(self, **changes)
+
+    @property
+    def rest_displacement(self) -> float:
+        """Beam-centre displacement (m) at the start."""
+        if self.initial_displacement is not None:
+            return self.initial_displacement
+        g = self.motor.static_offsets[0] if self.motor.is_bistable else 0.0
+        return self.initial_well * g * self.motor.length

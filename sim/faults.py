@@ -1,0 +1,96 @@
+"""Faults the simulated rig can inject, and their spec-string syntax.
+
+A fault is ``kind@time[+duration][=value]``; several are joined with ``;``, e.g.
+``sim:faults=accel_open@12s;vibrometer_loss@30s+2s;device_error@40s=-200279``.
+
+| kind              | what happens                                         | value            |
+|-------------------|------------------------------------------------------|------------------|
+| accel_open        | accelerometer cable open: reads 0, flagged FAULT     | -                |
+| vibrometer_loss   | vibrometer signal lost: velocity noise, counter holds | -                |
+| amplifier_clip    | amplifier output saturates at +-value volts          | volts (0.2)      |
+| lost_samples      | the acquisition drops value samples (index jumps)    | samples (100)    |
+| device_error      | the device reports an error on the next read         | code (-200279)   |
+| drive_underflow   | the host stalls: the output runs dry                 | -                |
+
+Without a duration a fault lasts to the end of the run.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from drivers.base import BackendSpecError
+
+KINDS = {
+    "accel_open": None,
+    "vibrometer_loss": None,
+    "amplifier_clip": 0.2,
+    "lost_samples": 100.0,
+    "device_error": -200279.0,
+    "drive_underflow": None,
+}
+
+_FAULT = re.compile(
+    r"^(?P<kind>[a-z_]+)@(?P<at>[0-9]*\.?[0-9]+(?:e[-+]?[0-9]+)?)s?"
+    r"(?:\+(?P<dur>[0-9]*\.?[0-9]+(?:e[-+]?[0-9]+)?)s?)?"
+    r"(?:=(?P<val>[-+]?[0-9]*\.?[0-9]+(?:e[-+]?[0-9]+)?)[a-zA-Z]*)?$"
+)
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault, active from ``at_s`` for ``duration_s`` seconds (None: to the end)."""
+
+    kind: str
+    at_s: float
+    duration_s: float | None = None
+    value: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise BackendSpecError(
+                f"unknown fault {self.kind!r}; known faults: {', '.join(sorted(KINDS))}"
+            )
+        if self.at_s < 0 or (self.duration_s is not None and self.duration_s <= 0):
+            raise BackendSpecError(f"fault {self.kind}: time must be >= 0, duration > 0")
+
+    @property
+    def effective_value(self) -> float | None:
+        return self.value if self.value is not None else KINDS[self.kind]
+
+    def active(self, t_s: float) -> bool:
+        if t_s < self.at_s:
+            return False
+        return self.duration_s is None or t_s < self.at_s + self.duration_s
+
+    def start_index(self, sample_rate_hz: float) -> int:
+        return round(self.at_s * sample_rate_hz)
+
+    def end_index(self, sample_rate_hz: float) -> int | None:
+        if self.duration_s is None:
+            return None
+        return round((self.at_s + self.duration_s) * sample_rate_hz)
+
+
+def parse_faults(text: str) -> tuple[Fault, ...]:
+    """Parse ``kind@time[+duration][=value];...``."""
+    faults = []
+    for part in text.split(";"):
+        part = part.strip()
+        if not part:
+            continue
+        m = _FAULT.match(part)
+        if not m:
+            raise BackendSpecError(
+                f"fault {part!r}: expected kind@time[+duration][=value], e.g. accel_open@12s"
+            )
+        faults.append(
+            Fault(
+                kind=m["kind"],
+                at_s=float(m["at"]),
+                duration_s=float(m["dur"]) if m["dur"] else None,
+                value=float(m["val"]) if m["val"] else None,
+            )
+        )
+    return tuple(faults)

@@ -1,0 +1,154 @@
+"""The coupled shaker + beam plant and its compiled fixed-step integrator.
+
+State ``[x, x_t, g_hat, g_hat_t, y_amp]``: base (armature) displacement and velocity, beam-centre
+displacement and velocity relative to the supports, amplifier output. The joint mass matrix of
+the armature and the beam's first mode is ``[[M_t, P], [P, M]]`` (kinetic energy of eq 4.1 with
+the base motion), so each step solves a 2x2 system for the two accelerations; see
+``sim.shaker`` and ``sim.motor`` for the equations.
+
+The drive is a zero-order hold of the DAC samples. Within a sample interval the amplifier's
+first-order response to the held input is integrated exactly (an exponential), so a wide
+amplifier bandwidth costs nothing; the mechanical states take ``substeps`` classical RK4 steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.motor import MotorParams
+from sim.shaker import ShakerParams, specimen_rigid_mass
+
+# Parameter vector layout.
+(P_IDEAL, P_MT, P_M, P_P, P_C, P_CA, P_K1, P_K3, P_KS, P_CS, P_GAIN, P_TAU, P_ULIM, P_YLIM,
+ P_DT, P_WC, P_ZC, P_COUNT) = range(18)
+
+STATE_SIZE = 5
+#: Rows of the per-sample output: base accel, base vel, base disp, beam g_hat, beam g_hat_t.
+OUT_ROWS = 5
+
+#: Centring of the ideal shaker's base displacement: well below any drive frequency.
+IDEAL_CENTRING_HZ = 0.2
+
+
+def plant_vector(
+    motor: MotorParams, shaker: ShakerParams, sample_rate_hz: float, substeps: int
+) -> np.ndarray:
+    """Pack the plant's coefficients for the kernel."""
+    p = np.zeros(P_COUNT)
+    m = motor
+    rigid = specimen_rigid_mass(m.beam_mass, m.support_mass)
+    p[P_IDEAL] = 1.0 if shaker.ideal else 0.0
+    p[P_MT] = shaker.moving_mass(rigid)
+    p[P_M] = m.modal_mass
+    p[P_P] = m.participation
+    p[P_C] = m.eta * m.modal_mass * m.omega0
+    p[P_CA] = m.eta_a * m.modal_mass / m.length
+    p[P_K1] = m.modal_stiffness * m.linear_coefficient
+    p[P_K3] = m.modal_stiffness * m.cubic_coefficient / m.length**2
+    ks, cs = shaker.suspension(rigid)
+    p[P_KS] = ks
+    p[P_CS] = cs
+    p[P_GAIN] = shaker.ideal_accel_per_volt if shaker.ideal else shaker.force_per_volt
+    p[P_TAU] = shaker.amplifier_time_constant
+    p[P_ULIM] = shaker.input_limit_v
+    p[P_YLIM] = shaker.input_limit_v
+    p[P_DT] = 1.0 / sample_rate_hz
+    p[P_WC] = 2.0 * math.pi * IDEAL_CENTRING_HZ
+    p[P_ZC] = 0.7
+    if substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    return p
+
+
+@njit(cache=True, inline="always")
+def _accelerations(p, x, v, g, gd, y):
+    """Base acceleration and beam relative acceleration at one instant."""
+    ylim = p[P_YLIM]
+    if y > ylim:
+        y = ylim
+    elif y < -ylim:
+        y = -ylim
+    n = p[P_C] * gd + p[P_CA] * gd * abs(gd) + p[P_K1] * g + p[P_K3] * g * g * g
+    if p[P_IDEAL] > 0.5:
+        a = p[P_GAIN] * y
+        return a, (-n - p[P_P] * a) / p[P_M]
+    f = p[P_GAIN] * y - p[P_CS] * v - p[P_KS] * x
+    mt = p[P_MT]
+    mm = p[P_M]
+    pp = p[P_P]
+    det = mt * mm - pp * pp
+    a = (mm * f + pp * n) / det
+    gdd = (-mt * n - pp * f) / det
+    return a, gdd
+
+
+@njit(cache=True, inline="always")
+def _deriv(p, x, v, g, gd, y):
+    a, gdd = _accelerations(p, x, v, g, gd, y)
+    if p[P_IDEAL] > 0.5:
+        # the base follows a exactly; a weak centring keeps its displacement bounded
+        wc = p[P_WC]
+        vd = a - 2.0 * p[P_ZC] * wc * v - wc * wc * x
+        return v, vd, gd, gdd
+    return v, a, gd, gdd
+
+
+@njit(cache=True)
+def advance(state, drive, p, substeps, out):
+    """Integrate the plant over ``len(drive)`` sample intervals.
+
+    Parameters
+    ----------
+    state : (5,) float64, updated in place
+    drive : (n,) float64, volts at the amplifier input, held over each sample interval
+    p : plant vector
+    substeps : int, RK4 steps per sample interval
+    out : (5, n) float64, the measured quantities at the start of each interval
+    """
+    dt = p[P_DT]
+    h = dt / substeps
+    tau = p[P_TAU]
+    ulim = p[P_ULIM]
+    decay_h = math.exp(-h / tau)
+    decay_half = math.exp(-0.5 * h / tau)
+    x, v, g, gd, y = state[0], state[1], state[2], state[3], state[4]
+    for k in range(drive.shape[0]):
+        u = drive[k]
+        if u > ulim:
+            u = ulim
+        elif u < -ulim:
+            u = -ulim
+        a, _ = _accelerations(p, x, v, g, gd, y)
+        out[0, k] = a
+        out[1, k] = v
+        out[2, k] = x
+        out[3, k] = g
+        out[4, k] = gd
+        for _s in range(substeps):
+            y_mid = u + (y - u) * decay_half
+            y_end = u + (y - u) * decay_h
+            k1x, k1v, k1g, k1d = _deriv(p, x, v, g, gd, y)
+            k2x, k2v, k2g, k2d = _deriv(
+                p, x + 0.5 * h * k1x, v + 0.5 * h * k1v, g + 0.5 * h * k1g, gd + 0.5 * h * k1d,
+                y_mid,
+            )
+            k3x, k3v, k3g, k3d = _deriv(
+                p, x + 0.5 * h * k2x, v + 0.5 * h * k2v, g + 0.5 * h * k2g, gd + 0.5 * h * k2d,
+                y_mid,
+            )
+            k4x, k4v, k4g, k4d = _deriv(
+                p, x + h * k3x, v + h * k3v, g + h * k3g, gd + h * k3d, y_end
+            )
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            g += h / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
+            gd += h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
+            y = y_end
+    state[0] = x
+    state[1] = v
+    state[2] = g
+    state[3] = gd
+    state[4] = y

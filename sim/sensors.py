@@ -1,0 +1,236 @@
+"""Sensors of the rig as the simulator models them, and the compiled kernel that reads them.
+
+- PCB 352C33 accelerometer on the armature: sensitivity in V/g, IEPE AC coupling (first-order
+  high-pass), broadband noise, an open cable that reads 0 V and is flagged.
+- Polytec OFV-3001 S / OFV-303 vibrometer on the beam centre: velocity decoder (scale in m/s/V,
+  output clipped at +-10 V with an overrange flag), displacement decoder (a fringe counter:
+  4 mV staircase, +-8 V swing), lab-frame (absolute) or table-frame (relative) measurement,
+  signal loss (noise on the velocity output, the counter holds, flagged).
+- Every channel then goes through the ADC: clipped at its input range (flagged) and quantised.
+
+Delivered values are engineering units (m/s^2, m/s, m), as a DAQ scaled channel delivers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from sim.adc import AdcParams
+
+STANDARD_GRAVITY = 9.80665
+
+CHANNELS = ("acceleration", "velocity", "displacement")
+UNITS = ("m/s^2", "m/s", "m")
+
+FAULT_ACCEL_OPEN = 1
+FAULT_VIBROMETER_LOSS = 2
+
+
+@dataclass(frozen=True)
+class AccelerometerParams:
+    """PCB 352C33 on the armature.
+
+    Attributes
+    ----------
+    sensitivity_v_per_g : float
+        From the calibration sheet (nominal 100 mV/g).
+    noise_rms_g : float
+        Broadband noise at the sample rate, g rms (datasheet resolution 0.00015 g rms, 1-10 kHz).
+    ac_coupling_hz : float
+        -3 dB corner of the IEPE AC coupling, Hz.
+    """
+
+    sensitivity_v_per_g: float = 0.100
+    noise_rms_g: float = 1.5e-4
+    ac_coupling_hz: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.sensitivity_v_per_g > 0:
+            raise ValueError(
+                f"AccelerometerParams.sensitivity_v_per_g must be > 0, "
+                f"got {self.sensitivity_v_per_g!r}"
+            )
+        if not (self.noise_rms_g >= 0 and self.ac_coupling_hz > 0):
+            raise ValueError("AccelerometerParams: noise must be >= 0 and ac_coupling_hz > 0")
+
+    @property
+    def volts_per_si(self) -> float:
+        return self.sensitivity_v_per_g / STANDARD_GRAVITY
+
+
+@dataclass(frozen=True)
+class VibrometerParams:
+    """Polytec OFV-3001 S controller with the OFV-303 head.
+
+    Attributes
+    ----------
+    velocity_scale : float
+        Velocity decoder range, m/s per V (1000 mm/s/V = 1.0).
+    displacement_scale : float
+        Displacement decoder range, m per V (5120 um/V = 5.12e-3).
+    frame : str
+        ``"lab"``: the head stands on the floor and sees base plus beam motion;
+        ``"table"``: it rides on the shaker table and sees the beam relative to its supports.
+    velocity_noise_rms : float
+        Velocity output noise, m/s rms (*unverified*).
+    """
+
+    velocity_scale: float = 1.0
+    displacement_scale: float = 5.12e-3
+    frame: str = "lab"
+    velocity_noise_rms: float = 2e-4
+    velocity_limit_v: float = 10.0
+    displacement_limit_v: float = 8.0
+    staircase_step_v: float = 0.004
+    loss_noise_v: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.frame not in ("lab", "table"):
+            raise ValueError(f"VibrometerParams.frame must be 'lab' or 'table', got {self.frame!r}")
+        if not (self.velocity_scale > 0 and self.displacement_scale > 0):
+            raise ValueError("VibrometerParams: decoder scales must be > 0")
+
+    @property
+    def velocity_full_scale(self) -> float:
+        return self.velocity_limit_v * self.velocity_scale
+
+    @property
+    def displacement_full_scale(self) -> float:
+        return self.displacement_limit_v * self.displacement_scale
+
+    @property
+    def displacement_resolution(self) -> float:
+        return self.staircase_step_v * self.displacement_scale
+
+
+# Layout of the sensor parameter vector handed to the kernel.
+(S_ACC_V_PER_SI, S_ACC_NOISE, S_HP_ALPHA, S_LAB, S_VEL_SCALE, S_VEL_NOISE, S_VEL_LIMIT,
+ S_DISP_SCALE, S_DISP_STEP, S_DISP_LIMIT, S_ADC_RANGE, S_ADC_LSB, S_LOSS_NOISE, S_COUNT) = range(14)
+
+
+def sensor_vector(
+    accel: AccelerometerParams, vib: VibrometerParams, adc: AdcParams, sample_rate_hz: float
+) -> np.ndarray:
+    p = np.zeros(S_COUNT)
+    rc = 1.0 / (2.0 * math.pi * accel.ac_coupling_hz)
+    dt = 1.0 / sample_rate_hz
+    p[S_ACC_V_PER_SI] = accel.volts_per_si
+    p[S_ACC_NOISE] = accel.noise_rms_g * STANDARD_GRAVITY
+    p[S_HP_ALPHA] = rc / (rc + dt)
+    p[S_LAB] = 1.0 if vib.frame == "lab" else 0.0
+    p[S_VEL_SCALE] = vib.velocity_scale
+    p[S_VEL_NOISE] = vib.velocity_noise_rms
+    p[S_VEL_LIMIT] = vib.velocity_limit_v
+    p[S_DISP_SCALE] = vib.displacement_scale
+    p[S_DISP_STEP] = vib.staircase_step_v
+    p[S_DISP_LIMIT] = vib.displacement_limit_v
+    p[S_ADC_RANGE] = adc.input_range_v
+    p[S_ADC_LSB] = adc.lsb_v
+    p[S_LOSS_NOISE] = vib.loss_noise_v
+    return p
+
+
+def full_scales(accel: AccelerometerParams, vib: VibrometerParams, adc: AdcParams):
+    """Largest deliverable magnitude per channel, SI: the smaller of sensor and ADC limits."""
+    acc = adc.input_range_v / accel.volts_per_si
+    vel = min(vib.velocity_limit_v, adc.input_range_v) * vib.velocity_scale
+    disp = min(vib.displacement_limit_v, adc.input_range_v) * vib.displacement_scale
+    return acc, vel, disp
+
+
+#: Sensor kernel state: [high-pass previous input, previous output, held displacement volts,
+#: displacement at the decoder's reset (m)]. The fringe counter only counts from its reset.
+SENSOR_STATE = 4
+
+
+@njit(cache=True)
+def _adc(v, rng, lsb):
+    over = False
+    top = rng - lsb
+    if v > top:
+        v = top
+        over = True
+    elif v < -top:
+        v = -top
+        over = True
+    return math.floor(v / lsb + 0.5) * lsb, over
+
+
+@njit(cache=True)
+def sense(phys, noise, p, st, faults, out, flags):
+    """Turn plant states into ADC readings in engineering units.
+
+    Parameters
+    ----------
+    phys : (5, n) base acceleration, base velocity, base displacement, beam g_hat, beam g_hat_t
+    noise : (3, n) standard normal draws
+    p : sensor vector (``sensor_vector``)
+    st : (SENSOR_STATE,) carried across blocks
+    faults : int, OR of FAULT_* active during this block
+    out : (3, n) written
+    flags : (3,) uint8, OR-ed with FLAG_OVERRANGE (1) / FLAG_FAULT (2)
+    """
+    n = phys.shape[1]
+    alpha = p[S_HP_ALPHA]
+    rng = p[S_ADC_RANGE]
+    lsb = p[S_ADC_LSB]
+    acc_open = (faults & FAULT_ACCEL_OPEN) != 0
+    vib_loss = (faults & FAULT_VIBROMETER_LOSS) != 0
+    if acc_open:
+        flags[0] |= 2
+    if vib_loss:
+        flags[1] |= 2
+        flags[2] |= 2
+    for k in range(n):
+        # accelerometer: noise at the sensor, AC coupling, ADC
+        a_in = phys[0, k] + p[S_ACC_NOISE] * noise[0, k]
+        hp = alpha * (st[1] + a_in - st[0])
+        st[0] = a_in
+        st[1] = hp
+        v_acc = 0.0 if acc_open else hp * p[S_ACC_V_PER_SI]
+        q, over = _adc(v_acc, rng, lsb)
+        if over:
+            flags[0] |= 1
+        out[0, k] = q / p[S_ACC_V_PER_SI]
+        # vibrometer velocity decoder
+        vel = phys[4, k]
+        disp = phys[3, k]
+        if p[S_LAB] > 0.5:
+            vel += phys[1, k]
+            disp += phys[2, k]
+        disp -= st[3]
+        if vib_loss:
+            v_vel = p[S_LOSS_NOISE] * noise[1, k]
+        else:
+            v_vel = vel / p[S_VEL_SCALE] + p[S_VEL_NOISE] / p[S_VEL_SCALE] * noise[1, k]
+        lim = p[S_VEL_LIMIT]
+        if v_vel > lim:
+            v_vel = lim
+            flags[1] |= 1
+        elif v_vel < -lim:
+            v_vel = -lim
+            flags[1] |= 1
+        q, over = _adc(v_vel, rng, lsb)
+        if over:
+            flags[1] |= 1
+        out[1, k] = q * p[S_VEL_SCALE]
+        # displacement decoder: fringe counter staircase; holds while the signal is lost
+        if not vib_loss:
+            step = p[S_DISP_STEP]
+            v_d = math.floor(disp / p[S_DISP_SCALE] / step + 0.5) * step
+            lim = p[S_DISP_LIMIT]
+            if v_d > lim:
+                v_d = lim
+                flags[2] |= 1
+            elif v_d < -lim:
+                v_d = -lim
+                flags[2] |= 1
+            st[2] = v_d
+        q, over = _adc(st[2], rng, lsb)
+        if over:
+            flags[2] |= 1
+        out[2, k] = q * p[S_DISP_SCALE]

@@ -1,0 +1,108 @@
+"""The APS 400 shaker and its power amplifier, as the simulated rig's plant.
+
+The armature (with the fixture and the rigid part of the specimen) is a mass on the shaker's
+suspension, pushed by the coil force of a current-mode amplifier::
+
+    M_t x_tt + c_s x_t + k_s x + P g_hat_tt = F_coil(t),    F_coil = G_F * y_amp(t)
+
+where y_amp is the amplifier's output, a first-order low-pass of its (clipped) input voltage,
+and ``P g_hat_tt`` is the reaction of the beam's flexible mode on the armature (the
+off-diagonal term of the joint mass matrix; ``P`` is ``MotorParams.participation``). So the
+drive-to-acceleration gain depends on frequency and on what the specimen is doing, and the
+controller has a real plant to regulate.
+
+With ``ideal=True`` the base follows the command exactly (a = accel_per_volt * y_amp), the
+specimen does not push back, and a weak centring spring (well below the drive frequencies)
+keeps the base's displacement bounded. This is the "stiff shaker" of the model-checking tests.
+
+Values marked *unverified* are engineering guesses, not datasheet values: keep the rig file's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ShakerParams:
+    """Shaker and amplifier parameters, SI units.
+
+    Attributes
+    ----------
+    armature_mass : float
+        Moving mass of the armature, kg (*unverified*, APS 400 class).
+    fixture_mass : float
+        Beam fixture (bearings, micrometer, springs) on the armature, kg (*unverified*).
+    suspension_frequency_hz : float
+        Resonance of the armature on its flexures with the nominal load, Hz (*unverified*).
+    suspension_damping_ratio : float
+        Damping ratio of that resonance, including back-EMF damping (*unverified*).
+    force_per_volt : float
+        Coil force per volt of amplifier input, N/V (*unverified*).
+    amplifier_bandwidth_hz : float
+        First-order bandwidth of the amplifier, Hz (*unverified*).
+    input_limit_v : float
+        The amplifier's input clips beyond +- this, V (*unverified*).
+    stroke_limit : float
+        Armature travel limit, m (+-, from the 150 mm peak-to-peak class stroke; *unverified*).
+    ideal : bool
+        Base follows the command exactly; see the module docstring.
+    ideal_accel_per_volt : float
+        In ideal mode, base acceleration per volt, m/s^2/V.
+    """
+
+    armature_mass: float = 0.9
+    fixture_mass: float = 1.5
+    suspension_frequency_hz: float = 2.0
+    suspension_damping_ratio: float = 0.3
+    force_per_volt: float = 50.0
+    amplifier_bandwidth_hz: float = 1000.0
+    input_limit_v: float = 3.0
+    stroke_limit: float = 0.075
+    ideal: bool = False
+    ideal_accel_per_volt: float = 9.80665
+
+    def __post_init__(self) -> None:
+        for name in (
+            "armature_mass", "suspension_frequency_hz", "force_per_volt",
+            "amplifier_bandwidth_hz", "input_limit_v", "stroke_limit", "ideal_accel_per_volt",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ShakerParams.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("fixture_mass", "suspension_damping_ratio"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"ShakerParams.{name} must be >= 0, got {getattr(self, name)!r}")
+
+    def moving_mass(self, specimen_rigid_mass: float) -> float:
+        """Everything that translates with the armature, kg."""
+        return self.armature_mass + self.fixture_mass + specimen_rigid_mass
+
+    def suspension(self, specimen_rigid_mass: float) -> tuple[float, float]:
+        """Suspension stiffness (N/m) and damping (N s/m) for the loaded armature."""
+        m = self.moving_mass(specimen_rigid_mass)
+        w = 2.0 * math.pi * self.suspension_frequency_hz
+        return m * w * w, 2.0 * self.suspension_damping_ratio * m * w
+
+    @property
+    def amplifier_time_constant(self) -> float:
+        return 1.0 / (2.0 * math.pi * self.amplifier_bandwidth_hz)
+
+    def nominal_gain(self, frequency_hz: float, specimen_rigid_mass: float) -> complex:
+        """Drive-to-base-acceleration gain (m/s^2 per V) with a rigid specimen.
+
+        The controller's starting guess and the open-loop drive of ``rig simulate``: the
+        real gain differs by the specimen's reaction, which is what closed-loop control is for.
+        """
+        w = 2.0 * math.pi * frequency_hz
+        amp = 1.0 / complex(1.0, w * self.amplifier_time_constant)
+        if self.ideal:
+            return self.ideal_accel_per_volt * amp
+        m = self.moving_mass(specimen_rigid_mass)
+        k, c = self.suspension(specimen_rigid_mass)
+        return self.force_per_volt * amp * (-w * w) / complex(k - m * w * w, c * w)
+
+
+def specimen_rigid_mass(beam_mass: float, support_mass: float) -> float:
+    """Mass of the specimen that translates with the base: the beam and both support axles."""
+    return beam_mass + 2.0 * support_mass
