@@ -72,13 +72,35 @@ class SteadyResponse:
         return asdict(self)
 
 
+def ac_coupling_response(
+    frequency_hz: float | np.ndarray, corner_hz: float, sample_rate_hz: float
+) -> complex | np.ndarray:
+    """Response of a first-order AC coupling (high-pass, -3 dB at ``corner_hz``).
+
+    The discrete form ``y[k] = a (y[k-1] + x[k] - x[k-1])``, ``a = RC / (RC + T)``, which is how
+    the simulated IEPE input is built; at the drive frequencies it equals the analog
+    ``j f/f_c / (1 + j f/f_c)`` to a few parts in 10^4.
+    """
+    rc = 1.0 / (2.0 * math.pi * corner_hz)
+    dt = 1.0 / sample_rate_hz
+    a = rc / (rc + dt)
+    zinv = np.exp(-2j * np.pi * np.asarray(frequency_hz) * dt)
+    return a * (1.0 - zinv) / (1.0 - a * zinv)
+
+
 def base_motion(
-    accel: np.ndarray, sample_rate_hz: float, frequency_hz: float, *, first_index: int = 0
+    accel: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    *,
+    first_index: int = 0,
+    ac_coupling_hz: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Base velocity and displacement (zero mean) from the accelerometer, harmonic by harmonic.
 
-    Exact for a base that moves periodically at the drive frequency; the accelerometer's AC
-    coupling and any drift are left out with the mean.
+    Exact for a base that moves periodically at the drive frequency. With ``ac_coupling_hz``
+    the phase and gain of the IEPE input's AC coupling are taken out first (1.8 degrees at
+    16 Hz for a 0.5 Hz corner: worth about 2% of a small response in the lab frame).
     """
     fit = fit_harmonics(
         accel, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS, first_index=first_index
@@ -87,7 +109,12 @@ def base_motion(
     w = 2.0 * math.pi * frequency_hz
     vel = np.zeros(accel.size)
     disp = np.zeros(accel.size)
-    for k, (amp, ph) in enumerate(zip(fit.amplitudes, fit.phases, strict=True), start=1):
+    phasors = fit.phasors
+    if ac_coupling_hz is not None:
+        ks = np.arange(1, phasors.size + 1)
+        phasors = phasors / ac_coupling_response(ks * frequency_hz, ac_coupling_hz, sample_rate_hz)
+    for k, ph_k in enumerate(phasors, start=1):
+        amp, ph = abs(ph_k), np.angle(ph_k)
         arg = k * w * t + ph
         vel += amp / (k * w) * np.sin(arg)
         disp -= amp / (k * w) ** 2 * np.cos(arg)
@@ -103,6 +130,7 @@ def relative_motion(
     *,
     frame: str,
     first_index: int = 0,
+    ac_coupling_hz: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Beam velocity and displacement relative to the supports.
 
@@ -113,7 +141,9 @@ def relative_motion(
         return velocity, displacement
     if frame != "lab":
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
-    bv, bd = base_motion(accel, sample_rate_hz, frequency_hz, first_index=first_index)
+    bv, bd = base_motion(
+        accel, sample_rate_hz, frequency_hz, first_index=first_index, ac_coupling_hz=ac_coupling_hz
+    )
     return velocity - bv, displacement - bd
 
 

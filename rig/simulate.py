@@ -15,7 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from analysis.harmonics import fit_harmonics
-from analysis.steady import SteadyResponse, relative_motion, steady_response
+from analysis.steady import (
+    SteadyResponse,
+    ac_coupling_response,
+    relative_motion,
+    steady_response,
+)
 from drivers.base import BackendRequest
 from sim.backend import SimBackend
 from sim.config import SimConfig
@@ -109,7 +114,8 @@ def run_open_loop(
         backend.stop()
     frame = config.vibrometer.frame
     vel, disp = relative_motion(
-        tail[0], tail[1], tail[2], rate, frequency_hz, frame=frame, first_index=tail_start
+        tail[0], tail[1], tail[2], rate, frequency_hz, frame=frame, first_index=tail_start,
+        ac_coupling_hz=config.accelerometer.ac_coupling_hz,
     )
     resp = steady_response(
         vel, disp, rate, frequency_hz,
@@ -117,12 +123,14 @@ def run_open_loop(
         first_index=tail_start,
     )
     acc = fit_harmonics(tail[0], rate, frequency_hz, n_harmonics=3, first_index=tail_start)
+    coupling = ac_coupling_response(frequency_hz, config.accelerometer.ac_coupling_hz, rate)
+    measured_accel = acc.amplitude / abs(coupling)
     return OpenLoopResult(
         response=resp,
         sample_rate_hz=rate,
         target_acceleration=base_acceleration,
-        measured_acceleration=acc.amplitude,
-        modal_force=motor.modal_force(acc.amplitude),
+        measured_acceleration=measured_accel,
+        modal_force=motor.modal_force(measured_accel),
         drive_amplitude_v=drive_amp,
         duration_s=total / rate,
         analysed_s=keep / rate,

@@ -73,7 +73,10 @@ def _accelerations(p, x, v, g, gd, y):
         y = -ylim
     n = p[P_C] * gd + p[P_CA] * gd * abs(gd) + p[P_K1] * g + p[P_K3] * g * g * g
     if p[P_IDEAL] > 0.5:
-        a = p[P_GAIN] * y
+        # the base follows the command; a weak centring (far below the drive frequencies)
+        # keeps its displacement bounded, and the beam sees exactly the base's acceleration
+        wc = p[P_WC]
+        a = p[P_GAIN] * y - 2.0 * p[P_ZC] * wc * v - wc * wc * x
         return a, (-n - p[P_P] * a) / p[P_M]
     f = p[P_GAIN] * y - p[P_CS] * v - p[P_KS] * x
     mt = p[P_MT]
@@ -88,11 +91,6 @@ def _accelerations(p, x, v, g, gd, y):
 @njit(cache=True, inline="always")
 def _deriv(p, x, v, g, gd, y):
     a, gdd = _accelerations(p, x, v, g, gd, y)
-    if p[P_IDEAL] > 0.5:
-        # the base follows a exactly; a weak centring keeps its displacement bounded
-        wc = p[P_WC]
-        vd = a - 2.0 * p[P_ZC] * wc * v - wc * wc * x
-        return v, vd, gd, gdd
     return v, a, gd, gdd
 
 
