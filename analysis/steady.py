@@ -73,19 +73,11 @@ class SteadyResponse:
 
 
 def ac_coupling_response(
-    frequency_hz: float | np.ndarray, corner_hz: float, sample_rate_hz: float
+    frequency_hz: float | np.ndarray, corner_hz: float
 ) -> complex | np.ndarray:
-    """Response of a first-order AC coupling (high-pass, -3 dB at ``corner_hz``).
-
-    The discrete form ``y[k] = a (y[k-1] + x[k] - x[k-1])``, ``a = RC / (RC + T)``, which is how
-    the simulated IEPE input is built; at the drive frequencies it equals the analog
-    ``j f/f_c / (1 + j f/f_c)`` to a few parts in 10^4.
-    """
-    rc = 1.0 / (2.0 * math.pi * corner_hz)
-    dt = 1.0 / sample_rate_hz
-    a = rc / (rc + dt)
-    zinv = np.exp(-2j * np.pi * np.asarray(frequency_hz) * dt)
-    return a * (1.0 - zinv) / (1.0 - a * zinv)
+    """Response of an analog first-order AC coupling, ``j f/f_c / (1 + j f/f_c)``."""
+    r = 1j * np.asarray(frequency_hz) / corner_hz
+    return r / (1.0 + r)
 
 
 def base_motion(
@@ -112,7 +104,7 @@ def base_motion(
     phasors = fit.phasors
     if ac_coupling_hz is not None:
         ks = np.arange(1, phasors.size + 1)
-        phasors = phasors / ac_coupling_response(ks * frequency_hz, ac_coupling_hz, sample_rate_hz)
+        phasors = phasors / ac_coupling_response(ks * frequency_hz, ac_coupling_hz)
     for k, ph_k in enumerate(phasors, start=1):
         amp, ph = abs(ph_k), np.angle(ph_k)
         arg = k * w * t + ph

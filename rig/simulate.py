@@ -8,7 +8,6 @@ the record, as the real rig's data would be.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -22,6 +21,7 @@ from analysis.steady import (
     steady_response,
 )
 from drivers.base import BackendRequest
+from rig.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
 from sim.shaker import specimen_rigid_mass
@@ -37,17 +37,6 @@ class OpenLoopResult:
     drive_amplitude_v: float
     duration_s: float
     analysed_s: float
-
-
-def sine_block(start: int, n: int, rate: float, frequency_hz: float, amplitude: np.ndarray | float):
-    """Drive samples ``start .. start+n`` of ``amplitude * cos(2 pi f t)``, t = index / rate.
-
-    The phase is computed from the integer sample index, never accumulated, so it is exact
-    however long the run.
-    """
-    idx = np.arange(start, start + n, dtype=np.float64)
-    cycles = np.mod(idx * (frequency_hz / rate), 1.0)
-    return amplitude * np.cos(2.0 * math.pi * cycles)
 
 
 def run_open_loop(
@@ -89,8 +78,10 @@ def run_open_loop(
     ramp = max(1, int(round(ramp_s * rate)))
 
     def drive(start: int, n: int) -> np.ndarray:
-        env = np.minimum(1.0, np.arange(start, start + n) / ramp) if ramp_s > 0 else 1.0
-        return sine_block(start, n, rate, frequency_hz, drive_amp * env)
+        if ramp_s <= 0:
+            return sine(start, n, rate, frequency_hz, drive_amp)
+        a0, a1 = (drive_amp * min(1.0, i / ramp) for i in (start, start + n))
+        return sine(start, n, rate, frequency_hz, a0, a1)
 
     tail = np.empty((3, keep))
     tail_start = total - keep
@@ -123,7 +114,7 @@ def run_open_loop(
         first_index=tail_start,
     )
     acc = fit_harmonics(tail[0], rate, frequency_hz, n_harmonics=3, first_index=tail_start)
-    coupling = ac_coupling_response(frequency_hz, config.accelerometer.ac_coupling_hz, rate)
+    coupling = ac_coupling_response(frequency_hz, config.accelerometer.ac_coupling_hz)
     measured_accel = acc.amplitude / abs(coupling)
     return OpenLoopResult(
         response=resp,

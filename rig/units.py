@@ -64,7 +64,7 @@ def _dimension_of(q: pint.Quantity) -> str:
             return name
     if q.dimensionless:
         return "dimensionless"
-    return str(q.dimensionality)
+    return str(q.dimensionality).replace("[", "").replace("]", "")
 
 
 def parse_quantity(text: str | float | int, *expected: str) -> Quantity:

@@ -22,7 +22,6 @@ from dataclasses import replace
 import numpy as np
 
 from drivers.base import (
-    FLAG_FAULT,
     BackendInfo,
     BackendRequest,
     BackendSpec,
@@ -35,10 +34,11 @@ from drivers.base import (
     ReadTimeoutError,
     parse_bool,
 )
+from sim.acquisition import acquire
 from sim.adc import AdcParams
 from sim.config import SimConfig
 from sim.faults import parse_faults
-from sim.plant import OUT_ROWS, P_YLIM, STATE_SIZE, advance, plant_vector
+from sim.plant import OUT_ROWS, P_YLIM, STATE_SIZE, plant_vector
 from sim.sensors import (
     CHANNELS,
     FAULT_ACCEL_OPEN,
@@ -116,8 +116,14 @@ class SimBackend:
         self._plant_index = 0  # samples of drive consumed by the plant
         self._delivered = 0  # AI samples delivered so far
         self._lost = 0  # AI samples lost by an injected fault (the index jumps over them)
-        self._fifo: np.ndarray | None = None  # latency line, (3, latency)
-        self._fifo_flags: np.ndarray | None = None
+        lat = cfg.adc.latency_samples
+        self._ring = np.zeros((3, lat))  # AI latency line
+        self._ring_flags = np.zeros((3, lat), dtype=np.uint8)
+        self._ring_pos = np.zeros(1, dtype=np.int64)
+        self._phys = np.empty((OUT_ROWS, max(self.request.block_size, 1)))
+        self._noise = np.empty((2, 0))
+        self._noise_pos = 0
+        self._flags = np.empty((3, max(self.request.block_size, 1)), dtype=np.uint8)
         self._started = False
         self._stopped = False
         self._failed: Exception | None = None
@@ -189,9 +195,13 @@ class SimBackend:
             raise DeviceError("backend was stopped; open a new one")
         self._enqueue(first_block)
         self._started = True
-        lat = self.config.adc.latency_samples
-        rest = self._rest_phys(lat)
-        self._fifo, self._fifo_flags = self._measure(rest, 0)
+        # the latency line holds what the inputs read at rest before the start
+        lat = self._ring.shape[1]
+        if lat:
+            rest = self._rest_phys(lat)
+            flags = np.zeros((3, lat), dtype=np.uint8)
+            sense(rest, self._noise_block(lat), self._sensors, self._sstate, 0, self._ring, flags)
+            self._ring_flags[:] = flags
         self._t0 = self._clock()
 
     def write(self, drive: np.ndarray) -> None:
@@ -230,23 +240,10 @@ class SimBackend:
                 code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
             ))
         drive = self._take(n)
-        self._apply_amp_faults(self._plant_index)
-        phys = np.empty((OUT_ROWS, n))
-        advance(self._state, drive, self._plant, self.config.substeps, phys)
+        data, block_flags = self._acquire(drive)
         self._last_drive_v = float(drive[-1])
-        if self.keep_plant:
-            self.last_plant = phys
-        data, flags = self._measure(phys, self._plant_index)
-        self._plant_index += n
-        lat = self._fifo.shape[1]
-        if lat:
-            data = np.concatenate((self._fifo, data), axis=1)
-            flags = np.concatenate((self._fifo_flags, flags), axis=1)
-            self._fifo, data = data[:, n:], data[:, :n]
-            self._fifo_flags, flags = flags[:, n:], flags[:, :n]
         self._delivered = start + n
-        block_flags = np.bitwise_or.reduce(flags, axis=1).astype(np.uint8)
-        return Block(index=self._delivered_index(start), data=data, flags=block_flags)
+        return Block(index=start + self._lost, data=data, flags=block_flags)
 
     def stop(self) -> None:
         """Output to 0 V and stop. Idempotent; the simulated rig cannot fail to stop."""
@@ -274,15 +271,16 @@ class SimBackend:
         raise exc
 
     def _enqueue(self, drive: np.ndarray) -> None:
-        arr = np.asarray(drive, dtype=np.float64)
+        arr = np.array(drive, dtype=np.float64)  # a copy: the caller may reuse its buffer
         if arr.ndim != 1 or arr.size == 0:
             raise ValueError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError("drive contains NaN or inf")
-        lim = self.info.ao_range_v
-        if np.max(np.abs(arr)) > lim * (1 + 1e-9):
-            raise DeviceError(f"drive sample beyond the AO range of +-{lim:g} V")
-        self._queue.append(arr.copy())
+        lim = self.info.ao_range_v * (1 + 1e-9)
+        # two reductions, no temporary; a NaN fails both comparisons
+        if not (arr.max() <= lim and arr.min() >= -lim):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError("drive contains NaN or inf")
+            raise DeviceError(f"drive sample beyond the AO range of +-{self.info.ao_range_v:g} V")
+        self._queue.append(arr)
         self._queued += arr.size
 
     def _take(self, n: int) -> np.ndarray:
@@ -321,15 +319,51 @@ class SimBackend:
                 "drive underflow while samples were lost", code=CODE_DRIVE_UNDERFLOW,
                 sample_index=self._plant_index,
             ))
-        drive = self._take(n_lost)
-        phys = np.empty((OUT_ROWS, n_lost))
-        advance(self._state, drive, self._plant, self.config.substeps, phys)
-        self._measure(phys, self._plant_index)
-        self._plant_index += n_lost
+        self._acquire(self._take(n_lost))
         self._lost += n_lost
 
-    def _delivered_index(self, start: int) -> int:
-        return start + self._lost
+    def _acquire(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Run plant, sensors and latency line over ``drive``; return readings and flags."""
+        n = drive.size
+        if self._phys.shape[1] < n:
+            self._phys = np.empty((OUT_ROWS, n))
+        if self._faults:
+            self._apply_amp_faults(self._plant_index)
+            mask = self._fault_mask(self._plant_index, n)
+        else:
+            mask = 0
+        out = np.empty((3, n))
+        if self._flags.shape[1] != n:
+            self._flags = np.empty((3, n), dtype=np.uint8)
+        flags = self._flags
+        block_flags = np.zeros(3, dtype=np.uint8)
+        acquire(
+            self._state, drive, self._plant, self.config.substeps, self._phys, self._sensors,
+            self._sstate, self._noise_block(n), mask, self._ring, self._ring_flags,
+            self._ring_pos, out, flags, block_flags,
+        )
+        if self.keep_plant:
+            self.last_plant = self._phys[:, :n].copy()
+        self._plant_index += n
+        return out, block_flags
+
+    def _noise_block(self, n: int) -> np.ndarray:
+        """Standard normal draws for the next ``n`` samples, generated in large chunks.
+
+        The draws for sample k do not depend on how the run is cut into blocks.
+        """
+        chunk = 1 << 16
+        if self._noise_pos + n > self._noise.shape[1]:
+            rest = self._noise[:, self._noise_pos :]
+            fresh = np.empty((2, rest.shape[1] + max(chunk, n)))
+            fresh[:, : rest.shape[1]] = rest
+            for row in fresh[:, rest.shape[1] :]:  # each row is contiguous
+                self._rng.standard_normal(out=row)
+            self._noise = fresh
+            self._noise_pos = 0
+        out = self._noise[:, self._noise_pos : self._noise_pos + n]
+        self._noise_pos += n
+        return out
 
     def _rest_phys(self, n: int) -> np.ndarray:
         phys = np.zeros((OUT_ROWS, n))
@@ -357,22 +391,6 @@ class SimBackend:
             if f.kind == "amplifier_clip" and f.active(t):
                 clip = min(clip, float(f.effective_value))
         self._plant[P_YLIM] = clip
-
-    def _measure(self, phys: np.ndarray, first_index: int):
-        n = phys.shape[1]
-        noise = self._rng.standard_normal((3, n))
-        out = np.empty((3, n))
-        flags = np.zeros((3, n), dtype=np.uint8)
-        mask = self._fault_mask(first_index, n)
-        block_flags = np.zeros(3, dtype=np.uint8)
-        sense(phys, noise, self._sensors, self._sstate, mask, out, block_flags)
-        # the kernel reports per block; spread faults over the block, overrange where it clips
-        for ch in range(3):
-            if block_flags[ch] & FLAG_FAULT:
-                flags[ch, :] |= FLAG_FAULT
-            if block_flags[ch] & 1:
-                flags[ch, :] |= 1
-        return out, flags
 
     def _pace(self, upto_index: int, timeout: float) -> None:
         """Hold the virtual clock to wall-clock time, as hardware would."""

@@ -22,7 +22,10 @@ class SimConfig:
         means at rest in a static equilibrium: the flat beam if monostable, the well chosen
         by ``initial_well`` (+1 or -1) if bistable.
     substeps : int
-        RK4 steps per sample interval.
+        RK4 steps per sample interval. One step per sample keeps the velocity within 3.5e-5
+        (relative) of the converged solution over a 16 Hz level sweep at 4266.67 S/s, and
+        within 8e-5 over a violent cross-well transient (tests/sim/test_plant.py); raise it
+        for stiffer specimens or lower sample rates.
     seed : int
         Seed of the sensor noise.
     pace : float
@@ -41,7 +44,7 @@ class SimConfig:
     initial_displacement: float | None = None
     initial_velocity: float = 0.0
     initial_well: int = 1
-    substeps: int = 2
+    substeps: int = 1
     seed: int = 0
     pace: float = 0.0
     buffer_seconds: float = 10.0

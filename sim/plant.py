@@ -23,7 +23,7 @@ from sim.shaker import ShakerParams, specimen_rigid_mass
 
 # Parameter vector layout.
 (P_IDEAL, P_MT, P_M, P_P, P_C, P_CA, P_K1, P_K3, P_KS, P_CS, P_GAIN, P_TAU, P_ULIM, P_YLIM,
- P_DT, P_WC, P_ZC, P_COUNT) = range(18)
+ P_DT, P_WC, P_ZC, P_IM_MM, P_IM_P, P_IM_MT, P_INV_M, P_COUNT) = range(22)
 
 STATE_SIZE = 5
 #: Rows of the per-sample output: base accel, base vel, base disp, beam g_hat, beam g_hat_t.
@@ -58,6 +58,12 @@ def plant_vector(
     p[P_DT] = 1.0 / sample_rate_hz
     p[P_WC] = 2.0 * math.pi * IDEAL_CENTRING_HZ
     p[P_ZC] = 0.7
+    # inverse of the joint mass matrix [[M_t, P], [P, M]], precomputed for the kernel
+    det = p[P_MT] * p[P_M] - p[P_P] ** 2
+    p[P_IM_MM] = p[P_M] / det
+    p[P_IM_P] = p[P_P] / det
+    p[P_IM_MT] = p[P_MT] / det
+    p[P_INV_M] = 1.0 / p[P_M]
     if substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {substeps}")
     return p
@@ -77,14 +83,10 @@ def _accelerations(p, x, v, g, gd, y):
         # keeps its displacement bounded, and the beam sees exactly the base's acceleration
         wc = p[P_WC]
         a = p[P_GAIN] * y - 2.0 * p[P_ZC] * wc * v - wc * wc * x
-        return a, (-n - p[P_P] * a) / p[P_M]
+        return a, -(n + p[P_P] * a) * p[P_INV_M]
     f = p[P_GAIN] * y - p[P_CS] * v - p[P_KS] * x
-    mt = p[P_MT]
-    mm = p[P_M]
-    pp = p[P_P]
-    det = mt * mm - pp * pp
-    a = (mm * f + pp * n) / det
-    gdd = (-mt * n - pp * f) / det
+    a = p[P_IM_MM] * f + p[P_IM_P] * n
+    gdd = -p[P_IM_MT] * n - p[P_IM_P] * f
     return a, gdd
 
 

@@ -108,19 +108,21 @@ class VibrometerParams:
 
 
 # Layout of the sensor parameter vector handed to the kernel.
-(S_ACC_V_PER_SI, S_ACC_NOISE, S_HP_ALPHA, S_LAB, S_VEL_SCALE, S_VEL_NOISE, S_VEL_LIMIT,
- S_DISP_SCALE, S_DISP_STEP, S_DISP_LIMIT, S_ADC_RANGE, S_ADC_LSB, S_LOSS_NOISE, S_COUNT) = range(14)
+(S_ACC_V_PER_SI, S_ACC_NOISE, S_HP_B0, S_HP_A1, S_LAB, S_VEL_SCALE, S_VEL_NOISE, S_VEL_LIMIT,
+ S_DISP_SCALE, S_DISP_STEP, S_DISP_LIMIT, S_ADC_RANGE, S_ADC_LSB, S_LOSS_NOISE, S_COUNT) = range(15)
 
 
 def sensor_vector(
     accel: AccelerometerParams, vib: VibrometerParams, adc: AdcParams, sample_rate_hz: float
 ) -> np.ndarray:
     p = np.zeros(S_COUNT)
-    rc = 1.0 / (2.0 * math.pi * accel.ac_coupling_hz)
-    dt = 1.0 / sample_rate_hz
+    # analog RC high-pass s / (s + w_c), discretised by the bilinear transform: at the drive
+    # frequencies it matches the analog response to better than 1e-6
+    half = math.pi * accel.ac_coupling_hz / sample_rate_hz  # w_c T / 2
     p[S_ACC_V_PER_SI] = accel.volts_per_si
     p[S_ACC_NOISE] = accel.noise_rms_g * STANDARD_GRAVITY
-    p[S_HP_ALPHA] = rc / (rc + dt)
+    p[S_HP_B0] = 1.0 / (1.0 + half)
+    p[S_HP_A1] = (1.0 - half) / (1.0 + half)
     p[S_LAB] = 1.0 if vib.frame == "lab" else 0.0
     p[S_VEL_SCALE] = vib.velocity_scale
     p[S_VEL_NOISE] = vib.velocity_noise_rms
@@ -167,70 +169,82 @@ def sense(phys, noise, p, st, faults, out, flags):
     Parameters
     ----------
     phys : (5, n) base acceleration, base velocity, base displacement, beam g_hat, beam g_hat_t
-    noise : (3, n) standard normal draws
+    noise : (2, n) standard normal draws (accelerometer, velocity)
     p : sensor vector (``sensor_vector``)
     st : (SENSOR_STATE,) carried across blocks
     faults : int, OR of FAULT_* active during this block
     out : (3, n) written
-    flags : (3,) uint8, OR-ed with FLAG_OVERRANGE (1) / FLAG_FAULT (2)
+    flags : (3, n) uint8, per sample: FLAG_OVERRANGE (1) | FLAG_FAULT (2)
     """
     n = phys.shape[1]
-    alpha = p[S_HP_ALPHA]
     rng = p[S_ADC_RANGE]
     lsb = p[S_ADC_LSB]
     acc_open = (faults & FAULT_ACCEL_OPEN) != 0
     vib_loss = (faults & FAULT_VIBROMETER_LOSS) != 0
-    if acc_open:
-        flags[0] |= 2
-    if vib_loss:
-        flags[1] |= 2
-        flags[2] |= 2
+    f_acc = np.uint8(2) if acc_open else np.uint8(0)
+    f_vib = np.uint8(2) if vib_loss else np.uint8(0)
+    acc_v = p[S_ACC_V_PER_SI]
+    inv_acc_v = 1.0 / acc_v
+    vel_scale = p[S_VEL_SCALE]
+    inv_vel_scale = 1.0 / vel_scale
+    vel_noise_v = p[S_VEL_NOISE] * inv_vel_scale
+    disp_scale = p[S_DISP_SCALE]
+    step = p[S_DISP_STEP]
+    inv_disp_step = 1.0 / (disp_scale * step)
+    lab = p[S_LAB] > 0.5
     for k in range(n):
+        fa = f_acc
+        fv = f_vib
+        fd = f_vib
         # accelerometer: noise at the sensor, AC coupling, ADC
         a_in = phys[0, k] + p[S_ACC_NOISE] * noise[0, k]
-        hp = alpha * (st[1] + a_in - st[0])
+        hp = p[S_HP_A1] * st[1] + p[S_HP_B0] * (a_in - st[0])
+        if abs(hp) < 1e-200:  # no subnormals in a noise-free decay: they are 100x slower
+            hp = 0.0
         st[0] = a_in
         st[1] = hp
-        v_acc = 0.0 if acc_open else hp * p[S_ACC_V_PER_SI]
+        v_acc = 0.0 if acc_open else hp * acc_v
         q, over = _adc(v_acc, rng, lsb)
         if over:
-            flags[0] |= 1
-        out[0, k] = q / p[S_ACC_V_PER_SI]
+            fa |= 1
+        out[0, k] = q * inv_acc_v
         # vibrometer velocity decoder
         vel = phys[4, k]
         disp = phys[3, k]
-        if p[S_LAB] > 0.5:
+        if lab:
             vel += phys[1, k]
             disp += phys[2, k]
         disp -= st[3]
         if vib_loss:
             v_vel = p[S_LOSS_NOISE] * noise[1, k]
         else:
-            v_vel = vel / p[S_VEL_SCALE] + p[S_VEL_NOISE] / p[S_VEL_SCALE] * noise[1, k]
+            v_vel = vel * inv_vel_scale + vel_noise_v * noise[1, k]
         lim = p[S_VEL_LIMIT]
         if v_vel > lim:
             v_vel = lim
-            flags[1] |= 1
+            fv |= 1
         elif v_vel < -lim:
             v_vel = -lim
-            flags[1] |= 1
+            fv |= 1
         q, over = _adc(v_vel, rng, lsb)
         if over:
-            flags[1] |= 1
-        out[1, k] = q * p[S_VEL_SCALE]
+            fv |= 1
+        out[1, k] = q * vel_scale
         # displacement decoder: fringe counter staircase; holds while the signal is lost
         if not vib_loss:
-            step = p[S_DISP_STEP]
-            v_d = math.floor(disp / p[S_DISP_SCALE] / step + 0.5) * step
+            v_d = math.floor(disp * inv_disp_step + 0.5) * step
             lim = p[S_DISP_LIMIT]
             if v_d > lim:
                 v_d = lim
-                flags[2] |= 1
+                fd |= 1
             elif v_d < -lim:
                 v_d = -lim
-                flags[2] |= 1
+                fd |= 1
             st[2] = v_d
         q, over = _adc(st[2], rng, lsb)
         if over:
-            flags[2] |= 1
-        out[2, k] = q * p[S_DISP_SCALE]
+            fd |= 1
+        out[2, k] = q * disp_scale
+        flags[0, k] = fa
+        flags[1, k] = fv
+        flags[2, k] = fd

@@ -1,4 +1,7 @@
-"""Shared fixtures. Hardware tests run only when a device is named: ``pytest --device nidaq:Dev1``."""
+"""Shared fixtures.
+
+Hardware tests run only when a device is named: ``pytest --device nidaq:Dev1``.
+"""
 
 from __future__ import annotations
 
