@@ -345,6 +345,12 @@ class SimBackend:
         if self.keep_plant:
             self.last_plant = self._phys[:, :n].copy()
         self._plant_index += n
+        stroke = self.config.shaker.stroke_limit
+        if abs(self._state[0]) > stroke:
+            self._fail(DeviceError(
+                f"shaker over-travel: the armature passed +-{stroke * 1e3:.0f} mm and the "
+                "amplifier's interlock tripped", sample_index=self._plant_index,
+            ))
         return out, block_flags
 
     def _noise_block(self, n: int) -> np.ndarray:

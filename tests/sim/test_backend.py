@@ -230,3 +230,14 @@ def test_fault_flag_constant_is_the_contracts():
     b = open_sim("sim:faults=accel_open@0s")
     blk = run_blocks(b, 2)[-1]
     assert blk.flags[0] & FLAG_FAULT
+
+
+def test_over_travel_trips_the_amplifier_interlock():
+    # a steady 1 V pushes the armature 50 N against a 2 Hz suspension: about 0.13 m
+    b = open_sim()
+    b.start(np.full(N, 1.0))
+    with pytest.raises(DeviceError, match="over-travel"):
+        for _ in range(200):
+            b.write(np.full(N, 1.0))
+            b.read(N)
+    assert b.output_voltage == 0.0
