@@ -135,6 +135,58 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_predict(args) -> int:
+    import numpy as np
+
+    from analysis.prediction import predict_curve, predict_levels
+    from rig.units import parse_range
+
+    motor = _motor_from_args(args)
+    if args.eta_a is not None:
+        motor = replace(motor, eta_a=args.eta_a)
+    freq = parse_quantity(args.frequency, "frequency").value
+    if ":" in args.excitation:
+        a, b, n = parse_range(args.excitation, "force", "acceleration")
+        lo, hi = (q.value if q.dimension == "force" else motor.modal_force(q.value)
+                  for q in (a, b))
+        forces = np.linspace(lo, hi, n)
+    else:
+        forces = np.array([motor.modal_force(_excitation(args.excitation, motor))])
+    if np.any(forces < 0):
+        raise CliError("excitation must be >= 0")
+    exact = not args.one_term_only
+    preds = predict_levels(motor, freq, forces, exact=exact)
+    if args.plot:
+        from analysis.plots import response_figure, save
+
+        branches = predict_curve(motor, freq, float(forces.max()), exact=exact)
+        title = (f"{freq:g} Hz, kappa {motor.kappa:.4g}, preload ratio "
+                 f"{motor.preload_ratio:.3g}: harmonic balance" + (", Floquet-checked" * exact))
+        save(response_figure(branches, title=title), args.plot)
+    if args.json:
+        print(json.dumps([p.as_dict() for p in preds], indent=1))
+        return 0
+    print(f"# {freq:g} Hz, kappa {motor.kappa:.4g}, preload ratio {motor.preload_ratio:.3g} "
+          f"({motor.stability_class}); velocity = fundamental-harmonic amplitude")
+    head = f"{'F_m mN':>8} {'v mm/s':>9} {'exact':>9} {'offset mm':>10} {'type':>10} {'stable':>7}"
+    print(head + "  note")
+    for p in preds:
+        kind = "symmetric" if p.symmetric else "asymmetric"
+        ex = (f"{p.exact_velocity_amplitude * 1e3:9.2f}" if p.orbit_found else f"{'-':>9}")
+        note = ""
+        if exact and not p.orbit_found:
+            note = "no periodic orbit near the one-term solution: unreliable"
+        elif exact and not p.reliable:
+            note = (f"one-term solution unreliable: slow flow says "
+                    f"{'stable' if p.stable_slow_flow else 'unstable'}, Floquet says "
+                    f"{p.loss_of_stability}")
+        print(f"{p.excitation * 1e3:8.3f} {p.velocity_amplitude * 1e3:9.2f} {ex} "
+              f"{p.offset * 1e3:10.3f} {kind:>10} {'yes' if p.stable else 'no':>7}  {note}")
+    if args.plot:
+        print(f"# plot written to {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rig", description="Shaker rig controller")
     sub = p.add_subparsers(dest="command", required=True)
@@ -154,6 +206,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_simulate)
+
+    s = sub.add_parser("predict", help="theory: harmonic balance of eq 4.10, Floquet-checked")
+    s.add_argument("--frequency", required=True, help="drive frequency, e.g. 16Hz")
+    s.add_argument("--excitation", required=True,
+                   help="one level (5.82mN, 0.1g) or FROM:TO:COUNT (0mN:40mN:401)")
+    _specimen_args(s)
+    s.add_argument("--eta-a", type=float, help="aerodynamic factor (default Table 1: 1.0)")
+    s.add_argument("--one-term-only", action="store_true",
+                   help="skip the exact (shooting/Floquet) check")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.add_argument("--plot", help="write the response curve to this image file (PNG, PDF, SVG)")
+    s.set_defaults(func=cmd_predict)
     return p
 
 
@@ -168,6 +232,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rig {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and closed: not an error
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

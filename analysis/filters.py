@@ -1,0 +1,61 @@
+"""The paper's sixth-order 100 Hz low-pass IIR (Butterworth, second-order sections).
+
+Two forms of one design: a streaming filter that carries its state across blocks (the same
+output as filtering the whole record at once) for live use, and a zero-phase forward-backward
+filter for offline reanalysis, where the phase of the response matters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+ORDER = 6
+CUTOFF_HZ = 100.0
+
+
+def lowpass_sos(sample_rate_hz: float, *, order: int = ORDER, cutoff_hz: float = CUTOFF_HZ):
+    """Second-order sections of the Butterworth low-pass (-3 dB at ``cutoff_hz``)."""
+    if not 0 < cutoff_hz < sample_rate_hz / 2:
+        raise ValueError(f"cut-off {cutoff_hz:g} Hz must be below Nyquist ({sample_rate_hz / 2:g})")
+    return signal.butter(order, cutoff_hz, btype="low", fs=sample_rate_hz, output="sos")
+
+
+@dataclass
+class StreamingLowpass:
+    """Block-by-block low-pass of a (channels, n) stream with explicit state.
+
+    ``filter(block)`` over consecutive blocks equals ``scipy.signal.sosfilt`` of the whole
+    record (to rounding), whatever the block sizes.
+    """
+
+    sample_rate_hz: float
+    channels: int = 1
+    order: int = ORDER
+    cutoff_hz: float = CUTOFF_HZ
+    sos: np.ndarray = field(init=False)
+    state: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.sos = lowpass_sos(self.sample_rate_hz, order=self.order, cutoff_hz=self.cutoff_hz)
+        self.state = np.zeros((self.sos.shape[0], self.channels, 2))
+
+    def filter(self, block: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(block)
+        if x.shape[0] != self.channels:
+            raise ValueError(f"expected {self.channels} channels, got {x.shape[0]}")
+        y, self.state = signal.sosfilt(self.sos, x, axis=-1, zi=self.state)
+        return y if np.ndim(block) == 2 else y[0]
+
+    def reset(self) -> None:
+        self.state[...] = 0.0
+
+
+def zero_phase_lowpass(
+    x: np.ndarray, sample_rate_hz: float, *, order: int = ORDER, cutoff_hz: float = CUTOFF_HZ
+) -> np.ndarray:
+    """Forward-backward filtering along the last axis: no phase shift, squared magnitude."""
+    sos = lowpass_sos(sample_rate_hz, order=order, cutoff_hz=cutoff_hz)
+    return signal.sosfiltfilt(sos, x, axis=-1)

@@ -1,0 +1,130 @@
+"""Figures in the manner of the paper, built on matplotlib's object API (no pyplot state).
+
+- :func:`response_figure`: velocity amplitude against excitation force (Figs 5 and 7): theory
+  branches (stable solid, unstable dashed, symmetric black/blue, asymmetric orange; one-term
+  solutions the exact check disagrees with are marked with crosses) and measured windows
+  (up sweep: upward triangles, down sweep: downward triangles).
+- :func:`time_series_figure`: displacement and velocity against time and the phase portrait
+  (Figs 3, 4, 6).
+- :func:`aero_figure`: supported mass and mass-specific power against frequency (Fig. 8).
+
+Every function returns a ``matplotlib.figure.Figure``; ``save(fig, path)`` writes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+SYM_COLOUR = "#1f3b73"
+ASYM_COLOUR = "#d9771e"
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    return path
+
+
+def _segments(mask: np.ndarray):
+    """Runs of consecutive True in a boolean array, as (start, stop) slices."""
+    idx = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    return [slice(a, b) for a, b in zip(idx[::2], idx[1::2], strict=True)]
+
+
+def response_figure(
+    branches: Sequence | None = None,
+    curve=None,
+    *,
+    title: str = "",
+    show_unstable: bool = True,
+) -> Figure:
+    """Velocity amplitude (mm/s) against excitation force (mN)."""
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.add_subplot()
+    for br in branches or ():
+        colour = SYM_COLOUR if br.symmetric else ASYM_COLOUR
+        f = br.excitation * 1e3
+        v = br.velocity_amplitude * 1e3
+        for sl in _segments(br.stable):
+            ax.plot(f[sl], v[sl], "-", color=colour, lw=1.8)
+        if show_unstable:
+            for sl in _segments(~br.stable):
+                ax.plot(f[sl], v[sl], "--", color=colour, lw=1.0)
+        bad = br.unreliable & np.isfinite(v)
+        if bad.any():
+            ax.plot(f[bad][::8], v[bad][::8], "x", color="crimson", ms=4)
+    if curve is not None and len(curve):
+        up = curve.direction == "up"
+        f = curve.excitation * 1e3
+        v = curve.velocity_amplitude * 1e3
+        ax.plot(f[up], v[up], "^", ms=3.5, mfc="none", color="#2e7d32", label="up sweep")
+        ax.plot(f[~up], v[~up], "v", ms=3.5, mfc="none", color="#8e24aa", label="down sweep")
+    ax.plot([], [], "-", color=SYM_COLOUR, label="symmetric (stable)")
+    ax.plot([], [], "-", color=ASYM_COLOUR, label="asymmetric (stable)")
+    ax.plot([], [], "--", color="grey", label="unstable")
+    if branches:
+        ax.plot([], [], "x", color="crimson", label="one-term solution unreliable")
+    ax.set_xlabel("excitation force F_m (mN)")
+    ax.set_ylabel("velocity amplitude, fundamental (mm/s)")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return fig
+
+
+def time_series_figure(t_s: np.ndarray, displacement: np.ndarray, velocity: np.ndarray,
+                       *, title: str = "") -> Figure:
+    """Displacement (mm) and velocity (mm/s) against time, and the phase portrait."""
+    fig = Figure(figsize=(9.6, 3.2))
+    a1, a2, a3 = fig.subplots(1, 3)
+    a1.plot(t_s, displacement * 1e3, lw=0.9)
+    a1.set_xlabel("time (s)")
+    a1.set_ylabel("displacement (mm)")
+    a2.plot(displacement * 1e3, velocity * 1e3, lw=0.9)
+    a2.set_xlabel("displacement (mm)")
+    a2.set_ylabel("velocity (mm/s)")
+    a3.plot(t_s, velocity * 1e3, lw=0.9)
+    a3.set_xlabel("time (s)")
+    a3.set_ylabel("velocity (mm/s)")
+    for a in (a1, a2, a3):
+        a.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def aero_figure(frequency_hz: np.ndarray, series: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                *, title: str = "") -> Figure:
+    """Supported mass (mg) and specific power (W/kg) against frequency, one line per series.
+
+    ``series`` holds (label, mass in kg, power in W/kg) per curve, each along ``frequency_hz``.
+    """
+    fig = Figure(figsize=(9.0, 3.6))
+    a1, a2 = fig.subplots(1, 2)
+    shades = np.linspace(0.0, 0.75, max(len(series), 1))
+    for (label, mass, power), s in zip(series, shades, strict=False):
+        c = (s, s, s)
+        a1.plot(frequency_hz, mass * 1e6, color=c, label=label)
+        a2.plot(frequency_hz, power, color=c, label=label)
+    a1.set_xlabel("flapping frequency (Hz)")
+    a1.set_ylabel("supported mass (mg)")
+    a2.set_xlabel("flapping frequency (Hz)")
+    a2.set_ylabel("specific aerodynamic power (W/kg)")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    a1.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,211 @@
+"""Response amplitude against excitation from the time series of a level sweep (Figs 5 and 7).
+
+The records go through the paper's sixth-order 100 Hz low-pass (zero-phase offline) and short
+windows; per window the base acceleration gives the excitation as a modal force
+(F_m = 2 rho_b A_b L_b A_a / pi), and the vibrometer gives the beam's response relative to its
+supports: when the vibrometer sees the lab frame, the base motion computed from the
+accelerometer is subtracted harmonic by harmonic first. Windows are split into the up and the
+down sweep, jumps between response branches are located, and symmetric and asymmetric
+responses are told apart by their offset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from analysis.filters import zero_phase_lowpass
+from analysis.spectral import WindowSpec, windowed_harmonics
+from analysis.steady import ac_coupling_response
+
+#: Eight whole drive cycles per window, half overlapping: 0.5 s at 16 Hz, 0.31 s at 26 Hz.
+DEFAULT_WINDOWS = WindowSpec("rect", cycles=8, overlap=0.5)
+
+
+@dataclass(frozen=True)
+class Jump:
+    """A jump between response branches, between two consecutive windows of one direction."""
+
+    direction: str
+    time_s: float
+    excitation: float  # N, modal force where it happened
+    velocity_before: float  # m/s
+    velocity_after: float  # m/s
+
+
+@dataclass(frozen=True)
+class SweepCurve:
+    """One point per window. SI units; ``frame`` says what the response is relative to.
+
+    Attributes
+    ----------
+    time_s : window centres, s
+    excitation : modal force amplitude F_m, N (from the base acceleration's fundamental)
+    base_acceleration : fundamental amplitude of the base acceleration, m/s^2
+    velocity_amplitude : fundamental-harmonic velocity amplitude of the beam centre, m/s
+    velocity_harmonics : (W, H) amplitudes of harmonics 1..H of the relative velocity
+    offset : mean displacement relative to the flat beam, m
+    displacement_amplitude : fundamental displacement amplitude, m
+    direction : "up" or "down" per window
+    symmetric : per window
+    frame : "relative" (beam relative to its supports); source_frame: the vibrometer's
+    """
+
+    frequency_hz: float
+    time_s: np.ndarray
+    excitation: np.ndarray
+    base_acceleration: np.ndarray
+    velocity_amplitude: np.ndarray
+    velocity_harmonics: np.ndarray
+    offset: np.ndarray
+    displacement_amplitude: np.ndarray
+    direction: np.ndarray
+    symmetric: np.ndarray
+    jumps: list[Jump] = field(default_factory=list)
+    frame: str = "relative"
+    source_frame: str = "table"
+
+    def __len__(self) -> int:
+        return self.time_s.size
+
+    def part(self, direction: str) -> SweepCurve:
+        m = self.direction == direction
+        return SweepCurve(
+            self.frequency_hz, self.time_s[m], self.excitation[m], self.base_acceleration[m],
+            self.velocity_amplitude[m], self.velocity_harmonics[m], self.offset[m],
+            self.displacement_amplitude[m], self.direction[m], self.symmetric[m],
+            [j for j in self.jumps if j.direction == direction], self.frame, self.source_frame,
+        )
+
+    def windows(self) -> list[dict]:
+        """People's units, one dict per window (what ``rig analyze --json`` prints)."""
+        return [
+            {
+                "time_s": float(t),
+                "excitation_mN": float(e * 1e3),
+                "velocity_amplitude_mm_s": float(v * 1e3),
+                "offset_mm": float(o * 1e3),
+                "direction": str(d),
+                "symmetric": bool(s),
+            }
+            for t, e, v, o, d, s in zip(
+                self.time_s, self.excitation, self.velocity_amplitude, self.offset,
+                self.direction, self.symmetric, strict=True,
+            )
+        ]
+
+
+def sweep_curve(
+    accel: np.ndarray,
+    velocity: np.ndarray,
+    displacement: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    participation: float,
+    *,
+    frame: str = "lab",
+    ac_coupling_hz: float | None = None,
+    spec: WindowSpec = DEFAULT_WINDOWS,
+    n_harmonics: int = 5,
+    first_index: int = 0,
+    displacement_reference: float = 0.0,
+    target: np.ndarray | None = None,
+    lowpass: bool = True,
+    jump_ratio: float = 1.25,
+) -> SweepCurve:
+    """The sweep curve of one level sweep at fixed frequency.
+
+    Parameters
+    ----------
+    accel, velocity, displacement : base acceleration (m/s^2) and vibrometer velocity (m/s)
+        and displacement (m), same length, sampled at ``sample_rate_hz``.
+    participation : P = 2 rho_b A_b L_b / pi (kg), so that F_m = P A_a.
+    frame : the vibrometer's, "lab" or "table".
+    ac_coupling_hz : corner of the accelerometer's AC coupling, taken out of its phase.
+    target : the planned excitation (any unit) per sample, if known; its slope decides up
+        and down. Without it the measured excitation's smoothed slope decides.
+    jump_ratio : consecutive windows of one direction whose velocity amplitudes differ by more
+        than this factor mark a jump.
+    """
+    if frame not in ("lab", "table"):
+        raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
+    data = np.vstack([accel, velocity, displacement]).astype(np.float64)
+    if lowpass:
+        data = zero_phase_lowpass(data, sample_rate_hz)
+    spec_w = windowed_harmonics(
+        data, sample_rate_hz, frequency_hz, spec, n_harmonics=n_harmonics,
+        first_index=first_index,
+    )
+    ph = spec_w.phasor  # (3, W, H)
+    acc = ph[0]
+    if ac_coupling_hz is not None:
+        k = np.arange(1, n_harmonics + 1)
+        acc = acc / ac_coupling_response(k * frequency_hz, ac_coupling_hz)
+    vel = ph[1]
+    disp = ph[2]
+    if frame == "lab":
+        w = 2.0 * math.pi * frequency_hz * np.arange(1, n_harmonics + 1)
+        vel = vel - acc / (1j * w)
+        disp = disp + acc / w**2
+    base_amp = np.abs(acc[:, 0])
+    excitation = participation * base_amp
+    v_amp = np.abs(vel[:, 0])
+    d_amp = np.abs(disp[:, 0])
+    offset = spec_w.offset[2] + displacement_reference
+    symmetric = np.abs(offset) < 0.1 * d_amp
+    direction = _directions(spec_w, excitation, target, first_index)
+    curve = SweepCurve(
+        frequency_hz=frequency_hz,
+        time_s=spec_w.centre_s,
+        excitation=excitation,
+        base_acceleration=base_amp,
+        velocity_amplitude=v_amp,
+        velocity_harmonics=np.abs(vel),
+        offset=offset,
+        displacement_amplitude=d_amp,
+        direction=direction,
+        symmetric=symmetric,
+        frame="relative",
+        source_frame=frame,
+    )
+    return _with_jumps(curve, jump_ratio)
+
+
+def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
+    if target is not None:
+        target = np.asarray(target, dtype=float)
+        n = spec_w.window_samples
+        local = spec_w.start - first_index
+        lo = np.clip(local, 0, target.size - 1)
+        hi = np.clip(local + n - 1, 0, target.size - 1)
+        slope = target[hi] - target[lo]
+    else:
+        k = max(3, min(31, excitation.size // 20 * 2 + 1))
+        smooth = np.convolve(excitation, np.ones(k) / k, mode="same")
+        slope = np.gradient(smooth)
+    # windows at a turning point take the direction of their neighbours
+    dirs = np.where(slope >= 0, "up", "down").astype(object)
+    return dirs
+
+
+def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
+    jumps = []
+    v = curve.velocity_amplitude
+    floor = 0.02 * float(np.max(v)) if v.size else 0.0
+    for i in range(1, v.size):
+        if curve.direction[i] != curve.direction[i - 1]:
+            continue
+        a, b = v[i - 1], v[i]
+        if max(a, b) < floor:
+            continue
+        if max(a, b) > ratio * max(min(a, b), 1e-300):
+            jumps.append(Jump(
+                direction=str(curve.direction[i]),
+                time_s=float(0.5 * (curve.time_s[i - 1] + curve.time_s[i])),
+                excitation=float(0.5 * (curve.excitation[i - 1] + curve.excitation[i])),
+                velocity_before=float(a),
+                velocity_after=float(b),
+            ))
+    return SweepCurve(**{**curve.__dict__, "jumps": jumps})
