@@ -28,7 +28,7 @@ class RingDown:
 
     sigma : decay rate, 1/s (log-decrement estimate); sigma_fit : from the waveform fit
     frequency_hz : damped frequency
-    log_decrement : mean ln(x_i / x_{i+1}) over successive positive peaks
+    log_decrement : ln(x_i / x_{i+1}) of successive positive peaks (from the fitted slope)
     zeta : damping ratio from the log decrement; zeta_fit : from the fit
     peaks : number of peaks used
     """
@@ -46,19 +46,32 @@ class RingDown:
         return 2.0 * (self.sigma_fit if fit else self.sigma) / omega0
 
 
-def ring_down(x: np.ndarray, sample_rate_hz: float, *, min_fraction: float = 0.05) -> RingDown:
+def ring_down(x: np.ndarray, sample_rate_hz: float, *, min_fraction: float = 0.2) -> RingDown:
     """Identify the decay of a free oscillation.
 
-    Peaks below ``min_fraction`` of the first one are left out (noise would bias them).
+    The decay is taken from its highest peak until the peaks fall below ``min_fraction`` of
+    it: near the noise a crest reads high (the largest of several noisy samples), which
+    would bias the decay low.
     """
     x = np.asarray(x, dtype=np.float64)
-    x = x - np.median(x[-max(8, x.size // 20):]) if x.size > 64 else x - x.mean()
-    peaks, _ = signal.find_peaks(x)
+    x = x - x.mean()
+    # the dominant frequency sets the least distance between peaks, so noise wiggles near a
+    # crest are not taken for peaks
+    freqs = np.fft.rfftfreq(x.size, 1.0 / sample_rate_hz)
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    f_dom = freqs[1 + int(np.argmax(spec[1:]))]
+    distance = max(1, int(0.7 * sample_rate_hz / f_dom))
+    peaks, _ = signal.find_peaks(x, distance=distance)
     if peaks.size < 4:
         raise ValueError("a ring-down needs at least 4 peaks")
     heights = x[peaks]
-    keep = heights > min_fraction * heights[0]
-    peaks, heights = peaks[keep], heights[keep]
+    # the decay starts at the highest peak; what comes before it (the record's lead-in) and
+    # what has sunk into the noise is left out
+    top = int(np.argmax(heights))
+    peaks, heights = peaks[top:], heights[top:]
+    low = np.nonzero(heights < min_fraction * heights[0])[0]
+    if low.size:
+        peaks, heights = peaks[: low[0]], heights[: low[0]]
     # refine each peak by a parabola through its three samples
     t_peak = []
     h_peak = []
@@ -74,11 +87,15 @@ def ring_down(x: np.ndarray, sample_rate_hz: float, *, min_fraction: float = 0.0
     if t_peak.size < 4:
         raise ValueError("a ring-down needs at least 4 clear peaks")
     period = float(np.mean(np.diff(t_peak)))
-    delta = float(np.mean(np.log(h_peak[:-1] / h_peak[1:])))
-    sigma = delta / period
+    # log decrement as the slope of ln(peak) against time, weighted by the peak height: the
+    # noise in ln(peak) grows as 1/peak, and an unweighted mean of successive ratios would be
+    # ruled by the smallest, noisiest peaks
+    slope, _ = np.polyfit(t_peak, np.log(h_peak), 1, w=h_peak)
+    sigma = float(-slope)
+    delta = sigma * period
     zeta = delta / math.sqrt(4 * math.pi**2 + delta**2)
     # waveform fit over the same span
-    i0 = max(0, int(t_peak[0] * sample_rate_hz) - int(period * sample_rate_hz))
+    i0 = int(round(t_peak[0] * sample_rate_hz))
     i1 = min(x.size, int(t_peak[-1] * sample_rate_hz) + 1)
     t = np.arange(i0, i1) / sample_rate_hz
     wd = 2 * math.pi / period

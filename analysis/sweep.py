@@ -126,8 +126,7 @@ def sweep_curve(
     ac_coupling_hz : corner of the accelerometer's AC coupling, taken out of its phase.
     target : the planned excitation (any unit) per sample, if known; its slope decides up
         and down. Without it the measured excitation's smoothed slope decides.
-    jump_ratio : consecutive windows of one direction whose velocity amplitudes differ by more
-        than this factor mark a jump.
+    jump_ratio : the least total change of the velocity amplitude across a jump.
     """
     if frame not in ("lab", "table"):
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
@@ -191,21 +190,34 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
 
 
 def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
+    """Locate jumps: runs of windows where the response changes much faster than the
+    excitation (|d ln v| > 3 |d ln F|, a slope no steady branch away from a fold has), whose
+    total change exceeds ``ratio``. A jump's transient can outlast several windows."""
     jumps = []
     v = curve.velocity_amplitude
+    f = curve.excitation
     floor = 0.02 * float(np.max(v)) if v.size else 0.0
-    for i in range(1, v.size):
-        if curve.direction[i] != curve.direction[i - 1]:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dlv = np.abs(np.diff(np.log(np.maximum(v, 1e-300))))
+        dlf = np.abs(np.diff(np.log(np.maximum(f, 1e-300))))
+    fast = (dlv > 3.0 * dlf + 0.02) & (np.maximum(v[1:], v[:-1]) > floor)
+    fast &= curve.direction[1:] == curve.direction[:-1]
+    i = 0
+    while i < fast.size:
+        if not fast[i]:
+            i += 1
             continue
-        a, b = v[i - 1], v[i]
-        if max(a, b) < floor:
-            continue
+        j = i
+        while j + 1 < fast.size and fast[j + 1]:
+            j += 1
+        a, b = v[i], v[j + 1]
         if max(a, b) > ratio * max(min(a, b), 1e-300):
             jumps.append(Jump(
                 direction=str(curve.direction[i]),
-                time_s=float(0.5 * (curve.time_s[i - 1] + curve.time_s[i])),
-                excitation=float(0.5 * (curve.excitation[i - 1] + curve.excitation[i])),
+                time_s=float(curve.time_s[i]),
+                excitation=float(f[i]),
                 velocity_before=float(a),
                 velocity_after=float(b),
             ))
+        i = j + 1
     return SweepCurve(**{**curve.__dict__, "jumps": jumps})

@@ -48,6 +48,7 @@ class Reference:
     strobe_spread: float
     orbit_displacement: float
     orbit_velocity: float
+    harmonic3: float = 0.0  # third-harmonic velocity amplitude over the fundamental
 
 
 @functools.lru_cache(maxsize=64)
@@ -60,6 +61,7 @@ def reference(motor, frequency_hz, modal_force, y0=(0.0, 0.0), *, t_end_s=16.0, 
     tau = np.linspace(tau_end - cycles * period, tau_end, cycles * 64, endpoint=False)
     g, gp = sol.sol(tau)
     c1 = 2.0 / tau.size * np.sum(gp * np.exp(-1j * omega * tau))
+    c3 = 2.0 / tau.size * np.sum(gp * np.exp(-3j * omega * tau))
     strobe = sol.sol(tau_end - np.arange(cycles) * period)
     g_end, gp_end = sol.sol(tau_end)
     return Reference(
@@ -68,4 +70,5 @@ def reference(motor, frequency_hz, modal_force, y0=(0.0, 0.0), *, t_end_s=16.0, 
         strobe_spread=float(np.ptp(strobe[0])),
         orbit_displacement=float(motor.displacement(g_end)),
         orbit_velocity=float(motor.velocity(gp_end)),
+        harmonic3=float(abs(c3) / max(abs(c1), 1e-300)),
     )
