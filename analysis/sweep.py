@@ -180,9 +180,12 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
         lo = np.clip(local, 0, target.size - 1)
         hi = np.clip(local + n - 1, 0, target.size - 1)
         slope = target[hi] - target[lo]
+    elif excitation.size < 3:
+        slope = np.zeros(excitation.size)
     else:
         k = max(3, min(31, excitation.size // 20 * 2 + 1))
-        smooth = np.convolve(excitation, np.ones(k) / k, mode="same")
+        pad = np.pad(excitation, k // 2, mode="edge")
+        smooth = np.convolve(pad, np.ones(k) / k, mode="valid")
         slope = np.gradient(smooth)
     # windows at a turning point take the direction of their neighbours
     dirs = np.where(slope >= 0, "up", "down").astype(object)

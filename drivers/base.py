@@ -93,11 +93,15 @@ class ChannelInfo:
         SI unit of the delivered values (``"m/s^2"``, ``"m/s"``, ``"m"``).
     full_scale : float
         The largest magnitude the channel can deliver before it is flagged overrange, in ``unit``.
+    resolution : float
+        One ADC code in ``unit`` when every value is a whole number of codes (0: unknown). A
+        recorder can then store the codes, losslessly.
     """
 
     name: str
     unit: str
     full_scale: float
+    resolution: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import json
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
+from datetime import UTC
 
 from rig.units import QuantityError, parse_quantity
 
@@ -187,6 +188,204 @@ def cmd_predict(args) -> int:
     return 0
 
 
+def _safe_name(name: str) -> str:
+    """A file name from a protocol name: letters, digits, '-', '_' and '.' only, no path."""
+    import re
+
+    clean = re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip(".-") or "run"
+    return clean[:80]
+
+
+def _log_path(out: str | None, protocol_name: str):
+    from datetime import datetime
+    from pathlib import Path
+
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    fname = f"{_safe_name(protocol_name)}-{stamp}.mcap"
+    if out is None:
+        folder = Path("runs")
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder / fname
+    p = Path(out)
+    if p.suffix == ".mcap":
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if p.exists():
+            raise CliError(f"{p} exists: a run log is never overwritten")
+        return p
+    p.mkdir(parents=True, exist_ok=True)
+    return p / fname
+
+
+def _load(args):
+    from rig.protocol import load_protocol
+
+    return load_protocol(args.protocol, rig_path=args.rig)
+
+
+def cmd_check(args) -> int:
+    from rig.plan import plan
+
+    proto = _load(args)
+    pl = plan(proto)
+    motor = proto.motor()
+    print(f"protocol  {proto.name}  ({proto.doc.path})")
+    print(f"rig       {proto.rig.name}  ({proto.rig_doc.path})")
+    print(f"specimen  k_d {motor.spring_stiffness / 1e3:.4g} kN/m (kappa {motor.kappa:.4g}), "
+          f"compression {motor.compression * 1e3:.4g} mm (preload ratio "
+          f"{motor.preload_ratio:.3g}, {motor.stability_class})")
+    lim = proto.head.limits
+    print(f"limits    {lim.base_acceleration / 9.80665:g} g, {lim.drive:g} V, "
+          f"{lim.response_velocity * 1e3:g} mm/s")
+    print()
+    print(f"{'#':>2}  {'step':<13}{'duration':>10}  {'peak accel':>10}  {'drive':>7}  "
+          f"{'expected response':>19}  what")
+    for s in pl.steps:
+        lo, hi = s.expected_response
+        resp = f"{lo * 1e3:.0f}-{hi * 1e3:.0f} mm/s" if hi > 0 else "-"
+        print(f"{s.index + 1:>2}  {s.kind:<13}{s.duration_s:>9.1f}s  "
+              f"{s.peak_acceleration / 9.80665:>9.3f}g  {s.peak_drive:>6.2f}V  {resp:>19}  "
+              f"{s.summary}")
+        for v in s.violations:
+            print(f"    VIOLATION: {v}")
+    total = pl.duration_s
+    print(f"\ntotal {total:.1f} s ({total / 60:.1f} min) of rig time; response amplitudes are "
+          "fundamental-harmonic (stable one-term solutions)")
+    if not pl.ok:
+        print("check FAILED: the protocol would exceed its limits", file=sys.stderr)
+        return 1
+    print("check passed")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from drivers.base import BackendError, BackendRegistry, BackendSpecError
+    from rig.console import LiveDisplay
+    from rig.plan import plan
+    from rig.recorder import Recorder
+    from rig.runner import AutoConfirm, ConsolePrompter, Runner
+
+    proto = _load(args)
+    pl = plan(proto)
+    if not pl.ok:
+        for s in pl.steps:
+            for v in s.violations:
+                print(f"step {s.index + 1} ({s.kind}): {v}", file=sys.stderr)
+        raise CliError("the protocol would exceed its limits (see rig check); nothing was run")
+    motor = proto.motor()
+    request = proto.rig.backend_request(motor)
+    registry = BackendRegistry.from_entry_points()
+    try:
+        backend = registry.open(args.backend, request)
+    except BackendSpecError as exc:
+        raise CliError(str(exc)) from None
+    except BackendError as exc:
+        raise CliError(f"cannot open backend {args.backend!r}: {exc}") from None
+    path = _log_path(args.out, proto.name)
+    recorder = Recorder(path)
+    prompter = AutoConfirm() if args.yes else ConsolePrompter()
+    if not args.yes and not sys.stdin.isatty():
+        raise CliError("the protocol has prompts and there is no terminal to answer them: "
+                       "use --yes for unattended runs")
+    info = backend.info
+    print(f"running {proto.name} on {info.description} at {info.sample_rate_hz:.6g} S/s"
+          + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced else "")
+          + f"; {pl.duration_s:.0f} s of rig time", file=sys.stderr)
+    display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
+    runner = Runner(pl, backend, recorder, prompter=prompter, progress=display,
+                    backend_spec=args.backend)
+    if display is not None:
+        with display:
+            res = runner.run()
+    else:
+        res = runner.run()
+    print(f"{res.outcome}: {res.reason}", file=sys.stderr)
+    print(f"log: {res.log_path}")
+    return 0 if res.outcome == "completed" else (130 if res.outcome == "interrupted" else 3)
+
+
+def cmd_info(args) -> int:
+    from analysis.recording import read
+
+    rec = read(args.log)
+    run, end = rec.metadata.get("run", {}), rec.end
+    print(f"log       {rec.path}")
+    print(f"run       {run.get('protocol', '?')} with {run.get('software', '?')}; backend "
+          f"{run.get('backend_spec') or run.get('backend', '?')}")
+    print(f"rig       {rec.metadata.get('rig', {}).get('name', '?')}")
+    sp = rec.metadata.get("specimen", {})
+    if sp:
+        print(f"specimen  k_d {float(sp['spring_stiffness_n_per_m']) / 1e3:.4g} kN/m, kappa "
+              f"{float(sp['kappa']):.4g}, preload ratio {float(sp['preload_ratio']):.3g}")
+    rate = rec.sample_rate_hz
+    req = float(run.get("requested_rate_hz", rate))
+    print(f"rate      {rate:.6g} S/s actual" + (f" (asked {req:g})" if req != rate else ""))
+    chans = ", ".join(f"{n} [{rec.metadata['channels'][n]['unit']}]" for n in rec.channels)
+    print(f"channels  {chans}")
+    print(f"data      {rec.index.size} samples = {rec.duration_s:.2f} s; {len(rec.events)} "
+          f"events, {len(rec.response)} response windows")
+    if rec.complete:
+        print(f"outcome   {rec.outcome}: {end.get('reason', '')}")
+    else:
+        print("outcome   CRASHED: the log has no end record (rig recover LOG makes a complete "
+              "copy)")
+    for p in rec.problems:
+        print(f"problem   {p}")
+    if args.events:
+        for e in rec.events:
+            print(f"  {e.get('t', 0):9.3f} s  {e.get('kind', ''):<16} {e.get('message', '')}")
+    return 0 if rec.complete else 4
+
+
+def cmd_analyze(args) -> int:
+    from analysis.recording import read
+    from rig.analyze import analyze, plot
+
+    rec = read(args.log)
+    results = analyze(rec)
+    if args.plot:
+        for p in plot(rec, results, args.plot):
+            print(f"plot: {p}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"log": rec.path, "outcome": rec.outcome, "complete": rec.complete,
+                          "problems": rec.problems,
+                          "steps": [r.as_dict() for r in results]}, indent=1))
+        return 0
+    print(f"# {rec.path}: {rec.outcome}" + ("" if rec.complete else " (crashed log)"))
+    for r in results:
+        print(f"\nstep {r.index + 1}: {r.kind}: {r.summary}" + (f"  [{r.note}]" if r.note else ""))
+        if r.kind == "level_sweep" and r.windows:
+            print("  velocity = fundamental-harmonic amplitude, beam relative to its supports")
+            print(f"  {'dir':<5}{'F_m mN':>9}{'v mm/s':>10}{'offset mm':>11}")
+            step = max(1, len(r.windows) // 40)
+            for w in r.windows[::step]:
+                print(f"  {w['direction']:<5}{w['excitation_mN']:9.3f}"
+                      f"{w['velocity_amplitude_mm_s']:10.2f}{w['offset_mm']:11.3f}")
+            for j in r.jumps:
+                print(f"  jump ({j['direction']}) at {j['excitation_mN']:.2f} mN: "
+                      f"{j['velocity_before_mm_s']:.1f} -> {j['velocity_after_mm_s']:.1f} mm/s")
+        for item in r.results:
+            print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                   for k, v in item.items()))
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from pathlib import Path
+
+    from rig.recover import recover
+
+    src = Path(args.log)
+    dst = Path(args.out) if args.out else src.with_name(src.stem + "-recovered.mcap")
+    if dst.exists():
+        raise CliError(f"{dst} exists: choose another --out")
+    summary = recover(src, dst)
+    state = "was crashed; recovered" if summary["recovered"] else "was complete; copied"
+    print(f"{src} {state}: {summary['messages']} messages into {dst}")
+    if summary["problem"]:
+        print(f"the copy stopped at damage: {summary['problem']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rig", description="Shaker rig controller")
     sub = p.add_subparsers(dest="command", required=True)
@@ -218,6 +417,38 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--plot", help="write the response curve to this image file (PNG, PDF, SVG)")
     s.set_defaults(func=cmd_predict)
+
+    s = sub.add_parser("run", help="run a protocol (simulated rig unless --backend)")
+    s.add_argument("protocol", nargs="?", help="protocol file (default: the built-in Fig. 5d "
+                   "sweep)")
+    s.add_argument("--backend", default="sim", help="backend spec: sim, sim:faults=..., "
+                   "nidaq:cDAQ1")
+    s.add_argument("--rig", help="rig file (default: the protocol's)")
+    s.add_argument("--out", help="log folder or .mcap file (default: runs/)")
+    s.add_argument("--yes", action="store_true", help="confirm every prompt (unattended)")
+    s.add_argument("--quiet", action="store_true", help="no progress display")
+    s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("check", help="validate a protocol and dry-run its plan")
+    s.add_argument("protocol", nargs="?")
+    s.add_argument("--rig")
+    s.set_defaults(func=cmd_check)
+
+    s = sub.add_parser("info", help="what a run log holds, and how the run ended")
+    s.add_argument("log")
+    s.add_argument("--events", action="store_true", help="list the events")
+    s.set_defaults(func=cmd_info)
+
+    s = sub.add_parser("analyze", help="reanalyse a run log: tables, --json, --plot")
+    s.add_argument("log")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--plot", help="folder for the figures")
+    s.set_defaults(func=cmd_analyze)
+
+    s = sub.add_parser("recover", help="turn a crashed log into a complete, indexed one")
+    s.add_argument("log")
+    s.add_argument("--out")
+    s.set_defaults(func=cmd_recover)
     return p
 
 
@@ -229,6 +460,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CliError, QuantityError) as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ValueError as exc:  # FileError, LogError: the project's errors about inputs
+        from analysis.recording import LogError
+        from rig.yamlfile import FileError
+
+        if not isinstance(exc, FileError | LogError):
+            raise
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        from drivers.base import BackendError
+
+        if not isinstance(exc, BackendError):
+            raise
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print(f"rig {args.command}: interrupted", file=sys.stderr)
         return 130

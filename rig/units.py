@@ -25,8 +25,15 @@ DIMENSIONS = {
     "voltage": "V",
     "current": "A",
     "rate": "dB/s",
+    "decibel": "dB",
     "dimensionless": "",
     "sensitivity_accel": "V/(m/s^2)",
+    "mass": "kg",
+    "density": "kg/m^3",
+    "pressure": "Pa",
+    "force_per_voltage": "N/V",
+    "velocity_per_voltage": "m/s/V",
+    "length_per_voltage": "m/V",
 }
 
 _LONE_G = re.compile(r"(?<![A-Za-z_])g(?![A-Za-z_0-9])")
@@ -58,7 +65,7 @@ class Quantity:
 def _dimension_of(q: pint.Quantity) -> str:
     ureg = registry()
     for name, unit in DIMENSIONS.items():
-        if name in ("rate", "dimensionless"):
+        if name in ("rate", "decibel", "dimensionless"):
             continue
         if q.dimensionality == ureg.Quantity(1, unit).dimensionality:
             return name
@@ -94,6 +101,10 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
         m = re.fullmatch(r"([-+]?[0-9.eE+-]+)\s*dB/s", raw)
         if m:
             return Quantity(_number(m.group(1), raw), "rate")
+    if "decibel" in expected:
+        m = re.fullmatch(r"([-+]?[0-9.eE+-]+)\s*dB", raw)
+        if m:
+            return Quantity(_number(m.group(1), raw), "decibel")
     ureg = registry()
     gravity = "acceleration" in expected or "sensitivity_accel" in expected
     src = _LONE_G.sub("g_n", raw) if gravity else raw
@@ -135,8 +146,15 @@ def _example(dim: str) -> str:
         "voltage": "2 V",
         "current": "2 mA",
         "rate": "6 dB/s",
+        "decibel": "1 dB",
         "dimensionless": "0.95",
         "sensitivity_accel": "100 mV/g",
+        "mass": "32.5 g",
+        "density": "8000 kg/m^3",
+        "pressure": "180 GPa",
+        "force_per_voltage": "50 N/V",
+        "velocity_per_voltage": "125 mm/s/V",
+        "length_per_voltage": "320 um/V",
     }.get(dim, "1")
 
 

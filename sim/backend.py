@@ -85,11 +85,15 @@ class SimBackend:
         self._plant = plant_vector(cfg.motor, cfg.shaker, rate, cfg.substeps)
         self._sensors = sensor_vector(cfg.accelerometer, cfg.vibrometer, cfg.adc, rate)
         scales = full_scales(cfg.accelerometer, cfg.vibrometer, cfg.adc)
+        lsb = cfg.adc.lsb_v
+        resolutions = (lsb / cfg.accelerometer.volts_per_si, lsb * cfg.vibrometer.velocity_scale,
+                       lsb * cfg.vibrometer.displacement_scale)
         self.info = BackendInfo(
             sample_rate_hz=rate,
             requested_rate_hz=self.request.sample_rate_hz,
             channels=tuple(
-                ChannelInfo(n, u, s) for n, u, s in zip(CHANNELS, UNITS, scales, strict=True)
+                ChannelInfo(n, u, s, r)
+                for n, u, s, r in zip(CHANNELS, UNITS, scales, resolutions, strict=True)
             ),
             ao_range_v=self.request.ao_range_v,
             ai_latency_samples=cfg.adc.latency_samples,
@@ -100,6 +104,9 @@ class SimBackend:
                 "accelerometer_sensitivity_v_per_g": cfg.accelerometer.sensitivity_v_per_g,
                 "vibrometer_frame": cfg.vibrometer.frame,
                 "rest_displacement_m": cfg.rest_displacement,
+                "ac_coupling_hz": cfg.accelerometer.ac_coupling_hz,
+                "virtual_clock": cfg.pace == 0,
+                "simulated": True,
             },
         )
         self._clock = clock

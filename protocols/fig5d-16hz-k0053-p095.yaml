@@ -1,0 +1,1 @@
+../rig/defaults/fig5d-16hz-sweep.yaml

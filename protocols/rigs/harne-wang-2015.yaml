@@ -1,0 +1,1 @@
+../../rig/defaults/harne-wang-2015.yaml

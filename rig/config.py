@@ -1,0 +1,267 @@
+"""Rig configuration files (``protocols/rigs/*.yaml``): hardware, calibrations, specimen beam,
+hard limits and the simulator's parameters, each with its unit.
+
+The file is validated as a whole before anything touches hardware; every error names the file,
+the line and the key. :class:`RigConfig` then builds the objects the rest of the product uses:
+the :class:`~drivers.base.BackendRequest`, the simulator's :class:`~sim.config.SimConfig`, the
+:class:`~sim.motor.MotorParams` of the beam with a given spring and compression.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from drivers.base import BackendRequest, ChannelRequest
+from rig.schema import Model, Q, validate
+from rig.yamlfile import Document, FileError, load
+from sim.adc import AdcParams
+from sim.config import SimConfig
+from sim.motor import MotorParams
+from sim.sensors import STANDARD_GRAVITY, AccelerometerParams, VibrometerParams
+from sim.shaker import ShakerParams
+
+SPEC_VERSION = 1
+BUILTIN_RIG = "harne-wang-2015.yaml"
+
+# Polytec OFV-3001 S decoders (RIG.md): velocity range number by mm/s/V, displacement by um/V.
+VELOCITY_RANGES = {
+    "OVD-01": {1: 5, 5: 1, 25: 2, 125: 3, 1000: 4},
+    "OVD-02": {5: 6, 25: 7, 125: 8, 1000: 9},
+}
+DISPLACEMENT_RANGES = {20: 3, 80: 4, 320: 5, 1280: 6, 5120: 7}
+
+
+class Daq(Model):
+    device: str = "cDAQ1"
+    sample_rate: Q("frequency", unit="Hz", ge=1000, le=51200) = "4096 Hz"
+    block_size: int = Field(256, ge=32, le=8192)
+    module: Literal["ni9234", "x_series"] = "ni9234"
+    ai_latency: int = Field(40, ge=0, le=1000, description="AO-to-AI delay, samples")
+    ai_range: Q("voltage", unit="V", gt=0, le=60) = "5 V"
+    ai_bits: int = Field(24, ge=8, le=32)
+    ao_channel: str = "cDAQ1Mod2/ao0"
+    ao_range: Q("voltage", unit="V", gt=0, le=10) = "10 V"
+    sync: Literal["start_trigger", "shared_clock"] = "start_trigger"
+    buffer: Q("time", unit="s", ge=0.5, le=600) = "10 s"
+    queue_blocks: int = Field(4, ge=2, le=64, description="drive blocks kept ahead")
+
+
+class Accelerometer(Model):
+    physical: str = "cDAQ1Mod1/ai0"
+    model: str = "PCB 352C33"
+    sensitivity: Q("sensitivity_accel", unit="", gt=0) = "100 mV/g"
+    excitation_current: Q("current", unit="mA", ge=0, le=0.02) = "2 mA"
+    ac_coupling: Q("frequency", unit="Hz", gt=0, le=10) = "0.5 Hz"
+    noise: Q("acceleration", unit="g", ge=0, le=0.1) = "0.00015 g"
+
+
+class VoltageChannel(Model):
+    physical: str
+
+
+class Channels(Model):
+    acceleration: Accelerometer = Accelerometer()
+    velocity: VoltageChannel = VoltageChannel(physical="cDAQ1Mod1/ai1")
+    displacement: VoltageChannel = VoltageChannel(physical="cDAQ1Mod1/ai2")
+
+
+class Vibrometer(Model):
+    resource: str = "ASRL/dev/ttyS0::INSTR"
+    velocity_decoder: Literal["OVD-01", "OVD-02"] = "OVD-01"
+    velocity_range: Q("velocity_per_voltage", unit="mm/s/V", gt=0) = "1000 mm/s/V"
+    displacement_range: Q("length_per_voltage", unit="um/V", gt=0) = "5120 um/V"
+    frame: Literal["lab", "table"] = "lab"
+    velocity_noise: Q("velocity", unit="mm/s", ge=0) = "0.2 mm/s"
+
+    @model_validator(mode="after")
+    def _ranges_exist(self):
+        v = round(self.velocity_range * 1e3, 6)
+        table = VELOCITY_RANGES[self.velocity_decoder]
+        if v not in table:
+            raise ValueError(
+                f"velocity_range {v:g} mm/s/V is not a range of the {self.velocity_decoder}; "
+                f"allowed: {', '.join(f'{k:g}' for k in sorted(table))} mm/s/V"
+            )
+        d = round(self.displacement_range * 1e6, 6)
+        if d not in DISPLACEMENT_RANGES:
+            raise ValueError(
+                f"displacement_range {d:g} um/V is not a range of the OVD-10; allowed: "
+                f"{', '.join(str(k) for k in DISPLACEMENT_RANGES)} um/V"
+            )
+        return self
+
+    @property
+    def velocity_range_number(self) -> int:
+        return VELOCITY_RANGES[self.velocity_decoder][round(self.velocity_range * 1e3, 6)]
+
+    @property
+    def displacement_range_number(self) -> int:
+        return DISPLACEMENT_RANGES[round(self.displacement_range * 1e6, 6)]
+
+
+class Shaker(Model):
+    model: str = "APS 400 ELECTRO-SEIS"
+    armature_mass: Q("mass", unit="kg", gt=0) = "0.9 kg"
+    fixture_mass: Q("mass", unit="kg", ge=0) = "1.5 kg"
+    suspension_frequency: Q("frequency", unit="Hz", gt=0, le=50) = "2 Hz"
+    suspension_damping: Q("dimensionless", ge=0, le=2) = 0.3
+    force_per_volt: Q("force_per_voltage", unit="N/V", gt=0) = "50 N/V"
+    amplifier_bandwidth: Q("frequency", unit="Hz", gt=10) = "1000 Hz"
+    amplifier_input_limit: Q("voltage", unit="V", gt=0, le=10) = "3 V"
+    stroke: Q("length", unit="mm", gt=0) = "75 mm"
+
+
+class Beam(Model):
+    youngs_modulus: Q("pressure", unit="GPa", gt=0) = "180 GPa"
+    density: Q("density", unit="kg/m^3", gt=0) = "8000 kg/m^3"
+    length: Q("length", unit="mm", gt=0) = "147 mm"
+    width: Q("length", unit="mm", gt=0) = "12.7 mm"
+    thickness: Q("length", unit="mm", gt=0) = "0.508 mm"
+    support_mass: Q("mass", unit="g", ge=0) = "32.5 g"
+    support_radius: Q("length", unit="mm", ge=0) = "5 mm"
+    eta: Q("dimensionless", ge=0, le=2) = 0.04
+    eta_a: Q("dimensionless", ge=0, le=100) = 1.0
+
+
+class Limits(Model):
+    """Hard limits of the rig: no protocol may exceed them."""
+
+    base_acceleration: Q("acceleration", unit="g", gt=0, le=50 * STANDARD_GRAVITY) = "4 g"
+    drive: Q("voltage", unit="V", gt=0, le=10) = "2.5 V"
+    response_velocity: Q("velocity", unit="mm/s", gt=0) = "3000 mm/s"
+    ramp_down: Q("time", unit="s", gt=0, le=10) = "1 s"
+
+
+class Simulator(Model):
+    seed: int = 0
+    substeps: int = Field(1, ge=1, le=64)
+    ideal_shaker: bool = False
+    initial_well: Literal[1, -1] = 1
+    pace: float = Field(0.0, ge=0, le=100)
+
+
+class RigConfig(Model):
+    spec: Literal[1]
+    name: str
+    description: str = ""
+    daq: Daq = Daq()
+    channels: Channels = Channels()
+    vibrometer: Vibrometer = Vibrometer()
+    shaker: Shaker = Shaker()
+    beam: Beam = Beam()
+    springs: list[Q("stiffness", unit="kN/m", gt=0)] = Field(default_factory=list)
+    limits: Limits = Limits()
+    simulator: Simulator = Simulator()
+
+    # ---- what the rest of the product needs ------------------------------------------------
+
+    def motor(self, *, spring_stiffness: float | None = None, kappa: float | None = None,
+              preload_ratio: float | None = None, compression: float | None = None) -> MotorParams:
+        b = self.beam
+        m = MotorParams(
+            youngs_modulus=b.youngs_modulus, density=b.density, length=b.length, width=b.width,
+            thickness=b.thickness, support_mass=b.support_mass, support_radius=b.support_radius,
+            eta=b.eta, eta_a=b.eta_a,
+        )
+        if kappa is not None:
+            m = m.with_kappa(kappa)
+        elif spring_stiffness is not None:
+            m = m.with_spring(spring_stiffness)
+        if compression is not None:
+            m = m.with_compression(compression)
+        elif preload_ratio is not None:
+            m = m.with_preload_ratio(preload_ratio)
+        return m
+
+    def shaker_params(self) -> ShakerParams:
+        s = self.shaker
+        return ShakerParams(
+            armature_mass=s.armature_mass, fixture_mass=s.fixture_mass,
+            suspension_frequency_hz=s.suspension_frequency,
+            suspension_damping_ratio=s.suspension_damping, force_per_volt=s.force_per_volt,
+            amplifier_bandwidth_hz=s.amplifier_bandwidth, input_limit_v=s.amplifier_input_limit,
+            stroke_limit=s.stroke, ideal=self.simulator.ideal_shaker,
+        )
+
+    def adc_params(self) -> AdcParams:
+        d = self.daq
+        base = AdcParams.ni9234() if d.module == "ni9234" else AdcParams.x_series()
+        return AdcParams(
+            module=base.module, input_range_v=d.ai_range, bits=d.ai_bits,
+            master_clock_hz=base.master_clock_hz, max_divisor=base.max_divisor,
+            max_rate_hz=base.max_rate_hz, latency_samples=d.ai_latency,
+        )
+
+    def sim_config(self, motor: MotorParams) -> SimConfig:
+        acc = self.channels.acceleration
+        vib = self.vibrometer
+        return SimConfig(
+            motor=motor,
+            shaker=self.shaker_params(),
+            accelerometer=AccelerometerParams(
+                sensitivity_v_per_g=acc.sensitivity * STANDARD_GRAVITY,
+                noise_rms_g=acc.noise / STANDARD_GRAVITY,
+                ac_coupling_hz=acc.ac_coupling,
+            ),
+            vibrometer=VibrometerParams(
+                velocity_scale=vib.velocity_range, displacement_scale=vib.displacement_range,
+                frame=vib.frame, velocity_noise_rms=vib.velocity_noise,
+            ),
+            adc=self.adc_params(),
+            initial_well=self.simulator.initial_well,
+            substeps=self.simulator.substeps,
+            seed=self.simulator.seed,
+            pace=self.simulator.pace,
+            buffer_seconds=self.daq.buffer,
+        )
+
+    def backend_request(self, motor: MotorParams) -> BackendRequest:
+        d, ch, vib = self.daq, self.channels, self.vibrometer
+        acc_fs = d.ai_range / ch.acceleration.sensitivity
+        return BackendRequest(
+            sample_rate_hz=d.sample_rate,
+            block_size=d.block_size,
+            channels=(
+                ChannelRequest("acceleration", "iepe_accelerometer", ch.acceleration.physical,
+                               ch.acceleration.sensitivity, acc_fs,
+                               ch.acceleration.excitation_current, True),
+                ChannelRequest("velocity", "voltage", ch.velocity.physical,
+                               1.0 / vib.velocity_range, min(10.0, d.ai_range) *
+                               vib.velocity_range),
+                ChannelRequest("displacement", "voltage", ch.displacement.physical,
+                               1.0 / vib.displacement_range, min(8.0, d.ai_range) *
+                               vib.displacement_range),
+            ),
+            ao_physical=d.ao_channel,
+            ao_range_v=d.ao_range,
+            extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
+                    "buffer_s": d.buffer, "ai_range_v": d.ai_range},
+        )
+
+
+def builtin_rig_path() -> Path:
+    return Path(str(resources.files("rig") / "defaults" / BUILTIN_RIG))
+
+
+def load_rig(path: str | Path | None = None) -> tuple[RigConfig, Document]:
+    """Read and validate a rig file (the paper's rig when ``path`` is None)."""
+    path = builtin_rig_path() if path is None else Path(path)
+    doc = load(path)
+    if not isinstance(doc.data, dict):
+        raise FileError(doc.path, [(1, "", "a rig file is a mapping of keys")])
+    _check_spec(doc)
+    return validate(RigConfig, doc), doc
+
+
+def _check_spec(doc: Document) -> None:
+    spec = doc.data.get("spec")
+    if spec is None:
+        raise FileError(doc.path, [(1, "spec", "missing: the file must start with 'spec: 1'")])
+    if spec != SPEC_VERSION:
+        raise FileError(doc.path, [(doc.line_of(("spec",)), "spec",
+                                    f"version {spec!r} is not supported; this software reads "
+                                    f"spec {SPEC_VERSION}")])

@@ -1,0 +1,217 @@
+"""The closed-loop sine controller: pure, no I/O. It takes the acceleration just measured and
+returns the next drive block.
+
+Measurement: the tracking estimator of :mod:`analysis.spectral` (a DFT at the drive frequency
+over the latest whole cycles), so harmonics and noise do not count.
+
+Control: the plant's drive-to-acceleration gain G (m/s^2 per V) is estimated from the measured
+amplitude and the drive amplitude that produced it, the two aligned in time (the tracker's
+window shifted back by the AO-to-AI latency). The next drive amplitude is ``target / G``, its
+change limited in dB/s, and clamped to the hard drive limit. Because G is measured, the loop
+is closed: a specimen that pushes back on the shaker, or a jump of its response, changes G and
+the drive follows. The drive is synthesised phase-continuously from the sample counter, its
+amplitude moving linearly across each block (:mod:`rig.synthesis`).
+
+The loop check runs open loop at a low level on the nominal gain, and :meth:`SineController.
+check_verdict` says whether the loop is closed and its gain plausible.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.spectral import Tracker
+from rig.synthesis import sine
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    drive_limit_v: float
+    rate_limit_db_s: float = 20.0
+    tracker_cycles: int = 4
+    gain_smoothing: float = 0.5  # weight of a new gain measurement (log domain)
+    plausible_gain: tuple[float, float] = (0.25, 4.0)  # measured / nominal, at the loop check
+    min_measurable: float = 0.005  # m/s^2: below this the tracker reads noise
+
+
+@dataclass(frozen=True)
+class ControlState:
+    """What the controller knows after an update (for the log and the safety monitor)."""
+
+    frequency_hz: float
+    target: float  # m/s^2, aligned with the measurement window
+    measured: float  # m/s^2, drive-frequency amplitude
+    drive: float  # V, amplitude at the end of the last block synthesised
+    gain: float  # m/s^2 per V, current estimate
+    ready: bool  # the tracker has a full window
+    saturated: bool
+
+    @property
+    def error_db(self) -> float:
+        if self.target <= 0 or self.measured <= 0:
+            return math.nan
+        return 20.0 * math.log10(self.measured / self.target)
+
+
+@dataclass(frozen=True)
+class CheckVerdict:
+    ok: bool
+    gain: float
+    ratio: float  # measured gain / nominal gain
+    message: str
+
+
+class SineController:
+    """Sine control of the base acceleration amplitude at one frequency at a time.
+
+    Parameters
+    ----------
+    sample_rate_hz : the actual rate
+    settings : limits and tuning
+    latency_samples : AO-to-AI delay of the backend
+    nominal_gain : |drive-to-acceleration gain| the rig file predicts, m/s^2 per V
+    """
+
+    def __init__(self, sample_rate_hz: float, settings: ControlSettings, latency_samples: int,
+                 nominal_gain) -> None:
+        self.rate = sample_rate_hz
+        self.settings = settings
+        self.latency = latency_samples
+        self._nominal = nominal_gain  # callable frequency -> m/s^2 per V
+        self.frequency_hz = 0.0
+        self.gain = 0.0
+        self.amplitude = 0.0  # V at the end of the last synthesised block
+        self._tracker: Tracker | None = None
+        self._history: deque = deque()  # (start, n, u_from, u_to, t_from, t_to)
+        self._saturated = False
+        self._phase0 = 0.0
+
+    # ---- frequency and gain ------------------------------------------------------------------
+
+    def set_frequency(self, frequency_hz: float, at_index: int) -> None:
+        """Change the drive frequency (the amplitude should be 0 then). The phase stays
+        continuous at ``at_index``."""
+        if frequency_hz == self.frequency_hz:
+            return
+        if self.frequency_hz > 0:
+            old = 2 * math.pi * ((at_index * self.frequency_hz / self.rate) % 1.0) + self._phase0
+            new = 2 * math.pi * ((at_index * frequency_hz / self.rate) % 1.0)
+            self._phase0 = (old - new) % (2 * math.pi)
+        self.frequency_hz = frequency_hz
+        self._tracker = Tracker(self.rate, frequency_hz, self.settings.tracker_cycles)
+        self.gain = self.nominal_gain(frequency_hz)
+        self._history.clear()
+
+    def nominal_gain(self, frequency_hz: float) -> float:
+        return float(self._nominal(frequency_hz))
+
+    @property
+    def window(self) -> int:
+        return self._tracker.n if self._tracker else 0
+
+    # ---- the loop ----------------------------------------------------------------------
+
+    def measure(self, accel: np.ndarray, first_index: int) -> ControlState:
+        """Take the latest acceleration samples; update the gain estimate."""
+        tr = self._tracker
+        if tr is None:
+            raise RuntimeError("set_frequency first")
+        measured = tr.update(accel, first_index)
+        end = first_index + accel.size - self.latency  # drive index the window ends at
+        lo = end - tr.n
+        u = self._mean(lo, end, 2, 3)
+        target = self._mean(lo, end, 4, 5)
+        s = self.settings
+        if tr.ready and u is not None and u > 1e-4 and measured > s.min_measurable:
+            g_meas = measured / u
+            self.gain = self.gain * (g_meas / self.gain) ** s.gain_smoothing if self.gain > 0 \
+                else g_meas
+        return ControlState(
+            frequency_hz=self.frequency_hz, target=target or 0.0, measured=measured,
+            drive=self.amplitude, gain=self.gain, ready=tr.ready, saturated=self._saturated,
+        )
+
+    def drive_block(self, start: int, n: int, target_from: float, target_to: float, *,
+                    open_loop: bool = False) -> np.ndarray:
+        """The next ``n`` drive samples from ``start``, reaching ``target_to`` (m/s^2).
+
+        ``open_loop`` uses the nominal gain (the loop check) instead of the estimate.
+        """
+        s = self.settings
+        g = self.nominal_gain(self.frequency_hz) if open_loop else self.gain
+        want = target_to / g if g > 0 else 0.0
+        dt = n / self.rate
+        prev = self.amplitude
+        up = 10 ** (s.rate_limit_db_s * dt / 20.0)
+        # from (near) zero the dB rate is unbounded: allow the limit's worth per 2 s as well
+        floor = s.drive_limit_v * dt / 2.0
+        hi = max(prev * up, prev + floor)
+        lo = prev / up if prev > floor else 0.0
+        new = min(max(want, lo), hi)
+        self._saturated = new >= s.drive_limit_v
+        new = min(new, s.drive_limit_v)
+        self.amplitude = new
+        self._remember(start, n, prev, new, target_from, target_to)
+        return sine(start, n, self.rate, self.frequency_hz, prev, new, self._phase0)
+
+    def ramp_block(self, start: int, n: int, to_amplitude: float) -> np.ndarray:
+        """A block moving the drive amplitude linearly to ``to_amplitude`` volts, no control
+        (ramp-downs and the drive-off of a ring-down)."""
+        prev = self.amplitude
+        new = max(0.0, min(to_amplitude, self.settings.drive_limit_v))
+        self.amplitude = new
+        self._remember(start, n, prev, new, 0.0, 0.0)
+        if self.frequency_hz <= 0:
+            return np.zeros(n)
+        return sine(start, n, self.rate, self.frequency_hz, prev, new, self._phase0)
+
+    def check_verdict(self) -> CheckVerdict:
+        """After a loop check: is the loop closed and its gain plausible?"""
+        tr = self._tracker
+        nominal = self.nominal_gain(self.frequency_hz)
+        if tr is None or not tr.ready:
+            return CheckVerdict(False, 0.0, 0.0, "loop check too short for a measurement")
+        gain = self.gain
+        ratio = gain / nominal if nominal > 0 else 0.0
+        lo, hi = self.settings.plausible_gain
+        if tr.amplitude <= self.settings.min_measurable:
+            return CheckVerdict(False, gain, ratio,
+                                f"loop open: no acceleration measured at {self.frequency_hz:g} "
+                                f"Hz (accelerometer dead, amplifier off or cable open?)")
+        if not lo <= ratio <= hi:
+            return CheckVerdict(False, gain, ratio,
+                                f"implausible loop gain {gain / 9.80665:.3g} g/V at "
+                                f"{self.frequency_hz:g} Hz: {ratio:.2f}x the rig file's "
+                                f"{nominal / 9.80665:.3g} g/V (allowed {lo:g}x to {hi:g}x)")
+        return CheckVerdict(True, gain, ratio,
+                            f"loop closed: gain {gain / 9.80665:.3g} g/V ({ratio:.2f}x nominal)")
+
+    # ---- bookkeeping ---------------------------------------------------------------------
+
+    def _remember(self, start, n, u0, u1, t0, t1) -> None:
+        self._history.append((start, n, u0, u1, t0, t1))
+        keep = self.window + self.latency + 64 * n
+        while self._history and self._history[0][0] + self._history[0][1] < start - keep:
+            self._history.popleft()
+
+    def _mean(self, lo: int, hi: int, i_from: int, i_to: int) -> float | None:
+        """Mean over drive indices [lo, hi) of a linearly interpolated per-block quantity."""
+        total = 0.0
+        covered = 0
+        for start, n, *vals in self._history:
+            a, b = max(lo, start), min(hi, start + n)
+            if b <= a:
+                continue
+            v0, v1 = vals[i_from - 2], vals[i_to - 2]
+            # value at sample k of the block: v0 + (v1 - v0) (k + 1) / n; mean over [a, b)
+            ka, kb = a - start, b - start
+            mean_k = 0.5 * (ka + kb - 1) + 1.0
+            total += (b - a) * (v0 + (v1 - v0) * mean_k / n)
+            covered += b - a
+        if covered == 0:
+            return None
+        return total / covered

@@ -1,0 +1,269 @@
+"""Protocol files: what an experiment does, in people's units (ARCHITECTURE.md's shape).
+
+A protocol names its rig file, the specimen setting (spring and compression), its limits (within
+the rig's), the control settings, and a list of steps, each a one-key mapping::
+
+    - prompt: Set the micrometer to 0.26 mm, then confirm.
+    - loop_check: {frequency: 16 Hz, level: 0.02 g, duration: 2 s}
+    - level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, to: 40 mN},
+                    modulation: triangle, modulation_frequency: 0.003 Hz, cycles: 1}
+    - dwell: {frequency: 26 Hz, excitation: 30.4 mN, settle: 5 s, record: 10 s}
+    - stepped_sine: {frequencies: [16 Hz, 20 Hz, 26 Hz], excitation: 10 mN, settle: 3 s,
+                     record: 5 s}
+    - ring_down: {frequency: 48 Hz, excitation: 10 mN, settle: 3 s, record: 5 s}
+
+Excitation levels are modal forces (``mN``) or base acceleration amplitudes (``g``, ``m/s^2``).
+Every error names the file, the line and the key.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BeforeValidator, Field, model_validator
+
+from rig.config import SPEC_VERSION, RigConfig, load_rig
+from rig.schema import Model, Q, validate
+from rig.units import QuantityError, parse_quantity
+from rig.yamlfile import Document, FileError, key_path, load
+
+BUILTIN_PROTOCOL = "fig5d-16hz-sweep.yaml"
+MAX_FREQUENCY_HZ = 200.0  # APS 400 class: DC to about 200 Hz
+
+
+def _level(value: Any) -> tuple[float, str]:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        raise ValueError(f"{value!r} has no unit; write a modal force ('30 mN') or a base "
+                         "acceleration ('0.5 g')")
+    try:
+        q = parse_quantity(value, "force", "acceleration")
+    except QuantityError as exc:
+        raise ValueError(str(exc)) from None
+    if q.value < 0:
+        raise ValueError(f"{value!r} is out of range: must be at least 0")
+    return (q.value, q.dimension)
+
+
+#: An excitation level: (value in N or m/s^2, "force" or "acceleration").
+Level = Annotated[tuple[float, str], BeforeValidator(_level)]
+Frequency = Q("frequency", unit="Hz", gt=0, le=MAX_FREQUENCY_HZ)
+Seconds = Q("time", unit="s", ge=0, le=7 * 24 * 3600)
+
+
+class Specimen(Model):
+    spring_stiffness: Q("stiffness", unit="kN/m", gt=0) | None = None
+    kappa: Q("dimensionless", gt=0, le=100) | None = None
+    preload_ratio: Q("dimensionless", ge=0, le=3) | None = None
+    compression: Q("length", unit="mm", ge=0, le=0.01) | None = None
+
+    @model_validator(mode="after")
+    def _one_of_each(self):
+        if (self.spring_stiffness is None) == (self.kappa is None):
+            raise ValueError("give the spring as spring_stiffness or as kappa (exactly one)")
+        if (self.preload_ratio is None) == (self.compression is None):
+            raise ValueError("give the compression as preload_ratio or as compression "
+                             "(exactly one)")
+        return self
+
+
+class Limits(Model):
+    base_acceleration: Q("acceleration", unit="g", gt=0)
+    drive: Q("voltage", unit="V", gt=0)
+    response_velocity: Q("velocity", unit="mm/s", gt=0)
+
+
+class Control(Model):
+    """Sine-control settings; the bands are +- around the target."""
+
+    alarm_band: Q("decibel", gt=0, le=20) = "1 dB"
+    abort_band: Q("decibel", gt=0, le=40) = "3 dB"
+    hold: Q("time", unit="s", gt=0, le=60) = "0.5 s"
+    rate_limit: Q("rate", ge=0.5, le=200) = "20 dB/s"
+    ramp_down: Q("time", unit="s", gt=0, le=10) | None = None
+    check_level: Level = "0.02 g"
+    check_time: Q("time", unit="s", ge=0.25, le=30) = "1 s"
+    tracker_cycles: int = Field(4, ge=1, le=64)
+    min_target: Level = "0.5 mN"
+
+    @model_validator(mode="after")
+    def _bands(self):
+        if self.abort_band <= self.alarm_band:
+            raise ValueError("abort_band must be wider than alarm_band")
+        return self
+
+
+class PromptStep(Model):
+    text: str
+
+
+class LoopCheckStep(Model):
+    frequency: Frequency
+    level: Level = "0.02 g"
+    duration: Q("time", unit="s", ge=0.25, le=60) = "2 s"
+
+
+class Range(Model):
+    from_: Level = Field(alias="from")
+    to: Level
+
+    model_config = Model.model_config | {"populate_by_name": True}
+
+
+class LevelSweepStep(Model):
+    frequency: Frequency
+    excitation: Range
+    modulation: Literal["triangle"] = "triangle"
+    modulation_frequency: Q("frequency", unit="Hz", gt=0, le=1) = "0.003 Hz"
+    cycles: int = Field(1, ge=1, le=1000)
+
+
+class DwellStep(Model):
+    frequency: Frequency
+    excitation: Level
+    settle: Seconds = "5 s"
+    record: Q("time", unit="s", gt=0, le=7 * 24 * 3600) = "10 s"
+
+
+class SteppedSineStep(Model):
+    frequencies: list[Frequency] = Field(min_length=1, max_length=1000)
+    excitation: Level
+    settle: Seconds = "3 s"
+    record: Q("time", unit="s", gt=0, le=3600) = "5 s"
+
+
+class RingDownStep(Model):
+    frequency: Frequency
+    excitation: Level
+    settle: Seconds = "3 s"
+    ramp_off: Q("time", unit="s", gt=0, le=1) = "0.02 s"
+    record: Q("time", unit="s", gt=0, le=600) = "5 s"
+
+
+STEP_MODELS = {
+    "prompt": PromptStep,
+    "loop_check": LoopCheckStep,
+    "level_sweep": LevelSweepStep,
+    "dwell": DwellStep,
+    "stepped_sine": SteppedSineStep,
+    "ring_down": RingDownStep,
+}
+
+
+class ProtocolHead(Model):
+    spec: Literal[1]
+    name: str = Field(min_length=1, max_length=120)
+    description: str = ""
+    rig: str | None = None
+    specimen: Specimen
+    limits: Limits
+    control: Control = Control()
+    steps: list[Any] = Field(min_length=1)
+
+
+class Protocol:
+    """A validated protocol with its rig, ready for the planner."""
+
+    def __init__(self, head: ProtocolHead, steps: list[tuple[str, Model]], rig: RigConfig,
+                 doc: Document, rig_doc: Document):
+        self.head = head
+        self.steps = steps
+        self.rig = rig
+        self.doc = doc
+        self.rig_doc = rig_doc
+
+    @property
+    def name(self) -> str:
+        return self.head.name
+
+    def motor(self):
+        s = self.head.specimen
+        return self.rig.motor(spring_stiffness=s.spring_stiffness, kappa=s.kappa,
+                              preload_ratio=s.preload_ratio, compression=s.compression)
+
+    def acceleration(self, level: tuple[float, str]) -> float:
+        """Base acceleration amplitude (m/s^2) of an excitation level."""
+        value, kind = level
+        return value if kind == "acceleration" else self.motor().base_acceleration(value)
+
+
+def builtin_protocol_path() -> Path:
+    return Path(str(resources.files("rig") / "defaults" / BUILTIN_PROTOCOL))
+
+
+def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None = None,
+                  text: str | None = None) -> Protocol:
+    """Read and validate a protocol and its rig file. Raises :class:`FileError`."""
+    path = builtin_protocol_path() if path is None else Path(path)
+    doc = load(path, text)
+    if not isinstance(doc.data, dict):
+        raise FileError(doc.path, [(1, "", "a protocol is a mapping of keys (spec, name, ...)")])
+    spec = doc.data.get("spec")
+    if spec is None:
+        raise FileError(doc.path, [(1, "spec", "missing: the file must start with 'spec: 1'")])
+    if spec != SPEC_VERSION:
+        raise FileError(doc.path, [(doc.line_of(("spec",)), "spec",
+                                    f"version {spec!r} is not supported; this software reads "
+                                    f"spec {SPEC_VERSION}")])
+    head = validate(ProtocolHead, doc)
+    problems: list[tuple[int | None, str, str]] = []
+    steps: list[tuple[str, Model]] = []
+    for i, item in enumerate(head.steps):
+        loc = ("steps", i)
+        if not isinstance(item, dict) or len(item) != 1:
+            problems.append((doc.line_of(loc), key_path(loc),
+                             "each step is one key: " + ", ".join(STEP_MODELS)))
+            continue
+        kind, body = next(iter(item.items()))
+        if kind not in STEP_MODELS:
+            problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
+                             f"unknown step; steps are: {', '.join(STEP_MODELS)}"))
+            continue
+        if kind == "prompt":
+            if not isinstance(body, str) or not body.strip():
+                problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
+                                 "a prompt is a line of text for the operator"))
+                continue
+            body = {"text": body}
+        if not isinstance(body, dict):
+            problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
+                             "expected a mapping of keys"))
+            continue
+        try:
+            steps.append((kind, validate(STEP_MODELS[kind], doc, body,
+                                         prefix=(*loc, kind) if kind != "prompt" else loc)))
+        except FileError as exc:
+            problems.extend(exc.problems)
+    if problems:
+        raise FileError(doc.path, problems)
+    rig_file = _rig_path(doc, head, rig_path)
+    rig, rig_doc = load_rig(rig_file)
+    _check_limits(doc, head, rig)
+    return Protocol(head, steps, rig, doc, rig_doc)
+
+
+def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
+    if override is not None:
+        return Path(override)
+    if head.rig is None:
+        return None
+    p = Path(head.rig)
+    if not p.is_absolute():
+        p = Path(doc.path).parent / p
+    if not p.exists():
+        raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"no rig file at {p}")])
+    return p
+
+
+def _check_limits(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:
+    problems = []
+    for key, unit, scale in (("base_acceleration", "g", 1 / 9.80665), ("drive", "V", 1.0),
+                             ("response_velocity", "mm/s", 1e3)):
+        mine, hard = getattr(head.limits, key), getattr(rig.limits, key)
+        if mine > hard * (1 + 1e-12):
+            problems.append((doc.line_of(("limits", key)), f"limits.{key}",
+                             f"{mine * scale:g} {unit} is beyond the rig's hard limit of "
+                             f"{hard * scale:g} {unit} ({rig.name})"))
+    if problems:
+        raise FileError(doc.path, problems)

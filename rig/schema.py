@@ -1,0 +1,145 @@
+"""Declarative validation of the files people write (pydantic), in people's units.
+
+``Q("frequency", unit="Hz", gt=0, le=200)`` is a field type that reads ``"16 Hz"`` into SI and
+checks the range, and its errors quote the range in the unit given. :func:`validate` turns
+pydantic's errors into a :class:`~rig.yamlfile.FileError` with file, line and key, including
+unknown keys (with the allowed ones listed) and missing keys.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
+
+from rig.units import QuantityError, parse_quantity, registry
+from rig.yamlfile import Document, FileError, key_path
+
+
+class Model(BaseModel):
+    """Base of every file model: unknown keys are errors; models are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+def _to_unit(value_si: float, dimension: str, unit: str) -> float:
+    if dimension == "acceleration" and unit == "g":
+        return value_si / 9.80665
+    if dimension in ("dimensionless", "rate", "decibel") or not unit:
+        return value_si
+    from rig.units import DIMENSIONS
+
+    return float(registry().Quantity(value_si, DIMENSIONS[dimension]).to(unit).magnitude)
+
+
+def Q(  # noqa: N802 - reads like a type
+    *dimensions: str,
+    unit: str = "",
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+):
+    """A quantity field: parsed from text with units, stored as an SI float.
+
+    Bounds are in SI; ``unit`` is how errors show them. A bare number is accepted only for
+    ``"dimensionless"``.
+    """
+    dims = dimensions or ("dimensionless",)
+
+    def parse(value: Any) -> float:
+        if isinstance(value, float | int) and not isinstance(value, bool) and \
+                "dimensionless" not in dims:
+            raise ValueError(f"{value!r} has no unit; write it with one, e.g. "
+                             f"'{value} {unit}'" if unit else f"{value!r} has no unit")
+        try:
+            q = parse_quantity(value, *dims)
+        except QuantityError as exc:
+            raise ValueError(str(exc)) from None
+        v = q.value
+
+        def show(x: float) -> str:
+            return f"{_to_unit(x, q.dimension, unit):g} {unit}".strip()
+
+        lo = ge if ge is not None else gt
+        hi = le if le is not None else lt
+        ok = (gt is None or v > gt) and (ge is None or v >= ge) and \
+             (lt is None or v < lt) and (le is None or v <= le)
+        if not ok:
+            if lo is not None and hi is not None:
+                rng = f"allowed {'above' if gt is not None else 'from'} {show(lo)} " \
+                      f"{'below' if lt is not None else 'to'} {show(hi)}"
+            elif lo is not None:
+                rng = f"must be {'above' if gt is not None else 'at least'} {show(lo)}"
+            else:
+                rng = f"must be {'below' if lt is not None else 'at most'} {show(hi)}"
+            raise ValueError(f"{value!r} is out of range: {rng}")
+        return v
+
+    return Annotated[float, BeforeValidator(parse)]
+
+
+def validate(model: type[BaseModel], doc: Document, data: Any = None, prefix: tuple = ()):
+    """Validate ``data`` (default: the whole document) against ``model``.
+
+    ``prefix`` is where ``data`` sits in the document, so errors name file, line and key.
+    """
+    try:
+        return model.model_validate(doc.data if data is None else data)
+    except ValidationError as exc:
+        raise FileError(doc.path, [_problem(model, doc, err, prefix)
+                                   for err in exc.errors()]) from None
+
+
+def _problem(model, doc: Document, err: dict, prefix: tuple) -> tuple[int | None, str, str]:
+    inner = tuple(err["loc"])
+    loc = (*prefix, *inner)
+    kind = err["type"]
+    key = key_path(loc)
+    if kind == "extra_forbidden":
+        allowed = _allowed_keys(model, inner[:-1])
+        hint = f"; allowed keys here: {', '.join(allowed)}" if allowed else ""
+        return doc.line_of(loc), key, f"unknown key{hint}"
+    if kind == "missing":
+        return doc.line_of(loc[:-1]), key, "missing (required)"
+    msg = err["msg"]
+    for head in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(head):
+            msg = msg[len(head):]
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        msg = f"expected a mapping of keys, got {_kind(err.get('input'))}"
+    elif kind in ("list_type", "tuple_type"):
+        msg = f"expected a list, got {_kind(err.get('input'))}"
+    return doc.line_of(loc), key, msg
+
+
+def _kind(value) -> str:
+    return {str: "text", int: "a number", float: "a number", list: "a list", dict: "a mapping",
+            type(None): "nothing", bool: "true/false"}.get(type(value), type(value).__name__)
+
+
+def _allowed_keys(model, loc) -> list[str]:
+    """Field names of the (nested) model at ``loc``, for the error message."""
+    current = model
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        fields = getattr(current, "model_fields", {})
+        if part not in fields:
+            return []
+        current = _inner_model(fields[part].annotation)
+        if current is None:
+            return []
+    return sorted(getattr(current, "model_fields", {}))
+
+
+def _inner_model(annotation):
+    import typing
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _inner_model(arg)
+        if found is not None:
+            return found
+    return None
