@@ -250,7 +250,8 @@ def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
         return None
     p = Path(head.rig)
     if not p.is_absolute():
-        p = Path(doc.path).parent / p
+        # relative to the protocol file itself (a symlinked protocol uses its target's folder)
+        p = Path(doc.path).resolve().parent / p
     if not p.exists():
         raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"no rig file at {p}")])
     return p
