@@ -229,11 +229,18 @@ def _shoot_branch(hb, eta, eta_a, a, b, z, omega, steps, max_iter, tol, out):
     """Shoot along an ordered branch, predicting each start from the last orbit's correction.
 
     start_i = one-term_i + (orbit_{i-1} - one-term_{i-1}): the one-term solution's error varies
-    slowly along a branch, so this keeps Newton on the right orbit through folds of the
-    one-term curve.
+    slowly along a branch. At a fold of the one-term curve (the excitation turns back) the
+    correction is dropped: carried over, it would lead Newton onto the neighbouring branch.
     """
     dg, dgp = 0.0, 0.0
+    last_dir = 0.0
     for i in range(hb.shape[0]):
+        if i > 0:
+            d = z[i] - z[i - 1]
+            direction = 1.0 if d > 0 else (-1.0 if d < 0 else last_dir)
+            if last_dir != 0.0 and direction != last_dir:
+                dg, dgp = 0.0, 0.0
+            last_dir = direction
         _shoot_one(hb[i, 0] + dg, hb[i, 1] + dgp, eta, eta_a, a, b, z[i], omega[i], steps,
                    max_iter, tol, out[i])
         if out[i, 7] < 0.5 and (dg != 0.0 or dgp != 0.0):

@@ -293,6 +293,16 @@ def branches_against_excitation(
                              np.linspace(top * 1e-4, top, points - points // 2)])
         g1 = np.unique(g1)
         z = z_of_g1(m, omega, g1, kind)
+        # refine where consecutive points are far apart in excitation or amplitude, so that
+        # curves are smooth and no stretch near a fold is left with few points
+        for _ in range(12):
+            far = (np.abs(np.diff(np.minimum(z, z_max))) > z_max / 200) | \
+                  (np.diff(g1) > top / 200)
+            if not far.any():
+                break
+            mids = 0.5 * (g1[:-1] + g1[1:])[far]
+            g1 = np.sort(np.concatenate([g1, mids]))
+            z = z_of_g1(m, omega, g1, kind)
         keep = z <= z_max * (1 + 1e-12)
         g1, z = g1[keep], z[keep]
         signs = (0,) if kind == SYMMETRIC else (1, -1)

@@ -87,7 +87,7 @@ def analyze(rec: Recording) -> list[StepResult]:
         if not mine and step["kind"] != "prompt":
             res.note = "not reached: the run ended before this step"
         for s in mine:
-            if not s.get("record"):
+            if not s.get("record") or s.get("segment_kind") == "check":
                 continue
             lo = int(s["drive_index"]) + latency
             hi = lo + int(s["samples"])

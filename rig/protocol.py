@@ -70,7 +70,7 @@ class Specimen(Model):
 
 class Limits(Model):
     base_acceleration: Q("acceleration", unit="g", gt=0)
-    drive: Q("voltage", unit="V", gt=0)
+    drive: Q("voltage", unit="V", gt=0, le=10)
     response_velocity: Q("velocity", unit="mm/s", gt=0)
 
 

@@ -196,6 +196,7 @@ class Runner:
         self._steps_done = 0
         self._recording = False
         self._seg_start = 0
+        self._shutting_down = False
 
     # ---- entry point -------------------------------------------------------------------------
 
@@ -271,6 +272,7 @@ class Runner:
 
     def _shutdown(self, outcome: str, reason: str) -> None:
         self._recording = False
+        self._shutting_down = True  # no progress callbacks: nothing may cut the ramp short
         try:
             if self._started and not self._backend_failed:
                 self._ramp_down()
@@ -509,7 +511,7 @@ class Runner:
         })
 
     def _report(self, block: Block) -> None:
-        if self.progress is None:
+        if self.progress is None or self._shutting_down:
             return
         t = (block.index + block.n) / self.rate
         if t - self._last_progress < self.progress_every_s:

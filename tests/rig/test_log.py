@@ -1,0 +1,163 @@
+"""The run log: standard readability, lossless raw data, crashes and recovery, the CLI."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from analysis.recording import LogError, read
+from rig.cli import main as rig_main
+from rig.recover import recover
+from tests.rig.helpers import make_run, protocol_text
+
+SHORT = """\
+    - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 3 s}
+    """
+
+
+class Capture:
+    """Wraps a backend to keep a copy of every block it delivers."""
+
+    def __init__(self, backend):
+        self._b = backend
+        self.blocks = []
+
+    def __getattr__(self, name):
+        return getattr(self._b, name)
+
+    def read(self, n, timeout=10.0):
+        blk = self._b.read(n, timeout)
+        self.blocks.append(blk)
+        return blk
+
+
+def test_standard_mcap_reader_reads_the_log(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(SHORT))
+    runner.run()
+    with open(log, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        topics = {c.topic for c in summary.channels.values()}
+        assert {"/raw", "/drive", "/control", "/response", "/events"} <= topics
+        counts = {summary.channels[k].topic: v
+                  for k, v in summary.statistics.channel_message_counts.items()}
+        # the drive is written queue_blocks ahead of what is read
+        assert counts["/drive"] - counts["/raw"] == runner.queue_blocks
+        names = {m.name for m in reader.iter_metadata()}
+        assert {"run", "rig", "protocol", "channels", "end"} <= names
+        att = [a.name for a in reader.iter_attachments()]
+        assert any(a.startswith("protocol/") for a in att) and any(
+            a.startswith("rig/") for a in att)
+        # the low-rate topics are plain JSON with a JSON schema (Foxglove plots them as is)
+        for _, _channel, message in reader.iter_messages(topics=["/control"]):
+            rec = json.loads(message.data)
+            assert {"t", "target_g", "measured_g", "drive_v"} <= set(rec)
+            break
+
+
+def test_raw_samples_are_stored_losslessly(tmp_path):
+    runner, backend, log = make_run(tmp_path, protocol_text(SHORT))
+    cap = Capture(backend)
+    runner.backend = cap
+    runner.run()
+    rec = read(log)
+    delivered = np.concatenate([b.data for b in cap.blocks], axis=1)
+    assert rec.data.shape == delivered.shape
+    # ADC codes are kept: the values come back to the last bit of their float64 products
+    np.testing.assert_allclose(rec.data, delivered, rtol=1e-15, atol=0)
+    assert np.array_equal(rec.index, np.arange(delivered.shape[1]))
+
+
+def test_timestamps_come_from_the_sample_counter(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(SHORT))
+    runner.run()
+    rec = read(log)
+    rate = rec.sample_rate_hz
+    start = int(rec.metadata["run"]["start_unix_ns"])
+    with open(log, "rb") as fh:
+        for _, _ch, msg in make_reader(fh).iter_messages(topics=["/raw"]):
+            index = int.from_bytes(msg.data[:8], "little")
+            assert msg.log_time == start + round(index * 1e9 / rate)
+
+
+def test_a_crashed_log_reads_as_crashed_and_recovers(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(SHORT))
+    # run a few blocks by hand, then leave the file as a crash would
+    runner._start()
+    for _ in range(60):
+        runner._pump(np.zeros(runner.n))
+    runner.recorder.abandon()
+    with open(log, "r+b") as fh:  # cut the last bytes, as a kill mid-write would
+        fh.truncate(log.stat().st_size - 100)
+    rec = read(log)
+    assert not rec.complete and rec.outcome == "crashed"
+    assert rec.problems and "crashed" in rec.problems[0]
+    assert rec.index.size > 0
+    assert rig_main(["info", str(log)]) == 4
+    out = tmp_path / "fixed.mcap"
+    summary = recover(log, out)
+    assert summary["recovered"] and summary["messages"] > 0
+    fixed = read(out)
+    assert fixed.complete and fixed.outcome == "crashed"
+    assert fixed.index.size == rec.index.size
+    with open(out, "rb") as fh:
+        assert make_reader(fh).get_summary().statistics.message_count == summary["messages"]
+
+
+@pytest.mark.parametrize("garbage", [b"", b"hello", b"\x89MCAP0\r\n" + b"\x00" * 50,
+                                     bytes(range(256)) * 4])
+def test_not_a_log_is_a_clear_error(tmp_path, garbage):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(garbage)
+    with pytest.raises(LogError, match=str(p)):
+        read(p)
+
+
+def test_cli_run_check_info_analyze(tmp_path, capsys):
+    proto = tmp_path / "p.yaml"
+    proto.write_text(protocol_text(SHORT))
+    assert rig_main(["check", str(proto)]) == 0
+    assert "check passed" in capsys.readouterr().out
+    assert rig_main(["run", str(proto), "--yes", "--quiet", "--out", str(tmp_path / "runs")]) == 0
+    out = capsys.readouterr().out
+    log = out.strip().split("log: ")[-1]
+    assert log.endswith(".mcap")
+    assert rig_main(["info", log]) == 0
+    info = capsys.readouterr().out
+    assert "4266.67 S/s actual (asked 4096)" in info and "completed" in info
+    assert rig_main(["analyze", log, "--json", "--plot", str(tmp_path / "plots")]) == 0
+    data = json.loads(capsys.readouterr().out)
+    dwell = next(s for s in data["steps"] if s["kind"] == "dwell")
+    assert dwell["results"][0]["excitation_mN"] == pytest.approx(10.0, rel=0.01)
+    assert list((tmp_path / "plots").glob("*.png"))
+
+
+def test_check_fails_on_a_violation(tmp_path, capsys):
+    proto = tmp_path / "p.yaml"
+    proto.write_text(protocol_text(SHORT.replace("10 mN", "0.5 g"), limits={
+        "base_acceleration": "0.2 g", "drive": "2 V", "response_velocity": "2500 mm/s"}))
+    assert rig_main(["check", str(proto)]) == 1
+    assert "VIOLATION" in capsys.readouterr().out
+    assert rig_main(["run", str(proto), "--yes", "--out", str(tmp_path)]) == 2
+    assert not list(tmp_path.glob("*.mcap"))
+
+
+def test_the_output_name_cannot_escape_the_output_folder(tmp_path, capsys):
+    proto = tmp_path / "p.yaml"
+    proto.write_text(protocol_text(SHORT).replace("name: test", "name: ../../etc/evil"))
+    out = tmp_path / "runs"
+    assert rig_main(["run", str(proto), "--yes", "--quiet", "--out", str(out)]) == 0
+    log = capsys.readouterr().out.strip().split("log: ")[-1]
+    assert str(out) in log and ".." not in log.replace(str(out), "")
+    assert len(list(out.glob("*.mcap"))) == 1
+
+
+def test_default_job_entry_point(tmp_path):
+    # what the README's main command runs: the built-in protocol (shortened here by running
+    # `rig check` only; the full run is the benchmark's)
+    out = subprocess.run([sys.executable, "-m", "rig.cli", "check"], capture_output=True,
+                         text=True)
+    assert out.returncode == 0 and "level_sweep" in out.stdout
