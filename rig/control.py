@@ -123,8 +123,11 @@ class SineController:
         measured = tr.update(accel, first_index)
         end = first_index + accel.size - self.latency  # drive index the window ends at
         lo = end - tr.n
-        u = self._mean(lo, end, 2, 3)
-        target = self._mean(lo, end, 4, 5)
+        # drive blocks that ended before this window will never be needed again
+        hist = self._history
+        while len(hist) > 1 and hist[0][0] + hist[0][1] <= lo:
+            hist.popleft()
+        u, target = self._means(lo, end)
         s = self.settings
         if tr.ready and u is not None and u > 1e-4 and measured > s.min_measurable:
             g_meas = measured / u
@@ -194,24 +197,22 @@ class SineController:
 
     def _remember(self, start, n, u0, u1, t0, t1) -> None:
         self._history.append((start, n, u0, u1, t0, t1))
-        keep = self.window + self.latency + 64 * n
-        while self._history and self._history[0][0] + self._history[0][1] < start - keep:
-            self._history.popleft()
 
-    def _mean(self, lo: int, hi: int, i_from: int, i_to: int) -> float | None:
-        """Mean over drive indices [lo, hi) of a linearly interpolated per-block quantity."""
-        total = 0.0
+    def _means(self, lo: int, hi: int) -> tuple[float | None, float | None]:
+        """Means over drive indices [lo, hi) of the drive amplitude and of the target, each
+        linear across its block: the value at sample k is v0 + (v1 - v0) (k + 1) / n."""
+        su = st = 0.0
         covered = 0
-        for start, n, *vals in self._history:
+        for start, n, u0, u1, t0, t1 in self._history:
+            if start >= hi:
+                break
             a, b = max(lo, start), min(hi, start + n)
             if b <= a:
                 continue
-            v0, v1 = vals[i_from - 2], vals[i_to - 2]
-            # value at sample k of the block: v0 + (v1 - v0) (k + 1) / n; mean over [a, b)
-            ka, kb = a - start, b - start
-            mean_k = 0.5 * (ka + kb - 1) + 1.0
-            total += (b - a) * (v0 + (v1 - v0) * mean_k / n)
+            frac = (0.5 * (a + b - 1) - start + 1.0) / n  # mean of (k + 1) / n over [a, b)
+            su += (b - a) * (u0 + (u1 - u0) * frac)
+            st += (b - a) * (t0 + (t1 - t0) * frac)
             covered += b - a
         if covered == 0:
-            return None
-        return total / covered
+            return None, None
+        return su / covered, st / covered

@@ -1,0 +1,97 @@
+"""Benchmark (issue 4): the full 333 s sweep protocol on the simulated rig, control and logging
+included. Targets: <= 3 s (100x real time); log <= 1.2x the samples as raw float32; loading it
+<= 0.5 s; the controller's and the recorder's work per block <= 5% of the block's duration.
+Run: ``python tests/bench/bench_run.py``. Not a timed test.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+
+from analysis.recording import read
+from drivers.base import BackendRegistry
+from rig.plan import plan
+from rig.protocol import load_protocol
+from rig.recorder import Recorder
+from rig.runner import Runner
+
+
+class Timed:
+    """Wraps an object's method to add up the time spent in it."""
+
+    def __init__(self, obj, name):
+        self.total = 0.0
+        self.calls = 0
+        fn = getattr(obj, name)
+
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                self.total += time.perf_counter() - t0
+                self.calls += 1
+
+        setattr(obj, name, wrapper)
+
+
+def one_run(folder, *, timed=False):
+    proto = load_protocol()
+    pl = plan(proto, predict=False)
+    backend = BackendRegistry.from_entry_points().open("sim",
+                                                       proto.rig.backend_request(proto.motor()))
+    log = os.path.join(folder, f"bench-{time.perf_counter_ns()}.mcap")
+    rec = Recorder(log)
+    runner = Runner(pl, backend, rec, handle_signals=False)
+    timers = {}
+    if timed:
+        timers["backend read"] = Timed(backend, "read")
+        timers["backend write"] = Timed(backend, "write")
+        for name in ("raw", "drive", "control", "response", "event"):
+            timers[f"recorder.{name}"] = Timed(rec, name)
+        timers["controller.measure"] = Timed(runner.controller, "measure")
+        timers["controller.drive_block"] = Timed(runner.controller, "drive_block")
+        timers["safety.check_block"] = Timed(runner.safety, "check_block")
+        timers["safety.check_control"] = Timed(runner.safety, "check_control")
+    t0 = time.perf_counter()
+    result = runner.run()
+    wall = time.perf_counter() - t0
+    return result, wall, log, rec, timers, runner
+
+
+def main():
+    with tempfile.TemporaryDirectory() as folder:
+        one_run(folder)  # warm the caches (numba, imports)
+        result, wall, log, rec, _, runner = one_run(folder)
+        rig_s = result.duration_s
+        print(f"full protocol ({result.outcome}): {rig_s:.1f} s of rig time in {wall:.2f} s: "
+              f"{rig_s / wall:.0f}x real time (target <= 3 s, >= 100x)")
+        size = os.path.getsize(log)
+        print(f"log {size / 1e6:.2f} MB; the samples as raw float32 {rec.bytes_raw_samples / 1e6:.2f}"
+              f" MB: ratio {size / rec.bytes_raw_samples:.2f} (target <= 1.2)")
+        best = min(_load(log) for _ in range(3))
+        print(f"loading it for analysis: {best:.3f} s (target <= 0.5 s)")
+        result, wall, log, rec, timers, runner = one_run(folder, timed=True)
+        blocks = timers["backend read"].calls
+        block_s = runner.n / runner.rate
+        own = sum(t.total for k, t in timers.items() if not k.startswith("backend"))
+        print(f"per block ({blocks} blocks of {runner.n} samples = {block_s * 1e3:.1f} ms):")
+        for k, t in timers.items():
+            print(f"  {k:<26} {t.total / blocks * 1e6:8.1f} us")
+        loop = (wall - timers["backend read"].total - timers["backend write"].total) / blocks
+        print(f"  controller + safety + recorder: {own / blocks * 1e6:.0f} us = "
+              f"{100 * own / blocks / block_s:.2f}% of the block (target <= 5%)")
+        print(f"  the runner's whole loop outside the backend: {loop * 1e6:.0f} us = "
+              f"{100 * loop / block_s:.2f}% of the block")
+
+
+def _load(log):
+    t0 = time.perf_counter()
+    read(log)
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    main()
