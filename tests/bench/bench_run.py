@@ -69,8 +69,9 @@ def main():
         print(f"full protocol ({result.outcome}): {rig_s:.1f} s of rig time in {wall:.2f} s: "
               f"{rig_s / wall:.0f}x real time (target <= 3 s, >= 100x)")
         size = os.path.getsize(log)
-        print(f"log {size / 1e6:.2f} MB; the samples as raw float32 {rec.bytes_raw_samples / 1e6:.2f}"
-              f" MB: ratio {size / rec.bytes_raw_samples:.2f} (target <= 1.2)")
+        raw = rec.bytes_raw_samples
+        print(f"log {size / 1e6:.2f} MB; the samples as raw float32 {raw / 1e6:.2f} MB: "
+              f"ratio {size / raw:.2f} (target <= 1.2)")
         best = min(_load(log) for _ in range(3))
         print(f"loading it for analysis: {best:.3f} s (target <= 0.5 s)")
         result, wall, log, rec, timers, runner = one_run(folder, timed=True)
