@@ -280,6 +280,15 @@ def cmd_run(args) -> int:
         raise CliError(str(exc)) from None
     except BackendError as exc:
         raise CliError(f"cannot open backend {args.backend!r}: {exc}") from None
+    extra = {}
+    if not backend.info.settings.get("simulated", False) and not args.no_vibrometer:
+        from rig.hardware import prepare_vibrometer
+
+        try:
+            extra["vibrometer"] = prepare_vibrometer(proto.rig)
+        except Exception as exc:
+            backend.stop()
+            raise CliError(f"vibrometer set-up failed, nothing was driven: {exc}") from None
     path = _log_path(args.out, proto.name)
     recorder = Recorder(path)
     prompter = AutoConfirm() if args.yes else ConsolePrompter()
@@ -292,7 +301,7 @@ def cmd_run(args) -> int:
           + f"; {pl.duration_s:.0f} s of rig time", file=sys.stderr)
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
     runner = Runner(pl, backend, recorder, prompter=prompter, progress=display,
-                    backend_spec=args.backend)
+                    backend_spec=args.backend, metadata=extra)
     if display is not None:
         with display:
             res = runner.run()
@@ -301,6 +310,25 @@ def cmd_run(args) -> int:
     print(f"{res.outcome}: {res.reason}", file=sys.stderr)
     print(f"log: {res.log_path}")
     return 0 if res.outcome == "completed" else (130 if res.outcome == "interrupted" else 3)
+
+
+def cmd_devices(args) -> int:
+    from drivers.discovery import daq_devices, visa_resources
+
+    daq, note = daq_devices()
+    print("DAQ devices (NI-DAQmx):")
+    for d in daq:
+        print(f"  {d}")
+    if note:
+        print(f"  none: {note}")
+    visa, vnote = visa_resources(args.visa_backend)
+    print("VISA resources:")
+    for r in visa:
+        print(f"  {r}")
+    if vnote:
+        print(f"  none: {vnote}")
+    print("simulated rig: always available (--backend sim)")
+    return 0
 
 
 def cmd_info(args) -> int:
@@ -427,7 +455,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="log folder or .mcap file (default: runs/)")
     s.add_argument("--yes", action="store_true", help="confirm every prompt (unattended)")
     s.add_argument("--quiet", action="store_true", help="no progress display")
+    s.add_argument("--no-vibrometer", action="store_true",
+                   help="hardware runs: do not set up the vibrometer over RS-232")
     s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("devices", help="list DAQ devices and VISA resources")
+    s.add_argument("--visa-backend", default="", help="pyvisa backend, e.g. @py")
+    s.set_defaults(func=cmd_devices)
 
     s = sub.add_parser("check", help="validate a protocol and dry-run its plan")
     s.add_argument("protocol", nargs="?")

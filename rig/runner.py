@@ -133,7 +133,8 @@ class Runner:
                  prompter: Prompter | None = None,
                  progress: Callable[[Progress], None] | None = None,
                  progress_every_s: float = 0.5, backend_spec: str = "",
-                 handle_signals: bool = True) -> None:
+                 handle_signals: bool = True,
+                 metadata: dict[str, dict[str, str]] | None = None) -> None:
         self.plan = plan
         self.backend = backend
         self.recorder = recorder
@@ -142,6 +143,7 @@ class Runner:
         self.progress_every_s = progress_every_s
         self.backend_spec = backend_spec
         self.handle_signals = handle_signals
+        self.extra_metadata = metadata or {}
         proto = plan.protocol
         info = backend.info
         self.rate = info.sample_rate_hz
@@ -252,6 +254,7 @@ class Runner:
                      "duration_s": repr(self.plan.duration_s)},
             "calibration": {k: json.dumps(v) if not isinstance(v, str) else v
                             for k, v in info.settings.items()},
+            **self.extra_metadata,
         }
         attachments = [(f"protocol/{_basename(proto.doc.path)}", proto.doc.text.encode(),
                         "application/yaml"),

@@ -161,3 +161,19 @@ def test_default_job_entry_point(tmp_path):
     out = subprocess.run([sys.executable, "-m", "rig.cli", "check"], capture_output=True,
                          text=True)
     assert out.returncode == 0 and "level_sweep" in out.stdout
+
+
+def test_rig_run_on_nidaq_without_the_driver_fails_cleanly_and_touches_nothing(tmp_path):
+    out = tmp_path / "runs"
+    res = subprocess.run([sys.executable, "-m", "rig.cli", "run", "--yes", "--backend",
+                          "nidaq:Dev1", "--out", str(out)], capture_output=True, text=True)
+    assert res.returncode != 0
+    assert "Traceback" not in res.stderr
+    assert res.stderr.count("\n") == 1 and "NI-DAQmx driver not found" in res.stderr
+    assert not out.exists()
+
+
+def test_rig_devices_says_what_is_missing(capsys):
+    assert rig_main(["devices"]) == 0
+    out = capsys.readouterr().out
+    assert "DAQ devices" in out and "VISA resources" in out and "simulated rig" in out

@@ -1,0 +1,343 @@
+"""The NI-DAQmx backend, registered as ``nidaq:<device>``.
+
+One AI task with the IEPE accelerometer (sensitivity and excitation current from the rig file,
+AC coupling: the library's defaults of 1000 mV/g and 4 mA are wrong for this rig) and the two
+vibrometer voltage channels; one non-regenerative AO task for the drive. AO is synchronised to
+AI: armed on the AI start trigger (``start_trigger``) or clocked by the AI sample clock
+(``shared_clock``). The rate the hardware really runs at is read back from the AI task and
+used everywhere; a coerced rate gives a warning. DAQmx errors become the project's exceptions
+with their codes kept. ``stop()`` brings the output to 0 V and releases the tasks on every path.
+
+``nidaqmx`` is imported lazily: importing this module, listing backends and running the
+simulator work on a machine without NI's driver, and asking for ``nidaq:`` there gives one
+clear :class:`~drivers.base.DeviceNotFoundError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import types
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+from drivers.base import (
+    FLAG_FAULT,
+    FLAG_OVERRANGE,
+    BackendError,
+    BackendInfo,
+    BackendRequest,
+    BackendSpec,
+    BackendSpecError,
+    Block,
+    ChannelInfo,
+    DeviceError,
+    DeviceNotFoundError,
+    DriveUnderflowError,
+    InputOverflowError,
+    ReadTimeoutError,
+)
+
+STANDARD_GRAVITY = 9.80665
+
+#: DAQmx error codes and the project exception each becomes (RIG.md).
+ERROR_CLASSES: dict[int, type[BackendError]] = {
+    -200279: InputOverflowError,  # input buffer overwritten: reading too slowly
+    -200010: InputOverflowError,  # input FIFO overflow
+    -200361: InputOverflowError,  # onboard input FIFO overflow
+    -200714: InputOverflowError,  # the driver cannot keep up
+    -200284: ReadTimeoutError,  # samples not available in time
+    -200290: DriveUnderflowError,  # output stopped to prevent regeneration
+    -200016: DriveUnderflowError,  # output FIFO underflow
+    -200621: DriveUnderflowError,  # onboard output FIFO underflow
+    -200018: DriveUnderflowError,  # DAC conversion attempted before data were available
+    -200022: DeviceError,  # resource reserved (another task or program owns the device)
+    -200324: DeviceNotFoundError,  # device absent
+}
+HINTS = {
+    -200022: "the device is in use by another task or program",
+    -200324: "the device is not connected or its name is wrong (see `rig devices`)",
+    -200279: "the program read too slowly",
+    -200290: "the program did not write drive data in time",
+}
+
+
+def load_daqmx() -> types.SimpleNamespace:
+    """The parts of the nidaqmx package the backend uses (importable without NI's driver)."""
+    try:
+        import nidaqmx
+        from nidaqmx import constants, errors, stream_readers, stream_writers
+    except ImportError as exc:  # pragma: no cover - nidaqmx is a dependency
+        raise DeviceNotFoundError(f"the nidaqmx package is not installed: {exc}") from None
+    return types.SimpleNamespace(Task=nidaqmx.Task, constants=constants, errors=errors,
+                                 stream_readers=stream_readers, stream_writers=stream_writers,
+                                 system=getattr(nidaqmx, "system", None))
+
+
+def translate(exc: Exception, what: str, daqmx) -> Exception:
+    """A DAQmx error as the project's exception (its code kept); others unchanged."""
+    errors = daqmx.errors
+    if isinstance(exc, errors.DaqNotFoundError):
+        return DeviceNotFoundError(
+            "NI-DAQmx driver not found: install NI-DAQmx on this machine to use nidaq: "
+            "backends (the simulated rig needs nothing: --backend sim)")
+    if isinstance(exc, errors.DaqError):
+        code = int(exc.error_code)
+        cls = ERROR_CLASSES.get(code, DeviceError)
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "DAQmx error"
+        hint = HINTS.get(code)
+        return cls(f"{what}: {first}" + (f" ({hint})" if hint else ""), code=code)
+    return exc
+
+
+class DaqBackend:
+    """NI-DAQmx rig. Build it with :meth:`from_spec` (``nidaq:cDAQ1``).
+
+    Parameters
+    ----------
+    device : DAQmx device (or cDAQ chassis) name, for the trigger and clock terminals
+    request : channels, rates and ranges from the rig file
+    daqmx : the nidaqmx namespace (tests pass a fake of its task layer)
+    sync : "start_trigger" or "shared_clock"
+    buffer_s : input and output buffer length, s
+    """
+
+    def __init__(self, device: str, request: BackendRequest, *, daqmx=None,
+                 sync: str = "start_trigger", buffer_s: float = 10.0,
+                 warn: Callable[[str], None] | None = None) -> None:
+        self.device = device
+        self.request = request
+        self.daqmx = daqmx or load_daqmx()
+        self.sync = sync
+        self._warn = warn or (lambda m: warnings.warn(m, stacklevel=3))
+        self._ai = None
+        self._ao = None
+        self._reader = None
+        self._writer = None
+        self._stopped = False
+        self._started = False
+        self._read = 0
+        self._written = 0
+        self._buf = None
+        if sync not in ("start_trigger", "shared_clock"):
+            raise BackendSpecError(f"sync must be start_trigger or shared_clock, got {sync!r}")
+        if len(request.channels) != 3:
+            raise BackendSpecError("the NI-DAQmx backend needs the three channels of the rig "
+                                   "file (acceleration, velocity, displacement)")
+        try:
+            self._configure(buffer_s)
+        except BaseException as exc:
+            self._release()
+            raise translate(exc, f"configuring {device}", self.daqmx) from None
+
+    @classmethod
+    def from_spec(cls, spec: BackendSpec, request: BackendRequest) -> DaqBackend:
+        device = spec.target or str(request.extras.get("device", ""))
+        if not device:
+            raise BackendSpecError("give the device: nidaq:<device>, e.g. nidaq:cDAQ1")
+        opts = dict(spec.options)
+        sync = opts.pop("sync", str(request.extras.get("sync", "start_trigger")))
+        buffer_s = float(opts.pop("buffer", request.extras.get("buffer_s", 10.0)))
+        if opts:
+            raise BackendSpecError(f"unknown option(s) for nidaq: {', '.join(sorted(opts))}; "
+                                   "known: sync, buffer")
+        return cls(device, request, sync=sync, buffer_s=buffer_s)
+
+    # ---- configuration -----------------------------------------------------------------------
+
+    def _configure(self, buffer_s: float) -> None:
+        c = self.daqmx.constants
+        req = self.request
+        acc, vel, disp = req.channels
+        ai = self.daqmx.Task()
+        self._ai = ai
+        # IEPE accelerometer: sensitivity and excitation set explicitly, AC coupled
+        ch = ai.ai_channels.add_ai_accel_chan(
+            acc.physical, min_val=-acc.full_scale, max_val=acc.full_scale,
+            units=c.AccelUnits.METERS_PER_SECOND_SQUARED,
+            sensitivity=acc.sensitivity * STANDARD_GRAVITY * 1e3,
+            sensitivity_units=c.AccelSensitivityUnits.MILLIVOLTS_PER_G,
+            current_excit_source=(c.ExcitationSource.INTERNAL if acc.excitation_current_a > 0
+                                  else c.ExcitationSource.NONE),
+            current_excit_val=acc.excitation_current_a,
+        )
+        ch.ai_coupling = c.Coupling.AC if acc.ac_coupled else c.Coupling.DC
+        ai_range = float(req.extras.get("ai_range_v", 10.0))
+        self._volts_range = ai_range
+        for chan in (vel, disp):
+            vch = ai.ai_channels.add_ai_voltage_chan(chan.physical, min_val=-ai_range,
+                                                     max_val=ai_range)
+            vch.ai_coupling = c.Coupling.DC
+        samps = max(int(buffer_s * req.sample_rate_hz), 4 * req.block_size)
+        ai.timing.cfg_samp_clk_timing(req.sample_rate_hz,
+                                      sample_mode=c.AcquisitionType.CONTINUOUS,
+                                      samps_per_chan=samps)
+        rate = float(ai.timing.samp_clk_rate)
+        if abs(rate - req.sample_rate_hz) > 1e-9 * req.sample_rate_hz:
+            self._warn(f"{self.device}: the sample rate {req.sample_rate_hz:g} S/s is coerced "
+                       f"to {rate:.6g} S/s by the hardware; everything uses {rate:.6g} S/s")
+        ao = self.daqmx.Task()
+        self._ao = ao
+        ao.ao_channels.add_ao_voltage_chan(req.ao_physical, min_val=-req.ao_range_v,
+                                           max_val=req.ao_range_v)
+        if self.sync == "shared_clock":
+            ao.timing.cfg_samp_clk_timing(rate, source=f"/{self.device}/ai/SampleClock",
+                                          sample_mode=c.AcquisitionType.CONTINUOUS,
+                                          samps_per_chan=samps)
+        else:
+            ao.timing.cfg_samp_clk_timing(rate, sample_mode=c.AcquisitionType.CONTINUOUS,
+                                          samps_per_chan=samps)
+            ao.triggers.start_trigger.cfg_dig_edge_start_trig(f"/{self.device}/ai/StartTrigger")
+        ao.out_stream.regen_mode = c.RegenerationMode.DONT_ALLOW_REGENERATION
+        self._reader = self.daqmx.stream_readers.AnalogMultiChannelReader(ai.in_stream)
+        self._writer = self.daqmx.stream_writers.AnalogSingleChannelWriter(ao.out_stream)
+        self._scale = np.array([1.0, 1.0 / vel.sensitivity, 1.0 / disp.sensitivity])
+        fs = (acc.full_scale, min(10.0, ai_range) / vel.sensitivity,
+              min(8.0, ai_range) / disp.sensitivity)
+        self.info = BackendInfo(
+            sample_rate_hz=rate, requested_rate_hz=req.sample_rate_hz,
+            channels=(ChannelInfo("acceleration", "m/s^2", fs[0]),
+                      ChannelInfo("velocity", "m/s", fs[1]),
+                      ChannelInfo("displacement", "m", fs[2])),
+            ao_range_v=req.ao_range_v,
+            ai_latency_samples=0,
+            description=f"NI-DAQmx {self.device} ({self.sync})",
+            settings={"device": self.device, "sync": self.sync, "buffer_samples": samps,
+                      "ac_coupling_hz": 0.5, "virtual_clock": False, "simulated": False},
+        )
+        self._fs = np.array(fs)
+
+    # ---- the contract ------------------------------------------------------------------------
+
+    @property
+    def drive_queued(self) -> int:
+        return self._written - self._read
+
+    def start(self, first_block: np.ndarray) -> None:
+        if self._started or self._stopped:
+            raise DeviceError("backend already started (or stopped): open a new one")
+        self._write_checked(first_block)
+        try:
+            self._ao.start()  # armed: it waits for the AI start trigger or sample clock
+            self._ai.start()
+        except BaseException as exc:
+            self._fail_safe()
+            raise translate(exc, "starting the tasks", self.daqmx) from None
+        self._started = True
+
+    def write(self, drive: np.ndarray) -> None:
+        if not self._started or self._stopped:
+            raise DeviceError("backend not running")
+        self._write_checked(drive)
+
+    def read(self, n: int, timeout: float = 10.0) -> Block:
+        if not self._started or self._stopped:
+            raise DeviceError("backend not running")
+        if self._buf is None or self._buf.shape[1] != n:
+            self._buf = np.empty((3, n))
+        try:
+            self._reader.read_many_sample(self._buf, number_of_samples_per_channel=n,
+                                          timeout=timeout)
+            flags = np.zeros(3, np.uint8)
+            stream = self._ai.in_stream
+            if stream.overloaded_chans_exist:
+                self._flag(flags, stream.overloaded_chans, FLAG_OVERRANGE)
+            if stream.open_chans_exist:
+                self._flag(flags, stream.open_chans, FLAG_FAULT)
+        except BaseException as exc:
+            self._fail_safe()
+            raise translate(exc, f"reading {n} samples", self.daqmx) from None
+        data = self._buf * self._scale[:, None]
+        over = np.max(np.abs(data), axis=1) >= 0.999 * self._fs
+        flags[over] |= FLAG_OVERRANGE
+        blk = Block(index=self._read, data=data, flags=flags)
+        self._read += n
+        return blk
+
+    def stop(self) -> None:
+        """Output to 0 V, tasks stopped and released. Idempotent; never raises for cleanup."""
+        if self._stopped:
+            return
+        self._stopped = True
+        self._fail_safe()
+
+    # ---- internals ---------------------------------------------------------------------------
+
+    def _write_checked(self, drive: np.ndarray) -> None:
+        arr = np.ascontiguousarray(drive, dtype=np.float64)
+        if arr.ndim != 1 or arr.size == 0:
+            raise ValueError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
+        lim = self.request.ao_range_v * (1 + 1e-9)
+        if not (arr.max() <= lim and arr.min() >= -lim):
+            raise DeviceError(f"drive sample beyond the AO range of +-{self.request.ao_range_v:g}"
+                              " V (not written)")
+        try:
+            self._writer.write_many_sample(arr, timeout=10.0)
+        except BaseException as exc:
+            self._fail_safe()
+            raise translate(exc, f"writing {arr.size} drive samples", self.daqmx) from None
+        self._written += arr.size
+
+    def _flag(self, flags, names, bit) -> None:
+        names = names if isinstance(names, list | tuple) else [names]
+        for name in names:
+            for i, ch in enumerate(self.request.channels):
+                if ch.physical and ch.physical in str(name):
+                    flags[i] |= bit
+
+    def _fail_safe(self) -> None:
+        """Stop, put 0 V on the output, release: each step tried whatever the others do."""
+        # cleanup goes on whatever each step raises
+        for task in (self._ao, self._ai):
+            if task is not None:
+                with contextlib.suppress(Exception):
+                    task.stop()
+        if self._ao is not None:
+            with contextlib.suppress(Exception):
+                self._ao.close()
+            self._ao = None
+            self._zero_output()
+        self._release()
+
+    def _zero_output(self) -> None:
+        """A stopped AO channel holds its last value: write 0 V on demand with a fresh task."""
+        try:
+            task = self.daqmx.Task()
+        except Exception:  # noqa: BLE001 - no driver: nothing was ever output
+            return
+        try:
+            task.ao_channels.add_ao_voltage_chan(self.request.ao_physical,
+                                                 min_val=-self.request.ao_range_v,
+                                                 max_val=self.request.ao_range_v)
+            task.write(0.0, auto_start=True)
+            task.stop()
+        except Exception:  # noqa: BLE001
+            pass
+        finally:
+            with contextlib.suppress(Exception):
+                task.close()
+
+    def _release(self) -> None:
+        for attr in ("_ai", "_ao"):
+            task = getattr(self, attr)
+            if task is not None:
+                with contextlib.suppress(Exception):
+                    task.close()
+                setattr(self, attr, None)
+
+
+def list_devices(daqmx=None) -> tuple[list[str], str]:
+    """Names and product types of the DAQ devices found, and a note (e.g. driver absent)."""
+    try:
+        daqmx = daqmx or load_daqmx()
+        system = daqmx.system.System.local()
+        devices = [f"{d.name} ({d.product_type})" for d in system.devices]
+        return devices, "" if devices else "NI-DAQmx is installed but finds no device"
+    except DeviceNotFoundError as exc:
+        return [], str(exc)
+    except Exception as exc:  # noqa: BLE001 - any driver failure is reported, not raised
+        if daqmx is not None and isinstance(exc, daqmx.errors.DaqNotFoundError):
+            return [], ("NI-DAQmx driver not installed on this machine: no DAQ devices can be "
+                        "listed (the simulated rig needs nothing)")
+        return [], f"cannot list DAQ devices: {type(exc).__name__}: {exc}"

@@ -1,0 +1,225 @@
+"""The Polytec OFV-3001 S vibrometer controller over RS-232 (pyvisa).
+
+Serial 9600 baud, 8 data bits, no parity, 1 stop bit, LF-terminated. The controller ignores
+invalid settings silently, and set commands answer only while echo is on: so echo is switched
+off, and every setting is read back and compared; one that did not take raises
+:class:`SettingNotTaken`. After a range change the decoder needs about 2 s to settle.
+
+The driver only encodes commands; the transport is a pyvisa message-based resource (a real
+serial port, a pyvisa-sim device, or a transcript in the tests).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from drivers.base import DeviceError
+
+# Range numbers (RIG.md): velocity decoders in mm/s/V, the OVD-10 displacement decoder in um/V.
+VELOCITY_RANGES = {
+    "OVD-01": {1: 5, 5: 1, 25: 2, 125: 3, 1000: 4},
+    "OVD-02": {5: 6, 25: 7, 125: 8, 1000: 9},
+}
+DISPLACEMENT_RANGES = {20: 3, 80: 4, 320: 5, 1280: 6, 5120: 7}
+VELOCITY_OUTPUT_V = 10.0  # +-10 V at full scale
+DISPLACEMENT_OUTPUT_V = 8.0
+SETTLE_S = 2.0
+
+
+class PolytecError(DeviceError):
+    """The vibrometer controller misbehaved (no answer, an answer that is not a number)."""
+
+
+class SettingNotTaken(PolytecError):  # noqa: N818 - says what happened
+    """A setting was sent and the controller reads back something else."""
+
+
+@dataclass(frozen=True)
+class Ranges:
+    velocity_mm_s_per_v: float
+    displacement_um_per_v: float
+
+    @property
+    def velocity_scale(self) -> float:
+        """m/s per V."""
+        return self.velocity_mm_s_per_v * 1e-3
+
+    @property
+    def displacement_scale(self) -> float:
+        """m per V."""
+        return self.displacement_um_per_v * 1e-6
+
+    @property
+    def velocity_full_scale(self) -> float:
+        return VELOCITY_OUTPUT_V * self.velocity_scale
+
+
+def configure_serial(resource) -> None:
+    """9600 8N1, LF on both directions (set where the transport has these attributes)."""
+    for name, value in (("baud_rate", 9600), ("data_bits", 8), ("read_termination", "\n"),
+                        ("write_termination", "\n")):
+        if hasattr(resource, name):
+            setattr(resource, name, value)
+    try:
+        from pyvisa import constants
+
+        if hasattr(resource, "parity"):
+            resource.parity = constants.Parity.none
+        if hasattr(resource, "stop_bits"):
+            resource.stop_bits = constants.StopBits.one
+    except ImportError:  # pragma: no cover - pyvisa is a dependency
+        pass
+
+
+class Ofv3001:
+    """Driver of the OFV-3001 S controller.
+
+    Parameters
+    ----------
+    resource : an open pyvisa message-based resource (``write``, ``query``)
+    decoder : the velocity decoder fitted, ``"OVD-01"`` or ``"OVD-02"``
+    sleep : how to wait for the decoder to settle after a range change (tests pass a no-op)
+    """
+
+    def __init__(self, resource, *, decoder: str = "OVD-01",
+                 sleep: Callable[[float], None] = time.sleep, settle_s: float = SETTLE_S):
+        if decoder not in VELOCITY_RANGES:
+            raise ValueError(f"decoder must be one of {sorted(VELOCITY_RANGES)}, got {decoder!r}")
+        self.res = resource
+        self.decoder = decoder
+        self._sleep = sleep
+        self._settle = settle_s
+
+    @classmethod
+    def open(cls, resource_name: str, *, resource_manager=None, **kw) -> Ofv3001:
+        import pyvisa
+
+        rm = resource_manager or pyvisa.ResourceManager()
+        res = rm.open_resource(resource_name)
+        configure_serial(res)
+        dev = cls(res, **kw)
+        dev.echo(False)
+        return dev
+
+    # ---- low level ---------------------------------------------------------------------------
+
+    def _query_int(self, command: str) -> int:
+        answer = self.res.query(command).strip()
+        try:
+            return int(answer)
+        except ValueError:
+            raise PolytecError(f"{command} answered {answer!r}, not a number") from None
+
+    def _set(self, command: str, value: int, readback: str) -> None:
+        self.res.write(f"{command}{value}")
+        got = self._query_int(readback)
+        if got != value:
+            raise SettingNotTaken(f"{command}{value} did not take: the controller reads back "
+                                  f"{got} (an invalid setting is ignored silently)")
+
+    # ---- commands ----------------------------------------------------------------------------
+
+    def echo(self, on: bool) -> None:
+        self.res.write("ECHOON" if on else "ECHOOFF")
+
+    def remote(self) -> None:
+        self.res.write("REN")
+
+    def local(self) -> None:
+        self.res.write("GTL")
+
+    def lockout(self) -> None:
+        self.res.write("LLO")
+
+    def reset_displacement(self) -> None:
+        """Zero the fringe counter (do it with the beam at rest)."""
+        self.res.write("RES")
+
+    def overrange(self) -> bool:
+        return self._query_int("OVR") == 1
+
+    def signal_level(self) -> int:
+        return self._query_int("LEV")
+
+    def tracking_filter(self) -> int:
+        return self._query_int("TRACK?")
+
+    def set_tracking_filter(self, setting: int) -> None:
+        self._set("TRACK", setting, "TRACK?")
+
+    # ---- ranges ------------------------------------------------------------------------------
+
+    def velocity_range(self) -> float:
+        """The velocity range now set, mm/s/V."""
+        n = self._query_int("VELO?")
+        table = {v: k for k, v in VELOCITY_RANGES[self.decoder].items()}
+        if n not in table:
+            raise PolytecError(f"VELO? reads range {n}, not a range of the {self.decoder}")
+        return float(table[n])
+
+    def set_velocity_range(self, mm_s_per_v: float) -> None:
+        table = VELOCITY_RANGES[self.decoder]
+        key = round(mm_s_per_v, 6)
+        if key not in table:
+            raise ValueError(f"{mm_s_per_v:g} mm/s/V is not a range of the {self.decoder}; "
+                             f"allowed: {', '.join(f'{k:g}' for k in sorted(table))}")
+        self._set("VELO", table[key], "VELO?")
+        self._sleep(self._settle)
+
+    def displacement_range(self) -> float:
+        n = self._query_int("AMPL?")
+        table = {v: k for k, v in DISPLACEMENT_RANGES.items()}
+        if n not in table:
+            raise PolytecError(f"AMPL? reads range {n}, not a range of the OVD-10")
+        return float(table[n])
+
+    def set_displacement_range(self, um_per_v: float) -> None:
+        key = round(um_per_v, 6)
+        if key not in DISPLACEMENT_RANGES:
+            raise ValueError(f"{um_per_v:g} um/V is not a range of the OVD-10; allowed: "
+                             f"{', '.join(str(k) for k in DISPLACEMENT_RANGES)}")
+        self._set("AMPL", DISPLACEMENT_RANGES[key], "AMPL?")
+        self._sleep(self._settle)
+
+    def ranges(self) -> Ranges:
+        """The ranges actually set (what the rig's scaling and the log must use)."""
+        return Ranges(self.velocity_range(), self.displacement_range())
+
+    def identify(self) -> str:
+        r = self.ranges()
+        return (f"Polytec OFV-3001 S, {self.decoder} at {r.velocity_mm_s_per_v:g} mm/s/V, OVD-10 "
+                f"at {r.displacement_um_per_v:g} um/V")
+
+    def configure(self, velocity_mm_s_per_v: float, displacement_um_per_v: float) -> Ranges:
+        """Set both ranges from the rig file, remote control on; returns what reads back."""
+        self.remote()
+        self.set_velocity_range(velocity_mm_s_per_v)
+        self.set_displacement_range(displacement_um_per_v)
+        return self.ranges()
+
+    def auto_range(self, peak_velocity: Callable[[], float], *, margin: float = 1.5,
+                   max_steps: int = 8) -> float:
+        """Choose the finest velocity range that holds the signal with ``margin``.
+
+        ``peak_velocity()`` measures the peak velocity (m/s) at the current range (from the
+        DAQ). Goes up while the controller reports overrange or the peak exceeds
+        full scale / margin; down while the next finer range would still hold it.
+        """
+        ranges = sorted(VELOCITY_RANGES[self.decoder])
+        current = self.velocity_range()
+        for _ in range(max_steps):
+            i = ranges.index(current)
+            peak = peak_velocity()
+            fs = VELOCITY_OUTPUT_V * current * 1e-3
+            if self.overrange() or peak * margin > fs:
+                if i + 1 == len(ranges):
+                    raise PolytecError(f"overrange even at {current:g} mm/s/V")
+                current = ranges[i + 1]
+            elif i > 0 and peak * margin < VELOCITY_OUTPUT_V * ranges[i - 1] * 1e-3:
+                current = ranges[i - 1]
+            else:
+                return current
+            self.set_velocity_range(current)
+        return current

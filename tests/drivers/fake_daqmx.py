@@ -1,0 +1,219 @@
+"""A fake of the nidaqmx task layer: records every call, emulates the AO -> AI stream on a
+virtual clock (the AI channels read back the drive, as a loopback would), and raises the
+library's own exception classes with real DAQmx codes. Constants and errors are nidaqmx's.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+from nidaqmx import constants, errors
+
+
+class FakeDevice:
+    """What the fake tasks share: the stream, the output terminal, the call log, faults."""
+
+    def __init__(self, *, rate_coercion=None, fail=None, driver_present=True):
+        self.calls: list[tuple] = []
+        self.tasks: list[FakeTask] = []
+        self.written = 0
+        self.read = 0
+        self.output_voltage = 0.0
+        self.ao_samples: list[np.ndarray] = []
+        self.running = False
+        self.coerce = rate_coercion or (lambda r: r)
+        self.fail = dict(fail or {})  # {"read": (call_number, code), "write": ..., "start": ...}
+        self.counts = {"read": 0, "write": 0, "start": 0}
+        self.driver_present = driver_present
+        self.overloaded: list[str] = []
+        self.open: list[str] = []
+
+    def log(self, *call):
+        self.calls.append(call)
+
+    def maybe_fail(self, what, task):
+        self.counts[what] += 1
+        spec = self.fail.get(what)
+        if spec and self.counts[what] == spec[0]:
+            code = spec[1]
+            msg = f"Fake DAQmx error {code} on {what}"
+            if what == "read":
+                raise errors.DaqReadError(msg, code, 0, task.name)
+            if what == "write":
+                raise errors.DaqWriteError(msg, code, 0, task.name)
+            raise errors.DaqError(msg, code, task.name)
+
+    def namespace(self):
+        dev = self
+
+        def task_factory(*a, **k):
+            if not dev.driver_present:
+                raise errors.DaqNotFoundError("Could not find an installation of NI-DAQmx.")
+            t = FakeTask(dev, f"task{len(dev.tasks)}")
+            dev.tasks.append(t)
+            dev.log("Task", t.name)
+            return t
+
+        return types.SimpleNamespace(
+            Task=task_factory, constants=constants, errors=errors,
+            stream_readers=types.SimpleNamespace(AnalogMultiChannelReader=FakeReader),
+            stream_writers=types.SimpleNamespace(AnalogSingleChannelWriter=FakeWriter),
+            system=None,
+        )
+
+
+class FakeChannel:
+    def __init__(self, task, kind, physical, params):
+        object.__setattr__(self, "_task", task)
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "physical", physical)
+        object.__setattr__(self, "params", params)
+        object.__setattr__(self, "props", {})
+
+    def __setattr__(self, name, value):
+        self.props[name] = value
+        self._task.dev.log("set", self._task.name, self.physical, name, value)
+
+
+class FakeChannels:
+    def __init__(self, task):
+        self.task = task
+        self.list: list[FakeChannel] = []
+
+    def _add(self, kind, physical, params):
+        ch = FakeChannel(self.task, kind, physical, params)
+        self.list.append(ch)
+        self.task.dev.log(kind, self.task.name, physical, params)
+        return ch
+
+    def add_ai_accel_chan(self, physical_channel, **kw):
+        return self._add("add_ai_accel_chan", physical_channel, kw)
+
+    def add_ai_voltage_chan(self, physical_channel, **kw):
+        return self._add("add_ai_voltage_chan", physical_channel, kw)
+
+    def add_ao_voltage_chan(self, physical_channel, **kw):
+        return self._add("add_ao_voltage_chan", physical_channel, kw)
+
+
+class FakeTiming:
+    def __init__(self, task):
+        self.task = task
+        self._rate = None
+
+    def cfg_samp_clk_timing(self, rate, source="", active_edge=constants.Edge.RISING,
+                            sample_mode=constants.AcquisitionType.FINITE, samps_per_chan=1000):
+        self._rate = self.task.dev.coerce(rate)
+        self.task.dev.log("cfg_samp_clk_timing", self.task.name, rate, source, sample_mode,
+                          samps_per_chan)
+
+    @property
+    def samp_clk_rate(self):
+        return self._rate
+
+
+class FakeStartTrigger:
+    def __init__(self, task):
+        self.task = task
+
+    def cfg_dig_edge_start_trig(self, trigger_source, trigger_edge=constants.Edge.RISING):
+        self.task.dev.log("cfg_dig_edge_start_trig", self.task.name, trigger_source)
+
+
+class FakeOutStream:
+    def __init__(self, task):
+        object.__setattr__(self, "task", task)
+
+    def __setattr__(self, name, value):
+        self.task.dev.log("out_stream", self.task.name, name, value)
+        object.__setattr__(self, name, value)
+
+
+class FakeInStream:
+    def __init__(self, task):
+        self.task = task
+
+    @property
+    def overloaded_chans_exist(self):
+        return bool(self.task.dev.overloaded)
+
+    @property
+    def overloaded_chans(self):
+        return list(self.task.dev.overloaded)
+
+    @property
+    def open_chans_exist(self):
+        return bool(self.task.dev.open)
+
+    @property
+    def open_chans(self):
+        return list(self.task.dev.open)
+
+
+class FakeTask:
+    def __init__(self, dev, name):
+        self.dev = dev
+        self.name = name
+        self.ai_channels = FakeChannels(self)
+        self.ao_channels = FakeChannels(self)
+        self.timing = FakeTiming(self)
+        self.triggers = types.SimpleNamespace(start_trigger=FakeStartTrigger(self))
+        self.out_stream = FakeOutStream(self)
+        self.in_stream = FakeInStream(self)
+        self.started = False
+        self.closed = False
+
+    def start(self):
+        self.dev.maybe_fail("start", self)
+        self.dev.log("start", self.name)
+        self.started = True
+
+    def stop(self):
+        self.dev.log("stop", self.name)
+        self.started = False  # a stopped AO channel keeps its last value
+
+    def close(self):
+        self.dev.log("close", self.name)
+        self.closed = True
+
+    def write(self, data, auto_start=False, timeout=10.0):
+        self.dev.log("write", self.name, data, auto_start)
+        self.dev.output_voltage = float(np.atleast_1d(data)[-1])
+
+
+class FakeWriter:
+    def __init__(self, out_stream):
+        self.task = out_stream.task
+
+    def write_many_sample(self, data, timeout=10.0):
+        dev = self.task.dev
+        dev.maybe_fail("write", self.task)
+        dev.log("write_many_sample", self.task.name, data.size)
+        dev.ao_samples.append(np.array(data))
+        dev.written += data.size
+        dev.output_voltage = float(data[-1])
+        return data.size
+
+
+class FakeReader:
+    def __init__(self, in_stream):
+        self.task = in_stream.task
+
+    def read_many_sample(self, data, number_of_samples_per_channel=-1, timeout=10.0):
+        dev = self.task.dev
+        n = number_of_samples_per_channel
+        dev.maybe_fail("read", self.task)
+        if dev.read + n > dev.written:
+            # the output ran dry: DAQmx stops it rather than regenerate old samples
+            dev.output_voltage = dev.output_voltage
+            raise errors.DaqReadError(
+                "Onboard device memory underflow / regeneration not allowed", -200290, 0,
+                self.task.name)
+        drive = np.concatenate(dev.ao_samples)[dev.read:dev.read + n]
+        data[0, :] = 9.80665 * drive  # loopback: 1 g per volt
+        data[1, :] = drive
+        data[2, :] = 0.5 * drive
+        dev.read += n
+        dev.log("read_many_sample", self.task.name, n, timeout)
+        return n

@@ -1,0 +1,207 @@
+"""The NI-DAQmx backend against a fake of the nidaqmx task layer (tests/drivers/fake_daqmx.py):
+what it asks of the library, and how it translates the library's errors."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from nidaqmx import constants
+
+from drivers.base import (
+    BackendRequest,
+    BackendSpec,
+    ChannelRequest,
+    DeviceError,
+    DeviceNotFoundError,
+    DriveUnderflowError,
+    InputOverflowError,
+    ReadTimeoutError,
+)
+from drivers.daq import DaqBackend
+from rig.protocol import load_protocol
+from tests.drivers.fake_daqmx import FakeDevice
+
+N = 256
+
+
+def request():
+    proto = load_protocol()
+    return proto.rig.backend_request(proto.motor())
+
+
+def ni9234(rate):
+    n = math.floor(51200 / rate * (1 + 1e-12))
+    return 51200 / n
+
+
+def backend(dev=None, sync="start_trigger", req=None):
+    dev = dev or FakeDevice(rate_coercion=ni9234)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        b = DaqBackend("cDAQ1", req or request(), daqmx=dev.namespace(), sync=sync)
+    return b, dev, w
+
+
+def calls(dev, name):
+    return [c for c in dev.calls if c[0] == name]
+
+
+def test_the_accelerometer_channel_is_set_up_explicitly():
+    b, dev, _ = backend()
+    (acc,) = calls(dev, "add_ai_accel_chan")
+    _, task, physical, p = acc
+    assert physical == "cDAQ1Mod1/ai0"
+    assert p["units"] == constants.AccelUnits.METERS_PER_SECOND_SQUARED
+    assert p["sensitivity_units"] == constants.AccelSensitivityUnits.MILLIVOLTS_PER_G
+    assert p["sensitivity"] == pytest.approx(100.0)  # the rig file's, not the 1000 mV/g default
+    assert p["current_excit_source"] == constants.ExcitationSource.INTERNAL
+    assert p["current_excit_val"] == pytest.approx(0.002)  # NI 9234: 2 mA, not 4 mA
+    assert p["max_val"] == pytest.approx(5.0 / 0.1 * 9.80665)  # +-5 V at 100 mV/g, in m/s^2
+    assert ("set", task, "cDAQ1Mod1/ai0", "ai_coupling", constants.Coupling.AC) in dev.calls
+    volts = calls(dev, "add_ai_voltage_chan")
+    assert [c[2] for c in volts] == ["cDAQ1Mod1/ai1", "cDAQ1Mod1/ai2"]
+    assert all(c[3]["min_val"] == -5.0 and c[3]["max_val"] == 5.0 for c in volts)
+
+
+def test_timing_regeneration_and_the_start_trigger():
+    b, dev, warned = backend()
+    ai_timing, ao_timing = calls(dev, "cfg_samp_clk_timing")
+    assert ai_timing[2] == 4096.0 and ai_timing[4] == constants.AcquisitionType.CONTINUOUS
+    assert ai_timing[5] >= 4 * N  # the buffer follows from the rig file (10 s)
+    assert ao_timing[2] == pytest.approx(51200 / 12)  # AO runs at the actual rate
+    assert ("cfg_dig_edge_start_trig", ao_timing[1], "/cDAQ1/ai/StartTrigger") in dev.calls
+    regen = [c for c in dev.calls if c[0] == "out_stream"]
+    assert regen == [("out_stream", ao_timing[1], "regen_mode",
+                      constants.RegenerationMode.DONT_ALLOW_REGENERATION)]
+    # the coerced rate is read back, reported and warned about
+    assert b.info.sample_rate_hz == pytest.approx(51200 / 12)
+    assert b.info.requested_rate_hz == 4096.0 and b.info.rate_coerced
+    assert any("coerced" in str(w.message) for w in warned)
+
+
+def test_shared_sample_clock_on_a_multifunction_board():
+    dev = FakeDevice()  # exact rates: no coercion, no warning
+    b, dev, warned = backend(dev, sync="shared_clock")
+    _, ao_timing = calls(dev, "cfg_samp_clk_timing")
+    assert ao_timing[3] == "/cDAQ1/ai/SampleClock"
+    assert not calls(dev, "cfg_dig_edge_start_trig")
+    assert not warned and not b.info.rate_coerced
+
+
+def test_start_writes_first_then_arms_ao_then_starts_ai():
+    b, dev, _ = backend()
+    b.start(np.zeros(N))
+    order = [c[0] for c in dev.calls if c[0] in ("write_many_sample", "start")]
+    assert order == ["write_many_sample", "start", "start"]
+    starts = [c[1] for c in calls(dev, "start")]
+    ao_task = calls(dev, "add_ao_voltage_chan")[0][1]
+    assert starts[0] == ao_task  # AO armed before AI starts
+
+
+def test_the_read_write_loop_delivers_scaled_contiguous_blocks():
+    b, dev, _ = backend()
+    rate = b.info.sample_rate_hz
+    k = np.arange(5 * N)
+    drive = 0.2 * np.cos(2 * np.pi * 16 * k / rate)
+    b.start(drive[:N])
+    b.write(drive[N:2 * N])
+    out = []
+    for i in range(3):
+        blk = b.read(N)
+        out.append(blk)
+        b.write(drive[(i + 2) * N:(i + 3) * N])
+    assert [blk.index for blk in out] == [0, N, 2 * N]
+    data = np.concatenate([blk.data for blk in out], axis=1)
+    np.testing.assert_allclose(data[0], 9.80665 * drive[:3 * N])  # m/s^2 as DAQmx scales it
+    np.testing.assert_allclose(data[1], drive[:3 * N] * 1.0)  # 1000 mm/s/V -> m/s
+    np.testing.assert_allclose(data[2], 0.5 * drive[:3 * N] * 5.12e-3)  # 5120 um/V -> m
+    assert b.drive_queued == 2 * N
+
+
+def test_stop_puts_zero_volts_out_and_releases_every_task():
+    b, dev, _ = backend()
+    b.start(np.full(N, 0.3))
+    b.read(N)
+    assert dev.output_voltage == pytest.approx(0.3)
+    b.stop()
+    assert dev.output_voltage == 0.0  # a fresh on-demand task wrote 0 V
+    assert all(t.closed for t in dev.tasks)
+    b.stop()  # idempotent
+    with pytest.raises(DeviceError):
+        b.write(np.zeros(N))
+
+
+@pytest.mark.parametrize(
+    ("where", "code", "cls"),
+    [
+        ("read", -200279, InputOverflowError),
+        ("read", -200010, InputOverflowError),
+        ("read", -200361, InputOverflowError),
+        ("read", -200714, InputOverflowError),
+        ("read", -200284, ReadTimeoutError),
+        ("write", -200290, DriveUnderflowError),
+        ("write", -200016, DriveUnderflowError),
+        ("write", -200621, DriveUnderflowError),
+        ("read", -200018, DriveUnderflowError),
+        ("start", -200022, DeviceError),
+        ("start", -200324, DeviceNotFoundError),
+    ],
+)
+def test_daqmx_errors_become_project_errors_with_their_code_and_zero_volts(where, code, cls):
+    dev = FakeDevice(rate_coercion=ni9234, fail={where: (2 if where == "write" else 1, code)})
+    b, dev, _ = backend(dev)
+    with pytest.raises(cls) as err:
+        b.start(np.full(N, 0.4))
+        b.write(np.full(N, 0.4))
+        b.read(N)
+    assert err.value.code == code
+    assert dev.output_voltage == 0.0
+    assert all(t.closed for t in dev.tasks)
+    b.stop()
+
+
+def test_underflow_when_the_drive_runs_dry():
+    b, dev, _ = backend()
+    b.start(np.full(N, 0.1))
+    b.read(N)
+    with pytest.raises(DriveUnderflowError) as err:
+        b.read(N)
+    assert err.value.code == -200290 and dev.output_voltage == 0.0
+
+
+def test_without_the_driver_one_clear_error():
+    dev = FakeDevice(driver_present=False)
+    with pytest.raises(DeviceNotFoundError, match="NI-DAQmx driver not found"):
+        DaqBackend("cDAQ1", request(), daqmx=dev.namespace())
+
+
+def test_the_real_library_without_driver_gives_the_same_error():
+    with pytest.raises(DeviceNotFoundError, match="NI-DAQmx driver not found"):
+        DaqBackend.from_spec(BackendSpec.parse("nidaq:Dev1"), request())
+
+
+def test_overrange_and_open_channel_flags():
+    b, dev, _ = backend()
+    b.start(np.zeros(N))
+    b.write(np.zeros(N))
+    dev.overloaded = ["cDAQ1Mod1/ai1"]
+    dev.open = ["cDAQ1Mod1/ai0"]
+    blk = b.read(N)
+    assert blk.overrange(1) and not blk.overrange(0)
+    assert blk.fault(0) and not blk.fault(1)
+
+
+def test_a_drive_beyond_the_ao_range_is_not_written():
+    b, dev, _ = backend()
+    with pytest.raises(DeviceError, match="AO range"):
+        b.start(np.full(N, 12.0))
+    assert not calls(dev, "write_many_sample")
+
+
+def test_a_wrong_channel_count_is_refused():
+    req = BackendRequest(channels=(ChannelRequest("acceleration", "iepe_accelerometer"),))
+    from drivers.base import BackendSpecError
+
+    with pytest.raises(BackendSpecError, match="three channels"):
+        DaqBackend("cDAQ1", req, daqmx=FakeDevice().namespace())
