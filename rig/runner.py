@@ -276,6 +276,11 @@ class Runner:
     def _shutdown(self, outcome: str, reason: str) -> None:
         self._recording = False
         self._shutting_down = True  # no progress callbacks: nothing may cut the ramp short
+        if self._started and self._backend_failed:
+            queued = self.w - self.r
+            self._event("output_stopped", f"the backend stopped its output at 0 V after the "
+                        f"error; the last {queued} drive samples written were not output",
+                        not_output_from=self.r, not_output_to=self.w)
         try:
             if self._started and not self._backend_failed:
                 self._ramp_down()

@@ -1,0 +1,35 @@
+"""Run a protocol and SIGKILL this process when the rig time reaches argv[3] seconds.
+
+Used by test_crash.py: the kill point is on the simulator's virtual clock, not wall time.
+"""
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+from drivers.base import BackendRegistry
+from rig.plan import plan
+from rig.protocol import load_protocol
+from rig.recorder import Recorder
+from rig.runner import Runner
+
+
+def main():
+    protocol, log, kill_at = sys.argv[1], sys.argv[2], float(sys.argv[3])
+    proto = load_protocol(protocol)
+    pl = plan(proto, predict=False)
+    backend = BackendRegistry.from_entry_points().open("sim",
+                                                       proto.rig.backend_request(proto.motor()))
+
+    def progress(p):
+        if p.elapsed_s >= kill_at:
+            Path(log + ".killed_at").write_text(repr(p.elapsed_s))
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    Runner(pl, backend, Recorder(log), progress=progress, progress_every_s=0.05,
+           handle_signals=False).run()
+
+
+if __name__ == "__main__":
+    main()
