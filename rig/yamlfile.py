@@ -79,18 +79,24 @@ def load(path: str | Path, text: str | None = None) -> Document:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise FileError(path, [(None, "", f"not UTF-8 text ({exc.reason})")]) from None
-    loader = yaml.SafeLoader(text)
+    loader = None
     try:
+        loader = yaml.SafeLoader(text)  # its reader rejects unprintable characters already
         node = loader.get_single_node()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
         msg = f"not valid YAML: {exc.problem or exc.context}"
         raise FileError(path, [(line, "", msg)]) from None
-    except yaml.YAMLError as exc:
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1
+        raise FileError(path, [(line, "", f"not valid YAML: {exc.reason} "
+                                          f"(character {exc.character!r})")]) from None
+    except (yaml.YAMLError, RecursionError) as exc:
         raise FileError(path, [(None, "", f"not valid YAML: {exc}")]) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     doc = Document(path=path, data=None, text=text)
     if node is None:
         raise FileError(path, [(None, "", "the file is empty")])
@@ -102,8 +108,16 @@ def load(path: str | Path, text: str | None = None) -> Document:
     return doc
 
 
+_PLAIN_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
+
+
 def _build(node, loc, doc: Document, problems, constructor):
     doc.lines.setdefault(loc, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode) and node.tag not in _PLAIN_TAGS:
+        problems.append((node.start_mark.line + 1, key_path(loc),
+                         f"not valid YAML here: the tag {node.tag} is not allowed (plain "
+                         "mappings, lists and values only)"))
+        return None
     if isinstance(node, yaml.MappingNode):
         out: dict = {}
         for key_node, value_node in node.value:
