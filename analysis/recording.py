@@ -137,9 +137,15 @@ def read(path: str | Path) -> Recording:
         raise LogError(f"{path}: not a run log of this software (no 'run' and 'channels' "
                        f"metadata)" + (f"; {problems[0]}" if problems else ""))
     run = metadata["run"]
-    rate = float(run["sample_rate_hz"])
-    names = list(metadata["channels"].keys())
-    res = np.array([float(metadata["channels"][n]["resolution"]) for n in names])
+    try:
+        rate = float(run["sample_rate_hz"])
+        names = list(metadata["channels"].keys())
+        res = np.array([float(metadata["channels"][n]["resolution"]) for n in names])
+        if not (rate > 0 and names):
+            raise ValueError("no rate or no channels")
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise LogError(f"{path}: the log's run or channel metadata is damaged "
+                       f"({type(exc).__name__}: {exc})") from None
     index, data, bidx, flags = _raw(raw, len(names), res, problems)
     didx, dval = _drive(drive, problems)
     decoded = {k: _jsonl(v, k, problems) for k, v in jsons.items()}
