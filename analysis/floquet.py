@@ -190,13 +190,16 @@ def shoot(
     ``z`` is the signed excitation of the equation (``-|z|`` for A8's convention); ``z`` and
     ``omega`` broadcast against the starts.
     """
+    return _run(_shoot_many, model, z, omega, starts, steps, max_iter, tol)
+
+
+def _run(kernel, model, z, omega, starts, steps, max_iter, tol) -> Orbits:
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     n = starts.shape[0]
     z = np.broadcast_to(np.asarray(z, float), (n,)).copy()
     omega = np.broadcast_to(np.asarray(omega, float), (n,)).copy()
     out = np.zeros((n, 8))
-    _shoot_many(starts, model.eta, model.eta_a, model.a, model.b, z, omega, steps, max_iter,
-                tol, out)
+    kernel(starts, model.eta, model.eta_a, model.a, model.b, z, omega, steps, max_iter, tol, out)
     return _orbits(model, z, omega, out)
 
 
@@ -255,14 +258,7 @@ def _shoot_branch(hb, eta, eta_a, a, b, z, omega, steps, max_iter, tol, out):
 def shoot_branch(model, z, omega, starts, *, steps: int = STEPS_PER_PERIOD, max_iter: int = 40,
                  tol: float = 1e-10) -> Orbits:
     """Like :func:`shoot`, for the ordered points of one branch (continuation predictor)."""
-    starts = np.atleast_2d(np.asarray(starts, dtype=float))
-    n = starts.shape[0]
-    z = np.broadcast_to(np.asarray(z, float), (n,)).copy()
-    omega = np.broadcast_to(np.asarray(omega, float), (n,)).copy()
-    out = np.zeros((n, 8))
-    _shoot_branch(starts, model.eta, model.eta_a, model.a, model.b, z, omega, steps, max_iter,
-                  tol, out)
-    return _orbits(model, z, omega, out)
+    return _run(_shoot_branch, model, z, omega, starts, steps, max_iter, tol)
 
 
 def _orbits(model, z, omega, out) -> Orbits:

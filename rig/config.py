@@ -253,11 +253,12 @@ def load_rig(path: str | Path | None = None) -> tuple[RigConfig, Document]:
     doc = load(path)
     if not isinstance(doc.data, dict):
         raise FileError(doc.path, [(1, "", "a rig file is a mapping of keys")])
-    _check_spec(doc)
+    check_spec(doc)
     return validate(RigConfig, doc), doc
 
 
-def _check_spec(doc: Document) -> None:
+def check_spec(doc: Document) -> None:
+    """The ``spec`` version is checked first, before any other key (file, line, key)."""
     spec = doc.data.get("spec")
     if spec is None:
         raise FileError(doc.path, [(1, "spec", "missing: the file must start with 'spec: 1'")])

@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, model_validator
 
-from rig.config import SPEC_VERSION, RigConfig, load_rig
+from rig.config import RigConfig, check_spec, load_rig
 from rig.schema import Model, Q, validate
 from rig.units import QuantityError, parse_quantity
 from rig.yamlfile import Document, FileError, key_path, load
@@ -199,13 +199,7 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     doc = load(path, text)
     if not isinstance(doc.data, dict):
         raise FileError(doc.path, [(1, "", "a protocol is a mapping of keys (spec, name, ...)")])
-    spec = doc.data.get("spec")
-    if spec is None:
-        raise FileError(doc.path, [(1, "spec", "missing: the file must start with 'spec: 1'")])
-    if spec != SPEC_VERSION:
-        raise FileError(doc.path, [(doc.line_of(("spec",)), "spec",
-                                    f"version {spec!r} is not supported; this software reads "
-                                    f"spec {SPEC_VERSION}")])
+    check_spec(doc)
     head = validate(ProtocolHead, doc)
     problems: list[tuple[int | None, str, str]] = []
     steps: list[tuple[str, Model]] = []

@@ -110,6 +110,11 @@ class Recorder:
 
     # ---- lifecycle -------------------------------------------------------------------------
 
+    @property
+    def is_open(self) -> bool:
+        """Started and not yet finished: messages can be written."""
+        return self._writer is not None and not self._finished
+
     def start(self, info: BackendInfo, metadata: dict[str, dict[str, Any]],
               attachments: list[tuple[str, bytes, str]] = ()) -> None:
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in finish()

@@ -542,7 +542,7 @@ class Runner:
         idx = self.r
         rec = {"t": idx / self.rate, "index": idx, "kind": kind, "message": message, **fields}
         self._events.append(rec)
-        if self.recorder._writer is not None:  # noqa: SLF001 - before start() there is no log
+        if self.recorder.is_open:  # before start() there is no log yet
             self.recorder.event(idx, kind, message, **fields)
 
     def _install_signals(self):

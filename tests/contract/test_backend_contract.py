@@ -113,7 +113,6 @@ def test_underflow_is_an_error_not_regeneration(rig):
 
 def test_stop_is_idempotent_and_leaves_zero_volts(rig):
     b, output = rig
-    rate = b.info.sample_rate_hz
     b.start(np.full(N, 0.08))
     b.write(np.full(N, 0.08))
     b.read(N, timeout=5.0)
@@ -125,7 +124,6 @@ def test_stop_is_idempotent_and_leaves_zero_volts(rig):
         b.write(np.zeros(N))
     with pytest.raises(DeviceError):
         b.read(N)
-    del rate
 
 
 def test_stop_before_start_is_safe(rig):

@@ -149,8 +149,6 @@ def test_auto_range_goes_up_on_overrange_and_down_when_the_signal_is_small():
 
 def test_prepare_vibrometer_sets_the_rig_files_ranges_and_reports_them():
     pyvisa = pytest.importorskip("pyvisa")
-    from dataclasses import replace
-
     from rig.config import load_rig
     from rig.hardware import prepare_vibrometer
 
@@ -161,7 +159,6 @@ def test_prepare_vibrometer_sets_the_rig_files_ranges_and_reports_them():
     assert meta["velocity_range_mm_s_per_v"] == "1000.0"
     assert meta["displacement_range_um_per_v"] == "5120.0"
     assert "OFV-3001" in meta["identity"]
-    del replace
 
 
 def replace_resource(vib):

@@ -117,12 +117,9 @@ def test_bad_rig_files(tmp_path, change, key, words):
     with pytest.raises(FileError) as err:
         load_rig(path)
     msg = str(err.value)
-    line_no = next(i for i, ln in enumerate(path.read_text().splitlines(), 1)
-                   if change[1].split("\n")[-1].strip() in ln)
     assert msg.startswith(f"{path}:"), msg
     assert key in msg and words in msg, msg
     assert re.search(r":\d+: ", msg), msg
-    del line_no
 
 
 def test_every_shipped_protocol_is_valid_and_within_its_limits():
