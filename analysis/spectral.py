@@ -85,6 +85,7 @@ class WindowedSpectrum:
     centre_s : (W,) centre time of each window, s
     amplitude, phase : (C, W, H) at harmonics 1..H of the drive
     offset : (C, W) weighted mean of each window
+    power : (C, W) weighted mean square about the offset (what the harmonics must explain)
     """
 
     frequency_hz: float
@@ -95,10 +96,19 @@ class WindowedSpectrum:
     amplitude: np.ndarray
     phase: np.ndarray
     offset: np.ndarray
+    power: np.ndarray
 
     @property
     def phasor(self) -> np.ndarray:
         return self.amplitude * np.exp(1j * self.phase)
+
+    @property
+    def explained(self) -> np.ndarray:
+        """(C, W) share of each window's power in the drive's harmonics: about 1 for a
+        response periodic at the drive frequency, well below for cross-well chaos,
+        subharmonics or transients."""
+        harm = 0.5 * np.sum(self.amplitude**2, axis=2)
+        return harm / np.maximum(self.power, 1e-300)
 
 
 def windowed_harmonics(
@@ -137,8 +147,10 @@ def windowed_harmonics(
     amp = 2.0 * np.abs(ph) / gain
     phase = np.angle(ph)
     offset = views @ w / gain
+    power = (views**2) @ w / gain - offset**2
     centre = (i0 + (n - 1) / 2.0) / sample_rate_hz
-    return WindowedSpectrum(frequency_hz, sample_rate_hz, n, i0, centre, amp, phase, offset)
+    return WindowedSpectrum(frequency_hz, sample_rate_hz, n, i0, centre, amp, phase, offset,
+                            power)
 
 
 def amplitude_spectrum(x: np.ndarray, sample_rate_hz: float, kind: str = "hann"):

@@ -36,6 +36,17 @@ class Jump:
 
 
 @dataclass(frozen=True)
+class Stretch:
+    """Consecutive windows of one direction whose response is not periodic at the drive
+    frequency (cross-well motion, period doubling, a long transient)."""
+
+    direction: str
+    excitation_from: float  # N
+    excitation_to: float  # N
+    windows: int
+
+
+@dataclass(frozen=True)
 class SweepCurve:
     """One point per window. SI units; ``frame`` says what the response is relative to.
 
@@ -50,6 +61,7 @@ class SweepCurve:
     displacement_amplitude : fundamental displacement amplitude, m
     direction : "up" or "down" per window
     symmetric : per window
+    periodic : per window, the drive's harmonics explain at least 95% of the velocity's power
     frame : "relative" (beam relative to its supports); source_frame: the vibrometer's
     """
 
@@ -63,7 +75,9 @@ class SweepCurve:
     displacement_amplitude: np.ndarray
     direction: np.ndarray
     symmetric: np.ndarray
+    periodic: np.ndarray
     jumps: list[Jump] = field(default_factory=list)
+    aperiodic: list[Stretch] = field(default_factory=list)
     frame: str = "relative"
     source_frame: str = "table"
 
@@ -76,7 +90,9 @@ class SweepCurve:
             self.frequency_hz, self.time_s[m], self.excitation[m], self.base_acceleration[m],
             self.velocity_amplitude[m], self.velocity_harmonics[m], self.offset[m],
             self.displacement_amplitude[m], self.direction[m], self.symmetric[m],
-            [j for j in self.jumps if j.direction == direction], self.frame, self.source_frame,
+            self.periodic[m], [j for j in self.jumps if j.direction == direction],
+            [s for s in self.aperiodic if s.direction == direction], self.frame,
+            self.source_frame,
         )
 
     def windows(self) -> list[dict]:
@@ -89,10 +105,11 @@ class SweepCurve:
                 "offset_mm": float(o * 1e3),
                 "direction": str(d),
                 "symmetric": bool(s),
+                "periodic": bool(p),
             }
-            for t, e, v, o, d, s in zip(
+            for t, e, v, o, d, s, p in zip(
                 self.time_s, self.excitation, self.velocity_amplitude, self.offset,
-                self.direction, self.symmetric, strict=True,
+                self.direction, self.symmetric, self.periodic, strict=True,
             )
         ]
 
@@ -154,6 +171,8 @@ def sweep_curve(
     d_amp = np.abs(disp[:, 0])
     offset = spec_w.offset[2] + displacement_reference
     symmetric = np.abs(offset) < 0.1 * d_amp
+    # the lab-frame velocity is periodic exactly when the beam's is (the base is a sine)
+    periodic = spec_w.explained[1] >= 0.95
     direction = _directions(spec_w, excitation, target, first_index)
     curve = SweepCurve(
         frequency_hz=frequency_hz,
@@ -166,6 +185,7 @@ def sweep_curve(
         displacement_amplitude=d_amp,
         direction=direction,
         symmetric=symmetric,
+        periodic=periodic,
         frame="relative",
         source_frame=frame,
     )
@@ -193,34 +213,51 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
 
 
 def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
-    """Locate jumps: runs of windows where the response changes much faster than the
-    excitation (|d ln v| > 3 |d ln F|, a slope no steady branch away from a fold has), whose
-    total change exceeds ``ratio``. A jump's transient can outlast several windows."""
-    jumps = []
+    """Locate jumps and irregular stretches.
+
+    A window is transitional when its response is not periodic at the drive frequency or it
+    sits on a step where the response changes much faster than the excitation
+    (|d ln v| > 3 |d ln F|: no steady branch away from a fold does that). A run of transitional
+    windows of one direction, with a steady periodic window on each side and within 5% of the
+    sweep's excitation range, is a jump when the amplitude differs across it by more than
+    ``ratio`` (the transient between may last several windows and be irregular). A run of three
+    or more non-periodic windows that is not a jump is reported as an irregular stretch: its
+    amplitudes are not steady states.
+    """
     v = curve.velocity_amplitude
     f = curve.excitation
+    d = curve.direction
+    per = curve.periodic
     floor = 0.02 * float(np.max(v)) if v.size else 0.0
+    span = float(np.ptp(f)) if f.size else 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
         dlv = np.abs(np.diff(np.log(np.maximum(v, 1e-300))))
         dlf = np.abs(np.diff(np.log(np.maximum(f, 1e-300))))
-    fast = (dlv > 3.0 * dlf + 0.02) & (np.maximum(v[1:], v[:-1]) > floor)
-    fast &= curve.direction[1:] == curve.direction[:-1]
+    fast = (dlv > 3.0 * dlf + 0.02) & (np.maximum(v[1:], v[:-1]) > floor) & (d[1:] == d[:-1])
+    trans = ~per & (v > floor)
+    trans[:-1] |= fast
+    trans[1:] |= fast
+    jumps, stretches = [], []
     i = 0
-    while i < fast.size:
-        if not fast[i]:
+    while i < v.size:
+        if not trans[i]:
             i += 1
             continue
         j = i
-        while j + 1 < fast.size and fast[j + 1]:
+        while j + 1 < v.size and trans[j + 1] and d[j + 1] == d[i]:
             j += 1
-        a, b = v[i], v[j + 1]
-        if max(a, b) > ratio * max(min(a, b), 1e-300):
-            jumps.append(Jump(
-                direction=str(curve.direction[i]),
-                time_s=float(curve.time_s[i]),
-                excitation=float(f[i]),
-                velocity_before=float(a),
-                velocity_after=float(b),
-            ))
+        before, after = i - 1, j + 1
+        bounded = (before >= 0 and after < v.size and d[before] == d[i] == d[after]
+                   and per[before] and per[after])
+        a, b = (v[before], v[after]) if bounded else (v[i], v[j])
+        # a jump is quick in excitation; a long irregular stretch is not a jump
+        quick = bounded and abs(f[after] - f[before]) <= 0.05 * span
+        if quick and max(a, b) > ratio * max(min(a, b), 1e-300):
+            jumps.append(Jump(direction=str(d[i]), time_s=float(curve.time_s[i]),
+                              excitation=float(f[before]), velocity_before=float(a),
+                              velocity_after=float(b)))
+        elif np.count_nonzero(~per[i:j + 1]) >= 3:
+            stretches.append(Stretch(str(d[i]), float(f[i]), float(f[j]),
+                                     int(np.count_nonzero(~per[i:j + 1]))))
         i = j + 1
-    return SweepCurve(**{**curve.__dict__, "jumps": jumps})
+    return SweepCurve(**{**curve.__dict__, "jumps": jumps, "aperiodic": stretches})

@@ -34,6 +34,7 @@ class StepResult:
     windows: list[dict] = field(default_factory=list)
     results: list[dict] = field(default_factory=list)
     jumps: list[dict] = field(default_factory=list)
+    aperiodic: list[dict] = field(default_factory=list)
     curve: SweepCurve | None = None
     series: dict | None = None
     note: str = ""
@@ -44,6 +45,7 @@ class StepResult:
         if self.kind == "level_sweep":
             d["windows"] = self.windows
             d["jumps"] = self.jumps
+            d["aperiodic"] = self.aperiodic
             d["amplitude"] = "fundamental-harmonic velocity amplitude, beam relative to supports"
         if self.results:
             d["results"] = self.results
@@ -109,6 +111,10 @@ def analyze(rec: Recording) -> list[StepResult]:
                                     displacement_reference=rest, target=env(t))
                 res.curve = curve
                 res.windows = curve.windows()
+                res.aperiodic = [{"direction": s.direction,
+                                  "excitation_from_mN": s.excitation_from * 1e3,
+                                  "excitation_to_mN": s.excitation_to * 1e3,
+                                  "windows": s.windows} for s in curve.aperiodic]
                 res.jumps = [{"direction": j.direction, "time_s": j.time_s,
                               "excitation_mN": j.excitation * 1e3,
                               "velocity_before_mm_s": j.velocity_before * 1e3,

@@ -391,6 +391,10 @@ def cmd_analyze(args) -> int:
             for j in r.jumps:
                 print(f"  jump ({j['direction']}) at {j['excitation_mN']:.2f} mN: "
                       f"{j['velocity_before_mm_s']:.1f} -> {j['velocity_after_mm_s']:.1f} mm/s")
+            for s in r.aperiodic:
+                print(f"  not periodic at the drive frequency ({s['direction']}) from "
+                      f"{s['excitation_from_mN']:.2f} to {s['excitation_to_mN']:.2f} mN "
+                      f"({s['windows']} windows): amplitudes there are not steady states")
         for item in r.results:
             print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
                                    for k, v in item.items()))

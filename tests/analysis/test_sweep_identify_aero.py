@@ -113,7 +113,7 @@ def test_table_frame_needs_no_base_removal():
 def test_windows_json_shape(paper_sweep):
     w = paper_sweep.windows()[10]
     assert set(w) == {"time_s", "excitation_mN", "velocity_amplitude_mm_s", "offset_mm",
-                      "direction", "symmetric"}
+                      "direction", "symmetric", "periodic"}
     json.dumps(w)
 
 
@@ -223,3 +223,24 @@ def test_rig_predict_range_with_spring(capsys):
     sols = json.loads(capsys.readouterr().out)
     levels = sorted({round(s["excitation_mN"], 6) for s in sols})
     assert levels[0] == pytest.approx(1.0) and levels[-1] == pytest.approx(40.0)
+
+
+def test_irregular_stretch_is_reported_not_taken_for_jumps():
+    # Fig. 7 conditions, 26 Hz, 99.8 kN/m, preload 1.10: between about 16 and 36 mN the
+    # Floquet check finds no stable orbit of small amplitude (the asymmetric one period-doubles),
+    # so a sweep that stays low there cannot be periodic at the drive frequency
+    motor = paper_motor(spring_stiffness=99.8e3, preload_ratio=1.10)
+    from analysis.prediction import predict_levels
+
+    small_stable = [p for p in predict_levels(motor, 26.0, np.array([25e-3]))
+                    if p.stable and p.velocity_amplitude < 0.15]
+    assert small_stable == []
+    data, rate, target, cfg = simulated_sweep(motor, 26.0, 50e-3, 0.003)
+    curve = sweep_curve(data[0], data[1], data[2], rate, 26.0, motor.participation,
+                        frame="lab", ac_coupling_hz=0.5, target=target)
+    up = [s for s in curve.aperiodic if s.direction == "up"]
+    assert up and any(s.excitation_from < 25e-3 < s.excitation_to for s in up)
+    for j in curve.jumps:  # no jump is reported inside the irregular stretch
+        assert not any(s.excitation_from < j.excitation < s.excitation_to for s in up)
+    i = np.argmin(np.abs(curve.excitation - 25e-3) + (curve.direction != "up") * 1.0)
+    assert not curve.periodic[i]
