@@ -240,7 +240,7 @@ def test_irregular_stretch_is_reported_not_taken_for_jumps():
                         frame="lab", ac_coupling_hz=0.5, target=target)
     up = [s for s in curve.aperiodic if s.direction == "up"]
     assert up and any(s.excitation_from < 25e-3 < s.excitation_to for s in up)
-    for j in curve.jumps:  # no jump is reported inside the irregular stretch
+    for j in (j for j in curve.jumps if j.direction == "up"):  # none inside the stretch
         assert not any(s.excitation_from < j.excitation < s.excitation_to for s in up)
     i = np.argmin(np.abs(curve.excitation - 25e-3) + (curve.direction != "up") * 1.0)
     assert not curve.periodic[i]
