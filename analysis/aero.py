@@ -73,3 +73,37 @@ def specific_power(phi, n_hz, wing: Wing) -> np.ndarray:
     induced = 14.0 * n_hz * wing.length * np.sqrt(phi * wing.lift_coefficient / wing.aspect_ratio)
     profile = 18.2 * phi * n_hz * wing.length * c_dpro / wing.lift_coefficient
     return induced + profile
+
+
+@dataclass(frozen=True)
+class AeroCurve:
+    """Supported mass and specific power against flapping frequency for one motor."""
+
+    label: str
+    frequency_hz: np.ndarray
+    mass: np.ndarray  # kg, nan where no stable response
+    power: np.ndarray  # W/kg
+    symmetric: np.ndarray  # bool
+
+
+def aero_curves(motors, labels, modal_force: float, frequency_hz: np.ndarray,
+                wing: Wing) -> list[AeroCurve]:
+    """Fig. 8: for each motor, the largest stable one-term response at each frequency under
+    the modal force, as supported mass (eq 5.1) and specific power (eq 5.2)."""
+    from analysis.theory import SYMMETRIC, Model, solve
+
+    out = []
+    for motor, label in zip(motors, labels, strict=True):
+        m = Model.of(motor)
+        omega = np.array([motor.omega_from_hz(f) for f in frequency_hz])
+        sol = solve(m, np.full(omega.size, motor.z_from_force(modal_force)), omega)
+        g1 = np.full(omega.size, np.nan)
+        sym = np.zeros(omega.size, bool)
+        for lev, amp, kind, st in zip(sol.level, sol.g1, sol.kind, sol.stable, strict=True):
+            if st and not amp <= g1[lev]:
+                g1[lev] = amp
+                sym[lev] = kind == SYMMETRIC
+        phi = stroke_angle(g1)
+        out.append(AeroCurve(label, np.asarray(frequency_hz), supported_mass(phi, frequency_hz,
+                             wing), specific_power(phi, frequency_hz, wing), sym))
+    return out

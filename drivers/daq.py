@@ -201,10 +201,13 @@ class DaqBackend:
                       ChannelInfo("velocity", "m/s", fs[1]),
                       ChannelInfo("displacement", "m", fs[2])),
             ao_range_v=req.ao_range_v,
-            ai_latency_samples=0,
+            # the AO-to-AI delay is the rig file's calibrated value (delta-sigma filters delay
+            # the inputs by tens of samples): the controller aligns drive and measurement by it
+            ai_latency_samples=int(req.extras.get("ai_latency_samples", 0)),
             description=f"NI-DAQmx {self.device} ({self.sync})",
             settings={"device": self.device, "sync": self.sync, "buffer_samples": samps,
-                      "ac_coupling_hz": 0.5, "virtual_clock": False, "simulated": False},
+                      "ac_coupling_hz": float(req.extras.get("ac_coupling_hz", 0.5)),
+                      "virtual_clock": False, "simulated": False},
         )
         self._fs = np.array(fs)
 

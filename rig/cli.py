@@ -418,6 +418,43 @@ def cmd_recover(args) -> int:
     return 0
 
 
+def cmd_aero(args) -> int:
+    from dataclasses import replace as dc_replace
+
+    import numpy as np
+
+    from analysis.aero import Wing, aero_curves
+    from sim.motor import MotorParams
+
+    force = parse_quantity(args.excitation, "force").value
+    lo, hi, n = (parse_quantity(x, "frequency").value if i < 2 else int(x)
+                 for i, x in enumerate(args.frequencies.split(":")))
+    freqs = np.linspace(lo, hi, n)
+    kappas = np.geomspace(args.kappa_min, args.kappa_max, args.curves)
+    base = dc_replace(MotorParams(), eta=args.eta)
+    motors = [base.with_kappa(k).with_preload_ratio(args.preload_ratio) for k in kappas]
+    labels = [f"kappa {k:.3g}" for k in kappas]
+    motors.append(base.with_kappa(float(kappas[0])).with_preload_ratio(0.0))
+    labels.append("uncompressed")
+    curves = aero_curves(motors, labels, force, freqs, Wing.of_beam(base.length))
+    print(f"# eqs 5.1-5.2, F_m {force * 1e3:g} mN, preload ratio {args.preload_ratio:g}, eta "
+          f"{args.eta:g}; Phi = peak-to-peak g_hat / L_b = 2 g1 (largest stable one-term "
+          "response); mass in mg, power in W/kg")
+    print("f Hz    " + "  ".join(f"{c.label:>22}" for c in curves))
+    for i in range(0, freqs.size, max(1, freqs.size // 20)):
+        cells = [f"{c.mass[i] * 1e6:10.1f} mg {c.power[i]:7.1f}" for c in curves]
+        print(f"{freqs[i]:6.1f}  " + "  ".join(f"{x:>22}" for x in cells))
+    if args.plot:
+        from analysis.plots import aero_figure, save
+
+        title = (f"F_m {force * 1e3:g} mN, preload ratio {args.preload_ratio:g} "
+                 f"(eqs 5.1-5.2, Fig. 8)")
+        save(aero_figure(freqs, [(c.label, c.mass, c.power) for c in curves], title=title),
+             args.plot)
+        print(f"# plot written to {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rig", description="Shaker rig controller")
     sub = p.add_subparsers(dest="command", required=True)
@@ -449,6 +486,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--plot", help="write the response curve to this image file (PNG, PDF, SVG)")
     s.set_defaults(func=cmd_predict)
+
+    s = sub.add_parser("aero", help="supported mass and aerodynamic power against frequency "
+                       "(eqs 5.1-5.2, Fig. 8)")
+    s.add_argument("--excitation", default="50mN", help="modal force (default 50mN)")
+    s.add_argument("--preload-ratio", type=float, default=0.95)
+    s.add_argument("--frequencies", default="5Hz:60Hz:111", help="FROM:TO:COUNT")
+    s.add_argument("--kappa-min", type=float, default=0.001)
+    s.add_argument("--kappa-max", type=float, default=0.1)
+    s.add_argument("--curves", type=int, default=5)
+    s.add_argument("--eta", type=float, default=0.24,
+                   help="motor damping (section 5.2 uses 0.24 here)")
+    s.add_argument("--plot", help="write the figure to this file")
+    s.set_defaults(func=cmd_aero)
 
     s = sub.add_parser("run", help="run a protocol (simulated rig unless --backend)")
     s.add_argument("protocol", nargs="?", help="protocol file (default: the built-in Fig. 5d "
@@ -495,6 +545,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:  # output piped into `head` and closed: not an error
+        sys.stderr.close()
+        return 0
     except (CliError, QuantityError) as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -516,9 +569,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rig {args.command}: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into `head` and closed: not an error
-        sys.stderr.close()
-        return 0
 
 
 if __name__ == "__main__":

@@ -239,7 +239,9 @@ class RigConfig(Model):
             ao_physical=d.ao_channel,
             ao_range_v=d.ao_range,
             extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
-                    "buffer_s": d.buffer, "ai_range_v": d.ai_range},
+                    "buffer_s": d.buffer, "ai_range_v": d.ai_range,
+                    "ai_latency_samples": d.ai_latency,
+                    "ac_coupling_hz": ch.acceleration.ac_coupling},
         )
 
 

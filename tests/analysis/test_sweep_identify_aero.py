@@ -244,3 +244,28 @@ def test_irregular_stretch_is_reported_not_taken_for_jumps():
         assert not any(s.excitation_from < j.excitation < s.excitation_to for s in up)
     i = np.argmin(np.abs(curve.excitation - 25e-3) + (curve.direction != "up") * 1.0)
     assert not curve.periodic[i]
+
+
+def test_fig8_curves_follow_the_papers_trend():
+    # section 5.2: softer axial suspensions reach their best lift at lower flapping frequency
+    # and need less aerodynamic power there (compressed, monostable: preload 0.95, 50 mN)
+    from analysis.aero import Wing, aero_curves
+    from sim.motor import MotorParams
+
+    base = replace(MotorParams(), eta=0.24)
+    kappas = [0.001, 0.01, 0.1]
+    motors = [base.with_kappa(k).with_preload_ratio(0.95) for k in kappas]
+    freqs = np.linspace(5, 60, 221)
+    curves = aero_curves(motors, [str(k) for k in kappas], 50e-3, freqs, Wing.of_beam(0.147))
+    peaks = [freqs[np.nanargmax(c.mass)] for c in curves]
+    assert peaks == sorted(peaks)  # the peak moves up in frequency with kappa
+    powers = [c.power[np.nanargmax(c.mass)] for c in curves]
+    assert powers == sorted(powers)  # and costs more power
+    assert all(np.isfinite(c.mass).all() for c in curves)
+
+
+def test_rig_aero_command(capsys, tmp_path):
+    assert rig_main(["aero", "--frequencies", "10Hz:40Hz:31", "--plot",
+                     str(tmp_path / "f8.png")]) == 0
+    out = capsys.readouterr().out
+    assert "Phi = peak-to-peak" in out and (tmp_path / "f8.png").exists()

@@ -74,6 +74,7 @@ def test_timing_regeneration_and_the_start_trigger():
     regen = [c for c in dev.calls if c[0] == "out_stream"]
     assert regen == [("out_stream", ao_timing[1], "regen_mode",
                       constants.RegenerationMode.DONT_ALLOW_REGENERATION)]
+    assert b.info.ai_latency_samples == 40  # the rig file's calibrated AO-to-AI delay
     # the coerced rate is read back, reported and warned about
     assert b.info.sample_rate_hz == pytest.approx(51200 / 12)
     assert b.info.requested_rate_hz == 4096.0 and b.info.rate_coerced
