@@ -12,7 +12,7 @@ the base motion is then taken out harmonic by harmonic, using the accelerometer.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,9 +68,6 @@ class SteadyResponse:
             "frame": self.frame,
         }
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def ac_coupling_response(
     frequency_hz: float | np.ndarray, corner_hz: float
@@ -78,6 +75,23 @@ def ac_coupling_response(
     """Response of an analog first-order AC coupling, ``j f/f_c / (1 + j f/f_c)``."""
     r = 1j * np.asarray(frequency_hz) / corner_hz
     return r / (1.0 + r)
+
+
+def base_acceleration_amplitude(
+    accel: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    *,
+    first_index: int = 0,
+    ac_coupling_hz: float | None = None,
+) -> float:
+    """Fundamental amplitude of the base acceleration (m/s^2), the IEPE AC coupling's gain
+    at the drive frequency taken out (the excitation a modal force is computed from)."""
+    amp = fit_harmonics(accel, sample_rate_hz, frequency_hz, n_harmonics=3,
+                        first_index=first_index).amplitude
+    if ac_coupling_hz is not None:
+        amp /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
+    return amp
 
 
 def base_motion(

@@ -231,14 +231,6 @@ def solve(m: Model, z, omega) -> Solutions:
     return sol.take(order)
 
 
-def solve_static(m: Model) -> np.ndarray:
-    """Static equilibria for z = 0 (non-dimensional g)."""
-    if m.a < 0:
-        g = math.sqrt(-m.a / m.b)
-        return np.array([-g, 0.0, g])
-    return np.array([0.0])
-
-
 @dataclass(frozen=True)
 class Fold:
     """A fold (saddle-node) of a branch against excitation: dz/dg1 = 0."""

@@ -19,6 +19,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+#: Standard gravity, m/s^2: what "1 g" means on every accelerometer channel and in people's units.
+STANDARD_GRAVITY = 9.80665
+
 # --------------------------------------------------------------------------------------------
 # Exceptions: one root, builtin bases, codes as attributes.
 # --------------------------------------------------------------------------------------------
@@ -115,12 +118,6 @@ class BackendInfo:
     ai_latency_samples: int = 0
     description: str = ""
     settings: Mapping[str, Any] = field(default_factory=dict)
-
-    def channel_index(self, name: str) -> int:
-        for i, ch in enumerate(self.channels):
-            if ch.name == name:
-                return i
-        raise KeyError(f"no channel {name!r}; channels are {[c.name for c in self.channels]}")
 
     @property
     def rate_coerced(self) -> bool:

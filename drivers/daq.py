@@ -25,6 +25,7 @@ import numpy as np
 from drivers.base import (
     FLAG_FAULT,
     FLAG_OVERRANGE,
+    STANDARD_GRAVITY,
     BackendError,
     BackendInfo,
     BackendRequest,
@@ -38,8 +39,6 @@ from drivers.base import (
     InputOverflowError,
     ReadTimeoutError,
 )
-
-STANDARD_GRAVITY = 9.80665
 
 #: DAQmx error codes and the project exception each becomes (RIG.md).
 ERROR_CLASSES: dict[int, type[BackendError]] = {

@@ -151,37 +151,38 @@ class Ofv3001:
 
     # ---- ranges ------------------------------------------------------------------------------
 
+    def _read_range(self, command: str, table: dict, decoder: str) -> float:
+        """The range now set, in the decoder's unit, from its range number."""
+        n = self._query_int(f"{command}?")
+        by_number = {v: k for k, v in table.items()}
+        if n not in by_number:
+            raise PolytecError(f"{command}? reads range {n}, not a range of the {decoder}")
+        return float(by_number[n])
+
+    def _set_range(self, command: str, table: dict, decoder: str, value: float,
+                   unit: str) -> None:
+        """Validate before any I/O, send, read back, and wait for the decoder to settle."""
+        key = round(value, 6)
+        if key not in table:
+            raise ValueError(f"{value:g} {unit} is not a range of the {decoder}; allowed: "
+                             f"{', '.join(f'{k:g}' for k in sorted(table))}")
+        self._set(command, table[key], f"{command}?")
+        self._sleep(self._settle)
+
     def velocity_range(self) -> float:
         """The velocity range now set, mm/s/V."""
-        n = self._query_int("VELO?")
-        table = {v: k for k, v in VELOCITY_RANGES[self.decoder].items()}
-        if n not in table:
-            raise PolytecError(f"VELO? reads range {n}, not a range of the {self.decoder}")
-        return float(table[n])
+        return self._read_range("VELO", VELOCITY_RANGES[self.decoder], self.decoder)
 
     def set_velocity_range(self, mm_s_per_v: float) -> None:
-        table = VELOCITY_RANGES[self.decoder]
-        key = round(mm_s_per_v, 6)
-        if key not in table:
-            raise ValueError(f"{mm_s_per_v:g} mm/s/V is not a range of the {self.decoder}; "
-                             f"allowed: {', '.join(f'{k:g}' for k in sorted(table))}")
-        self._set("VELO", table[key], "VELO?")
-        self._sleep(self._settle)
+        self._set_range("VELO", VELOCITY_RANGES[self.decoder], self.decoder, mm_s_per_v,
+                        "mm/s/V")
 
     def displacement_range(self) -> float:
-        n = self._query_int("AMPL?")
-        table = {v: k for k, v in DISPLACEMENT_RANGES.items()}
-        if n not in table:
-            raise PolytecError(f"AMPL? reads range {n}, not a range of the OVD-10")
-        return float(table[n])
+        """The displacement range now set, um/V."""
+        return self._read_range("AMPL", DISPLACEMENT_RANGES, "OVD-10")
 
     def set_displacement_range(self, um_per_v: float) -> None:
-        key = round(um_per_v, 6)
-        if key not in DISPLACEMENT_RANGES:
-            raise ValueError(f"{um_per_v:g} um/V is not a range of the OVD-10; allowed: "
-                             f"{', '.join(str(k) for k in DISPLACEMENT_RANGES)}")
-        self._set("AMPL", DISPLACEMENT_RANGES[key], "AMPL?")
-        self._sleep(self._settle)
+        self._set_range("AMPL", DISPLACEMENT_RANGES, "OVD-10", um_per_v, "um/V")
 
     def ranges(self) -> Ranges:
         """The ranges actually set (what the rig's scaling and the log must use)."""

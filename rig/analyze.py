@@ -13,10 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.harmonics import fit_harmonics
 from analysis.identify import ring_down
 from analysis.recording import Recording
-from analysis.steady import ac_coupling_response, relative_motion, steady_response
+from analysis.steady import base_acceleration_amplitude, relative_motion, steady_response
 from analysis.sweep import SweepCurve, sweep_curve
 from rig.config import RigConfig
 from rig.plan import Envelope
@@ -142,8 +141,8 @@ def analyze(rec: Recording) -> list[StepResult]:
                                        ac_coupling_hz=ac)
                 sr = steady_response(v, d, rate, f, displacement_reference=rest,
                                      first_index=first)
-                a1 = fit_harmonics(acc, rate, f, n_harmonics=3, first_index=first).amplitude
-                a1 /= abs(ac_coupling_response(f, ac))
+                a1 = base_acceleration_amplitude(acc, rate, f, first_index=first,
+                                                 ac_coupling_hz=ac)
                 item = {"frequency_hz": f, "excitation_mN": participation * a1 * 1e3,
                         **{k: v for k, v in sr.as_report().items() if k != "frequency_hz"}}
                 if not sr.periodic:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from datetime import UTC
 
+from drivers.base import STANDARD_GRAVITY
 from rig.units import QuantityError, parse_quantity
 
 
@@ -103,7 +104,7 @@ def cmd_simulate(args) -> int:
     report = {
         "frequency_hz": freq,
         "excitation_mN": res.modal_force * 1e3,
-        "base_acceleration_g": res.measured_acceleration / 9.80665,
+        "base_acceleration_g": res.measured_acceleration / STANDARD_GRAVITY,
         "kappa": motor.kappa,
         "preload_ratio": motor.preload_ratio,
         "motor": motor.stability_class,
@@ -121,7 +122,7 @@ def cmd_simulate(args) -> int:
     print(f"motor       kappa {motor.kappa:.4g}, preload ratio {motor.preload_ratio:.3g} "
           f"({motor.stability_class}); f_0 = {motor.natural_frequency_hz:.1f} Hz")
     print(f"excitation  {freq:g} Hz, {res.modal_force * 1e3:.2f} mN "
-          f"({res.measured_acceleration / 9.80665:.3f} g measured, open loop)")
+          f"({res.measured_acceleration / STANDARD_GRAVITY:.3f} g measured, open loop)")
     print(f"rig         {res.sample_rate_hz:.2f} S/s, last {res.analysed_s:.2f} s of "
           f"{res.duration_s:.1f} s analysed, beam relative to its supports")
     if r.periodic:
@@ -234,7 +235,7 @@ def cmd_check(args) -> int:
           f"compression {motor.compression * 1e3:.4g} mm (preload ratio "
           f"{motor.preload_ratio:.3g}, {motor.stability_class})")
     lim = proto.head.limits
-    print(f"limits    {lim.base_acceleration / 9.80665:g} g, {lim.drive:g} V, "
+    print(f"limits    {lim.base_acceleration / STANDARD_GRAVITY:g} g, {lim.drive:g} V, "
           f"{lim.response_velocity * 1e3:g} mm/s")
     print()
     print(f"{'#':>2}  {'step':<13}{'duration':>10}  {'peak accel':>10}  {'drive':>7}  "
@@ -243,8 +244,8 @@ def cmd_check(args) -> int:
         lo, hi = s.expected_response
         resp = f"{lo * 1e3:.0f}-{hi * 1e3:.0f} mm/s" if hi > 0 else "-"
         print(f"{s.index + 1:>2}  {s.kind:<13}{s.duration_s:>9.1f}s  "
-              f"{s.peak_acceleration / 9.80665:>9.3f}g  {s.peak_drive:>6.2f}V  {resp:>19}  "
-              f"{s.summary}")
+              f"{s.peak_acceleration / STANDARD_GRAVITY:>9.3f}g  {s.peak_drive:>6.2f}V  "
+              f"{resp:>19}  {s.summary}")
         for v in s.violations:
             print(f"    VIOLATION: {v}")
     total = pl.duration_s
@@ -456,6 +457,8 @@ def cmd_aero(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from analysis.aero import SECTION_5_2_ETA
+
     p = argparse.ArgumentParser(prog="rig", description="Shaker rig controller")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -495,8 +498,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--kappa-min", type=float, default=0.001)
     s.add_argument("--kappa-max", type=float, default=0.1)
     s.add_argument("--curves", type=int, default=5)
-    s.add_argument("--eta", type=float, default=0.24,
-                   help="motor damping (section 5.2 uses 0.24 here)")
+    s.add_argument("--eta", type=float, default=SECTION_5_2_ETA,
+                   help=f"motor damping (section 5.2 uses {SECTION_5_2_ETA:g} here)")
     s.add_argument("--plot", help="write the figure to this file")
     s.set_defaults(func=cmd_aero)
 

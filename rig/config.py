@@ -16,6 +16,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from drivers.base import BackendRequest, ChannelRequest
+from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
 from rig.schema import Model, Q, validate
 from rig.yamlfile import Document, FileError, load
 from sim.adc import AdcParams
@@ -27,12 +28,6 @@ from sim.shaker import ShakerParams
 SPEC_VERSION = 1
 BUILTIN_RIG = "harne-wang-2015.yaml"
 
-# Polytec OFV-3001 S decoders (RIG.md): velocity range number by mm/s/V, displacement by um/V.
-VELOCITY_RANGES = {
-    "OVD-01": {1: 5, 5: 1, 25: 2, 125: 3, 1000: 4},
-    "OVD-02": {5: 6, 25: 7, 125: 8, 1000: 9},
-}
-DISPLACEMENT_RANGES = {20: 3, 80: 4, 320: 5, 1280: 6, 5120: 7}
 
 
 class Daq(Model):

@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
+from drivers.base import STANDARD_GRAVITY
 from rig.runner import Progress
 
 
@@ -61,8 +62,8 @@ class LiveDisplay:
         resp = "" if math.isnan(p.response) else f", response {p.response * 1e3:.1f} mm/s"
         return (f"[{_fmt_time(p.elapsed_s)} / -{_fmt_time(p.remaining_s)}] step {p.step}/"
                 f"{p.steps} {p.kind} ({p.segment}) {p.frequency_hz:g} Hz: target "
-                f"{p.target / 9.80665:.4f} g, measured {p.measured / 9.80665:.4f} g, drive "
-                f"{p.drive:.3f} V{resp}")
+                f"{p.target / STANDARD_GRAVITY:.4f} g, measured "
+                f"{p.measured / STANDARD_GRAVITY:.4f} g, drive {p.drive:.3f} V{resp}")
 
     @staticmethod
     def _table(p: Progress) -> Table:
@@ -73,6 +74,6 @@ class LiveDisplay:
         resp = "-" if math.isnan(p.response) else f"{p.response * 1e3:.1f} mm/s"
         t.add_row(f"{p.step}/{p.steps} {p.kind}", p.segment, _fmt_time(p.elapsed_s),
                   _fmt_time(p.remaining_s), f"{p.frequency_hz:g} Hz",
-                  f"{p.target / 9.80665:.4f} g", f"{p.measured / 9.80665:.4f} g",
+                  f"{p.target / STANDARD_GRAVITY:.4f} g", f"{p.measured / STANDARD_GRAVITY:.4f} g",
                   f"{p.drive:.3f} V", resp)
         return t

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analysis.spectral import Tracker
+from drivers.base import STANDARD_GRAVITY
 from rig.synthesis import sine
 
 
@@ -187,11 +188,13 @@ class SineController:
                                 f"Hz (accelerometer dead, amplifier off or cable open?)")
         if not lo <= ratio <= hi:
             return CheckVerdict(False, gain, ratio,
-                                f"implausible loop gain {gain / 9.80665:.3g} g/V at "
+                                f"implausible loop gain {gain / STANDARD_GRAVITY:.3g} g/V at "
                                 f"{self.frequency_hz:g} Hz: {ratio:.2f}x the rig file's "
-                                f"{nominal / 9.80665:.3g} g/V (allowed {lo:g}x to {hi:g}x)")
+                                f"{nominal / STANDARD_GRAVITY:.3g} g/V (allowed {lo:g}x to "
+                                f"{hi:g}x)")
         return CheckVerdict(True, gain, ratio,
-                            f"loop closed: gain {gain / 9.80665:.3g} g/V ({ratio:.2f}x nominal)")
+                            f"loop closed: gain {gain / STANDARD_GRAVITY:.3g} g/V "
+                            f"({ratio:.2f}x nominal)")
 
     # ---- bookkeeping ---------------------------------------------------------------------
 

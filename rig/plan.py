@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drivers.base import STANDARD_GRAVITY
 from rig.protocol import Protocol
 from sim.shaker import specimen_rigid_mass
 
@@ -203,8 +204,8 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         violations = []
         lim = head.limits
         if peak_a > lim.base_acceleration * (1 + 1e-9):
-            violations.append(f"peak base acceleration {peak_a / 9.80665:.3g} g above the "
-                              f"limit of {lim.base_acceleration / 9.80665:.3g} g")
+            violations.append(f"peak base acceleration {peak_a / STANDARD_GRAVITY:.3g} g above the "
+                              f"limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g")
         if peak_drive > lim.drive * (1 + 1e-9):
             violations.append(f"expected drive {peak_drive:.3g} V above the limit of "
                               f"{lim.drive:.3g} V")

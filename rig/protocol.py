@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, model_validator
 
+from drivers.base import STANDARD_GRAVITY
 from rig.config import RigConfig, check_spec, load_rig
 from rig.schema import Model, Q, validate
 from rig.units import QuantityError, parse_quantity
@@ -253,7 +254,7 @@ def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
 
 def _check_limits(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:
     problems = []
-    for key, unit, scale in (("base_acceleration", "g", 1 / 9.80665), ("drive", "V", 1.0),
+    for key, unit, scale in (("base_acceleration", "g", 1 / STANDARD_GRAVITY), ("drive", "V", 1.0),
                              ("response_velocity", "mm/s", 1e3)):
         mine, hard = getattr(head.limits, key), getattr(rig.limits, key)
         if mine > hard * (1 + 1e-12):

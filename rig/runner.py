@@ -23,7 +23,7 @@ from typing import Protocol as TypingProtocol
 import numpy as np
 
 from analysis.sweep import sweep_curve
-from drivers.base import Backend, BackendError, Block
+from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block
 from rig.control import ControlSettings, ControlState, SineController
 from rig.plan import Plan, PlannedStep, Segment
 from rig.recorder import Recorder
@@ -371,7 +371,7 @@ class Runner:
         if seg.kind == "check":
             verdict = ctl.check_verdict()
             self._event("loop_check", verdict.message, ok=verdict.ok,
-                        gain_g_per_v=verdict.gain / 9.80665, ratio=verdict.ratio)
+                        gain_g_per_v=verdict.gain / STANDARD_GRAVITY, ratio=verdict.ratio)
             if not verdict.ok:
                 raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
             self._guard_bands()
@@ -470,11 +470,11 @@ class Runner:
                 "step": self._step.index if self._step else -1,
                 "segment": self._segment.label if self._segment else "",
                 "frequency_hz": state.frequency_hz,
-                "target_g": state.target / 9.80665,
-                "measured_g": state.measured / 9.80665,
+                "target_g": state.target / STANDARD_GRAVITY,
+                "measured_g": state.measured / STANDARD_GRAVITY,
                 "error_db": state.error_db,
                 "drive_v": state.drive,
-                "gain_g_per_v": state.gain / 9.80665,
+                "gain_g_per_v": state.gain / STANDARD_GRAVITY,
                 "status": status,
             })
         if self._recording:
@@ -511,7 +511,7 @@ class Runner:
             "step": self._step.index if self._step else -1,
             "frequency_hz": f,
             "excitation_mN": float(curve.excitation[-1]) * 1e3,
-            "base_acceleration_g": float(curve.base_acceleration[-1]) / 9.80665,
+            "base_acceleration_g": float(curve.base_acceleration[-1]) / STANDARD_GRAVITY,
             "velocity_amplitude_mm_s": v * 1e3,
             "offset_mm": float(curve.offset[-1]) * 1e3,
             "harmonics_mm_s": [float(x) * 1e3 for x in curve.velocity_harmonics[-1]],

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drivers.base import Block
+from drivers.base import STANDARD_GRAVITY, Block
 from rig.control import ControlState
 
 OK, ALARM, ABORT = "ok", "alarm", "abort"
@@ -72,8 +72,8 @@ class SafetyMonitor:
         vel = self.channels.index("velocity")
         a_peak = float(np.max(np.abs(block.data[acc])))
         if a_peak > lim.base_acceleration:
-            return Decision(ABORT, f"base acceleration {a_peak / 9.80665:.3g} g beyond the "
-                            f"limit of {lim.base_acceleration / 9.80665:.3g} g",
+            return Decision(ABORT, f"base acceleration {a_peak / STANDARD_GRAVITY:.3g} g beyond "
+                            f"the limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g",
                             "limit_acceleration")
         v_peak = float(np.max(np.abs(block.data[vel])))
         if v_peak > lim.response_velocity:
@@ -97,7 +97,7 @@ class SafetyMonitor:
             self._open += block_s
             if self._open >= lim.hold_s:
                 return Decision(ABORT, f"loop open: {state.drive:.3g} V of drive and "
-                                f"{state.measured / 9.80665:.2g} g measured for "
+                                f"{state.measured / STANDARD_GRAVITY:.2g} g measured for "
                                 f"{self._open:.2f} s", "open_loop")
         else:
             self._open = 0.0

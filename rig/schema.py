@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
 
+from drivers.base import STANDARD_GRAVITY
 from rig.units import QuantityError, parse_quantity, registry
 from rig.yamlfile import Document, FileError, key_path
 
@@ -24,7 +25,7 @@ class Model(BaseModel):
 
 def _to_unit(value_si: float, dimension: str, unit: str) -> float:
     if dimension == "acceleration" and unit == "g":
-        return value_si / 9.80665
+        return value_si / STANDARD_GRAVITY
     if dimension in ("dimensionless", "rate", "decibel") or not unit:
         return value_si
     from rig.units import DIMENSIONS

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.harmonics import fit_harmonics
 from analysis.steady import (
     SteadyResponse,
-    ac_coupling_response,
+    base_acceleration_amplitude,
     relative_motion,
     steady_response,
 )
@@ -113,9 +112,10 @@ def run_open_loop(
         displacement_reference=backend.info.settings["rest_displacement_m"],
         first_index=tail_start,
     )
-    acc = fit_harmonics(tail[0], rate, frequency_hz, n_harmonics=3, first_index=tail_start)
-    coupling = ac_coupling_response(frequency_hz, config.accelerometer.ac_coupling_hz)
-    measured_accel = acc.amplitude / abs(coupling)
+    measured_accel = base_acceleration_amplitude(
+        tail[0], rate, frequency_hz, first_index=tail_start,
+        ac_coupling_hz=config.accelerometer.ac_coupling_hz,
+    )
     return OpenLoopResult(
         response=resp,
         sample_rate_hz=rate,

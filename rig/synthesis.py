@@ -46,8 +46,3 @@ def sine(
           float(amplitude_from), float(amp_to))
     return out
 
-
-def phase_at(index: int, rate: float, frequency_hz: float, phase0: float = 0.0) -> float:
-    """Phase (rad, in [0, 2 pi)) of the synthesised sine at sample ``index``."""
-    cycles = index * frequency_hz / rate
-    return (2.0 * math.pi * (cycles - math.floor(cycles)) + phase0) % (2.0 * math.pi)

@@ -58,9 +58,6 @@ class Quantity:
     value: float
     dimension: str
 
-    def __float__(self) -> float:
-        return self.value
-
 
 def _dimension_of(q: pint.Quantity) -> str:
     ureg = registry()

@@ -138,8 +138,6 @@ class SimBackend:
         self._last_drive_v = 0.0
         self._faults = cfg.faults
         self._fired: set[int] = set()
-        self.last_plant: np.ndarray | None = None  # plant states of the last read, for diagnosis
-        self.keep_plant = False
 
     # ---- construction from a spec string --------------------------------------------------
 
@@ -349,8 +347,6 @@ class SimBackend:
             self._sstate, self._noise_block(n), mask, self._ring, self._ring_flags,
             self._ring_pos, out, flags, block_flags,
         )
-        if self.keep_plant:
-            self.last_plant = self._phys[:, :n].copy()
         self._plant_index += n
         stroke = self.config.shaker.stroke_limit
         if abs(self._state[0]) > stroke:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from sim.adc import AdcParams
 from sim.faults import Fault
@@ -56,9 +56,6 @@ class SimConfig:
             raise ValueError(f"SimConfig.substeps must be >= 1, got {self.substeps!r}")
         if self.pace < 0:
             raise ValueError(f"SimConfig.pace must be >= 0, got {self.pace!r}")
-
-    def with_(self, **changes) -> SimConfig:
-        return replace(self, **changes)
 
     @property
     def rest_displacement(self) -> float:

@@ -19,9 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from drivers.base import STANDARD_GRAVITY
 from sim.adc import AdcParams
-
-STANDARD_GRAVITY = 9.80665
 
 CHANNELS = ("acceleration", "velocity", "displacement")
 UNITS = ("m/s^2", "m/s", "m")

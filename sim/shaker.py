@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from drivers.base import STANDARD_GRAVITY
+
 
 @dataclass(frozen=True)
 class ShakerParams:
@@ -61,7 +63,7 @@ class ShakerParams:
     input_limit_v: float = 3.0
     stroke_limit: float = 0.075
     ideal: bool = False
-    ideal_accel_per_volt: float = 9.80665
+    ideal_accel_per_volt: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
         for name in (
