@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib.metadata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -79,9 +80,25 @@ class BackendSpecError(ValueError):
     """A backend spec string cannot be understood."""
 
 
+class DriveRejectedError(ValueError):
+    """A drive block was refused before anything of it reached the output (NaN, inf, beyond
+    the AO range, wrong shape). The output goes on with what was queued before: a caller can
+    still ramp down. Raised by :func:`check_drive`, the one check every backend applies."""
+
+
 # --------------------------------------------------------------------------------------------
 # Data carried across the contract.
 # --------------------------------------------------------------------------------------------
+
+
+class Role(StrEnum):
+    """What a channel measures. The engine, the controller and the analysis address channels by
+    role, never by position, so a backend may deliver them in any order and add others."""
+
+    BASE_ACCELERATION = "base_acceleration"  # accelerometer on the shaker table
+    BEAM_VELOCITY = "beam_velocity"  # vibrometer velocity output at the beam centre
+    BEAM_DISPLACEMENT = "beam_displacement"  # vibrometer displacement output
+    OTHER = "other"  # recorded, not used by the controller
 
 
 @dataclass(frozen=True)
@@ -91,25 +108,50 @@ class ChannelInfo:
     Attributes
     ----------
     name : str
-        ``"acceleration"``, ``"velocity"``, ``"displacement"`` for this rig.
+        The channel's own name (``"acceleration"``, ``"velocity"``, ``"displacement"`` on this
+        rig); for people and the log.
     unit : str
         SI unit of the delivered values (``"m/s^2"``, ``"m/s"``, ``"m"``).
     full_scale : float
         The largest magnitude the channel can deliver before it is flagged overrange, in ``unit``.
     resolution : float
-        One ADC code in ``unit`` when every value is a whole number of codes (0: unknown). A
-        recorder can then store the codes, losslessly.
+        One ADC code in ``unit`` when every value is a whole number of codes; a recorder then
+        stores the codes, losslessly. 0: the backend's values are not whole codes (scaled and
+        calibrated by the vendor's driver), and a log stores them as float64.
+    role : Role
+        What the channel measures.
+    ac_coupling_hz : float
+        -3 dB corner of the channel's AC coupling (IEPE), Hz; 0 for DC coupling.
     """
 
     name: str
     unit: str
     full_scale: float
     resolution: float = 0.0
+    role: Role = Role.OTHER
+    ac_coupling_hz: float = 0.0
 
 
 @dataclass(frozen=True)
 class BackendInfo:
-    """What a started backend really does (after rate coercion and range selection)."""
+    """What a started backend really does (after rate coercion and range selection).
+
+    Attributes
+    ----------
+    sample_rate_hz, requested_rate_hz : the rate the hardware runs at, and the one asked for
+    channels : the AI channels, in the row order of every :class:`Block`
+    ao_range_v : the drive's range, +- V
+    ai_latency_samples : AO-to-AI delay: the input sample k answers the drive sample k - latency
+    description : for people and the log
+    simulated : a simulated rig (no instruments to set up)
+    virtual_clock : time advances only when the caller reads (a simulated rig that is not
+        paced): a caller may wait for a person without feeding the output
+    vibrometer_frame : ``"lab"`` (the vibrometer sees base plus beam motion) or ``"table"``
+        (it rides on the table and sees the beam relative to its supports)
+    rest_displacement_m : beam-centre displacement at the start, relative to the flat beam,
+        where the displacement decoder was reset (0 when unknown, as on hardware)
+    settings : free-form details recorded in the log as they are (never read by the engine)
+    """
 
     sample_rate_hz: float
     requested_rate_hz: float
@@ -117,11 +159,26 @@ class BackendInfo:
     ao_range_v: float
     ai_latency_samples: int = 0
     description: str = ""
+    simulated: bool = False
+    virtual_clock: bool = False
+    vibrometer_frame: str = "lab"
+    rest_displacement_m: float = 0.0
     settings: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def rate_coerced(self) -> bool:
         return abs(self.sample_rate_hz - self.requested_rate_hz) > 1e-9 * self.requested_rate_hz
+
+    def row(self, role: Role | str) -> int:
+        """The row of the channel with this role in every :class:`Block`."""
+        for i, c in enumerate(self.channels):
+            if c.role == role:
+                return i
+        raise BackendSpecError(f"the backend has no {Role(role).value} channel; it has: "
+                               + ", ".join(f"{c.name} ({c.role})" for c in self.channels))
+
+    def channel(self, role: Role | str) -> ChannelInfo:
+        return self.channels[self.row(role)]
 
 
 # Channel flags, one bit each, per channel per block.
@@ -138,7 +195,8 @@ class Block:
     index : int
         Sample index of the first column, counted from the run's start.
     data : ndarray, shape (channels, n), float64
-        Engineering units (SI), rows in the order of ``BackendInfo.channels``.
+        Engineering units (SI), rows in the order of ``BackendInfo.channels`` (find a row
+        with ``BackendInfo.row(role)``).
     flags : ndarray, shape (channels,), uint8
         OR of ``FLAG_OVERRANGE`` / ``FLAG_FAULT`` seen anywhere in the block, per channel.
     """
@@ -168,18 +226,27 @@ class ChannelRequest:
     sensitivity: float = 1.0  # volts per SI unit (V per m/s^2, V per m/s, V per m)
     full_scale: float = 10.0  # SI units
     excitation_current_a: float = 0.0
-    ac_coupled: bool = False
+    ac_coupling_hz: float = 0.0  # 0: DC coupled
+    role: Role = Role.OTHER
+    unit: str = ""  # SI unit of the scaled values
 
 
 @dataclass(frozen=True)
 class BackendRequest:
-    """What the run asks of any backend. Backend-specific parameters travel in ``extras``."""
+    """What the run asks of any backend. Backend-specific parameters travel in ``extras``.
+
+    ``ai_latency_samples`` is the rig file's calibrated AO-to-AI delay (a real backend cannot
+    measure it by itself); ``vibrometer_frame`` says where the vibrometer head stands.
+    """
 
     sample_rate_hz: float = 4096.0
     block_size: int = 256
     channels: tuple[ChannelRequest, ...] = ()
     ao_physical: str = ""
     ao_range_v: float = 10.0
+    ai_range_v: float = 10.0
+    ai_latency_samples: int = 0
+    vibrometer_frame: str = "lab"
     extras: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -204,6 +271,25 @@ class Backend(Protocol):
     @property
     def drive_queued(self) -> int:
         """Drive samples written but not yet output."""
+
+
+def check_drive(drive: np.ndarray, ao_range_v: float) -> np.ndarray:
+    """The drive check every backend applies before a sample reaches its output.
+
+    Returns the block as a contiguous float64 copy (the caller may reuse its buffer); raises
+    :class:`DriveRejectedError` for a wrong shape, NaN, inf or a sample beyond +- ``ao_range_v``.
+    """
+    arr = np.array(drive, dtype=np.float64)
+    if arr.ndim != 1 or arr.size == 0:
+        raise DriveRejectedError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
+    lim = ao_range_v * (1 + 1e-9)
+    # two reductions, no temporary; a NaN fails both comparisons
+    if not (arr.max() <= lim and arr.min() >= -lim):
+        if not np.all(np.isfinite(arr)):
+            raise DriveRejectedError("drive contains NaN or inf (not written)")
+        raise DriveRejectedError(f"drive sample beyond the AO range of +-{ao_range_v:g} V "
+                                 "(not written)")
+    return arr
 
 
 # --------------------------------------------------------------------------------------------

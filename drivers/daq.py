@@ -1,8 +1,9 @@
 """The NI-DAQmx backend, registered as ``nidaq:<device>``.
 
-One AI task with the IEPE accelerometer (sensitivity and excitation current from the rig file,
-AC coupling: the library's defaults of 1000 mV/g and 4 mA are wrong for this rig) and the two
-vibrometer voltage channels; one non-regenerative AO task for the drive. AO is synchronised to
+One AI task with the channels of the request, in its order: IEPE accelerometers (sensitivity
+and excitation current from the rig file, AC coupling: the library's defaults of 1000 mV/g and
+4 mA are wrong for this rig) and voltage channels (the vibrometer's outputs, scaled by the
+decoder ranges); one non-regenerative AO task for the drive. AO is synchronised to
 AI: armed on the AI start trigger (``start_trigger``) or clocked by the AI sample clock
 (``shared_clock``). The rate the hardware really runs at is read back from the AI task and
 used everywhere; a coerced rate gives a warning. DAQmx errors become the project's exceptions
@@ -38,9 +39,10 @@ from drivers.base import (
     DriveUnderflowError,
     InputOverflowError,
     ReadTimeoutError,
+    check_drive,
 )
 
-#: DAQmx error codes and the project exception each becomes (RIG.md).
+#: DAQmx error codes and the project exception each becomes.
 ERROR_CLASSES: dict[int, type[BackendError]] = {
     -200279: InputOverflowError,  # input buffer overwritten: reading too slowly
     -200010: InputOverflowError,  # input FIFO overflow
@@ -121,9 +123,12 @@ class DaqBackend:
         self._buf = None
         if sync not in ("start_trigger", "shared_clock"):
             raise BackendSpecError(f"sync must be start_trigger or shared_clock, got {sync!r}")
-        if len(request.channels) != 3:
-            raise BackendSpecError("the NI-DAQmx backend needs the three channels of the rig "
-                                   "file (acceleration, velocity, displacement)")
+        if not request.channels:
+            raise BackendSpecError("the NI-DAQmx backend needs the rig file's input channels")
+        for chan in request.channels:
+            if chan.kind not in ("iepe_accelerometer", "voltage"):
+                raise BackendSpecError(f"channel {chan.name!r}: kind {chan.kind!r} is not one "
+                                       "of iepe_accelerometer, voltage")
         try:
             self._configure(buffer_s)
         except BaseException as exc:
@@ -148,26 +153,25 @@ class DaqBackend:
     def _configure(self, buffer_s: float) -> None:
         c = self.daqmx.constants
         req = self.request
-        acc, vel, disp = req.channels
         ai = self.daqmx.Task()
         self._ai = ai
-        # IEPE accelerometer: sensitivity and excitation set explicitly, AC coupled
-        ch = ai.ai_channels.add_ai_accel_chan(
-            acc.physical, min_val=-acc.full_scale, max_val=acc.full_scale,
-            units=c.AccelUnits.METERS_PER_SECOND_SQUARED,
-            sensitivity=acc.sensitivity * STANDARD_GRAVITY * 1e3,
-            sensitivity_units=c.AccelSensitivityUnits.MILLIVOLTS_PER_G,
-            current_excit_source=(c.ExcitationSource.INTERNAL if acc.excitation_current_a > 0
-                                  else c.ExcitationSource.NONE),
-            current_excit_val=acc.excitation_current_a,
-        )
-        ch.ai_coupling = c.Coupling.AC if acc.ac_coupled else c.Coupling.DC
-        ai_range = float(req.extras.get("ai_range_v", 10.0))
-        self._volts_range = ai_range
-        for chan in (vel, disp):
-            vch = ai.ai_channels.add_ai_voltage_chan(chan.physical, min_val=-ai_range,
-                                                     max_val=ai_range)
-            vch.ai_coupling = c.Coupling.DC
+        for chan in req.channels:
+            if chan.kind == "iepe_accelerometer":
+                # IEPE accelerometer: sensitivity and excitation set explicitly
+                ch = ai.ai_channels.add_ai_accel_chan(
+                    chan.physical, min_val=-chan.full_scale, max_val=chan.full_scale,
+                    units=c.AccelUnits.METERS_PER_SECOND_SQUARED,
+                    sensitivity=chan.sensitivity * STANDARD_GRAVITY * 1e3,
+                    sensitivity_units=c.AccelSensitivityUnits.MILLIVOLTS_PER_G,
+                    current_excit_source=(c.ExcitationSource.INTERNAL
+                                          if chan.excitation_current_a > 0
+                                          else c.ExcitationSource.NONE),
+                    current_excit_val=chan.excitation_current_a,
+                )
+            else:
+                ch = ai.ai_channels.add_ai_voltage_chan(chan.physical, min_val=-req.ai_range_v,
+                                                        max_val=req.ai_range_v)
+            ch.ai_coupling = c.Coupling.AC if chan.ac_coupling_hz > 0 else c.Coupling.DC
         samps = max(int(buffer_s * req.sample_rate_hz), 4 * req.block_size)
         ai.timing.cfg_samp_clk_timing(req.sample_rate_hz,
                                       sample_mode=c.AcquisitionType.CONTINUOUS,
@@ -191,24 +195,24 @@ class DaqBackend:
         ao.out_stream.regen_mode = c.RegenerationMode.DONT_ALLOW_REGENERATION
         self._reader = self.daqmx.stream_readers.AnalogMultiChannelReader(ai.in_stream)
         self._writer = self.daqmx.stream_writers.AnalogSingleChannelWriter(ao.out_stream)
-        self._scale = np.array([1.0, 1.0 / vel.sensitivity, 1.0 / disp.sensitivity])
-        fs = (acc.full_scale, min(10.0, ai_range) / vel.sensitivity,
-              min(8.0, ai_range) / disp.sensitivity)
+        # accelerometer channels come scaled by DAQmx; voltage channels are scaled here
+        self._scale = np.array([1.0 if ch.kind == "iepe_accelerometer" else 1.0 / ch.sensitivity
+                                for ch in req.channels])
+        self._fs = np.array([ch.full_scale for ch in req.channels])
         self.info = BackendInfo(
             sample_rate_hz=rate, requested_rate_hz=req.sample_rate_hz,
-            channels=(ChannelInfo("acceleration", "m/s^2", fs[0]),
-                      ChannelInfo("velocity", "m/s", fs[1]),
-                      ChannelInfo("displacement", "m", fs[2])),
+            # resolution 0: DAQmx delivers calibrated, scaled floats, not whole ADC codes, so a
+            # log stores them as float64 (lossless) rather than as integer codes
+            channels=tuple(ChannelInfo(ch.name, ch.unit, ch.full_scale, 0.0, ch.role,
+                                       ch.ac_coupling_hz) for ch in req.channels),
             ao_range_v=req.ao_range_v,
             # the AO-to-AI delay is the rig file's calibrated value (delta-sigma filters delay
             # the inputs by tens of samples): the controller aligns drive and measurement by it
-            ai_latency_samples=int(req.extras.get("ai_latency_samples", 0)),
+            ai_latency_samples=req.ai_latency_samples,
             description=f"NI-DAQmx {self.device} ({self.sync})",
-            settings={"device": self.device, "sync": self.sync, "buffer_samples": samps,
-                      "ac_coupling_hz": float(req.extras.get("ac_coupling_hz", 0.5)),
-                      "virtual_clock": False, "simulated": False},
+            vibrometer_frame=req.vibrometer_frame,
+            settings={"device": self.device, "sync": self.sync, "buffer_samples": samps},
         )
-        self._fs = np.array(fs)
 
     # ---- the contract ------------------------------------------------------------------------
 
@@ -236,12 +240,13 @@ class DaqBackend:
     def read(self, n: int, timeout: float = 10.0) -> Block:
         if not self._started or self._stopped:
             raise DeviceError("backend not running")
+        chans = len(self.request.channels)
         if self._buf is None or self._buf.shape[1] != n:
-            self._buf = np.empty((3, n))
+            self._buf = np.empty((chans, n))
         try:
             self._reader.read_many_sample(self._buf, number_of_samples_per_channel=n,
                                           timeout=timeout)
-            flags = np.zeros(3, np.uint8)
+            flags = np.zeros(chans, np.uint8)
             stream = self._ai.in_stream
             if stream.overloaded_chans_exist:
                 self._flag(flags, stream.overloaded_chans, FLAG_OVERRANGE)
@@ -267,13 +272,7 @@ class DaqBackend:
     # ---- internals ---------------------------------------------------------------------------
 
     def _write_checked(self, drive: np.ndarray) -> None:
-        arr = np.ascontiguousarray(drive, dtype=np.float64)
-        if arr.ndim != 1 or arr.size == 0:
-            raise ValueError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
-        lim = self.request.ao_range_v * (1 + 1e-9)
-        if not (arr.max() <= lim and arr.min() >= -lim):
-            raise DeviceError(f"drive sample beyond the AO range of +-{self.request.ao_range_v:g}"
-                              " V (not written)")
+        arr = check_drive(drive, self.request.ao_range_v)
         try:
             self._writer.write_many_sample(arr, timeout=10.0)
         except BaseException as exc:

@@ -282,7 +282,7 @@ def cmd_run(args) -> int:
     except BackendError as exc:
         raise CliError(f"cannot open backend {args.backend!r}: {exc}") from None
     extra = {}
-    if not backend.info.settings.get("simulated", False) and not args.no_vibrometer:
+    if not backend.info.simulated and not args.no_vibrometer:
         from rig.hardware import prepare_vibrometer
 
         try:

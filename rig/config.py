@@ -15,7 +15,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from drivers.base import BackendRequest, ChannelRequest
+from drivers.base import BackendRequest, ChannelRequest, Role
 from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
 from rig.schema import Model, Q, validate
 from rig.yamlfile import Document, FileError, load
@@ -27,8 +27,10 @@ from sim.shaker import ShakerParams
 
 SPEC_VERSION = 1
 BUILTIN_RIG = "harne-wang-2015.yaml"
-
-
+#: Output swings of the OFV-3001 S decoders, V: the velocity output clips at +-10 V, the
+#: displacement (fringe counter) output at +-8 V.
+VELOCITY_OUTPUT_V = 10.0
+DISPLACEMENT_OUTPUT_V = 8.0
 
 class Daq(Model):
     device: str = "cDAQ1"
@@ -216,27 +218,31 @@ class RigConfig(Model):
 
     def backend_request(self, motor: MotorParams) -> BackendRequest:
         d, ch, vib = self.daq, self.channels, self.vibrometer
-        acc_fs = d.ai_range / ch.acceleration.sensitivity
+        acc = ch.acceleration
         return BackendRequest(
             sample_rate_hz=d.sample_rate,
             block_size=d.block_size,
             channels=(
-                ChannelRequest("acceleration", "iepe_accelerometer", ch.acceleration.physical,
-                               ch.acceleration.sensitivity, acc_fs,
-                               ch.acceleration.excitation_current, True),
+                ChannelRequest("acceleration", "iepe_accelerometer", acc.physical,
+                               acc.sensitivity, d.ai_range / acc.sensitivity,
+                               acc.excitation_current, acc.ac_coupling,
+                               Role.BASE_ACCELERATION, "m/s^2"),
                 ChannelRequest("velocity", "voltage", ch.velocity.physical,
-                               1.0 / vib.velocity_range, min(10.0, d.ai_range) *
-                               vib.velocity_range),
+                               1.0 / vib.velocity_range,
+                               min(VELOCITY_OUTPUT_V, d.ai_range) * vib.velocity_range, 0.0, 0.0,
+                               Role.BEAM_VELOCITY, "m/s"),
                 ChannelRequest("displacement", "voltage", ch.displacement.physical,
-                               1.0 / vib.displacement_range, min(8.0, d.ai_range) *
-                               vib.displacement_range),
+                               1.0 / vib.displacement_range,
+                               min(DISPLACEMENT_OUTPUT_V, d.ai_range) * vib.displacement_range,
+                               0.0, 0.0, Role.BEAM_DISPLACEMENT, "m"),
             ),
             ao_physical=d.ao_channel,
             ao_range_v=d.ao_range,
+            ai_range_v=d.ai_range,
+            ai_latency_samples=d.ai_latency,
+            vibrometer_frame=vib.frame,
             extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
-                    "buffer_s": d.buffer, "ai_range_v": d.ai_range,
-                    "ai_latency_samples": d.ai_latency,
-                    "ac_coupling_hz": ch.acceleration.ac_coupling},
+                    "buffer_s": d.buffer},
         )
 
 

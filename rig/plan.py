@@ -22,7 +22,6 @@ import numpy as np
 
 from drivers.base import STANDARD_GRAVITY
 from rig.protocol import Protocol
-from sim.shaker import specimen_rigid_mass
 
 
 @dataclass(frozen=True)
@@ -111,7 +110,7 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
     ctl = head.control
     rig = protocol.rig
     shaker = rig.shaker_params()
-    rigid = specimen_rigid_mass(motor.beam_mass, motor.support_mass)
+    rigid = motor.rigid_mass
     check_level = protocol.acceleration(ctl.check_level)
     rate = ctl.rate_limit  # dB/s
     steps = []

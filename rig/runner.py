@@ -23,12 +23,11 @@ from typing import Protocol as TypingProtocol
 import numpy as np
 
 from analysis.sweep import sweep_curve
-from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block
+from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
 from rig.control import ControlSettings, ControlState, SineController
 from rig.plan import Plan, PlannedStep, Segment
 from rig.recorder import Recorder
 from rig.safety import ABORT, ALARM, SafetyLimits, SafetyMonitor
-from sim.shaker import specimen_rigid_mass
 
 SOFTWARE_VERSION = "0.1.0"
 
@@ -149,10 +148,12 @@ class Runner:
         self.rate = info.sample_rate_hz
         self.n = proto.rig.daq.block_size
         self.queue_blocks = proto.rig.daq.queue_blocks
-        self.channels = tuple(c.name for c in info.channels)
+        self.channels = info.channels
+        self.rows = [info.row(r) for r in (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY,
+                                           Role.BEAM_DISPLACEMENT)]
         motor = proto.motor()
         shaker = proto.rig.shaker_params()
-        rigid = specimen_rigid_mass(motor.beam_mass, motor.support_mass)
+        rigid = motor.rigid_mass
         self.motor = motor
         lim = proto.head.limits
         ctl = proto.head.control
@@ -173,12 +174,10 @@ class Runner:
             ),
             self.channels, self.rate,
         )
-        settings = info.settings
-        self.frame = str(settings.get("vibrometer_frame", proto.rig.vibrometer.frame))
-        self.ac_coupling = float(settings.get("ac_coupling_hz",
-                                              proto.rig.channels.acceleration.ac_coupling))
-        self.rest_displacement = float(settings.get("rest_displacement_m", 0.0))
-        self.virtual_clock = bool(settings.get("virtual_clock", False))
+        self.frame = info.vibrometer_frame
+        self.ac_coupling = info.channel(Role.BASE_ACCELERATION).ac_coupling_hz
+        self.rest_displacement = info.rest_displacement_m
+        self.virtual_clock = info.virtual_clock
         # streaming state
         self.w = 0  # next drive index to write
         self.r = 0  # next input index expected
@@ -444,7 +443,7 @@ class Runner:
     def _process(self, block: Block, checks: bool) -> None:
         rec = self.recorder
         rec.raw(block)
-        acc = block.data[self.channels.index("acceleration")]
+        acc = block.data[self.rows[0]]
         ctl = self.controller
         state = ctl.measure(acc, block.index) if ctl.frequency_hz > 0 else None
         self._state = state
@@ -487,7 +486,7 @@ class Runner:
         if f <= 0:
             return
         n_win = round(8 * self.rate / f)
-        buf = np.concatenate([self._response_buf, block.data], axis=1)[:, -n_win:]
+        buf = np.concatenate([self._response_buf, block.data[self.rows]], axis=1)[:, -n_win:]
         self._response_buf = buf
         end = block.index + block.n
         if buf.shape[1] < n_win or end < self._response_next:

@@ -16,12 +16,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drivers.base import STANDARD_GRAVITY, Block
+from drivers.base import STANDARD_GRAVITY, Block, ChannelInfo, Role
 from rig.control import ControlState
 
 OK, ALARM, ABORT = "ok", "alarm", "abort"
-CHANNEL_LABELS = {"acceleration": "accelerometer", "velocity": "vibrometer velocity",
-                  "displacement": "vibrometer displacement"}
+#: How a channel is named in a reason, by what it measures.
+ROLE_LABELS = {Role.BASE_ACCELERATION: "accelerometer", Role.BEAM_VELOCITY: "vibrometer velocity",
+               Role.BEAM_DISPLACEMENT: "vibrometer displacement"}
+
+#: Open-loop detection: a drive above OPEN_LOOP_MIN_DRIVE_V whose nominal response would be
+#: well measurable (OPEN_LOOP_MIN_EXPECTED, m/s^2: 20x the controller's noise floor) but
+#: which brings back less than OPEN_LOOP_RATIO of it, for the hold time, means the loop is open
+#: (accelerometer off the table, cable out, amplifier off).
+OPEN_LOOP_MIN_DRIVE_V = 0.02
+OPEN_LOOP_MIN_EXPECTED = 0.1
+OPEN_LOOP_RATIO = 0.1
 
 
 @dataclass(frozen=True)
@@ -45,9 +54,13 @@ class Decision:
 class SafetyMonitor:
     """Stateful only in how long a band has been exceeded; everything else is per block."""
 
-    def __init__(self, limits: SafetyLimits, channels: tuple[str, ...], sample_rate_hz: float):
+    def __init__(self, limits: SafetyLimits, channels: tuple[ChannelInfo, ...],
+                 sample_rate_hz: float):
         self.limits = limits
-        self.channels = channels
+        self.labels = tuple(ROLE_LABELS.get(c.role, c.name) for c in channels)
+        roles = [c.role for c in channels]
+        self._acc = roles.index(Role.BASE_ACCELERATION)
+        self._vel = roles.index(Role.BEAM_VELOCITY)
         self.rate = sample_rate_hz
         self._beyond_abort = 0.0
         self._beyond_alarm = False
@@ -58,32 +71,24 @@ class SafetyMonitor:
         self._beyond_alarm = False
         self._open = 0.0
 
-    def check_block(self, block: Block, drive: np.ndarray | None = None) -> Decision:
+    def check_block(self, block: Block) -> Decision:
         """Limits and flags on the raw samples of one block."""
         lim = self.limits
-        for i, name in enumerate(self.channels):
-            label = CHANNEL_LABELS.get(name, name)
+        for i, label in enumerate(self.labels):
             if block.fault(i):
                 return Decision(ABORT, f"sensor fault: {label} (open cable or lost signal)",
                                 "fault")
             if block.overrange(i):
                 return Decision(ABORT, f"sensor overrange: {label}", "overrange")
-        acc = self.channels.index("acceleration")
-        vel = self.channels.index("velocity")
-        a_peak = float(np.max(np.abs(block.data[acc])))
+        a_peak = float(np.max(np.abs(block.data[self._acc])))
         if a_peak > lim.base_acceleration:
             return Decision(ABORT, f"base acceleration {a_peak / STANDARD_GRAVITY:.3g} g beyond "
                             f"the limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g",
                             "limit_acceleration")
-        v_peak = float(np.max(np.abs(block.data[vel])))
+        v_peak = float(np.max(np.abs(block.data[self._vel])))
         if v_peak > lim.response_velocity:
             return Decision(ABORT, f"response velocity {v_peak * 1e3:.0f} mm/s beyond the limit"
                             f" of {lim.response_velocity * 1e3:.0f} mm/s", "limit_velocity")
-        if drive is not None and drive.size:
-            d_peak = float(np.max(np.abs(drive)))
-            if d_peak > lim.drive * (1 + 1e-9):
-                return Decision(ABORT, f"drive {d_peak:.3g} V beyond the limit of "
-                                f"{lim.drive:.3g} V", "limit_drive")
         return Decision(OK)
 
     def check_control(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
@@ -93,7 +98,8 @@ class SafetyMonitor:
             return Decision(OK)
         # open loop: a drive that should give a measurable acceleration gives none
         expected = state.drive * nominal_gain
-        if state.drive > 0.02 and expected > 20 * 0.005 and state.measured < 0.1 * expected:
+        if state.drive > OPEN_LOOP_MIN_DRIVE_V and expected > OPEN_LOOP_MIN_EXPECTED and \
+                state.measured < OPEN_LOOP_RATIO * expected:
             self._open += block_s
             if self._open >= lim.hold_s:
                 return Decision(ABORT, f"loop open: {state.drive:.3g} V of drive and "

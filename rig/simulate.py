@@ -23,7 +23,6 @@ from drivers.base import BackendRequest
 from rig.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
-from sim.shaker import specimen_rigid_mass
 
 
 @dataclass(frozen=True)
@@ -64,7 +63,7 @@ def run_open_loop(
     motor = config.motor
     gain = abs(
         config.shaker.nominal_gain(
-            frequency_hz, specimen_rigid_mass(motor.beam_mass, motor.support_mass)
+            frequency_hz, motor.rigid_mass
         )
     )
     drive_amp = base_acceleration / gain
@@ -109,7 +108,7 @@ def run_open_loop(
     )
     resp = steady_response(
         vel, disp, rate, frequency_hz,
-        displacement_reference=backend.info.settings["rest_displacement_m"],
+        displacement_reference=backend.info.rest_displacement_m,
         first_index=tail_start,
     )
     measured_accel = base_acceleration_amplitude(

@@ -6,9 +6,9 @@ and ADC, and delivers the readings ``latency`` samples later, as a delta-sigma D
 raises the project's exceptions where hardware would raise its own: drive underflow when the
 queue runs dry, input overflow when a paced run falls behind, device errors on request.
 
-Spec options (``sim:key=value,...``): ``faults`` (see :mod:`sim.faults`), ``seed``,
-``pace`` (real-time factor, 0 = unpaced), ``latency`` (samples), ``substeps``, ``ideal``
-(stiff shaker), ``frame`` (lab|table), ``module`` (delta_sigma|multiplexed).
+It delivers the channels the request names, in the request's order, by role (base
+acceleration, beam velocity, beam displacement); with no channels requested it delivers those
+three. Spec options: see :mod:`sim.spec`.
 """
 
 from __future__ import annotations
@@ -32,23 +32,33 @@ from drivers.base import (
     DriveUnderflowError,
     InputOverflowError,
     ReadTimeoutError,
-    parse_bool,
+    Role,
+    check_drive,
 )
 from sim.acquisition import acquire
-from sim.adc import AdcParams
 from sim.config import SimConfig
-from sim.faults import parse_faults
-from sim.plant import OUT_ROWS, P_YLIM, STATE_SIZE, plant_vector
+from sim.plant import (
+    OUT_BEAM_V,
+    OUT_BEAM_X,
+    OUT_ROWS,
+    P_YLIM,
+    STATE_SIZE,
+    X_BEAM,
+    XD_BEAM,
+    plant_vector,
+)
 from sim.sensors import (
-    CHANNELS,
     FAULT_ACCEL_OPEN,
     FAULT_VIBROMETER_LOSS,
+    SENSOR_ROLES,
     SENSOR_STATE,
+    SS_DISPLACEMENT_ZERO,
     UNITS,
     full_scales,
     sense,
     sensor_vector,
 )
+from sim.spec import config_from_spec
 
 CODE_DRIVE_UNDERFLOW = -200290
 CODE_INPUT_OVERWRITTEN = -200279
@@ -88,35 +98,47 @@ class SimBackend:
         lsb = cfg.adc.lsb_v
         resolutions = (lsb / cfg.accelerometer.volts_per_si, lsb * cfg.vibrometer.velocity_scale,
                        lsb * cfg.vibrometer.displacement_scale)
+        coupling = (cfg.accelerometer.ac_coupling_hz, 0.0, 0.0)
+        # the simulated sensors, one per role, in the kernel's row order
+        own = {role: ChannelInfo(role.name.lower().split("_", 1)[1], u, fs, r, role, hp)
+               for role, u, fs, r, hp in zip(SENSOR_ROLES, UNITS, scales, resolutions, coupling,
+                                             strict=True)}
+        wanted = [(c.role, c.name) for c in self.request.channels] or [
+            (r, own[r].name) for r in SENSOR_ROLES]
+        for role, name in wanted:
+            if role not in own:
+                raise BackendSpecError(
+                    f"the simulated rig cannot simulate channel {name!r} ({Role(role).value}); "
+                    f"it has: {', '.join(r.value for r in SENSOR_ROLES)}")
+        channels = tuple(replace(own[role], name=name) for role, name in wanted)
+        order = [SENSOR_ROLES.index(role) for role, _ in wanted]
+        # rows of the kernel's output in the request's order (None: already in that order)
+        self._rows = None if order == list(range(len(SENSOR_ROLES))) else np.array(order)
         self.info = BackendInfo(
             sample_rate_hz=rate,
             requested_rate_hz=self.request.sample_rate_hz,
-            channels=tuple(
-                ChannelInfo(n, u, s, r)
-                for n, u, s, r in zip(CHANNELS, UNITS, scales, resolutions, strict=True)
-            ),
+            channels=channels,
             ao_range_v=self.request.ao_range_v,
             ai_latency_samples=cfg.adc.latency_samples,
             description=f"simulated rig ({cfg.adc.module} ADC, {cfg.vibrometer.frame} frame)",
+            simulated=True,
+            virtual_clock=cfg.pace == 0,
+            vibrometer_frame=cfg.vibrometer.frame,
+            rest_displacement_m=cfg.rest_displacement,
             settings={
                 "velocity_scale_m_s_per_v": cfg.vibrometer.velocity_scale,
                 "displacement_scale_m_per_v": cfg.vibrometer.displacement_scale,
                 "accelerometer_sensitivity_v_per_g": cfg.accelerometer.sensitivity_v_per_g,
-                "vibrometer_frame": cfg.vibrometer.frame,
-                "rest_displacement_m": cfg.rest_displacement,
-                "ac_coupling_hz": cfg.accelerometer.ac_coupling_hz,
-                "virtual_clock": cfg.pace == 0,
-                "simulated": True,
             },
         )
         self._clock = clock
         self._sleep = sleep
         self._rng = np.random.default_rng(cfg.seed)
         self._state = np.zeros(STATE_SIZE)
-        self._state[2] = cfg.rest_displacement
-        self._state[3] = cfg.initial_velocity
+        self._state[X_BEAM] = cfg.rest_displacement
+        self._state[XD_BEAM] = cfg.initial_velocity
         self._sstate = np.zeros(SENSOR_STATE)
-        self._sstate[3] = cfg.rest_displacement  # the displacement decoder is reset at rest
+        self._sstate[SS_DISPLACEMENT_ZERO] = cfg.rest_displacement  # decoder reset at rest
         self._queue: deque[np.ndarray] = deque()
         self._queued = 0
         self._head_offset = 0  # samples already consumed from the first queued array
@@ -143,39 +165,9 @@ class SimBackend:
 
     @classmethod
     def from_spec(cls, spec: BackendSpec, request: BackendRequest) -> SimBackend:
+        """``sim:key=value,...`` on the rig file's simulator configuration (``request.extras``)."""
         base = request.extras.get("sim")
-        cfg = base if isinstance(base, SimConfig) else SimConfig()
-        opts = dict(spec.options)
-        try:
-            if "faults" in opts:
-                cfg = replace(cfg, faults=cfg.faults + parse_faults(opts.pop("faults")))
-            if "seed" in opts:
-                cfg = replace(cfg, seed=int(opts.pop("seed")))
-            if "pace" in opts:
-                cfg = replace(cfg, pace=float(opts.pop("pace")))
-            if "substeps" in opts:
-                cfg = replace(cfg, substeps=int(opts.pop("substeps")))
-            if "latency" in opts:
-                cfg = replace(cfg, adc=replace(cfg.adc, latency_samples=int(opts.pop("latency"))))
-            if "module" in opts:
-                module = opts.pop("module")
-                cfg = replace(
-                    cfg, adc=AdcParams.x_series() if module == "multiplexed" else AdcParams()
-                )
-            if "ideal" in opts:
-                ideal = parse_bool(opts.pop("ideal"), key="ideal")
-                cfg = replace(cfg, shaker=replace(cfg.shaker, ideal=ideal))
-            if "frame" in opts:
-                cfg = replace(cfg, vibrometer=replace(cfg.vibrometer, frame=opts.pop("frame")))
-        except ValueError as exc:
-            raise BackendSpecError(f"backend spec {spec.prefix}: {exc}") from None
-        if spec.target:
-            raise BackendSpecError(f"the simulated rig takes no target, got {spec.target!r}")
-        if opts:
-            raise BackendSpecError(
-                f"unknown option(s) for the simulated rig: {', '.join(sorted(opts))}; known: "
-                "faults, seed, pace, substeps, latency, module, ideal, frame"
-            )
+        cfg = config_from_spec(spec, base if isinstance(base, SimConfig) else SimConfig())
         return cls(cfg, request)
 
     # ---- the contract ---------------------------------------------------------------------
@@ -248,6 +240,8 @@ class SimBackend:
         data, block_flags = self._acquire(drive)
         self._last_drive_v = float(drive[-1])
         self._delivered = start + n
+        if self._rows is not None:
+            data, block_flags = data[self._rows], block_flags[self._rows]
         return Block(index=start + self._lost, data=data, flags=block_flags)
 
     def stop(self) -> None:
@@ -276,15 +270,7 @@ class SimBackend:
         raise exc
 
     def _enqueue(self, drive: np.ndarray) -> None:
-        arr = np.array(drive, dtype=np.float64)  # a copy: the caller may reuse its buffer
-        if arr.ndim != 1 or arr.size == 0:
-            raise ValueError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
-        lim = self.info.ao_range_v * (1 + 1e-9)
-        # two reductions, no temporary; a NaN fails both comparisons
-        if not (arr.max() <= lim and arr.min() >= -lim):
-            if not np.all(np.isfinite(arr)):
-                raise ValueError("drive contains NaN or inf")
-            raise DeviceError(f"drive sample beyond the AO range of +-{self.info.ao_range_v:g} V")
+        arr = check_drive(drive, self.info.ao_range_v)
         self._queue.append(arr)
         self._queued += arr.size
 
@@ -376,8 +362,8 @@ class SimBackend:
 
     def _rest_phys(self, n: int) -> np.ndarray:
         phys = np.zeros((OUT_ROWS, n))
-        phys[3, :] = self._state[2]
-        phys[4, :] = self._state[3]
+        phys[OUT_BEAM_X, :] = self._state[X_BEAM]
+        phys[OUT_BEAM_V, :] = self._state[XD_BEAM]
         return phys
 
     def _fault_mask(self, first_index: int, n: int) -> int:

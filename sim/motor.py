@@ -190,6 +190,12 @@ class MotorParams:
     # ---- classification -------------------------------------------------------------------
 
     @property
+    def rigid_mass(self) -> float:
+        """Mass of the specimen that translates with the base: the beam and both support
+        axles, kg (what the shaker carries besides its armature and the fixture)."""
+        return self.beam_mass + 2.0 * self.support_mass
+
+    @property
     def is_bistable(self) -> bool:
         return self.linear_coefficient < 0.0
 

@@ -19,14 +19,19 @@ import numpy as np
 from numba import njit
 
 from sim.motor import MotorParams
-from sim.shaker import ShakerParams, specimen_rigid_mass
+from sim.shaker import ShakerParams
 
 # Parameter vector layout.
 (P_IDEAL, P_MT, P_M, P_P, P_C, P_CA, P_K1, P_K3, P_KS, P_CS, P_GAIN, P_TAU, P_ULIM, P_YLIM,
  P_DT, P_WC, P_ZC, P_IM_MM, P_IM_P, P_IM_MT, P_INV_M, P_COUNT) = range(22)
 
+#: State indices: base (armature) displacement and velocity, beam-centre displacement and
+#: velocity relative to the supports, amplifier output.
+X_BASE, XD_BASE, X_BEAM, XD_BEAM, Y_AMP = range(5)
 STATE_SIZE = 5
-#: Rows of the per-sample output: base accel, base vel, base disp, beam g_hat, beam g_hat_t.
+#: Rows of the per-sample output: base acceleration, velocity and displacement, beam g_hat and
+#: g_hat_t (relative to the supports).
+OUT_BASE_A, OUT_BASE_V, OUT_BASE_X, OUT_BEAM_X, OUT_BEAM_V = range(5)
 OUT_ROWS = 5
 
 #: Centring of the ideal shaker's base displacement: well below any drive frequency.
@@ -39,7 +44,7 @@ def plant_vector(
     """Pack the plant's coefficients for the kernel."""
     p = np.zeros(P_COUNT)
     m = motor
-    rigid = specimen_rigid_mass(m.beam_mass, m.support_mass)
+    rigid = m.rigid_mass
     p[P_IDEAL] = 1.0 if shaker.ideal else 0.0
     p[P_MT] = shaker.moving_mass(rigid)
     p[P_M] = m.modal_mass
@@ -114,7 +119,7 @@ def advance(state, drive, p, substeps, out):
     ulim = p[P_ULIM]
     decay_h = math.exp(-h / tau)
     decay_half = math.exp(-0.5 * h / tau)
-    x, v, g, gd, y = state[0], state[1], state[2], state[3], state[4]
+    x, v, g, gd, y = state[X_BASE], state[XD_BASE], state[X_BEAM], state[XD_BEAM], state[Y_AMP]
     for k in range(drive.shape[0]):
         u = drive[k]
         if u > ulim:
@@ -122,11 +127,11 @@ def advance(state, drive, p, substeps, out):
         elif u < -ulim:
             u = -ulim
         a, _ = _accelerations(p, x, v, g, gd, y)
-        out[0, k] = a
-        out[1, k] = v
-        out[2, k] = x
-        out[3, k] = g
-        out[4, k] = gd
+        out[OUT_BASE_A, k] = a
+        out[OUT_BASE_V, k] = v
+        out[OUT_BASE_X, k] = x
+        out[OUT_BEAM_X, k] = g
+        out[OUT_BEAM_V, k] = gd
         for _s in range(substeps):
             y_mid = u + (y - u) * decay_half
             y_end = u + (y - u) * decay_h
@@ -147,8 +152,8 @@ def advance(state, drive, p, substeps, out):
             g += h / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
             gd += h / 6.0 * (k1d + 2.0 * k2d + 2.0 * k3d + k4d)
             y = y_end
-    state[0] = x
-    state[1] = v
-    state[2] = g
-    state[3] = gd
-    state[4] = y
+    state[X_BASE] = x
+    state[XD_BASE] = v
+    state[X_BEAM] = g
+    state[XD_BEAM] = gd
+    state[Y_AMP] = y

@@ -19,10 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from drivers.base import STANDARD_GRAVITY
+from drivers.base import STANDARD_GRAVITY, Role
 from sim.adc import AdcParams
+from sim.plant import OUT_BASE_A, OUT_BASE_V, OUT_BASE_X, OUT_BEAM_V, OUT_BEAM_X
 
-CHANNELS = ("acceleration", "velocity", "displacement")
+#: Rows of the kernel's readings, and what each measures.
+ROW_ACC, ROW_VEL, ROW_DISP = range(3)
+SENSOR_ROLES = (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY, Role.BEAM_DISPLACEMENT)
 UNITS = ("m/s^2", "m/s", "m")
 
 FAULT_ACCEL_OPEN = 1
@@ -143,8 +146,9 @@ def full_scales(accel: AccelerometerParams, vib: VibrometerParams, adc: AdcParam
     return acc, vel, disp
 
 
-#: Sensor kernel state: [high-pass previous input, previous output, held displacement volts,
-#: displacement at the decoder's reset (m)]. The fringe counter only counts from its reset.
+#: Sensor kernel state: high-pass previous input and output, held displacement volts,
+#: displacement at the decoder's reset (m). The fringe counter only counts from its reset.
+SS_HP_IN, SS_HP_OUT, SS_DISPLACEMENT_HELD, SS_DISPLACEMENT_ZERO = range(4)
 SENSOR_STATE = 4
 
 
@@ -196,24 +200,24 @@ def sense(phys, noise, p, st, faults, out, flags):
         fv = f_vib
         fd = f_vib
         # accelerometer: noise at the sensor, AC coupling, ADC
-        a_in = phys[0, k] + p[S_ACC_NOISE] * noise[0, k]
-        hp = p[S_HP_A1] * st[1] + p[S_HP_B0] * (a_in - st[0])
+        a_in = phys[OUT_BASE_A, k] + p[S_ACC_NOISE] * noise[0, k]
+        hp = p[S_HP_A1] * st[SS_HP_OUT] + p[S_HP_B0] * (a_in - st[SS_HP_IN])
         if abs(hp) < 1e-200:  # no subnormals in a noise-free decay: they are 100x slower
             hp = 0.0
-        st[0] = a_in
-        st[1] = hp
+        st[SS_HP_IN] = a_in
+        st[SS_HP_OUT] = hp
         v_acc = 0.0 if acc_open else hp * acc_v
         q, over = _adc(v_acc, rng, lsb)
         if over:
             fa |= 1
-        out[0, k] = q * inv_acc_v
+        out[ROW_ACC, k] = q * inv_acc_v
         # vibrometer velocity decoder
-        vel = phys[4, k]
-        disp = phys[3, k]
+        vel = phys[OUT_BEAM_V, k]
+        disp = phys[OUT_BEAM_X, k]
         if lab:
-            vel += phys[1, k]
-            disp += phys[2, k]
-        disp -= st[3]
+            vel += phys[OUT_BASE_V, k]
+            disp += phys[OUT_BASE_X, k]
+        disp -= st[SS_DISPLACEMENT_ZERO]
         if vib_loss:
             v_vel = p[S_LOSS_NOISE] * noise[1, k]
         else:
@@ -228,7 +232,7 @@ def sense(phys, noise, p, st, faults, out, flags):
         q, over = _adc(v_vel, rng, lsb)
         if over:
             fv |= 1
-        out[1, k] = q * vel_scale
+        out[ROW_VEL, k] = q * vel_scale
         # displacement decoder: fringe counter staircase; holds while the signal is lost
         if not vib_loss:
             v_d = math.floor(disp * inv_disp_step + 0.5) * step
@@ -239,11 +243,11 @@ def sense(phys, noise, p, st, faults, out, flags):
             elif v_d < -lim:
                 v_d = -lim
                 fd |= 1
-            st[2] = v_d
-        q, over = _adc(st[2], rng, lsb)
+            st[SS_DISPLACEMENT_HELD] = v_d
+        q, over = _adc(st[SS_DISPLACEMENT_HELD], rng, lsb)
         if over:
             fd |= 1
-        out[2, k] = q * disp_scale
-        flags[0, k] = fa
-        flags[1, k] = fv
-        flags[2, k] = fd
+        out[ROW_DISP, k] = q * disp_scale
+        flags[ROW_ACC, k] = fa
+        flags[ROW_VEL, k] = fv
+        flags[ROW_DISP, k] = fd

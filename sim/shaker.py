@@ -103,8 +103,3 @@ class ShakerParams:
         m = self.moving_mass(specimen_rigid_mass)
         k, c = self.suspension(specimen_rigid_mass)
         return self.force_per_volt * amp * (-w * w) / complex(k - m * w * w, c * w)
-
-
-def specimen_rigid_mass(beam_mass: float, support_mass: float) -> float:
-    """Mass of the specimen that translates with the base: the beam and both support axles."""
-    return beam_mass + 2.0 * support_mass

@@ -46,7 +46,7 @@ def sweep(duration_s, *, ideal=False):
     cfg = SimConfig(motor=MOTOR, shaker=ShakerParams(ideal=ideal))
     b = SimBackend(cfg, BackendRequest(sample_rate_hz=4096.0, block_size=BLOCK))
     rate = b.info.sample_rate_hz
-    gain = abs(cfg.shaker.nominal_gain(F_HZ, MOTOR.beam_mass + 2 * MOTOR.support_mass))
+    gain = abs(cfg.shaker.nominal_gain(F_HZ, MOTOR.rigid_mass))
     vpn = 1.0 / (MOTOR.participation * gain)
     total = int(duration_s * rate) // BLOCK * BLOCK
     t0 = time.perf_counter()

@@ -9,6 +9,7 @@ drive at most 0.1 V and end at 0 V.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,7 +19,9 @@ from drivers.base import (
     BackendError,
     BackendRegistry,
     DeviceError,
+    DriveRejectedError,
     DriveUnderflowError,
+    Role,
 )
 from drivers.daq import DaqBackend
 from rig.protocol import load_protocol
@@ -28,25 +31,28 @@ N = 256
 pytestmark = pytest.mark.filterwarnings("ignore:.*coerced")
 
 
-def _request():
+def _request(order=None):
     proto = load_protocol()
-    return proto.rig.backend_request(proto.motor())
+    req = proto.rig.backend_request(proto.motor())
+    if order is not None:  # the same channels in another order
+        req = replace(req, channels=tuple(req.channels[i] for i in order))
+    return req
 
 
-def _sim():
-    b = BackendRegistry.from_entry_points().open("sim", _request())
+def _sim(order=None):
+    b = BackendRegistry.from_entry_points().open("sim", _request(order))
     return b, lambda: b.output_voltage
 
 
-def _nidaq_fake():
+def _nidaq_fake(order=None):
     dev = FakeDevice(rate_coercion=lambda r: 51200 / math.floor(51200 / r))
-    b = DaqBackend("cDAQ1", _request(), daqmx=dev.namespace())
+    b = DaqBackend("cDAQ1", _request(order), daqmx=dev.namespace())
     return b, lambda: dev.output_voltage
 
 
 def _hardware(spec):
-    def make():
-        b = BackendRegistry.from_entry_points().open(spec, _request())
+    def make(order=None):
+        b = BackendRegistry.from_entry_points().open(spec, _request(order))
         return b, lambda: None  # not observable without a loopback channel
 
     return make
@@ -61,9 +67,13 @@ def pytest_generate_tests(metafunc):
         metafunc.parametrize("make_backend", params)
 
 
-@pytest.fixture
-def rig(make_backend):
-    backend, output = make_backend()
+#: The rig file's channels (acceleration, velocity, displacement) in another order.
+OTHER_ORDER = (2, 0, 1)
+
+
+@pytest.fixture(params=[None, OTHER_ORDER], ids=["rig-order", "other-order"])
+def rig(make_backend, request):
+    backend, output = make_backend(request.param)
     yield backend, output
     backend.stop()  # whatever a test did, the output ends off
 
@@ -72,15 +82,39 @@ def sine(start, n, rate, amp=0.05, f=16.0):
     return amp * np.cos(2 * np.pi * f * np.arange(start, start + n) / rate)
 
 
+UNITS = {Role.BASE_ACCELERATION: "m/s^2", Role.BEAM_VELOCITY: "m/s", Role.BEAM_DISPLACEMENT: "m"}
+
+
 def test_is_a_backend_with_sensible_info(rig):
     b, _ = rig
     assert isinstance(b, Backend)
     info = b.info
     assert info.sample_rate_hz > 0 and info.requested_rate_hz > 0
-    assert [c.name for c in info.channels] == ["acceleration", "velocity", "displacement"]
-    assert [c.unit for c in info.channels] == ["m/s^2", "m/s", "m"]
+    # the channels come in the order asked for, each with its role and unit
+    assert [c.name for c in info.channels] == [c.name for c in b.request.channels]
+    assert {c.role for c in info.channels} == set(UNITS)
+    for role, unit in UNITS.items():
+        assert info.channel(role).unit == unit
+        assert info.channels[info.row(role)].role == role
+    assert info.channel(Role.BASE_ACCELERATION).ac_coupling_hz > 0
+    assert info.channel(Role.BEAM_VELOCITY).ac_coupling_hz == 0
     assert all(c.full_scale > 0 for c in info.channels)
+    assert all(c.resolution >= 0 for c in info.channels)
     assert info.ao_range_v > 0
+    assert info.vibrometer_frame in ("lab", "table")
+
+
+def test_rows_follow_the_roles(rig):
+    """At rest the accelerometer reads noise around 0 and the displacement decoder sits on its
+    reset value: whatever the order, each role's row carries its own sensor."""
+    b, _ = rig
+    b.start(np.zeros(N))
+    for _ in range(3):
+        b.write(np.zeros(N))
+        blk = b.read(N, timeout=5.0)
+    acc = blk.data[b.info.row(Role.BASE_ACCELERATION)]
+    assert np.all(np.abs(acc) < 0.05 * 9.80665)
+    assert blk.data.shape == (len(b.info.channels), N)
 
 
 def test_blocks_are_contiguous_with_the_right_shape(rig):
@@ -133,12 +167,37 @@ def test_stop_before_start_is_safe(rig):
         assert output() == 0.0
 
 
-def test_drive_beyond_the_ao_range_is_refused_before_output(rig):
+# One shared drive check (drivers.base.check_drive): the same exception from every backend, raised
+# before a sample is output; the output goes on with what was queued, so a ramp-down can follow.
+BAD_DRIVES = {
+    "beyond-range": (lambda r: np.full(N, r * 1.5), "AO range"),
+    "nan": (lambda r: np.concatenate([np.zeros(N - 1), [np.nan]]), "NaN"),
+    "inf": (lambda r: np.concatenate([[np.inf], np.zeros(N - 1)]), "inf"),
+    "two-dimensional": (lambda r: np.zeros((2, N)), "1-D"),
+}
+
+
+@pytest.mark.parametrize("bad", BAD_DRIVES, ids=list(BAD_DRIVES))
+def test_a_bad_drive_is_refused_before_output(rig, bad):
     b, output = rig
-    with pytest.raises(DeviceError, match="AO range"):
-        b.start(np.full(N, b.info.ao_range_v * 1.5))
+    make, words = BAD_DRIVES[bad]
+    with pytest.raises(DriveRejectedError, match=words):
+        b.start(make(b.info.ao_range_v))
     if output() is not None:
         assert output() == 0.0
+
+
+def test_a_bad_drive_mid_run_leaves_the_output_running(rig):
+    b, output = rig
+    rate = b.info.sample_rate_hz
+    b.start(sine(0, N, rate))
+    b.write(sine(N, N, rate))
+    with pytest.raises(DriveRejectedError):
+        b.write(np.full(N, np.nan))
+    b.read(N, timeout=5.0)  # what was queued before is still output
+    b.write(np.zeros(N))
+    blk = b.read(N, timeout=5.0)
+    assert blk.index == N
 
 
 def test_errors_are_the_projects(rig):

@@ -211,9 +211,15 @@ class FakeReader:
                 "Onboard device memory underflow / regeneration not allowed", -200290, 0,
                 self.task.name)
         drive = np.concatenate(dev.ao_samples)[dev.read:dev.read + n]
-        data[0, :] = 9.80665 * drive  # loopback: 1 g per volt
-        data[1, :] = drive
-        data[2, :] = 0.5 * drive
+        # loopback, row by channel in the task's order: an accelerometer reads 1 g per volt of
+        # drive, the k-th voltage channel reads 0.5**k V per volt
+        k = 0
+        for row, ch in enumerate(self.task.ai_channels.list):
+            if ch.kind == "add_ai_accel_chan":
+                data[row, :] = 9.80665 * drive
+            else:
+                data[row, :] = 0.5**k * drive
+                k += 1
         dev.read += n
         dev.log("read_many_sample", self.task.name, n, timeout)
         return n

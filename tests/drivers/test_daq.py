@@ -14,6 +14,7 @@ from drivers.base import (
     ChannelRequest,
     DeviceError,
     DeviceNotFoundError,
+    DriveRejectedError,
     DriveUnderflowError,
     InputOverflowError,
     ReadTimeoutError,
@@ -195,14 +196,44 @@ def test_overrange_and_open_channel_flags():
 
 def test_a_drive_beyond_the_ao_range_is_not_written():
     b, dev, _ = backend()
-    with pytest.raises(DeviceError, match="AO range"):
+    with pytest.raises(DriveRejectedError, match="AO range"):
         b.start(np.full(N, 12.0))
     assert not calls(dev, "write_many_sample")
 
 
-def test_a_wrong_channel_count_is_refused():
-    req = BackendRequest(channels=(ChannelRequest("acceleration", "iepe_accelerometer"),))
+def test_no_channels_or_an_unknown_kind_is_refused():
     from drivers.base import BackendSpecError
 
-    with pytest.raises(BackendSpecError, match="three channels"):
+    with pytest.raises(BackendSpecError, match="input channels"):
+        DaqBackend("cDAQ1", BackendRequest(), daqmx=FakeDevice().namespace())
+    req = BackendRequest(channels=(ChannelRequest("strain", "bridge"),))
+    with pytest.raises(BackendSpecError, match="bridge"):
         DaqBackend("cDAQ1", req, daqmx=FakeDevice().namespace())
+
+
+def test_a_fourth_channel_in_another_order_is_set_up_and_scaled_by_its_role():
+    from dataclasses import replace
+
+    from drivers.base import Role
+
+    base = request()
+    extra = ChannelRequest("microphone", "voltage", "cDAQ1Mod1/ai3", 0.5, 20.0, unit="Pa")
+    acc, vel, disp = base.channels
+    req = replace(base, channels=(vel, extra, acc, disp))
+    b, dev, _ = backend(req=req)
+    assert [c[2] for c in dev.calls if c[0] in ("add_ai_accel_chan", "add_ai_voltage_chan")] \
+        == ["cDAQ1Mod1/ai1", "cDAQ1Mod1/ai3", "cDAQ1Mod1/ai0", "cDAQ1Mod1/ai2"]
+    info = b.info
+    assert [c.role for c in info.channels] == [Role.BEAM_VELOCITY, Role.OTHER,
+                                               Role.BASE_ACCELERATION, Role.BEAM_DISPLACEMENT]
+    drive = 0.05 * np.sin(np.arange(4 * N) / 7.0)
+    b.start(drive[:N])
+    b.write(drive[N:2 * N])
+    blk = b.read(N)
+    d = drive[:N]
+    # the fake reads 1 g/V on the accelerometer and 1, 0.5, 0.25 V/V on the voltage channels
+    np.testing.assert_allclose(blk.data[info.row(Role.BEAM_VELOCITY)], d * 1.0)
+    np.testing.assert_allclose(blk.data[1], 0.5 * d / 0.5)  # 0.5 V/Pa
+    np.testing.assert_allclose(blk.data[info.row(Role.BASE_ACCELERATION)], 9.80665 * d)
+    np.testing.assert_allclose(blk.data[info.row(Role.BEAM_DISPLACEMENT)], 0.25 * d * 5.12e-3)
+    b.stop()

@@ -11,6 +11,7 @@ from drivers.base import (
     BackendRequest,
     BackendSpecError,
     DeviceError,
+    DriveRejectedError,
     DriveUnderflowError,
     InputOverflowError,
 )
@@ -105,9 +106,9 @@ def test_stop_leaves_zero_volts_and_refuses_more_io():
 
 def test_drive_beyond_the_ao_range_is_refused():
     b = open_sim()
-    with pytest.raises(DeviceError, match="AO range"):
+    with pytest.raises(DriveRejectedError, match="AO range"):
         b.start(np.full(N, 11.0))
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(DriveRejectedError, match="NaN"):
         open_sim().start(np.full(N, np.nan))
 
 

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from sim.motor import paper_motor
 from sim.plant import STATE_SIZE, advance, plant_vector
-from sim.shaker import ShakerParams, specimen_rigid_mass
+from sim.shaker import ShakerParams
 
 RATE = 4096.0
 
@@ -23,8 +23,8 @@ def reference_final_state(motor, shaker, drive, x0):
 
     The amplifier output relaxes exponentially towards the held input (first order).
     """
-    mt = shaker.moving_mass(specimen_rigid_mass(motor.beam_mass, motor.support_mass))
-    ks, cs = shaker.suspension(specimen_rigid_mass(motor.beam_mass, motor.support_mass))
+    mt = shaker.moving_mass(motor.rigid_mass)
+    ks, cs = shaker.suspension(motor.rigid_mass)
     m, p = motor.modal_mass, motor.participation
     c = motor.eta * m * motor.omega0
     ca = motor.eta_a * m / motor.length
