@@ -31,29 +31,23 @@ def _specimen_args(p: argparse.ArgumentParser) -> None:
 
 
 def _motor_from_args(args):
-    from sim.motor import MotorParams
+    from sim.motor import specimen_motor
 
-    m = MotorParams()
-    if args.kappa is not None:
-        if not args.kappa > 0:
-            raise CliError(f"--kappa must be > 0, got {args.kappa}")
-        m = m.with_kappa(args.kappa)
-    elif args.spring is not None:
-        k = parse_quantity(args.spring, "stiffness").value
-        if not k > 0:
+    if args.kappa is not None and not args.kappa > 0:
+        raise CliError(f"--kappa must be > 0, got {args.kappa}")
+    if args.preload_ratio is not None and args.preload_ratio < 0:
+        raise CliError(f"--preload-ratio must be >= 0, got {args.preload_ratio}")
+    spring = compression = None
+    if args.spring is not None:
+        spring = parse_quantity(args.spring, "stiffness").value
+        if not spring > 0:
             raise CliError(f"--spring must be > 0, got {args.spring}")
-        m = m.with_spring(k)
     if args.compression is not None:
-        d = parse_quantity(args.compression, "length").value
-        if d < 0:
+        compression = parse_quantity(args.compression, "length").value
+        if compression < 0:
             raise CliError(f"--compression must be >= 0, got {args.compression}")
-        m = m.with_compression(d)
-    else:
-        ratio = 0.0 if args.preload_ratio is None else args.preload_ratio
-        if ratio < 0:
-            raise CliError(f"--preload-ratio must be >= 0, got {ratio}")
-        m = m.with_preload_ratio(ratio)
-    return m
+    return specimen_motor(spring_stiffness=spring, kappa=args.kappa,
+                          preload_ratio=args.preload_ratio, compression=compression)
 
 
 def _excitation(text: str, motor) -> float:

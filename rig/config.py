@@ -18,10 +18,11 @@ from pydantic import Field, model_validator
 from drivers.base import BackendRequest, ChannelRequest, Role
 from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
 from rig.schema import Model, Q, validate
+from rig.shaker_model import ShakerModel
 from rig.yamlfile import Document, FileError, load
 from sim.adc import AdcParams
 from sim.config import SimConfig
-from sim.motor import MotorParams
+from sim.motor import MotorParams, specimen_motor
 from sim.sensors import STANDARD_GRAVITY, AccelerometerParams, VibrometerParams
 from sim.shaker import ShakerParams
 
@@ -158,21 +159,25 @@ class RigConfig(Model):
 
     def motor(self, *, spring_stiffness: float | None = None, kappa: float | None = None,
               preload_ratio: float | None = None, compression: float | None = None) -> MotorParams:
+        """This rig's beam with the given specimen setting (see ``sim.motor.specimen_motor``)."""
         b = self.beam
-        m = MotorParams(
+        beam = MotorParams(
             youngs_modulus=b.youngs_modulus, density=b.density, length=b.length, width=b.width,
             thickness=b.thickness, support_mass=b.support_mass, support_radius=b.support_radius,
             eta=b.eta, eta_a=b.eta_a,
         )
-        if kappa is not None:
-            m = m.with_kappa(kappa)
-        elif spring_stiffness is not None:
-            m = m.with_spring(spring_stiffness)
-        if compression is not None:
-            m = m.with_compression(compression)
-        elif preload_ratio is not None:
-            m = m.with_preload_ratio(preload_ratio)
-        return m
+        return specimen_motor(beam, spring_stiffness=spring_stiffness, kappa=kappa,
+                              preload_ratio=preload_ratio, compression=compression)
+
+    def shaker_model(self, motor: MotorParams) -> ShakerModel:
+        """The controller's prior: this rig's shaker carrying ``motor``'s rigid mass."""
+        s = self.shaker
+        return ShakerModel(
+            moving_mass=s.armature_mass + s.fixture_mass + motor.rigid_mass,
+            suspension_frequency_hz=s.suspension_frequency,
+            suspension_damping_ratio=s.suspension_damping, force_per_volt=s.force_per_volt,
+            amplifier_bandwidth_hz=s.amplifier_bandwidth,
+        )
 
     def shaker_params(self) -> ShakerParams:
         s = self.shaker

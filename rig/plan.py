@@ -109,8 +109,7 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
     head = protocol.head
     ctl = head.control
     rig = protocol.rig
-    shaker = rig.shaker_params()
-    rigid = motor.rigid_mass
+    shaker = rig.shaker_model(motor)
     check_level = protocol.acceleration(ctl.check_level)
     rate = ctl.rate_limit  # dB/s
     steps = []
@@ -195,7 +194,7 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         peak_drive = 0.0
         for s in segs:
             if s.kind in ("check", "control", "free") and s.frequency_hz > 0:
-                g = abs(shaker.nominal_gain(s.frequency_hz, rigid))
+                g = shaker.gain_magnitude(s.frequency_hz)
                 peak_drive = max(peak_drive, s.envelope.peak / g)
         resp = (0.0, 0.0)
         if predict and kind in ("dwell", "level_sweep", "stepped_sine", "ring_down"):

@@ -152,8 +152,7 @@ class Runner:
         self.rows = [info.row(r) for r in (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY,
                                            Role.BEAM_DISPLACEMENT)]
         motor = proto.motor()
-        shaker = proto.rig.shaker_params()
-        rigid = motor.rigid_mass
+        shaker = proto.rig.shaker_model(motor)
         self.motor = motor
         lim = proto.head.limits
         ctl = proto.head.control
@@ -163,7 +162,7 @@ class Runner:
             ControlSettings(drive_limit_v=self.drive_limit, rate_limit_db_s=ctl.rate_limit,
                             tracker_cycles=ctl.tracker_cycles),
             info.ai_latency_samples,
-            lambda f: abs(shaker.nominal_gain(f, rigid)),
+            shaker.gain_magnitude,
         )
         self.safety = SafetyMonitor(
             SafetyLimits(

@@ -20,6 +20,7 @@ from analysis.steady import (
     steady_response,
 )
 from drivers.base import BackendRequest
+from rig.shaker_model import ShakerModel
 from rig.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
@@ -61,11 +62,7 @@ def run_open_loop(
     backend = SimBackend(config, request)
     rate = backend.info.sample_rate_hz
     motor = config.motor
-    gain = abs(
-        config.shaker.nominal_gain(
-            frequency_hz, motor.rigid_mass
-        )
-    )
+    gain = simulated_shaker_model(config).gain_magnitude(frequency_hz)
     drive_amp = base_acceleration / gain
     if drive_amp > backend.info.ao_range_v:
         raise ValueError(
@@ -124,4 +121,16 @@ def run_open_loop(
         drive_amplitude_v=drive_amp,
         duration_s=total / rate,
         analysed_s=keep / rate,
+    )
+
+
+def simulated_shaker_model(config: SimConfig) -> ShakerModel:
+    """The rigid-specimen gain model of the simulated shaker (its open-loop drive)."""
+    s = config.shaker
+    return ShakerModel(
+        moving_mass=s.moving_mass(config.motor.rigid_mass),
+        suspension_frequency_hz=s.suspension_frequency_hz,
+        suspension_damping_ratio=s.suspension_damping_ratio,
+        force_per_volt=s.force_per_volt, amplifier_bandwidth_hz=s.amplifier_bandwidth_hz,
+        ideal_accel_per_volt=s.ideal_accel_per_volt if s.ideal else None,
     )

@@ -287,15 +287,36 @@ def rhs(tau: float, state: np.ndarray, coeffs: EquationCoefficients, z: float, o
     return np.array([gp, gpp])
 
 
+def specimen_motor(
+    base: MotorParams | None = None, *, spring_stiffness: float | None = None,
+    kappa: float | None = None, preload_ratio: float | None = None,
+    compression: float | None = None,
+) -> MotorParams:
+    """The motor of a specimen: ``base``'s beam (Table 1's by default) with its axial spring, by
+    stiffness (N/m) or kappa, compressed by a preload ratio k_d Delta / P_cr or a compression
+    Delta (m). Neither of a pair: the base's spring, no compression. The one place a specimen
+    becomes a motor (rig files, protocols, the command line, the simulator's tests)."""
+    if spring_stiffness is not None and kappa is not None:
+        raise ValueError("give the spring stiffness or kappa, not both")
+    if preload_ratio is not None and compression is not None:
+        raise ValueError("give the preload ratio or the compression, not both")
+    m = MotorParams() if base is None else base
+    if kappa is not None:
+        m = m.with_kappa(kappa)
+    elif spring_stiffness is not None:
+        if not spring_stiffness > 0:
+            raise ValueError(f"spring stiffness must be > 0, got {spring_stiffness!r}")
+        m = m.with_spring(spring_stiffness)
+    if compression is not None:
+        if not compression >= 0:
+            raise ValueError(f"compression must be >= 0, got {compression!r}")
+        return m.with_compression(compression)
+    return m.with_preload_ratio(0.0 if preload_ratio is None else preload_ratio)
+
+
 def paper_motor(
     *, spring_stiffness: float | None = None, kappa: float | None = None, preload_ratio: float = 0.0
 ) -> MotorParams:
     """Table 1's motor with one spring (by stiffness or kappa) and a preload ratio."""
-    m = MotorParams()
-    if spring_stiffness is not None and kappa is not None:
-        raise ValueError("give the spring stiffness or kappa, not both")
-    if kappa is not None:
-        m = m.with_kappa(kappa)
-    elif spring_stiffness is not None:
-        m = m.with_spring(spring_stiffness)
-    return m.with_preload_ratio(preload_ratio)
+    return specimen_motor(spring_stiffness=spring_stiffness, kappa=kappa,
+                          preload_ratio=preload_ratio)

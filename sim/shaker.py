@@ -9,7 +9,8 @@ where y_amp is the amplifier's output, a first-order low-pass of its (clipped) i
 and ``P g_hat_tt`` is the reaction of the beam's flexible mode on the armature (the
 off-diagonal term of the joint mass matrix; ``P`` is ``MotorParams.participation``). So the
 drive-to-acceleration gain depends on frequency and on what the specimen is doing, and the
-controller has a real plant to regulate.
+controller has a real plant to regulate. (The controller's first guess of that gain is the
+rig package's own model, ``rig.shaker_model``: the hardware path never asks the simulator.)
 
 With ``ideal=True`` the base follows the command exactly (a = accel_per_volt * y_amp), the
 specimen does not push back, and a weak centring spring (well below the drive frequencies)
@@ -89,17 +90,3 @@ class ShakerParams:
     @property
     def amplifier_time_constant(self) -> float:
         return 1.0 / (2.0 * math.pi * self.amplifier_bandwidth_hz)
-
-    def nominal_gain(self, frequency_hz: float, specimen_rigid_mass: float) -> complex:
-        """Drive-to-base-acceleration gain (m/s^2 per V) with a rigid specimen.
-
-        The controller's starting guess and the open-loop drive of ``rig simulate``: the
-        real gain differs by the specimen's reaction, which is what closed-loop control is for.
-        """
-        w = 2.0 * math.pi * frequency_hz
-        amp = 1.0 / complex(1.0, w * self.amplifier_time_constant)
-        if self.ideal:
-            return self.ideal_accel_per_volt * amp
-        m = self.moving_mass(specimen_rigid_mass)
-        k, c = self.suspension(specimen_rigid_mass)
-        return self.force_per_volt * amp * (-w * w) / complex(k - m * w * w, c * w)

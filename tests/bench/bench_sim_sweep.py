@@ -16,6 +16,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from drivers.base import BackendRequest
+from rig.simulate import simulated_shaker_model
 from rig.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
@@ -46,7 +47,7 @@ def sweep(duration_s, *, ideal=False):
     cfg = SimConfig(motor=MOTOR, shaker=ShakerParams(ideal=ideal))
     b = SimBackend(cfg, BackendRequest(sample_rate_hz=4096.0, block_size=BLOCK))
     rate = b.info.sample_rate_hz
-    gain = abs(cfg.shaker.nominal_gain(F_HZ, MOTOR.rigid_mass))
+    gain = simulated_shaker_model(cfg).gain_magnitude(F_HZ)
     vpn = 1.0 / (MOTOR.participation * gain)
     total = int(duration_s * rate) // BLOCK * BLOCK
     t0 = time.perf_counter()

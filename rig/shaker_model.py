@@ -1,0 +1,58 @@
+"""The rig file's model of the shaker: the controller's prior drive-to-acceleration gain.
+
+Before anything is measured the controller needs a first guess of the gain G(f) from drive
+volts to base acceleration (m/s^2 per V): for the loop check's open-loop drive, for the first
+block of every new frequency and for the planner's expected peak drive. It comes from the rig
+file's shaker section and the specimen's rigid mass, with the specimen taken as rigid::
+
+    G(f) = F_V / (1 + j w tau_amp) * (-w^2) / (k_s - M w^2 + j c_s w)
+
+with M the moving mass (armature, fixture and the specimen's rigid mass), k_s and c_s the
+suspension that puts the loaded armature's resonance at ``suspension_frequency`` with damping
+ratio ``suspension_damping``, F_V the coil force per volt and tau_amp the amplifier's
+first-order time constant. An ``ideal`` shaker (one with its own acceleration feedback, or the
+simulator's stiff shaker) has ``G = accel_per_volt / (1 + j w tau_amp)``.
+
+The real gain differs by the specimen's reaction: closed-loop control measures it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ShakerModel:
+    """Shaker and amplifier as the rig file describes them (SI units).
+
+    Attributes
+    ----------
+    moving_mass : armature + fixture + the specimen's rigid mass, kg
+    suspension_frequency_hz, suspension_damping_ratio : the loaded armature's resonance
+    force_per_volt : coil force per volt of amplifier input, N/V
+    amplifier_bandwidth_hz : first-order bandwidth of the amplifier, Hz
+    ideal_accel_per_volt : if not None, the base follows the drive at this many m/s^2 per V
+    """
+
+    moving_mass: float
+    suspension_frequency_hz: float
+    suspension_damping_ratio: float
+    force_per_volt: float
+    amplifier_bandwidth_hz: float
+    ideal_accel_per_volt: float | None = None
+
+    def gain(self, frequency_hz: float) -> complex:
+        """Drive-to-base-acceleration gain, m/s^2 per V, with a rigid specimen."""
+        w = 2.0 * math.pi * frequency_hz
+        amp = 1.0 / complex(1.0, w / (2.0 * math.pi * self.amplifier_bandwidth_hz))
+        if self.ideal_accel_per_volt is not None:
+            return self.ideal_accel_per_volt * amp
+        ws = 2.0 * math.pi * self.suspension_frequency_hz
+        m = self.moving_mass
+        k, c = m * ws * ws, 2.0 * self.suspension_damping_ratio * m * ws
+        return self.force_per_volt * amp * (-w * w) / complex(k - m * w * w, c * w)
+
+    def gain_magnitude(self, frequency_hz: float) -> float:
+        """|G(f)|, m/s^2 per V: what the controller starts from."""
+        return abs(self.gain(frequency_hz))
