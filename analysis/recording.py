@@ -1,4 +1,5 @@
-"""Reading run logs (MCAP, written by ``rig.recorder``) into arrays with their metadata.
+"""Reading run logs (MCAP, written by ``rig.recorder``; layout in :mod:`analysis.logformat`)
+into arrays with their typed metadata.
 
 The reader streams the file record by record, so it reads a log cut off by a crash as far as
 it is intact, and says so: ``Recording.complete`` is False and ``outcome`` is ``"crashed"`` when
@@ -20,13 +21,33 @@ from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 
-HEADER = struct.Struct("<QIBB")
-ENC_INT32, ENC_FLOAT32, ENC_FLOAT64 = 1, 2, 3
-_DTYPES = {ENC_INT32: "<i4", ENC_FLOAT32: "<f4", ENC_FLOAT64: "<f8"}
+from analysis.logformat import (
+    ENC_INT32,
+    EVENT_SEGMENT,
+    JSON_TOPICS,
+    LOG_FORMAT,
+    META_CHANNELS,
+    META_END,
+    META_PLAN,
+    META_RUN,
+    META_SPECIMEN,
+    TOPIC_CONTROL,
+    TOPIC_DRIVE,
+    TOPIC_EVENTS,
+    TOPIC_RAW,
+    TOPIC_RESPONSE,
+    ChannelMeta,
+    EndMeta,
+    LogError,
+    PlanMeta,
+    RunMeta,
+    SegmentEvent,
+    SpecimenMeta,
+    decode_block,
+    parse_channels,
+)
 
-
-class LogError(ValueError):
-    """Not a run log, or damaged before anything useful."""
+__all__ = ["LogError", "Recording", "read"]
 
 
 @dataclass
@@ -35,7 +56,10 @@ class Recording:
 
     Attributes
     ----------
-    path, metadata : metadata records by name (values JSON-decoded where they are JSON)
+    path, metadata : metadata records by name, as string maps (values JSON-decoded where they
+        are JSON), for what a person wants to see; the typed records are below
+    run, channel_meta, specimen, plan, end_meta : the typed metadata (``end_meta`` None for a
+        crashed run; ``specimen`` and ``plan`` None if the log has none)
     sample_rate_hz : the actual rate the run used
     channels : names in row order of ``data``
     index : (N,) sample index of each column (gaps show where samples were lost)
@@ -43,6 +67,7 @@ class Recording:
     flags : (B, C) uint8 per raw block, with ``block_index`` (B,) their first samples
     drive_index, drive : (M,) drive samples (volts) and their indices
     control, response, events : lists of dicts as logged
+    segments : the typed ``segment`` events, in order
     outcome : "completed", "aborted", "interrupted", "error" or "crashed" (no end record)
     complete : the end record is there
     problems : what the reader found wrong (truncation, damage)
@@ -51,6 +76,11 @@ class Recording:
 
     path: str
     metadata: dict[str, dict[str, Any]]
+    run: RunMeta
+    channel_meta: dict[str, ChannelMeta]
+    specimen: SpecimenMeta | None
+    plan: PlanMeta | None
+    end_meta: EndMeta | None
     sample_rate_hz: float
     channels: list[str]
     index: np.ndarray
@@ -62,6 +92,7 @@ class Recording:
     control: list[dict]
     response: list[dict]
     events: list[dict]
+    segments: list[SegmentEvent]
     outcome: str
     complete: bool
     problems: list[str] = field(default_factory=list)
@@ -73,10 +104,18 @@ class Recording:
 
     @property
     def end(self) -> dict[str, Any]:
-        return self.metadata.get("end", {})
+        return self.metadata.get(META_END, {})
 
-    def channel(self, name: str) -> np.ndarray:
-        return self.data[self.channels.index(name)]
+    def row(self, role: str) -> int:
+        """The row of ``data`` holding the channel with this role (``drivers.base.Role``)."""
+        for i, name in enumerate(self.channels):
+            if self.channel_meta[name].role == role:
+                return i
+        raise LogError(f"{self.path}: the log has no {role} channel")
+
+    def channel(self, role: str) -> np.ndarray:
+        """The samples of the channel with this role."""
+        return self.data[self.row(role)]
 
     def span(self, first: int, last: int) -> slice:
         """Columns of ``data`` whose sample index lies in [first, last)."""
@@ -105,58 +144,77 @@ def read(path: str | Path) -> Recording:
             raise LogError(f"{path}: not an MCAP file (no MCAP magic at the start)")
         fh.seek(0)
         channels: dict[int, str] = {}
-        metadata: dict[str, dict] = {}
+        raw_meta: dict[str, dict[str, str]] = {}
         attachments: dict[str, bytes] = {}
-        raw: list[bytes] = []
-        drive: list[bytes] = []
-        jsons: dict[str, list[bytes]] = {"/control": [], "/response": [], "/events": []}
+        messages: dict[str, list[bytes]] = {t: [] for t in (TOPIC_RAW, TOPIC_DRIVE,
+                                                            *JSON_TOPICS)}
         problems: list[str] = []
         try:
             for rec in StreamReader(fh, record_size_limit=1 << 30).records:
                 if isinstance(rec, Message):
-                    topic = channels.get(rec.channel_id)
-                    if topic == "/raw":
-                        raw.append(rec.data)
-                    elif topic == "/drive":
-                        drive.append(rec.data)
-                    elif topic in jsons:
-                        jsons[topic].append(rec.data)
+                    box = messages.get(channels.get(rec.channel_id, ""))
+                    if box is not None:
+                        box.append(rec.data)
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Metadata):
-                    metadata[rec.name] = {k: _decode(v) for k, v in rec.metadata.items()}
+                    raw_meta[rec.name] = dict(rec.metadata)
                 elif isinstance(rec, Attachment):
                     attachments[rec.name] = bytes(rec.data)
         except (McapError, EOFError, struct.error, ValueError, OSError, MemoryError) as exc:
-            problems.append(f"the log ends early or is damaged after {len(raw)} blocks "
-                            f"({type(exc).__name__}: {exc}); everything before is kept")
+            problems.append(f"the log ends early or is damaged after "
+                            f"{len(messages[TOPIC_RAW])} blocks ({type(exc).__name__}: {exc}); "
+                            "everything before is kept")
         except Exception as exc:  # the stream reader can fail in many ways on damage
-            problems.append(f"the log is damaged after {len(raw)} blocks "
+            problems.append(f"the log is damaged after {len(messages[TOPIC_RAW])} blocks "
                             f"({type(exc).__name__}); everything before is kept")
-    if "run" not in metadata or "channels" not in metadata:
-        raise LogError(f"{path}: not a run log of this software (no 'run' and 'channels' "
-                       f"metadata)" + (f"; {problems[0]}" if problems else ""))
-    run = metadata["run"]
+    if META_RUN not in raw_meta or META_CHANNELS not in raw_meta:
+        raise LogError(f"{path}: not a run log of this software (no '{META_RUN}' and "
+                       f"'{META_CHANNELS}' metadata)" + (f"; {problems[0]}" if problems else ""))
+    fmt = raw_meta[META_RUN].get("format", "")
+    if fmt != LOG_FORMAT:
+        raise LogError(f"{path}: log format {fmt!r} is not {LOG_FORMAT!r}, the one this "
+                       "software reads")
     try:
-        rate = float(run["sample_rate_hz"])
-        names = list(metadata["channels"].keys())
-        res = np.array([float(metadata["channels"][n]["resolution"]) for n in names])
-        if not (rate > 0 and names):
-            raise ValueError("no rate or no channels")
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise LogError(f"{path}: the log's run or channel metadata is damaged "
-                       f"({type(exc).__name__}: {exc})") from None
-    index, data, bidx, flags = _raw(raw, len(names), res, problems)
-    didx, dval = _drive(drive, problems)
-    decoded = {k: _jsonl(v, k, problems) for k, v in jsons.items()}
-    complete = "end" in metadata
-    outcome = str(metadata["end"].get("outcome", "unknown")) if complete else "crashed"
+        run = RunMeta.from_record(raw_meta[META_RUN], META_RUN)
+        chans = parse_channels(raw_meta[META_CHANNELS])
+        specimen = (SpecimenMeta.from_record(raw_meta[META_SPECIMEN], META_SPECIMEN)
+                    if META_SPECIMEN in raw_meta else None)
+        plan = (PlanMeta.from_record(raw_meta[META_PLAN], META_PLAN)
+                if META_PLAN in raw_meta else None)
+        end = EndMeta.from_record(raw_meta[META_END], META_END) if META_END in raw_meta else None
+        if not run.sample_rate_hz > 0:
+            raise LogError(f"metadata '{META_RUN}', key sample_rate_hz: must be > 0")
+    except LogError as exc:
+        raise LogError(f"{path}: {exc}") from None
+    rate = run.sample_rate_hz
+    names = list(chans)
+    res = np.array([chans[n].resolution for n in names])
+    index, data, bidx, flags = _raw(messages[TOPIC_RAW], len(names), res, problems)
+    didx, dval = _drive(messages[TOPIC_DRIVE], problems)
+    decoded = {t: _jsonl(messages[t], t, problems) for t in JSON_TOPICS}
+    segments = _segments(decoded[TOPIC_EVENTS], problems)
+    complete = end is not None
+    outcome = end.outcome if end is not None else "crashed"
     if not complete:
         problems.insert(0, f"no end record: the run crashed (or is still being written); "
                         f"{index.size / rate:.1f} s of data are readable")
-    return Recording(path, metadata, rate, names, index, data, bidx, flags, didx, dval,
-                     decoded["/control"], decoded["/response"], decoded["/events"], outcome,
-                     complete, problems, attachments)
+    metadata = {name: {k: _decode(v) for k, v in rec.items()} for name, rec in raw_meta.items()}
+    return Recording(path, metadata, run, chans, specimen, plan, end, rate, names, index, data,
+                     bidx, flags, didx, dval, decoded[TOPIC_CONTROL], decoded[TOPIC_RESPONSE],
+                     decoded[TOPIC_EVENTS], segments, outcome, complete, problems, attachments)
+
+
+def _segments(events: list[dict], problems: list[str]) -> list[SegmentEvent]:
+    out = []
+    for e in events:
+        if e.get("kind") != EVENT_SEGMENT:
+            continue
+        try:
+            out.append(SegmentEvent.model_validate(e))
+        except ValueError:
+            problems.append(f"a segment event at sample {e.get('index')} is damaged; left out")
+    return out
 
 
 def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
@@ -167,9 +225,8 @@ def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
     total = 0
     for i, msg in enumerate(raw):
         try:
-            first, n, c, enc = HEADER.unpack_from(msg)
-            fl = np.frombuffer(msg, np.uint8, c, HEADER.size)
-            vals = np.frombuffer(msg, _DTYPES[enc], c * n, HEADER.size + c).reshape(c, n)
+            first, n, fl, vals, enc = decode_block(msg)
+            c = fl.size
         except (struct.error, KeyError, ValueError):
             problems.append(f"raw block {i} is damaged; it and those after it are left out")
             break
@@ -196,9 +253,9 @@ def _drive(drive: list[bytes], problems: list[str]):
     idx, vals = [], []
     for i, msg in enumerate(drive):
         try:
-            first, n, _c, enc = HEADER.unpack_from(msg)
-            v = np.frombuffer(msg, _DTYPES[enc], n, HEADER.size + 1)
-        except (struct.error, KeyError, ValueError):
+            first, n, _fl, values, _enc = decode_block(msg)
+            v = values[0]
+        except (struct.error, KeyError, ValueError, IndexError):
             problems.append(f"drive block {i} is damaged; it and those after it are left out")
             break
         idx.append(np.arange(first, first + n))

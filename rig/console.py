@@ -1,17 +1,80 @@
-"""What `rig run` shows while it runs: a live line on a terminal, periodic lines elsewhere."""
+"""What `rig run` shows while it runs: a live line on a terminal, periodic lines elsewhere; and
+the terminal's prompter.
+
+:class:`LiveDisplay` is a subscriber of the engine's stream (not essential: a display that
+fails is detached and the run goes on). It turns the records into a :class:`Progress` every
+``progress_every_s`` of rig time and renders it.
+"""
 
 from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
+from dataclasses import dataclass
 
 from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
 from drivers.base import STANDARD_GRAVITY
-from rig.runner import Progress
+from rig.records import ControlUpdate, Event, ResponseWindow, RunStart, SegmentStart
+
+
+@dataclass
+class Progress:
+    step: int  # 1-based; 0 before the first step
+    steps: int
+    kind: str
+    segment: str
+    elapsed_s: float
+    remaining_s: float
+    frequency_hz: float
+    target: float  # m/s^2
+    measured: float  # m/s^2
+    drive: float  # V
+    response: float  # m/s, last response window (nan if none)
+
+
+class ProgressTracker:
+    """Follows the stream and calls ``show(Progress)`` every ``every_s`` of rig time."""
+
+    def __init__(self, show, *, every_s: float = 0.5) -> None:
+        self._show = show
+        self.every_s = every_s
+        self._rate = 1.0
+        self._steps = 0
+        self._duration = 0.0
+        self._step = 0
+        self._kind = ""
+        self._segment = ""
+        self._response = math.nan
+        self._last = -math.inf
+
+    def __call__(self, record) -> None:
+        if isinstance(record, ControlUpdate):
+            t = record.index / self._rate
+            if t - self._last < self.every_s:
+                return
+            self._last = t
+            st = record.state
+            self._show(Progress(
+                step=self._step, steps=self._steps, kind=self._kind, segment=self._segment,
+                elapsed_s=t, remaining_s=max(0.0, self._duration - t),
+                frequency_hz=st.frequency_hz, target=st.target, measured=st.measured,
+                drive=st.drive, response=self._response))
+        elif isinstance(record, ResponseWindow):
+            self._response = record.velocity_amplitude
+        elif isinstance(record, SegmentStart):
+            self._segment = record.segment.label
+        elif isinstance(record, Event) and record.kind == "step_start":
+            self._step = int(record.fields["step"]) + 1
+            self._kind = str(record.fields["step_kind"])
+        elif isinstance(record, RunStart):
+            self._rate = record.info.sample_rate_hz
+            self._steps = len(record.metadata.plan.steps)
+            self._duration = record.metadata.plan.duration_s
 
 
 def _fmt_time(s: float) -> str:
@@ -20,10 +83,14 @@ def _fmt_time(s: float) -> str:
 
 
 class LiveDisplay:
-    """Renders :class:`~rig.runner.Progress` records; refreshes at most ``fps`` times a second
-    on a terminal, and prints one line per ``every_s`` of rig time (or per step) otherwise."""
+    """Renders the run's progress; refreshes at most ``fps`` times a second on a terminal, and
+    prints one line per ``every_s`` of rig time (or per step) otherwise."""
+
+    name = "console"
+    essential = False
 
     def __init__(self, stream=sys.stderr, *, every_s: float = 30.0, fps: float = 4.0):
+        self._tracker = ProgressTracker(self.show)
         self.console = Console(file=stream, highlight=False, soft_wrap=True)
         self.tty = self.console.is_terminal
         self.every_s = every_s
@@ -44,7 +111,10 @@ class LiveDisplay:
             self._live.__exit__(*exc)
         return False
 
-    def __call__(self, p: Progress) -> None:
+    def __call__(self, record) -> None:
+        self._tracker(record)
+
+    def show(self, p: Progress) -> None:
         if self.tty:
             now = time.monotonic()
             if now - self._last_wall < self._min_dt:
@@ -77,3 +147,31 @@ class LiveDisplay:
                   f"{p.target / STANDARD_GRAVITY:.4f} g", f"{p.measured / STANDARD_GRAVITY:.4f} g",
                   f"{p.drive:.3f} V", resp)
         return t
+
+
+class ConsolePrompter:
+    """Asks on the terminal; a thread waits for the line so the drive keeps streaming."""
+
+    def __init__(self, stream=sys.stderr) -> None:
+        self._stream = stream
+        self._result: bool | None = None
+        self._thread: threading.Thread | None = None
+
+    def ask(self, text: str) -> None:
+        self._result = None
+        print(f"\n>>> {text}\n    press Enter to continue, or type 'no' to stop: ",
+              end="", file=self._stream, flush=True)
+
+        def wait() -> None:
+            try:
+                line = sys.stdin.readline()
+            except (OSError, ValueError):
+                line = "no"
+            self._result = line.strip().lower() not in ("n", "no", "q", "quit", "stop") and \
+                line != ""
+
+        self._thread = threading.Thread(target=wait, daemon=True)
+        self._thread.start()
+
+    def answer(self) -> bool | None:
+        return self._result

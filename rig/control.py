@@ -28,15 +28,32 @@ from analysis.spectral import Tracker
 from drivers.base import STANDARD_GRAVITY
 from rig.synthesis import sine
 
+#: From (near) zero the drive may rise by the whole drive limit in this many seconds.
+FROM_ZERO_S = 2.0
+
 
 @dataclass(frozen=True)
 class ControlSettings:
+    """Limits and tuning of the sine controller.
+
+    Attributes
+    ----------
+    drive_limit_v : the drive amplitude never exceeds this, V
+    rate_limit_db_s : the largest change of the drive amplitude, dB/s
+    tracker_cycles : whole drive cycles in the tracking DFT's window
+    gain_smoothing : weight of a new gain measurement, in the log domain (1: take it whole)
+    plausible_gain : (least, greatest) measured / prior gain that passes the loop check
+    min_measurable : m/s^2; below it the tracker reads noise and the gain is not updated
+    min_drive_for_gain : V; below it the drive is too small to divide by for a gain
+    """
+
     drive_limit_v: float
     rate_limit_db_s: float = 20.0
     tracker_cycles: int = 4
-    gain_smoothing: float = 0.5  # weight of a new gain measurement (log domain)
-    plausible_gain: tuple[float, float] = (0.25, 4.0)  # measured / nominal, at the loop check
-    min_measurable: float = 0.005  # m/s^2: below this the tracker reads noise
+    gain_smoothing: float = 0.5
+    plausible_gain: tuple[float, float] = (0.25, 4.0)
+    min_measurable: float = 0.005
+    min_drive_for_gain: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -98,10 +115,14 @@ class SineController:
         continuous at ``at_index``."""
         if frequency_hz == self.frequency_hz:
             return
+        new = 2 * math.pi * ((at_index * frequency_hz / self.rate) % 1.0)
         if self.frequency_hz > 0:
+            # phase continuity: the new sine continues the old one's phase at at_index
             old = 2 * math.pi * ((at_index * self.frequency_hz / self.rate) % 1.0) + self._phase0
-            new = 2 * math.pi * ((at_index * frequency_hz / self.rate) % 1.0)
             self._phase0 = (old - new) % (2 * math.pi)
+        else:
+            # the first frequency: its phase starts at 0 at at_index (cos: the drive's crest)
+            self._phase0 = -new % (2 * math.pi)
         self.frequency_hz = frequency_hz
         self._tracker = Tracker(self.rate, frequency_hz, self.settings.tracker_cycles)
         self.gain = self.nominal_gain(frequency_hz)
@@ -130,7 +151,8 @@ class SineController:
             hist.popleft()
         u, target = self._means(lo, end)
         s = self.settings
-        if tr.ready and u is not None and u > 1e-4 and measured > s.min_measurable:
+        if tr.ready and u is not None and u > s.min_drive_for_gain and \
+                measured > s.min_measurable:
             g_meas = measured / u
             self.gain = self.gain * (g_meas / self.gain) ** s.gain_smoothing if self.gain > 0 \
                 else g_meas
@@ -151,8 +173,9 @@ class SineController:
         dt = n / self.rate
         prev = self.amplitude
         up = 10 ** (s.rate_limit_db_s * dt / 20.0)
-        # from (near) zero the dB rate is unbounded: allow the limit's worth per 2 s as well
-        floor = s.drive_limit_v * dt / 2.0
+        # from (near) zero the dB rate is unbounded: allow the limit's worth per
+        # FROM_ZERO_S seconds as well
+        floor = s.drive_limit_v * dt / FROM_ZERO_S
         hi = max(prev * up, prev + floor)
         lo = prev / up if prev > floor else 0.0
         new = min(max(want, lo), hi)
@@ -172,6 +195,14 @@ class SineController:
         if self.frequency_hz <= 0:
             return np.zeros(n)
         return sine(start, n, self.rate, self.frequency_hz, prev, new, self._phase0)
+
+    def fixed_block(self, start: int, n: int, amplitude: float) -> np.ndarray:
+        """A block at a fixed drive amplitude (volts) from its first sample, no control and no
+        ramp: the open loop of ``rig simulate``."""
+        new = max(0.0, min(amplitude, self.settings.drive_limit_v))
+        self.amplitude = new
+        self._remember(start, n, new, new, 0.0, 0.0)
+        return sine(start, n, self.rate, self.frequency_hz, new, new, self._phase0)
 
     def check_verdict(self) -> CheckVerdict:
         """After a loop check: is the loop closed and its gain plausible?"""

@@ -1,12 +1,16 @@
 """The planner: a protocol becomes a list of typed steps, each a list of segments that the
-runner performs one after another. A plan can be printed and dry-run without any I/O.
+engine performs one after another. A plan can be printed and dry-run without any I/O. Each
+step's segments come from its step type (:mod:`rig.steps`); the planner adds what every step
+shares: the peaks expected, checked against the limits, and the predicted response.
 
 Segment kinds:
 
-- ``check``: the loop check, open loop at a low level from the shaker's nominal gain; the
-  measured drive-to-acceleration gain must be plausible before anything louder happens;
+- ``check``: the loop check, open loop at a low level from the prior gain; the measured
+  drive-to-acceleration gain must be plausible before anything louder happens;
 - ``control``: closed-loop sine control on a target envelope (ramps, holds, triangles);
-- ``free``: the drive is off (a ring-down's decay) and the inputs are recorded;
+- ``free``: uncontrolled: the drive ramps from the amplitude the segment began with as the
+  envelope says (a ring-down's drive-off), then stays off, and the inputs are recorded;
+- ``open``: open loop at a fixed drive amplitude of ``envelope.a`` volts (``rig simulate``);
 - ``prompt``: the drive is at 0 V until the operator confirms.
 
 Every control step starts with a loop check and ends by ramping to 0 V, so each step is safe
@@ -15,13 +19,15 @@ alone. Targets are base-acceleration amplitudes in m/s^2 at the drive frequency.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from drivers.base import STANDARD_GRAVITY
-from rig.protocol import Protocol
+
+if TYPE_CHECKING:
+    from rig.protocol import Protocol
 
 
 @dataclass(frozen=True)
@@ -60,7 +66,7 @@ class Envelope:
 
 @dataclass(frozen=True)
 class Segment:
-    kind: str  # check | control | free | prompt
+    kind: str  # check | control | free | open | prompt
     label: str
     frequency_hz: float
     duration_s: float
@@ -105,102 +111,29 @@ class Plan:
 
 def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
     """Turn a validated protocol into segments, with expected peaks checked against limits."""
+    from rig.steps.base import PlanContext
+
     motor = protocol.motor()
     head = protocol.head
     ctl = head.control
     rig = protocol.rig
     shaker = rig.shaker_model(motor)
-    check_level = protocol.acceleration(ctl.check_level)
-    rate = ctl.rate_limit  # dB/s
+    ctx = PlanContext(protocol, protocol.acceleration(ctl.check_level), ctl.check_time,
+                      ctl.rate_limit)
+    lim = head.limits
     steps = []
-
-    def ramp_time(a: float, b: float) -> float:
-        lo = max(min(a, b), check_level, 1e-9)
-        hi = max(a, b)
-        return max(0.5, 20 * math.log10(max(hi / lo, 1.0)) / rate)
-
-    def check_segment(f: float, level: float, duration: float) -> Segment:
-        return Segment("check", "loop check", f, duration, Envelope("hold", level))
-
-    for i, (kind, step) in enumerate(protocol.steps):
-        segs: list[Segment] = []
-        f = getattr(step, "frequency", 0.0)
-        if kind == "prompt":
-            segs.append(Segment("prompt", "prompt", 0.0, 0.0, Envelope("hold", 0.0),
-                                record=False, text=step.text))
-            lo_f = hi_f = 0.0
-        elif kind == "loop_check":
-            level = protocol.acceleration(step.level)
-            segs.append(check_segment(f, level, step.duration))
-            lo_f = hi_f = motor.modal_force(level)
-        elif kind == "dwell" or kind == "ring_down":
-            a = protocol.acceleration(step.excitation)
-            segs.append(check_segment(f, min(check_level, a), ctl.check_time))
-            segs.append(Segment("control", "ramp up", f, ramp_time(check_level, a),
-                                Envelope("ramp", min(check_level, a), a,
-                                         ramp_time(check_level, a)), record=False))
-            if step.settle > 0:
-                segs.append(Segment("control", "settle", f, step.settle, Envelope("hold", a),
-                                    record=False))
-            if kind == "dwell":
-                segs.append(Segment("control", "record", f, step.record, Envelope("hold", a)))
-                segs.append(Segment("control", "ramp down", f, ramp_time(a, 0.0),
-                                    Envelope("ramp", a, 0.0, ramp_time(a, 0.0)), record=False))
-            else:
-                segs.append(Segment("control", "dwell", f, 1.0, Envelope("hold", a)))
-                segs.append(Segment("free", "drive off", f, step.ramp_off,
-                                    Envelope("ramp", a, 0.0, step.ramp_off)))
-                segs.append(Segment("free", "free decay", f, step.record, Envelope("hold", 0.0)))
-            lo_f = hi_f = motor.modal_force(a)
-        elif kind == "level_sweep":
-            a = protocol.acceleration(step.excitation.from_)
-            b = protocol.acceleration(step.excitation.to)
-            segs.append(check_segment(f, check_level, ctl.check_time))
-            if a > 0:
-                segs.append(Segment("control", "ramp to start", f, ramp_time(check_level, a),
-                                    Envelope("ramp", check_level, a, ramp_time(check_level, a)),
-                                    record=False))
-            else:
-                segs.append(Segment("control", "ramp to zero", f, 0.25,
-                                    Envelope("ramp", check_level, 0.0, 0.25), record=False))
-            dur = step.cycles / step.modulation_frequency
-            segs.append(Segment("control", "sweep", f, dur,
-                                Envelope("triangle", a, b, dur, step.modulation_frequency)))
-            if a > 0:
-                segs.append(Segment("control", "ramp down", f, ramp_time(a, 0.0),
-                                    Envelope("ramp", a, 0.0, ramp_time(a, 0.0)), record=False))
-            lo_f, hi_f = motor.modal_force(min(a, b)), motor.modal_force(max(a, b))
-        elif kind == "stepped_sine":
-            a = protocol.acceleration(step.excitation)
-            for j, fj in enumerate(step.frequencies):
-                segs.append(check_segment(fj, min(check_level, a),
-                                          ctl.check_time if j == 0 else 0.5))
-                r = ramp_time(check_level, a)
-                segs.append(Segment("control", f"ramp up {fj:g} Hz", fj, r,
-                                    Envelope("ramp", min(check_level, a), a, r), record=False))
-                if step.settle > 0:
-                    segs.append(Segment("control", f"settle {fj:g} Hz", fj, step.settle,
-                                        Envelope("hold", a), record=False))
-                segs.append(Segment("control", f"record {fj:g} Hz", fj, step.record,
-                                    Envelope("hold", a)))
-                segs.append(Segment("control", f"ramp down {fj:g} Hz", fj, ramp_time(a, 0.0),
-                                    Envelope("ramp", a, 0.0, ramp_time(a, 0.0)), record=False))
-            f = step.frequencies[0]
-            lo_f = hi_f = motor.modal_force(a)
-        else:  # pragma: no cover - the protocol loader knows every kind
-            raise ValueError(f"unknown step kind {kind}")
-
-        peak_a = max((s.envelope.peak for s in segs if s.kind != "prompt"), default=0.0)
-        peak_drive = 0.0
-        for s in segs:
-            if s.kind in ("check", "control", "free") and s.frequency_hz > 0:
-                g = shaker.gain_magnitude(s.frequency_hz)
-                peak_drive = max(peak_drive, s.envelope.peak / g)
+    for i, (step_type, step) in enumerate(protocol.steps):
+        segs = tuple(step_type.segments(step, ctx))
+        freqs = step_type.frequencies(step)
+        lo_f, hi_f = step_type.levels(step, ctx)
+        driven = [s for s in segs if s.kind in ("check", "control", "free")]
+        peak_a = max((s.envelope.peak for s in driven), default=0.0)
+        peak_drive = max((s.envelope.peak / shaker.gain_magnitude(s.frequency_hz)
+                          for s in driven if s.frequency_hz > 0), default=0.0)
         resp = (0.0, 0.0)
-        if predict and kind in ("dwell", "level_sweep", "stepped_sine", "ring_down"):
-            resp = _expected_response(motor, kind, step, lo_f, hi_f)
+        if predict and step_type.predicts_response():
+            resp = _expected_response(motor, freqs, lo_f, hi_f)
         violations = []
-        lim = head.limits
         if peak_a > lim.base_acceleration * (1 + 1e-9):
             violations.append(f"peak base acceleration {peak_a / STANDARD_GRAVITY:.3g} g above the "
                               f"limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g")
@@ -211,22 +144,22 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
             violations.append(f"expected response {resp[1] * 1e3:.0f} mm/s above the limit of "
                               f"{lim.response_velocity * 1e3:.0f} mm/s")
         steps.append(PlannedStep(
-            index=i, kind=kind, segments=tuple(segs), frequency_hz=f, peak_acceleration=peak_a,
-            peak_drive=peak_drive, expected_response=resp, levels=(lo_f, hi_f),
-            summary=_summary(kind, step, lo_f, hi_f), violations=tuple(violations),
+            index=i, kind=step_type.name, segments=segs, frequency_hz=freqs[0] if freqs else 0.0,
+            peak_acceleration=peak_a, peak_drive=peak_drive, expected_response=resp,
+            levels=(lo_f, hi_f), summary=step_type.summary(step, lo_f, hi_f),
+            violations=tuple(violations),
         ))
     ramp_down = ctl.ramp_down if ctl.ramp_down is not None else rig.limits.ramp_down
     return Plan(protocol, tuple(steps), ramp_down)
 
 
-def _expected_response(motor, kind, step, lo_f, hi_f) -> tuple[float, float]:
+def _expected_response(motor, freqs, lo_f, hi_f) -> tuple[float, float]:
     """Least and greatest stable one-term velocity amplitude over the step's levels."""
     from analysis.prediction import predict_levels
 
-    freqs = step.frequencies if kind == "stepped_sine" else [step.frequency]
     forces = np.linspace(lo_f, hi_f, 41) if hi_f > lo_f else np.array([hi_f])
     forces = forces[forces > 0]
-    if forces.size == 0:
+    if forces.size == 0 or not freqs:
         return (0.0, 0.0)
     amps = []
     for f in freqs:
@@ -234,17 +167,3 @@ def _expected_response(motor, kind, step, lo_f, hi_f) -> tuple[float, float]:
             if p.stable:
                 amps.append(p.velocity_amplitude)
     return (min(amps), max(amps)) if amps else (0.0, 0.0)
-
-
-def _summary(kind, step, lo_f, hi_f) -> str:
-    if kind == "prompt":
-        return step.text
-    if kind == "level_sweep":
-        return (f"{step.frequency:g} Hz, {lo_f * 1e3:.3g} -> {hi_f * 1e3:.3g} mN, triangle at "
-                f"{step.modulation_frequency:g} Hz x {step.cycles}")
-    if kind == "stepped_sine":
-        fs = ", ".join(f"{f:g}" for f in step.frequencies)
-        return f"{fs} Hz at {hi_f * 1e3:.3g} mN"
-    if kind == "loop_check":
-        return f"{step.frequency:g} Hz at {hi_f * 1e3:.3g} mN"
-    return f"{step.frequency:g} Hz at {hi_f * 1e3:.3g} mN"

@@ -13,44 +13,25 @@ the rig's), the control settings, and a list of steps, each a one-key mapping::
     - ring_down: {frequency: 48 Hz, excitation: 10 mN, settle: 3 s, record: 5 s}
 
 Excitation levels are modal forces (``mN``) or base acceleration amplitudes (``g``, ``m/s^2``).
-Every error names the file, the line and the key.
+Every error names the file, the line and the key. The step types are those of a
+:class:`rig.steps.StepRegistry` (each owns its schema); see :mod:`rig.steps` to add one.
 """
 
 from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
-from pydantic import BeforeValidator, Field, model_validator
+from pydantic import Field, model_validator
 
 from drivers.base import STANDARD_GRAVITY
 from rig.config import RigConfig, check_spec, load_rig
-from rig.schema import Model, Q, validate
-from rig.units import QuantityError, parse_quantity
+from rig.schema import Level, Model, Q, validate
+from rig.steps import StepRegistry, StepType
 from rig.yamlfile import Document, FileError, key_path, load
 
 BUILTIN_PROTOCOL = "fig5d-16hz-sweep.yaml"
-MAX_FREQUENCY_HZ = 200.0  # APS 400 class: DC to about 200 Hz
-
-
-def _level(value: Any) -> tuple[float, str]:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        raise ValueError(f"{value!r} has no unit; write a modal force ('30 mN') or a base "
-                         "acceleration ('0.5 g')")
-    try:
-        q = parse_quantity(value, "force", "acceleration")
-    except QuantityError as exc:
-        raise ValueError(str(exc)) from None
-    if q.value < 0:
-        raise ValueError(f"{value!r} is out of range: must be at least 0")
-    return (q.value, q.dimension)
-
-
-#: An excitation level: (value in N or m/s^2, "force" or "acceleration").
-Level = Annotated[tuple[float, str], BeforeValidator(_level)]
-Frequency = Q("frequency", unit="Hz", gt=0, le=MAX_FREQUENCY_HZ)
-Seconds = Q("time", unit="s", ge=0, le=7 * 24 * 3600)
 
 
 class Specimen(Model):
@@ -95,63 +76,6 @@ class Control(Model):
         return self
 
 
-class PromptStep(Model):
-    text: str
-
-
-class LoopCheckStep(Model):
-    frequency: Frequency
-    level: Level = "0.02 g"
-    duration: Q("time", unit="s", ge=0.25, le=60) = "2 s"
-
-
-class Range(Model):
-    from_: Level = Field(alias="from")
-    to: Level
-
-    model_config = Model.model_config | {"populate_by_name": True}
-
-
-class LevelSweepStep(Model):
-    frequency: Frequency
-    excitation: Range
-    modulation: Literal["triangle"] = "triangle"
-    modulation_frequency: Q("frequency", unit="Hz", gt=0, le=1) = "0.003 Hz"
-    cycles: int = Field(1, ge=1, le=1000)
-
-
-class DwellStep(Model):
-    frequency: Frequency
-    excitation: Level
-    settle: Seconds = "5 s"
-    record: Q("time", unit="s", gt=0, le=7 * 24 * 3600) = "10 s"
-
-
-class SteppedSineStep(Model):
-    frequencies: list[Frequency] = Field(min_length=1, max_length=1000)
-    excitation: Level
-    settle: Seconds = "3 s"
-    record: Q("time", unit="s", gt=0, le=3600) = "5 s"
-
-
-class RingDownStep(Model):
-    frequency: Frequency
-    excitation: Level
-    settle: Seconds = "3 s"
-    ramp_off: Q("time", unit="s", gt=0, le=1) = "0.02 s"
-    record: Q("time", unit="s", gt=0, le=600) = "5 s"
-
-
-STEP_MODELS = {
-    "prompt": PromptStep,
-    "loop_check": LoopCheckStep,
-    "level_sweep": LevelSweepStep,
-    "dwell": DwellStep,
-    "stepped_sine": SteppedSineStep,
-    "ring_down": RingDownStep,
-}
-
-
 class ProtocolHead(Model):
     spec: Literal[1]
     name: str = Field(min_length=1, max_length=120)
@@ -166,10 +90,11 @@ class ProtocolHead(Model):
 class Protocol:
     """A validated protocol with its rig, ready for the planner."""
 
-    def __init__(self, head: ProtocolHead, steps: list[tuple[str, Model]], rig: RigConfig,
-                 doc: Document, rig_doc: Document):
+    def __init__(self, head: ProtocolHead, steps: list[tuple[StepType, Model]], rig: RigConfig,
+                 doc: Document, rig_doc: Document, registry: StepRegistry):
         self.head = head
         self.steps = steps
+        self.registry = registry
         self.rig = rig
         self.doc = doc
         self.rig_doc = rig_doc
@@ -194,8 +119,13 @@ def builtin_protocol_path() -> Path:
 
 
 def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None = None,
-                  text: str | None = None) -> Protocol:
-    """Read and validate a protocol and its rig file. Raises :class:`FileError`."""
+                  text: str | None = None, steps: StepRegistry | None = None) -> Protocol:
+    """Read and validate a protocol and its rig file. Raises :class:`FileError`.
+
+    ``steps``: the step types the protocol may use (default: the built-in ones and those
+    installed packages declare).
+    """
+    registry = steps or StepRegistry.default()
     path = builtin_protocol_path() if path is None else Path(path)
     doc = load(path, text)
     if not isinstance(doc.data, dict):
@@ -203,31 +133,29 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     check_spec(doc)
     head = validate(ProtocolHead, doc)
     problems: list[tuple[int | None, str, str]] = []
-    steps: list[tuple[str, Model]] = []
+    parsed: list[tuple[StepType, Model]] = []
+    known = ", ".join(registry.names)
     for i, item in enumerate(head.steps):
         loc = ("steps", i)
         if not isinstance(item, dict) or len(item) != 1:
-            problems.append((doc.line_of(loc), key_path(loc),
-                             "each step is one key: " + ", ".join(STEP_MODELS)))
+            problems.append((doc.line_of(loc), key_path(loc), "each step is one key: " + known))
             continue
         kind, body = next(iter(item.items()))
-        if kind not in STEP_MODELS:
+        step_type = registry.get(kind) if isinstance(kind, str) else None
+        if step_type is None:
             problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
-                             f"unknown step; steps are: {', '.join(STEP_MODELS)}"))
+                             f"unknown step; steps are: {known}"))
             continue
-        if kind == "prompt":
-            if not isinstance(body, str) or not body.strip():
-                problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
-                                 "a prompt is a line of text for the operator"))
-                continue
-            body = {"text": body}
-        if not isinstance(body, dict):
+        if step_type.body_is_text:
+            inner = loc
+        elif not isinstance(body, dict):
             problems.append((doc.line_of((*loc, kind)), key_path((*loc, kind)),
                              "expected a mapping of keys"))
             continue
+        else:
+            inner = (*loc, kind)
         try:
-            steps.append((kind, validate(STEP_MODELS[kind], doc, body,
-                                         prefix=(*loc, kind) if kind != "prompt" else loc)))
+            parsed.append((step_type, step_type.parse(body, doc, inner)))
         except FileError as exc:
             problems.extend(exc.problems)
     if problems:
@@ -235,7 +163,7 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     rig_file = _rig_path(doc, head, rig_path)
     rig, rig_doc = load_rig(rig_file)
     _check_limits(doc, head, rig)
-    return Protocol(head, steps, rig, doc, rig_doc)
+    return Protocol(head, parsed, rig, doc, rig_doc, registry)
 
 
 def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:

@@ -12,7 +12,7 @@ from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from analysis.recording import LogError
+from analysis.logformat import META_END, EndMeta, LogError
 
 
 def recover(src: str | Path, dst: str | Path) -> dict:
@@ -57,7 +57,7 @@ def recover(src: str | Path, dst: str | Path) -> dict:
                             messages += 1
                             last_time = max(last_time, rec.log_time)
                     elif isinstance(rec, Metadata):
-                        if rec.name == "end":
+                        if rec.name == META_END:
                             end = dict(rec.metadata)
                         else:
                             w.add_metadata(rec.name, dict(rec.metadata))
@@ -68,12 +68,12 @@ def recover(src: str | Path, dst: str | Path) -> dict:
                 problem = f"{type(exc).__name__}: {exc}"
             recovered = end is None
             if end is None:
-                end = {"outcome": "crashed",
-                       "reason": "the run crashed: this log was recovered by rig recover; "
-                                 "data after the last intact chunk are lost",
-                       "recovered": "true", "last_log_time_ns": str(last_time),
-                       "recovered_unix_ns": str(int(time.time() * 1e9))}
-            w.add_metadata("end", end)
+                end = EndMeta(outcome="crashed",
+                              reason="the run crashed: this log was recovered by rig recover; "
+                                     "data after the last intact chunk are lost",
+                              recovered=True, last_log_time_ns=last_time,
+                              finished_unix_ns=int(time.time() * 1e9)).to_record()
+            w.add_metadata(META_END, end)
             w.finish()
     return {"messages": messages, "recovered": recovered, "problem": problem,
             "outcome": end.get("outcome"), "end": json.dumps(end)}

@@ -144,3 +144,26 @@ def _inner_model(annotation):
         if found is not None:
             return found
     return None
+
+
+#: Drive frequencies an APS 400-class shaker can do: DC to about 200 Hz.
+MAX_FREQUENCY_HZ = 200.0
+
+
+def _level(value: Any) -> tuple[float, str]:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        raise ValueError(f"{value!r} has no unit; write a modal force ('30 mN') or a base "
+                         "acceleration ('0.5 g')")
+    try:
+        q = parse_quantity(value, "force", "acceleration")
+    except QuantityError as exc:
+        raise ValueError(str(exc)) from None
+    if q.value < 0:
+        raise ValueError(f"{value!r} is out of range: must be at least 0")
+    return (q.value, q.dimension)
+
+
+#: An excitation level: (value in N or m/s^2, "force" or "acceleration").
+Level = Annotated[tuple[float, str], BeforeValidator(_level)]
+Frequency = Q("frequency", unit="Hz", gt=0, le=MAX_FREQUENCY_HZ)
+Seconds = Q("time", unit="s", ge=0, le=7 * 24 * 3600)

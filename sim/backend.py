@@ -13,7 +13,6 @@ three. Spec options: see :mod:`sim.spec`.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -37,6 +36,7 @@ from drivers.base import (
 )
 from sim.acquisition import acquire
 from sim.config import SimConfig
+from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
 from sim.plant import (
     OUT_BEAM_V,
     OUT_BEAM_X,
@@ -48,8 +48,6 @@ from sim.plant import (
     plant_vector,
 )
 from sim.sensors import (
-    FAULT_ACCEL_OPEN,
-    FAULT_VIBROMETER_LOSS,
     SENSOR_ROLES,
     SENSOR_STATE,
     SS_DISPLACEMENT_ZERO,
@@ -62,8 +60,6 @@ from sim.spec import config_from_spec
 
 CODE_DRIVE_UNDERFLOW = -200290
 CODE_INPUT_OVERWRITTEN = -200279
-#: Faults that happen once, at their time, rather than lasting.
-_EVENT_FAULTS = ("device_error", "drive_underflow", "lost_samples")
 
 
 class SimBackend:
@@ -215,7 +211,7 @@ class SimBackend:
             self._pace(start + n, timeout)
         t_end = (start + n) / rate
         for i, f in enumerate(self._faults):
-            if i in self._fired or f.kind not in _EVENT_FAULTS:
+            if i in self._fired or f.kind not in ONCE:
                 continue
             if f.at_s < t_end:
                 self._fired.add(i)
@@ -319,8 +315,10 @@ class SimBackend:
         if self._phys.shape[1] < n:
             self._phys = np.empty((OUT_ROWS, n))
         if self._faults:
-            self._apply_amp_faults(self._plant_index)
-            mask = self._fault_mask(self._plant_index, n)
+            t0, t1 = self._plant_index / self._rate, (self._plant_index + n) / self._rate
+            self._plant[P_YLIM] = amplifier_limit(self._faults, t0,
+                                                  self.config.shaker.input_limit_v)
+            mask = sensor_fault_mask(self._faults, t0, t1)
         else:
             mask = 0
         out = np.empty((3, n))
@@ -365,27 +363,6 @@ class SimBackend:
         phys[OUT_BEAM_X, :] = self._state[X_BEAM]
         phys[OUT_BEAM_V, :] = self._state[XD_BEAM]
         return phys
-
-    def _fault_mask(self, first_index: int, n: int) -> int:
-        rate = self._rate
-        t0, t1 = first_index / rate, (first_index + n) / rate
-        mask = 0
-        for f in self._faults:
-            end = math.inf if f.duration_s is None else f.at_s + f.duration_s
-            if f.at_s < t1 and end > t0:
-                if f.kind == "accel_open":
-                    mask |= FAULT_ACCEL_OPEN
-                elif f.kind == "vibrometer_loss":
-                    mask |= FAULT_VIBROMETER_LOSS
-        return mask
-
-    def _apply_amp_faults(self, first_index: int) -> None:
-        clip = self.config.shaker.input_limit_v
-        t = first_index / self._rate
-        for f in self._faults:
-            if f.kind == "amplifier_clip" and f.active(t):
-                clip = min(clip, float(f.effective_value))
-        self._plant[P_YLIM] = clip
 
     def _pace(self, upto_index: int, timeout: float) -> None:
         """Hold the virtual clock to wall-clock time, as hardware would."""

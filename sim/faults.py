@@ -17,10 +17,12 @@ Without a duration a fault lasts to the end of the run.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
 from drivers.base import BackendSpecError
+from sim.sensors import FAULT_ACCEL_OPEN, FAULT_VIBROMETER_LOSS
 
 KINDS = {
     "accel_open": None,
@@ -64,13 +66,35 @@ class Fault:
             return False
         return self.duration_s is None or t_s < self.at_s + self.duration_s
 
-    def start_index(self, sample_rate_hz: float) -> int:
-        return round(self.at_s * sample_rate_hz)
+    def overlaps(self, t0_s: float, t1_s: float) -> bool:
+        """Active at some time in [t0_s, t1_s)."""
+        end = math.inf if self.duration_s is None else self.at_s + self.duration_s
+        return self.at_s < t1_s and end > t0_s
 
-    def end_index(self, sample_rate_hz: float) -> int | None:
-        if self.duration_s is None:
-            return None
-        return round((self.at_s + self.duration_s) * sample_rate_hz)
+
+#: Faults that happen once, at their time, rather than lasting.
+ONCE = ("device_error", "drive_underflow", "lost_samples")
+
+
+def sensor_fault_mask(faults: tuple[Fault, ...], t0_s: float, t1_s: float) -> int:
+    """The sensor kernel's fault bits (``sim.sensors.FAULT_*``) active in [t0_s, t1_s)."""
+    mask = 0
+    for f in faults:
+        if f.overlaps(t0_s, t1_s):
+            if f.kind == "accel_open":
+                mask |= FAULT_ACCEL_OPEN
+            elif f.kind == "vibrometer_loss":
+                mask |= FAULT_VIBROMETER_LOSS
+    return mask
+
+
+def amplifier_limit(faults: tuple[Fault, ...], t_s: float, normal_v: float) -> float:
+    """The amplifier's output limit at ``t_s``: ``normal_v`` unless a clipping fault is on."""
+    clip = normal_v
+    for f in faults:
+        if f.kind == "amplifier_clip" and f.active(t_s):
+            clip = min(clip, float(f.effective_value))
+    return clip
 
 
 def parse_faults(text: str) -> tuple[Fault, ...]:

@@ -15,7 +15,7 @@ from drivers.base import BackendRegistry
 from rig.plan import plan
 from rig.protocol import load_protocol
 from rig.recorder import Recorder
-from rig.runner import Runner
+from rig.session import engine_for
 
 
 class Timed:
@@ -44,13 +44,15 @@ def one_run(folder, *, timed=False):
                                                        proto.rig.backend_request(proto.motor()))
     log = os.path.join(folder, f"bench-{time.perf_counter_ns()}.mcap")
     rec = Recorder(log)
-    runner = Runner(pl, backend, rec, handle_signals=False)
+    runner = engine_for(pl, backend, subscribers=[rec], handle_signals=False)
     timers = {}
     if timed:
         timers["backend read"] = Timed(backend, "read")
         timers["backend write"] = Timed(backend, "write")
-        for name in ("raw", "drive", "control", "response", "event"):
-            timers[f"recorder.{name}"] = Timed(rec, name)
+        for name in ("_raw", "_drive", "_control", "_response", "_event"):
+            timers[f"recorder.{name[1:]}"] = Timed(rec, name)
+        rec._handlers = {k: getattr(rec, v.__name__) if hasattr(rec, v.__name__) else v
+                         for k, v in rec._handlers.items()}  # dispatch to the timed methods
         timers["controller.measure"] = Timed(runner.controller, "measure")
         timers["controller.drive_block"] = Timed(runner.controller, "drive_block")
         timers["safety.check_block"] = Timed(runner.safety, "check_block")

@@ -9,10 +9,11 @@ import sys
 from pathlib import Path
 
 from drivers.base import BackendRegistry
+from rig.console import ProgressTracker
 from rig.plan import plan
 from rig.protocol import load_protocol
 from rig.recorder import Recorder
-from rig.runner import Runner
+from rig.session import engine_for
 
 
 def main():
@@ -27,8 +28,8 @@ def main():
             Path(log + ".killed_at").write_text(repr(p.elapsed_s))
             os.kill(os.getpid(), signal.SIGKILL)
 
-    Runner(pl, backend, Recorder(log), progress=progress, progress_every_s=0.05,
-           handle_signals=False).run()
+    engine_for(pl, backend, subscribers=[Recorder(log), ProgressTracker(progress, every_s=0.05)],
+               handle_signals=False).run()
 
 
 if __name__ == "__main__":

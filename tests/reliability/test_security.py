@@ -7,8 +7,8 @@ from pathlib import Path
 import psutil
 import pytest
 
-from rig.cli import _safe_name
 from rig.protocol import load_protocol
+from rig.session import safe_name
 from rig.yamlfile import FileError
 from tests.rig.helpers import protocol_text, run
 
@@ -39,7 +39,7 @@ def test_yaml_tags_that_would_run_code_are_refused(tmp_path):
 @pytest.mark.parametrize("name", ["../../etc/passwd", "/abs/path", "a/b\\c", "..", "   ",
                                   "x" * 500, "na\x00me", "Fig 5: 16 Hz!"])
 def test_log_names_from_protocol_names_stay_in_the_output_folder(name):
-    safe = _safe_name(name)
+    safe = safe_name(name)
     assert safe and "/" not in safe and "\\" not in safe and ".." not in safe
     assert not safe.startswith(".") and len(safe) <= 80
     assert re.fullmatch(r"[A-Za-z0-9._-]+", safe)

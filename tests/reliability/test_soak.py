@@ -8,7 +8,7 @@ import psutil
 import pytest
 from mcap.reader import make_reader
 
-from rig.recorder import HEADER
+from analysis.logformat import HEADER
 from tests.rig.helpers import make_run, protocol_text
 
 HOURS = float(os.environ.get("RIG_SOAK_HOURS", "2"))
@@ -29,8 +29,7 @@ def test_two_hours_of_rig_time(tmp_path, capsys):
             if mark not in rss and p.elapsed_s >= mark:
                 rss[mark] = proc.memory_info().rss
 
-    runner, backend, log = make_run(tmp_path, text, progress=progress)
-    runner.progress_every_s = 5.0
+    runner, backend, log = make_run(tmp_path, text, progress=progress, progress_every_s=5.0)
     result = runner.run()
     assert result.outcome == "completed", result.reason
     assert result.duration_s >= seconds

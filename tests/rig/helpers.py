@@ -8,10 +8,12 @@ from pathlib import Path
 
 from analysis.recording import read
 from drivers.base import BackendRegistry
+from rig.console import ProgressTracker
 from rig.plan import plan
+from rig.prompts import AutoConfirm
 from rig.protocol import load_protocol
 from rig.recorder import Recorder
-from rig.runner import AutoConfirm, Runner
+from rig.session import engine_for
 
 RIG = Path(__file__).resolve().parents[2] / "protocols" / "rigs" / "harne-wang-2015.yaml"
 
@@ -28,19 +30,25 @@ def protocol_text(steps: str, *, spring="42.1 kN/m", preload="0.95", limits=None
 
 
 def make_run(tmp_path, text, *, spec="sim", sim=None, prompter=None, progress=None,
-             handle_signals=False, keep_backend=False):
+             progress_every_s=0.5, handle_signals=False, subscribers=(), steps=None,
+             wrap=None):
     path = tmp_path / "protocol.yaml"
     path.write_text(text)
-    proto = load_protocol(path)
+    proto = load_protocol(path, steps=steps)
     pl = plan(proto, predict=False)
     request = proto.rig.backend_request(proto.motor())
     if sim is not None:
         request = replace(request, extras={**request.extras,
                                            "sim": sim(request.extras["sim"])})
     backend = BackendRegistry.from_entry_points().open(spec, request)
+    if wrap is not None:  # a test's own backend around the simulated one
+        backend = wrap(backend)
     log = tmp_path / "run.mcap"
-    runner = Runner(pl, backend, Recorder(log), prompter=prompter or AutoConfirm(),
-                    progress=progress, handle_signals=handle_signals, backend_spec=spec)
+    subs = [Recorder(log), *subscribers]
+    if progress is not None:
+        subs.append(ProgressTracker(progress, every_s=progress_every_s))
+    runner = engine_for(pl, backend, subscribers=subs, prompter=prompter or AutoConfirm(),
+                        handle_signals=handle_signals, backend_spec=spec, idle=lambda: None)
     return runner, backend, log
 
 
@@ -48,3 +56,7 @@ def run(tmp_path, text, **kw):
     runner, backend, log = make_run(tmp_path, text, **kw)
     result = runner.run()
     return result, backend, read(log), runner
+
+
+def recorder_of(engine) -> Recorder:
+    return next(s for s in engine.stream.subscribers if isinstance(s, Recorder))

@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from analysis.recording import LogError, read
 from rig.cli import main as rig_main
 from rig.recover import recover
-from tests.rig.helpers import make_run, protocol_text
+from tests.rig.helpers import make_run, protocol_text, recorder_of
 
 SHORT = """\
     - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 3 s}
@@ -89,7 +89,7 @@ def test_a_crashed_log_reads_as_crashed_and_recovers(tmp_path):
     runner._start()
     for _ in range(60):
         runner._pump(np.zeros(runner.n))
-    runner.recorder.abandon()
+    recorder_of(runner).abandon()
     with open(log, "r+b") as fh:  # cut the last bytes, as a kill mid-write would
         fh.truncate(log.stat().st_size - 100)
     rec = read(log)

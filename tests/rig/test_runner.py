@@ -10,7 +10,7 @@ import pytest
 from analysis.prediction import predict_curve
 from analysis.recording import read
 from rig.analyze import analyze
-from rig.runner import AutoConfirm
+from rig.prompts import AutoConfirm
 from sim.motor import paper_motor
 from tests.rig.helpers import make_run, protocol_text, run
 
@@ -175,7 +175,7 @@ def test_open_loop_fails_the_loop_check(tmp_path):
     result, backend, rec, _ = run(tmp_path, protocol_text(SWEEP),
                                   spec="sim:faults=amplifier_clip@0s=0.00001")
     check_abort(result, backend, rec, "loop check failed: loop open")
-    assert not any(e["kind"] == "segment" and e["label"] == "sweep" for e in rec.events)
+    assert not any(e["kind"] == "segment" and e["segment"]["label"] == "sweep" for e in rec.events)
 
 
 def test_open_loop_mid_run_aborts(tmp_path):
@@ -214,15 +214,39 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
 
 
 def test_an_exception_in_the_loop_ramps_down_and_logs_the_error(tmp_path):
+    runner, backend, log = make_run(tmp_path, protocol_text(SWEEP))
+    measure = runner.controller.measure
+
+    def failing(accel, first_index):  # the engine's own code fails once, 8 s into the run
+        if first_index > 8 * runner.rate and not failed:
+            failed.append(first_index)
+            raise RuntimeError("controller crashed")
+        return measure(accel, first_index)
+
+    failed = []
+
+    runner.controller.measure = failing
+    with pytest.raises(RuntimeError, match="controller crashed"):
+        runner.run()
+    rec = read(log)
+    assert rec.complete and rec.outcome == "error" and "controller crashed" in rec.end["reason"]
+    assert_ramped_to_zero(rec, backend)
+
+
+def test_a_subscriber_that_raises_stops_the_run_with_a_ramp_and_the_log_says_which(tmp_path):
+    # (before the engine and its subscribers, an exception in the progress callback escaped
+    # from the run; now a subscriber's exception is caught, recorded and ramps the run down)
     def progress(p):
         if p.elapsed_s > 8:
             raise RuntimeError("display crashed")
 
     runner, backend, log = make_run(tmp_path, protocol_text(SWEEP), progress=progress)
-    with pytest.raises(RuntimeError, match="display crashed"):
-        runner.run()
+    result = runner.run()
     rec = read(log)
+    assert result.outcome == "error" and "display crashed" in result.reason
     assert rec.complete and rec.outcome == "error" and "display crashed" in rec.end["reason"]
+    assert "ProgressTracker" in rec.end["reason"]
+    assert any(e["kind"] == "subscriber_failed" for e in rec.events)
     assert_ramped_to_zero(rec, backend)
 
 

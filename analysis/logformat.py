@@ -1,0 +1,294 @@
+"""The run log's schema: topic names, encodings, message schemas, the binary block header and the
+typed metadata records. The recorder (``rig.subscribers.recorder``), the reader
+(:mod:`analysis.recording`), ``rig info``, ``rig recover`` and ``rig analyze`` all use this
+module and nothing else to know what a log holds.
+
+One MCAP file per run:
+
+| topic        | encoding              | what                                                    |
+|--------------|-----------------------|---------------------------------------------------------|
+| ``/raw``     | ``x-rig-raw-v1``      | every AI block: int32 ADC codes (lossless) or float64   |
+| ``/drive``   | ``x-rig-drive-v1``    | every drive block, float32 volts (finer than any DAC)   |
+| ``/control`` | json (``jsonschema``) | per controller update: target, measured, drive, gain    |
+| ``/response``| json (``jsonschema``) | per response window: excitation mN, velocity, offset    |
+| ``/events``  | json (``jsonschema``) | step and segment boundaries, prompts, alarms, aborts    |
+
+A binary message is :data:`HEADER` (first sample index, samples, channels, encoding: 1 int32
+codes, 2 float32, 3 float64), one flag byte per channel, then the channel-major payload. Codes
+times the channel's ``resolution`` (metadata ``channels``) are SI values.
+
+Metadata records (each a string map; every value that is not text is JSON): ``run``
+(:class:`RunMeta`), ``channels`` (one :class:`ChannelMeta` per channel, by name, in row order),
+``specimen`` (:class:`SpecimenMeta`), ``plan`` (:class:`PlanMeta`: steps and their segments,
+every structure by name), ``rig`` and ``protocol`` (the resolved files as JSON), optional
+``calibration`` and ``vibrometer``; the protocol and rig files are attachments. The last record
+is ``end`` (:class:`EndMeta`): a log without it is a crashed run.
+
+Log times are nanoseconds: the run's wall-clock start plus ``index / rate``, never accumulated.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+LOG_FORMAT = "rig-log-2"
+
+TOPIC_RAW, TOPIC_DRIVE = "/raw", "/drive"
+TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS = "/control", "/response", "/events"
+JSON_TOPICS = (TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS)
+RAW_ENCODING = "x-rig-raw-v1"
+DRIVE_ENCODING = "x-rig-drive-v1"
+#: Binary block header: first sample index, samples, channels, payload encoding.
+HEADER = struct.Struct("<QIBB")
+HEADER_LAYOUT = ("<QIBB: first_index (uint64), samples (uint32), channels (uint8), encoding "
+                 "(uint8: 1 int32 codes, 2 float32, 3 float64); then one flag byte per channel "
+                 "(1 overrange, 2 fault); then the channel-major payload")
+ENC_INT32, ENC_FLOAT32, ENC_FLOAT64 = 1, 2, 3
+DTYPES = {ENC_INT32: "<i4", ENC_FLOAT32: "<f4", ENC_FLOAT64: "<f8"}
+
+# metadata record names
+META_RUN, META_CHANNELS, META_SPECIMEN, META_PLAN = "run", "channels", "specimen", "plan"
+META_RIG, META_PROTOCOL, META_CALIBRATION, META_END = "rig", "protocol", "calibration", "end"
+META_VIBROMETER = "vibrometer"
+
+CONTROL_SCHEMA = {
+    "type": "object",
+    "properties": {
+        "t": {"type": "number", "description": "s from the run's start"},
+        "step": {"type": "integer"},
+        "segment": {"type": "string"},
+        "frequency_hz": {"type": "number"},
+        "target_g": {"type": "number"},
+        "measured_g": {"type": "number"},
+        "error_db": {"type": ["number", "null"],
+                     "description": "null while the target or the measurement is zero"},
+        "drive_v": {"type": "number"},
+        "gain_g_per_v": {"type": "number"},
+        "status": {"type": "string"},
+    },
+}
+RESPONSE_SCHEMA = {
+    "type": "object",
+    "properties": {
+        "t": {"type": "number"},
+        "step": {"type": "integer"},
+        "frequency_hz": {"type": "number"},
+        "excitation_mN": {"type": "number"},
+        "base_acceleration_g": {"type": "number"},
+        "velocity_amplitude_mm_s": {"type": "number",
+                                    "description": "fundamental harmonic, relative to supports"},
+        "offset_mm": {"type": "number"},
+        "harmonics_mm_s": {"type": "array", "items": {"type": "number"}},
+        "direction": {"type": "string"},
+    },
+}
+EVENT_SCHEMA = {
+    "type": "object",
+    "properties": {
+        "t": {"type": "number"},
+        "index": {"type": "integer"},
+        "kind": {"type": "string"},
+        "message": {"type": "string"},
+    },
+}
+#: (topic, schema name, JSON schema) of the JSON topics.
+JSON_SCHEMAS = ((TOPIC_CONTROL, "rig.Control", CONTROL_SCHEMA),
+                (TOPIC_RESPONSE, "rig.Response", RESPONSE_SCHEMA),
+                (TOPIC_EVENTS, "rig.Event", EVENT_SCHEMA))
+
+#: Event kinds with a meaning for the readers.
+EVENT_SEGMENT = "segment"
+
+
+class LogError(ValueError):
+    """Not a run log, or damaged before anything useful."""
+
+
+# --------------------------------------------------------------------------------------------
+# Typed metadata
+# --------------------------------------------------------------------------------------------
+
+
+class _Meta(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="ignore")
+
+    def to_record(self) -> dict[str, str]:
+        """The MCAP metadata record: text as it is, everything else as JSON."""
+        out = {}
+        for name, value in self.model_dump(mode="json").items():
+            out[name] = value if isinstance(value, str) else json.dumps(value)
+        return out
+
+    @classmethod
+    def from_record(cls, record: dict[str, str], name: str):
+        """Parse a metadata record; :class:`LogError` names the record and the key."""
+        data: dict[str, Any] = {}
+        for key, field in cls.model_fields.items():
+            if key not in record:
+                continue
+            raw = record[key]
+            data[key] = raw if field.annotation is str else _json(raw, name, key)
+        return _validate(cls, data, name)
+
+
+def _validate(cls, data: Any, name: str):
+    try:
+        return cls.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(p) for p in err["loc"]) or "(the record)"
+        raise LogError(f"metadata '{name}', key {key}: {err['msg']}") from None
+
+
+def _json(raw: str, name: str, key: str):
+    try:
+        return json.loads(raw)
+    except (ValueError, TypeError):
+        raise LogError(f"metadata '{name}', key {key}: not valid JSON") from None
+
+
+class RunMeta(_Meta):
+    """What the run was: software, backend, rates and the constants the analysis needs."""
+
+    format: str = LOG_FORMAT
+    protocol: str
+    software: str
+    backend_spec: str = ""
+    backend: str = ""
+    simulated: bool = False
+    start_unix_ns: int
+    sample_rate_hz: float
+    requested_rate_hz: float
+    ai_latency_samples: int
+    block_size: int
+    queue_blocks: int
+    vibrometer_frame: str
+    rest_displacement_m: float = 0.0
+    participation_kg: float
+
+
+class ChannelMeta(_Meta):
+    """One AI channel, as the row of that index in every ``/raw`` block."""
+
+    role: str
+    unit: str
+    full_scale: float
+    resolution: float = 0.0  # 0: stored as float64
+    ac_coupling_hz: float = 0.0
+    storage: str = ""
+
+
+class SpecimenMeta(_Meta):
+    spring_stiffness_n_per_m: float
+    kappa: float
+    preload_ratio: float
+    compression_m: float
+
+
+class EnvelopeMeta(_Meta):
+    """Target against time within a segment: ``hold`` (a), ``ramp`` (a to b over
+    ``duration_s``), ``triangle`` (a -> b -> a at ``frequency_hz``)."""
+
+    shape: str
+    a: float
+    b: float = 0.0
+    duration_s: float = 0.0
+    frequency_hz: float = 0.0
+
+
+class SegmentMeta(_Meta):
+    kind: str
+    label: str
+    frequency_hz: float
+    duration_s: float
+    record: bool
+    envelope: EnvelopeMeta
+
+
+class StepMeta(_Meta):
+    index: int
+    kind: str
+    summary: str
+    frequency_hz: float
+    duration_s: float
+    segments: tuple[SegmentMeta, ...] = ()
+
+
+class PlanMeta(_Meta):
+    steps: tuple[StepMeta, ...]
+    duration_s: float
+
+
+class EndMeta(_Meta):
+    outcome: str  # completed | aborted | interrupted | error | crashed (recovered)
+    reason: str = ""
+    samples: int = 0
+    duration_s: float = 0.0
+    steps_completed: int = 0
+    steps_planned: int = 0
+    finished_unix_ns: int = 0
+    failures: tuple[str, ...] = ()  # subscribers that failed and were detached
+    recovered: bool = False  # written by rig recover for a crashed run
+    last_log_time_ns: int = 0  # recovered: the log time of the last intact message
+
+
+class SegmentEvent(_Meta):
+    """The fields of an ``/events`` message of kind ``segment``: where a segment's drive began
+    (``drive_index``; its inputs follow ``ai_latency_samples`` later) and how long it is."""
+
+    step: int
+    drive_index: int
+    samples: int
+    segment: SegmentMeta
+
+
+def channels_record(channels: dict[str, ChannelMeta]) -> dict[str, str]:
+    return {name: json.dumps(meta.model_dump(mode="json")) for name, meta in channels.items()}
+
+
+def parse_channels(record: dict[str, str]) -> dict[str, ChannelMeta]:
+    out = {name: _validate(ChannelMeta, _json(raw, META_CHANNELS, name),
+                           f"{META_CHANNELS}.{name}") for name, raw in record.items()}
+    if not out:
+        raise LogError(f"metadata '{META_CHANNELS}' lists no channel")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Binary blocks
+# --------------------------------------------------------------------------------------------
+
+
+def encode_block(index: int, data: np.ndarray, flags: np.ndarray,
+                 resolution: np.ndarray | None) -> bytes:
+    """A ``/raw`` message: int32 codes when every value is a whole number of its channel's
+    resolution (lossless), float64 otherwise."""
+    c, n = data.shape
+    payload, enc = None, ENC_FLOAT64
+    if resolution is not None and np.all(resolution > 0):
+        codes = np.rint(data / resolution[:, None])
+        if np.all(np.abs(data - codes * resolution[:, None]) <= 1e-6 * resolution[:, None]) \
+                and np.all(np.abs(codes) < 2**31):
+            payload, enc = codes.astype("<i4").tobytes(), ENC_INT32
+    if payload is None:
+        payload = data.astype("<f8").tobytes()
+    return HEADER.pack(index, n, c, enc) + bytes(flags.astype(np.uint8)) + payload
+
+
+def encode_drive(index: int, samples: np.ndarray) -> bytes:
+    return HEADER.pack(index, samples.size, 1, ENC_FLOAT32) + b"\0" + \
+        samples.astype("<f4").tobytes()
+
+
+def decode_block(msg: bytes) -> tuple[int, int, np.ndarray, np.ndarray, int]:
+    """(first index, samples, flags (channels,), values (channels, samples), encoding) of a
+    binary message; raises ``struct.error``, ``KeyError`` or ``ValueError`` on damage."""
+    first, n, c, enc = HEADER.unpack_from(msg)
+    flags = np.frombuffer(msg, np.uint8, c, HEADER.size)
+    values = np.frombuffer(msg, DTYPES[enc], c * n, HEADER.size + c).reshape(c, n)
+    return first, n, flags, values, enc

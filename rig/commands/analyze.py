@@ -1,0 +1,43 @@
+"""``rig analyze``: reanalyse a run log, step by step: tables, ``--json``, ``--plot``."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def main(args) -> int:
+    from analysis.recording import read
+    from rig.analyze import analyze, plot
+
+    rec = read(args.log)
+    results = analyze(rec)
+    if args.plot:
+        for p in plot(rec, results, args.plot):
+            print(f"plot: {p}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"log": rec.path, "outcome": rec.outcome, "complete": rec.complete,
+                          "problems": rec.problems,
+                          "steps": [r.as_dict() for r in results]}, indent=1))
+        return 0
+    print(f"# {rec.path}: {rec.outcome}" + ("" if rec.complete else " (crashed log)"))
+    for r in results:
+        print(f"\nstep {r.index + 1}: {r.kind}: {r.summary}" + (f"  [{r.note}]" if r.note else ""))
+        if r.windows:
+            print("  velocity = fundamental-harmonic amplitude, beam relative to its supports")
+            print(f"  {'dir':<5}{'F_m mN':>9}{'v mm/s':>10}{'offset mm':>11}")
+            step = max(1, len(r.windows) // 40)
+            for w in r.windows[::step]:
+                print(f"  {w['direction']:<5}{w['excitation_mN']:9.3f}"
+                      f"{w['velocity_amplitude_mm_s']:10.2f}{w['offset_mm']:11.3f}")
+            for j in r.jumps:
+                print(f"  jump ({j['direction']}) at {j['excitation_mN']:.2f} mN: "
+                      f"{j['velocity_before_mm_s']:.1f} -> {j['velocity_after_mm_s']:.1f} mm/s")
+            for s in r.aperiodic:
+                print(f"  not periodic at the drive frequency ({s['direction']}) from "
+                      f"{s['excitation_from_mN']:.2f} to {s['excitation_to_mN']:.2f} mN "
+                      f"({s['windows']} windows): amplitudes there are not steady states")
+        for item in r.results:
+            print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                                   for k, v in item.items()))
+    return 0

@@ -1,0 +1,43 @@
+"""``rig check``: validate a protocol and dry-run its plan (durations, peaks against limits)."""
+
+from __future__ import annotations
+
+import sys
+
+from drivers.base import STANDARD_GRAVITY
+from rig.commands.common import load
+
+
+def main(args) -> int:
+    from rig.plan import plan
+
+    proto = load(args)
+    pl = plan(proto)
+    motor = proto.motor()
+    print(f"protocol  {proto.name}  ({proto.doc.path})")
+    print(f"rig       {proto.rig.name}  ({proto.rig_doc.path})")
+    print(f"specimen  k_d {motor.spring_stiffness / 1e3:.4g} kN/m (kappa {motor.kappa:.4g}), "
+          f"compression {motor.compression * 1e3:.4g} mm (preload ratio "
+          f"{motor.preload_ratio:.3g}, {motor.stability_class})")
+    lim = proto.head.limits
+    print(f"limits    {lim.base_acceleration / STANDARD_GRAVITY:g} g, {lim.drive:g} V, "
+          f"{lim.response_velocity * 1e3:g} mm/s")
+    print()
+    print(f"{'#':>2}  {'step':<13}{'duration':>10}  {'peak accel':>10}  {'drive':>7}  "
+          f"{'expected response':>19}  what")
+    for s in pl.steps:
+        lo, hi = s.expected_response
+        resp = f"{lo * 1e3:.0f}-{hi * 1e3:.0f} mm/s" if hi > 0 else "-"
+        print(f"{s.index + 1:>2}  {s.kind:<13}{s.duration_s:>9.1f}s  "
+              f"{s.peak_acceleration / STANDARD_GRAVITY:>9.3f}g  {s.peak_drive:>6.2f}V  "
+              f"{resp:>19}  {s.summary}")
+        for v in s.violations:
+            print(f"    VIOLATION: {v}")
+    total = pl.duration_s
+    print(f"\ntotal {total:.1f} s ({total / 60:.1f} min) of rig time; response amplitudes are "
+          "fundamental-harmonic (stable one-term solutions)")
+    if not pl.ok:
+        print("check FAILED: the protocol would exceed its limits", file=sys.stderr)
+        return 1
+    print("check passed")
+    return 0

@@ -1,0 +1,38 @@
+"""``rig info``: what a run log holds, and how the run ended."""
+
+from __future__ import annotations
+
+
+def main(args) -> int:
+    from analysis.recording import read
+
+    rec = read(args.log)
+    run = rec.run
+    print(f"log       {rec.path}")
+    print(f"run       {run.protocol} with {run.software}; backend "
+          f"{run.backend_spec or run.backend}")
+    print(f"rig       {rec.metadata.get('rig', {}).get('name', '?')}")
+    sp = rec.specimen
+    if sp is not None:
+        print(f"specimen  k_d {sp.spring_stiffness_n_per_m / 1e3:.4g} kN/m, kappa "
+              f"{sp.kappa:.4g}, preload ratio {sp.preload_ratio:.3g}")
+    rate, req = rec.sample_rate_hz, run.requested_rate_hz
+    print(f"rate      {rate:.6g} S/s actual" + (f" (asked {req:g})" if req != rate else ""))
+    chans = ", ".join(f"{n} [{rec.channel_meta[n].unit}, {rec.channel_meta[n].role}]"
+                      for n in rec.channels)
+    print(f"channels  {chans}")
+    print(f"data      {rec.index.size} samples = {rec.duration_s:.2f} s; {len(rec.events)} "
+          f"events, {len(rec.response)} response windows")
+    if rec.end_meta is not None:
+        print(f"outcome   {rec.outcome}: {rec.end_meta.reason}")
+        for f in rec.end_meta.failures:
+            print(f"failure   {f}")
+    else:
+        print("outcome   CRASHED: the log has no end record (rig recover LOG makes a complete "
+              "copy)")
+    for p in rec.problems:
+        print(f"problem   {p}")
+    if args.events:
+        for e in rec.events:
+            print(f"  {e.get('t', 0):9.3f} s  {e.get('kind', ''):<16} {e.get('message', '')}")
+    return 0 if rec.complete else 4

@@ -1,0 +1,400 @@
+"""The engine: performs a plan on a backend. The only place that touches the backend.
+
+Each block it queues the next drive block, reads one input block, lets the controller measure
+and the safety monitor judge, and emits what happened as records (:mod:`rig.records`) to its
+subscribers (:mod:`rig.stream`): the log, the console, the live response analysis, a live
+view. It imports none of them. It keeps ``queue_blocks`` blocks of drive queued ahead of the
+hardware.
+
+Every exit path (the plan's end, a safety abort, a signal, an exception, a backend error, an
+essential subscriber's failure) goes through :meth:`Engine._shutdown`: the drive is ramped to
+0 V over the ramp-down time when the output still runs, the backend is stopped, and the last
+record, :class:`~rig.records.RunEnd`, says how the run ended. Subscribers are called back
+during the ramp (the log keeps it) but cannot stop it: the stream isolates their failures.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
+from rig.control import ControlSettings, SineController
+from rig.metadata import RunMetadata
+from rig.plan import PlannedStep, Segment
+from rig.prompts import AutoConfirm, Prompter
+from rig.records import (
+    ControlUpdate,
+    DriveBlock,
+    Event,
+    InputBlock,
+    RunEnd,
+    RunStart,
+    SegmentEnd,
+    SegmentStart,
+)
+from rig.safety import ABORT, ALARM, SafetyLimits, SafetyMonitor
+from rig.signals import stop_on_signals
+from rig.stream import Stream
+
+#: Ramp to 0 V at the end of a step and before a change of frequency, s.
+STEP_RAMP_S = 0.5
+
+
+@dataclass(frozen=True)
+class EngineSettings:
+    """How the engine runs, from the rig and protocol files (``rig.session.engine_settings``).
+
+    ``prior_gain`` is |drive-to-acceleration gain| (m/s^2 per V) at a frequency before any
+    measurement: the rig file's shaker model.
+    """
+
+    block_size: int
+    queue_blocks: int
+    ramp_down_s: float
+    control: ControlSettings
+    safety: SafetyLimits
+    prior_gain: Callable[[float], float]
+    step_ramp_s: float = STEP_RAMP_S
+
+
+class RunAbortError(Exception):
+    """Stop the run: ramp down, record why."""
+
+    def __init__(self, reason: str, outcome: str = "aborted", code: str = ""):
+        super().__init__(reason)
+        self.reason = reason
+        self.outcome = outcome
+        self.code = code
+
+
+@dataclass
+class RunResult:
+    outcome: str  # completed | aborted | interrupted | error
+    reason: str
+    samples: int
+    duration_s: float
+    steps_completed: int
+    events: list[dict] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+
+
+def _idle() -> None:
+    time.sleep(0.05)  # waiting for a person while no output runs (or on a virtual clock)
+
+
+class Engine:
+    """Run the planned steps on one backend, emitting records to ``subscribers``.
+
+    Parameters
+    ----------
+    steps : the plan (``rig.plan.plan(protocol).steps``)
+    backend : opened, not started
+    settings : block size, queue, control, safety and the prior gain
+    metadata : what the run start record says (``rig.metadata.build_metadata``)
+    subscribers : callables receiving every record (see :mod:`rig.stream`)
+    prompter : answers the protocol's prompts (default: confirm at once)
+    handle_signals : SIGINT and SIGTERM ramp down and end the run as interrupted
+    idle : what to do while a prompt waits on a virtual clock (tests pass a no-op)
+    """
+
+    def __init__(self, steps: Sequence[PlannedStep], backend: Backend, settings: EngineSettings,
+                 metadata: RunMetadata, *, subscribers=(), prompter: Prompter | None = None,
+                 handle_signals: bool = True, idle: Callable[[], None] = _idle) -> None:
+        self.steps = tuple(steps)
+        self.backend = backend
+        self.settings = settings
+        self.metadata = metadata
+        self.stream = Stream(subscribers)
+        self.prompter = prompter or AutoConfirm()
+        self.handle_signals = handle_signals
+        self._idle = idle
+        info = backend.info
+        self.rate = info.sample_rate_hz
+        self.n = settings.block_size
+        self.queue_blocks = settings.queue_blocks
+        self._acc_row = info.row(Role.BASE_ACCELERATION)
+        self.controller = SineController(self.rate, settings.control, info.ai_latency_samples,
+                                         settings.prior_gain)
+        self.safety = SafetyMonitor(settings.safety, info.channels, self.rate)
+        self.duration_s = sum(s.duration_s for s in self.steps)
+        self.w = 0  # next drive index to write
+        self.r = 0  # next input index expected
+        self._started = False
+        self._backend_failed = False
+        self._stop: RunAbortError | None = None
+        self._events: list[dict] = []
+        self._step: PlannedStep | None = None
+        self._segment: Segment | None = None
+        self._band_guard_until = 0
+        self._steps_done = 0
+
+    # ---- entry point -------------------------------------------------------------------------
+
+    def subscribe(self, subscriber) -> None:
+        self.stream.subscribe(subscriber)
+
+    def request_stop(self, why: str) -> None:
+        """Ask the run to ramp down and end as interrupted (signals, a viewer's abort)."""
+        if self._stop is None:
+            self._stop = RunAbortError(f"interrupted by {why}", outcome="interrupted",
+                                       code="interrupted")
+
+    def run(self) -> RunResult:
+        outcome, reason = "completed", "the protocol ran to its end"
+        with stop_on_signals(self.request_stop, enabled=self.handle_signals):
+            try:
+                self._start()
+                for step in self.steps:
+                    self._run_step(step)
+                    self._steps_done += 1
+            except RunAbortError as a:
+                outcome, reason = a.outcome, a.reason
+            except BackendError as exc:
+                self._backend_failed = True
+                outcome, reason = "error", f"backend error: {exc}"
+            except BaseException as exc:  # every path must end at 0 V with an end record
+                self._shutdown("error", f"{type(exc).__name__}: {exc}")
+                raise
+            outcome, reason = self._shutdown(outcome, reason)
+        return RunResult(outcome, reason, self.r, self.r / self.rate, self._steps_done,
+                         self._events, [str(f) for f in self.stream.failures])
+
+    # ---- setup and teardown ------------------------------------------------------------------
+
+    def _start(self) -> None:
+        info = self.backend.info
+        self.stream.publish(RunStart(self.metadata, info))
+        self._check_stop()  # an essential subscriber that cannot start: nothing is driven
+        self._event("run_start", f"protocol {self.metadata.run.protocol} on {info.description}"
+                    f"; {info.sample_rate_hz:.6g} S/s" +
+                    (f" (asked {info.requested_rate_hz:g}: coerced)" if info.rate_coerced
+                     else ""))
+        # the backend starts with the plan's first drive block (see _write); the first
+        # queue_blocks blocks are queued before anything is read
+
+    def _shutdown(self, outcome: str, reason: str) -> tuple[str, str]:
+        if self._segment is not None:  # cut short: the live analysis stops here
+            self._end_segment()
+        if self._started and self._backend_failed:
+            queued = self.w - self.r
+            self._event("output_stopped", f"the backend stopped its output at 0 V after the "
+                        f"error; the last {queued} drive samples written were not output",
+                        not_output_from=self.r, not_output_to=self.w)
+        try:
+            if self._started and not self._backend_failed:
+                self._ramp_down()
+        except BackendError as exc:
+            reason = f"{reason}; during the ramp-down: {exc}"
+            if outcome == "completed":
+                outcome = "error"
+        except Exception as exc:  # noqa: BLE001 - the backend is stopped below whatever happens
+            reason = f"{reason}; the ramp-down failed ({type(exc).__name__}: {exc}), the " \
+                     "output was stopped instead"
+            if outcome == "completed":
+                outcome = "error"
+        finally:
+            try:
+                self.backend.stop()
+            finally:
+                self._event("run_end", f"{outcome}: {reason}", outcome=outcome)
+                failed_before = len(self.stream.failures)
+                self.stream.publish(RunEnd(
+                    self.r, outcome, reason, self.r, self.r / self.rate, self._steps_done,
+                    len(self.steps), tuple(str(f) for f in self.stream.failures)))
+                late = [f for f in self.stream.failures[failed_before:] if f.essential]
+                if late and outcome == "completed":  # the end itself could not be kept
+                    outcome, reason = "error", f"{reason}; then {late[0]}"
+        return outcome, reason
+
+    def _ramp_down(self) -> None:
+        """Drive amplitude linearly to 0 over the ramp-down time, then flush the queue."""
+        ctl = self.controller
+        ramp = max(1, math.ceil(self.settings.ramp_down_s * self.rate / self.n))
+        start = ctl.amplitude
+        if start > 0:
+            self._event("ramp_down", f"ramping the drive from {start:.3g} V to 0 V over "
+                        f"{ramp * self.n / self.rate:.2f} s")
+        for k in range(ramp):
+            self._pump(ctl.ramp_block(self.w, self.n, start * (1 - (k + 1) / ramp)),
+                       checks=False)
+        for _ in range(self.queue_blocks + 1):
+            self._pump(np.zeros(self.n), checks=False)
+
+    # ---- steps and segments ------------------------------------------------------------------
+
+    def _run_step(self, step: PlannedStep) -> None:
+        self._step = step
+        self._event("step_start", f"step {step.index + 1}/{len(self.steps)}: {step.kind} "
+                    f"({step.summary})", step=step.index, step_kind=step.kind)
+        for seg in step.segments:
+            self._run_segment(step, seg)
+        if self.controller.amplitude > 0:
+            self._ramp_to_zero(self.settings.step_ramp_s)
+        self._event("step_end", f"step {step.index + 1} done", step=step.index)
+
+    def _run_segment(self, step: PlannedStep, seg: Segment) -> None:
+        if seg.kind == "prompt":
+            self._prompt(seg.text)
+            return
+        ctl = self.controller
+        if seg.frequency_hz != ctl.frequency_hz:
+            if ctl.amplitude > 0:
+                self._ramp_to_zero(self.settings.step_ramp_s)
+            ctl.set_frequency(seg.frequency_hz, self.w)
+            self._guard_bands()
+        if seg.kind == "check":
+            self.safety.reset_bands()
+        blocks = max(1, math.ceil(seg.duration_s * self.rate / self.n))
+        seg_start = self.w
+        u0 = ctl.amplitude
+        env = seg.envelope
+        self._segment = seg
+        start = SegmentStart(self.r, step.index, step.kind, seg, seg_start, blocks * self.n)
+        self._events.append(self._event_dict(self.r, "segment", f"{step.kind}: {seg.label}",
+                                             {"step": step.index, "label": seg.label}))
+        self.stream.publish(start)
+        for _ in range(blocks):
+            t0 = (self.w - seg_start) / self.rate
+            t1 = (self.w + self.n - seg_start) / self.rate
+            if seg.kind == "free":
+                # uncontrolled: the drive-off ramp scales the amplitude the segment began with
+                frac = float(env(t1)) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
+                drive = ctl.ramp_block(self.w, self.n, u0 * frac)
+            elif seg.kind == "open":
+                # open loop at a fixed drive amplitude (volts), e.g. `rig simulate`
+                drive = ctl.fixed_block(self.w, self.n, env.a)
+            else:
+                drive = ctl.drive_block(self.w, self.n, float(env(t0)), float(env(t1)),
+                                        open_loop=seg.kind == "check")
+            self._pump(drive)
+        self._end_segment()
+        if seg.kind == "check":
+            verdict = ctl.check_verdict()
+            self._event("loop_check", verdict.message, ok=verdict.ok,
+                        gain_g_per_v=verdict.gain / STANDARD_GRAVITY, ratio=verdict.ratio)
+            if not verdict.ok:
+                raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
+            self._guard_bands()
+
+    def _end_segment(self) -> None:
+        seg, self._segment = self._segment, None
+        self.stream.publish(SegmentEnd(self.r, self._step.index if self._step else -1, seg))
+
+    def _ramp_to_zero(self, seconds: float) -> None:
+        ctl = self.controller
+        blocks = max(1, math.ceil(seconds * self.rate / self.n))
+        a = ctl.amplitude
+        for k in range(blocks):
+            self._pump(ctl.ramp_block(self.w, self.n, a * (1 - (k + 1) / blocks)))
+
+    def _prompt(self, text: str) -> None:
+        self._event("prompt", text)
+        self.prompter.ask(text)
+        while True:
+            ans = self.prompter.answer()
+            if ans is not None:
+                break
+            self._check_stop()
+            if self._started and not self.backend.info.virtual_clock:
+                self._pump(np.zeros(self.n))  # keep the running output fed at 0 V
+            else:
+                self._idle()  # nothing runs yet, or the simulated rig's clock stands still
+        if not ans:
+            raise RunAbortError(f"the operator declined the prompt: {text}", code="declined")
+        self._event("prompt_confirmed", text)
+
+    def _guard_bands(self) -> None:
+        """No tolerance verdicts until the tracker's window holds only the new drive."""
+        ctl = self.controller
+        self._band_guard_until = self.w + ctl.window + self.backend.info.ai_latency_samples + \
+            self.n
+        self.safety.reset_bands()
+
+    # ---- the block loop ----------------------------------------------------------------------
+
+    def _check_stop(self) -> None:
+        if self._stop is not None:
+            raise self._stop
+        fatal = self.stream.fatal
+        if fatal is not None:
+            raise RunAbortError(str(fatal), outcome="error", code="subscriber")
+
+    def _write(self, drive: np.ndarray) -> None:
+        if self._started:
+            self.backend.write(drive)
+        else:  # output and input start together, on the first block of the plan
+            self.backend.start(drive)
+            self._started = True
+        self.stream.publish(DriveBlock(self.w, drive))
+        self.w += drive.size
+
+    def _pump(self, drive: np.ndarray, *, checks: bool = True) -> None:
+        """Queue one drive block, then read and process input blocks until no more than
+        ``queue_blocks`` blocks of drive are queued ahead of the inputs."""
+        if checks:
+            self._check_stop()
+            if float(np.max(np.abs(drive))) > self.controller.settings.drive_limit_v * (1 + 1e-9):
+                raise RunAbortError("drive beyond the limit was about to be written (controller "
+                                    "fault)", code="limit_drive")
+        self._write(drive)
+        # r includes input samples the backend lost (they consumed drive too), so w - r is
+        # what the output still has queued
+        while self.w - self.r > self.queue_blocks * self.n:
+            self._process(self._read(), checks)
+
+    def _read(self) -> Block:
+        try:
+            block = self.backend.read(self.n, timeout=max(10.0, 4 * self.n / self.rate))
+        except BackendError:
+            self._backend_failed = True
+            raise
+        if block.index != self.r:
+            lost = block.index - self.r
+            self._event("samples_lost", f"{lost} input samples lost at sample {self.r} "
+                        f"({self.r / self.rate:.3f} s); the run goes on", lost=lost)
+            self._guard_bands()
+        self.r = block.index + block.n
+        return block
+
+    def _process(self, block: Block, checks: bool) -> None:
+        self.stream.publish(InputBlock(block))
+        if checks:
+            d = self.safety.check_block(block)
+            if d.level == ABORT:
+                raise RunAbortError(d.reason, code=d.code)
+        ctl = self.controller
+        if ctl.frequency_hz <= 0:
+            return
+        state = ctl.measure(block.data[self._acc_row], block.index)
+        status = "ok"
+        if checks:
+            seg = self._segment
+            if seg is not None and seg.kind == "control" and \
+                    block.index >= self._band_guard_until:
+                d = self.safety.check_control(state, block.n / self.rate,
+                                              ctl.nominal_gain(ctl.frequency_hz))
+                if d.level == ABORT:
+                    raise RunAbortError(d.reason, code=d.code)
+                if d.level == ALARM:
+                    self._event("alarm", d.reason)
+                    status = "alarm"
+            if state.saturated:
+                status = "saturated"
+        self.stream.publish(ControlUpdate(
+            block.index, self._step.index if self._step else -1,
+            self._segment.label if self._segment else "", state, status))
+
+    # ---- events ------------------------------------------------------------------------------
+
+    def _event_dict(self, index: int, kind: str, message: str, fields: dict) -> dict:
+        return {"t": index / self.rate, "index": index, "kind": kind, "message": message,
+                **fields}
+
+    def _event(self, kind: str, message: str, **fields) -> None:
+        self._events.append(self._event_dict(self.r, kind, message, fields))
+        self.stream.publish(Event(self.r, kind, message, fields))

@@ -1,0 +1,90 @@
+"""The live response analysis: a subscriber that measures the beam's response over windows of
+eight drive cycles, half overlapping, during the recorded segments, and publishes each as a
+:class:`~rig.records.ResponseWindow` (which the log keeps as ``/response`` and the console
+shows). ``rig analyze`` recomputes everything from the raw samples; this is the live view.
+
+It is not essential: if it fails, the run goes on (the raw data are logged) and the log says
+it failed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from analysis.sweep import sweep_curve
+from drivers.base import Role
+from rig.records import InputBlock, ResponseWindow, RunStart, SegmentEnd, SegmentStart
+
+#: Drive cycles per response window.
+WINDOW_CYCLES = 8
+_ROLES = (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY, Role.BEAM_DISPLACEMENT)
+
+
+class LiveResponse:
+    name = "live response"
+    essential = False
+
+    def __init__(self) -> None:
+        self._publish = None
+        self._segment: SegmentStart | None = None
+        self._buf = np.zeros((3, 0))
+        self._next = 0
+
+    def attach(self, publish) -> None:
+        self._publish = publish
+
+    def __call__(self, record) -> None:
+        if isinstance(record, InputBlock):
+            if self._segment is not None:
+                self._block(record)
+        elif isinstance(record, SegmentStart):
+            seg = record.segment
+            self._segment = record if seg.record and seg.frequency_hz > 0 else None
+            self._buf = np.zeros((3, 0))
+            self._next = record.index
+        elif isinstance(record, SegmentEnd):
+            self._segment = None
+        elif isinstance(record, RunStart):
+            self._start(record)
+
+    def _start(self, rs: RunStart) -> None:
+        info, run = rs.info, rs.metadata.run
+        self._rows = [info.row(r) for r in _ROLES]
+        self._rate = info.sample_rate_hz
+        self._latency = info.ai_latency_samples
+        self._frame = info.vibrometer_frame
+        self._ac = info.channel(Role.BASE_ACCELERATION).ac_coupling_hz
+        self._rest = info.rest_displacement_m
+        self._participation = run.participation_kg
+
+    def _block(self, rec: InputBlock) -> None:
+        block, start = rec.block, self._segment
+        seg = start.segment
+        f = seg.frequency_hz
+        n_win = round(WINDOW_CYCLES * self._rate / f)
+        buf = np.concatenate([self._buf, block.data[self._rows]], axis=1)[:, -n_win:]
+        self._buf = buf
+        end = block.index + block.n
+        if buf.shape[1] < n_win or end < self._next:
+            return
+        self._next = end + n_win // 2
+        curve = sweep_curve(buf[0], buf[1], buf[2], self._rate, f, self._participation,
+                            frame=self._frame, ac_coupling_hz=self._ac,
+                            first_index=end - n_win, lowpass=False,
+                            displacement_reference=self._rest)
+        env = seg.envelope
+        rising = env.rising
+        direction = "hold" if rising is None else ("up" if rising else "down")
+        if env.shape == "triangle":
+            # the window's centre, in the drive's time: inputs lag the drive by the latency
+            t = (end - n_win / 2 - self._latency - start.drive_index) / self._rate
+            first_half = (t * env.frequency_hz) % 1.0 < 0.5  # a -> b, then back
+            direction = "up" if first_half == (env.b > env.a) else "down"
+        self._publish(ResponseWindow(
+            index=end - n_win // 2, step=start.step, frequency_hz=f,
+            excitation=float(curve.excitation[-1]),
+            base_acceleration=float(curve.base_acceleration[-1]),
+            velocity_amplitude=float(curve.velocity_amplitude[-1]),
+            offset=float(curve.offset[-1]),
+            harmonics=tuple(float(x) for x in curve.velocity_harmonics[-1]),
+            direction=direction))

@@ -1,0 +1,135 @@
+"""A run, put together: the backend from its spec, the vibrometer set up, the log named, the
+engine's settings and metadata from the protocol and rig files, and the subscribers.
+
+``rig run`` calls :func:`run_protocol`; tests and benchmarks call :func:`engine_for` to get an
+engine for a plan and a backend with the subscribers they choose.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from collections.abc import Callable, Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+
+from drivers.base import Backend, BackendError, BackendRegistry, BackendSpecError
+from rig.control import ControlSettings
+from rig.engine import Engine, EngineSettings, RunResult
+from rig.errors import UsageError
+from rig.live_response import LiveResponse
+from rig.metadata import build_metadata
+from rig.plan import Plan
+from rig.prompts import AutoConfirm, Prompter
+from rig.recorder import Recorder
+from rig.safety import SafetyLimits
+
+
+def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
+    """The engine's settings from the protocol and rig files behind ``plan``."""
+    proto = plan.protocol
+    lim, ctl = proto.head.limits, proto.head.control
+    drive_limit = min(lim.drive, backend.info.ao_range_v)
+    return EngineSettings(
+        block_size=proto.rig.daq.block_size,
+        queue_blocks=proto.rig.daq.queue_blocks,
+        ramp_down_s=plan.ramp_down_s,
+        control=ControlSettings(drive_limit_v=drive_limit, rate_limit_db_s=ctl.rate_limit,
+                                tracker_cycles=ctl.tracker_cycles),
+        safety=SafetyLimits(
+            base_acceleration=lim.base_acceleration, drive=drive_limit,
+            response_velocity=lim.response_velocity, alarm_band_db=ctl.alarm_band,
+            abort_band_db=ctl.abort_band, hold_s=ctl.hold,
+            min_target=proto.acceleration(ctl.min_target)),
+        prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
+    )
+
+
+def engine_for(plan: Plan, backend: Backend, *, subscribers=(), prompter: Prompter | None = None,
+               backend_spec: str = "", handle_signals: bool = True,
+               extra_metadata: Mapping[str, Mapping[str, str]] | None = None,
+               live_response: bool = True, clock: Callable[[], float] = time.time,
+               **engine_kw) -> Engine:
+    """An engine that runs ``plan`` on ``backend``, its records going to ``subscribers`` (and
+    to the live response analysis unless ``live_response`` is False)."""
+    proto = plan.protocol
+    settings = engine_settings(plan, backend)
+    meta = build_metadata(name=proto.name, steps=plan.steps, info=backend.info,
+                          motor=proto.motor(), backend_spec=backend_spec,
+                          block_size=settings.block_size, queue_blocks=settings.queue_blocks,
+                          protocol=proto, extra=extra_metadata, clock=clock)
+    subs = [*subscribers, *([LiveResponse()] if live_response else [])]
+    return Engine(plan.steps, backend, settings, meta, subscribers=subs,
+                  prompter=prompter or AutoConfirm(), handle_signals=handle_signals,
+                  **engine_kw)
+
+
+def open_backend(spec: str, plan: Plan) -> Backend:
+    proto = plan.protocol
+    request = proto.rig.backend_request(proto.motor())
+    try:
+        return BackendRegistry.from_entry_points().open(spec, request)
+    except BackendSpecError as exc:
+        raise UsageError(str(exc)) from None
+    except BackendError as exc:
+        raise UsageError(f"cannot open backend {spec!r}: {exc}") from None
+
+
+def prepare_instruments(plan: Plan, backend: Backend) -> dict[str, Mapping[str, str]]:
+    """Set up the vibrometer of a hardware run (before any drive); metadata for the log."""
+    from rig.hardware import prepare_vibrometer
+
+    try:
+        return {"vibrometer": prepare_vibrometer(plan.protocol.rig)}
+    except Exception as exc:
+        backend.stop()
+        raise UsageError(f"vibrometer set-up failed, nothing was driven: {exc}") from None
+
+
+def safe_name(name: str) -> str:
+    """A file name from a protocol name: letters, digits, '-', '_' and '.' only, no path."""
+    clean = re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip(".-") or "run"
+    return clean[:80]
+
+
+def log_path(out: str | None, protocol_name: str) -> Path:
+    """Where a run's log goes: ``out`` (a folder, or a new ``.mcap`` file), else ``runs/``."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    fname = f"{safe_name(protocol_name)}-{stamp}.mcap"
+    if out is None:
+        folder = Path("runs")
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder / fname
+    p = Path(out)
+    if p.suffix == ".mcap":
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if p.exists():
+            raise UsageError(f"{p} exists: a run log is never overwritten")
+        return p
+    p.mkdir(parents=True, exist_ok=True)
+    return p / fname
+
+
+def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
+                 prompter: Prompter | None = None, display=None,
+                 vibrometer: bool = True) -> tuple[RunResult, Path]:
+    """Run a planned protocol as ``rig run`` does; returns the result and the log's path."""
+    backend = open_backend(backend_spec, plan)
+    extra = {}
+    if not backend.info.simulated and vibrometer:
+        extra = prepare_instruments(plan, backend)
+    path = log_path(out, plan.protocol.name)
+    info = backend.info
+    print(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
+          f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
+                    else "") + f"; {plan.duration_s:.0f} s of rig time", file=sys.stderr)
+    subscribers = [Recorder(path), *([display] if display is not None else [])]
+    engine = engine_for(plan, backend, subscribers=subscribers, prompter=prompter,
+                        backend_spec=backend_spec, extra_metadata=extra)
+    if display is not None:
+        with display:
+            result = engine.run()
+    else:
+        result = engine.run()
+    return result, path

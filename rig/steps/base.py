@@ -1,0 +1,170 @@
+"""What a step type is: one class that owns everything about one kind of step.
+
+A :class:`StepType` has a ``name`` (its key in protocol files) and a ``model`` (its schema:
+a :class:`rig.schema.Model` with people's units), and says
+
+- :meth:`~StepType.segments`: what the engine does, as segments (``check``, ``control``,
+  ``free``, ``open``, ``prompt``; see :mod:`rig.plan`);
+- :meth:`~StepType.levels`, :meth:`~StepType.frequencies`: its expected excitation levels
+  (modal force, N) and drive frequencies, from which the planner checks the limits and
+  predicts the response;
+- :meth:`~StepType.summary`: its line in ``rig check`` and the log;
+- :meth:`~StepType.analyze` and :meth:`~StepType.plot`: what ``rig analyze`` makes of its data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from rig.plan import Envelope, Segment
+from rig.schema import Model, validate
+from rig.yamlfile import Document
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What planning a step needs from its protocol (SI units)."""
+
+    protocol: Any  # rig.protocol.Protocol
+    check_level: float  # m/s^2, the loop check's level
+    check_time: float  # s
+    rate_limit_db_s: float
+
+    @property
+    def motor(self):
+        return self.protocol.motor()
+
+    def acceleration(self, level: tuple[float, str]) -> float:
+        return self.protocol.acceleration(level)
+
+    def ramp_time(self, a: float, b: float) -> float:
+        """Seconds to ramp from a to b (m/s^2) at the rate limit, at least 0.5 s."""
+        lo = max(min(a, b), self.check_level, 1e-9)
+        hi = max(a, b)
+        return max(0.5, 20 * math.log10(max(hi / lo, 1.0)) / self.rate_limit_db_s)
+
+    def check(self, frequency_hz: float, level: float, duration_s: float) -> Segment:
+        """The loop check: open loop at ``level`` from the prior gain."""
+        return Segment("check", "loop check", frequency_hz, duration_s, Envelope("hold", level))
+
+    def ramp(self, label: str, frequency_hz: float, a: float, b: float, *,
+             record: bool = False) -> Segment:
+        r = self.ramp_time(a, b)
+        return Segment("control", label, frequency_hz, r, Envelope("ramp", a, b, r),
+                       record=record)
+
+
+@dataclass
+class RecordedSegment:
+    """One recorded segment's inputs, by role, from a log (SI units)."""
+
+    label: str
+    kind: str  # control | free | open
+    frequency_hz: float
+    envelope: Envelope
+    drive_index: int  # where its drive began
+    first_index: int  # input sample index of the first column below
+    t: np.ndarray  # s from the run's start, per column
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    displacement: np.ndarray
+    cut: bool  # the run ended before the segment did
+
+    def target(self, latency: int, rate: float) -> np.ndarray:
+        """The target envelope at each column's drive time (inputs lag by the latency)."""
+        return self.envelope(self.t - (latency + self.drive_index) / rate)
+
+
+@dataclass
+class StepData:
+    """A step's data as ``rig analyze`` hands it to its step type."""
+
+    index: int
+    kind: str
+    summary: str
+    frequency_hz: float
+    segments: list[RecordedSegment]
+    rate: float
+    latency: int
+    frame: str
+    ac_coupling_hz: float
+    rest_displacement: float
+    participation: float
+    motor: Any  # callable -> sim.motor.MotorParams of the logged specimen
+
+
+@dataclass
+class StepResult:
+    index: int
+    kind: str
+    summary: str
+    frequency_hz: float = 0.0
+    windows: list[dict] = field(default_factory=list)
+    results: list[dict] = field(default_factory=list)
+    jumps: list[dict] = field(default_factory=list)
+    aperiodic: list[dict] = field(default_factory=list)
+    curve: Any = None  # analysis.sweep.SweepCurve for sweeps
+    series: dict | None = None
+    note: str = ""
+    data: Any = None  # the StepData it was made from (for its plot)
+
+    def as_dict(self) -> dict:
+        d = {"index": self.index, "kind": self.kind, "summary": self.summary,
+             "frequency_hz": self.frequency_hz}
+        if self.windows or self.kind == "level_sweep":
+            d["windows"] = self.windows
+            d["jumps"] = self.jumps
+            d["aperiodic"] = self.aperiodic
+            d["amplitude"] = "fundamental-harmonic velocity amplitude, beam relative to supports"
+        if self.results:
+            d["results"] = self.results
+        if self.note:
+            d["note"] = self.note
+        return d
+
+
+class StepType:
+    """Base of every step type; subclasses set ``name`` and ``model`` and plan their segments."""
+
+    name: ClassVar[str]
+    model: ClassVar[type[Model]]
+    #: The step's body is a line of text, not a mapping (``- prompt: ...``).
+    body_is_text: ClassVar[bool] = False
+
+    def parse(self, body: Any, doc: Document, loc: tuple) -> Model:
+        """Validate the step's body (the value under its key) into ``model``."""
+        return validate(self.model, doc, body, prefix=loc)
+
+    def segments(self, step: Model, ctx: PlanContext) -> list[Segment]:
+        raise NotImplementedError(f"step type {self.name} plans no segments")
+
+    def frequencies(self, step: Model) -> tuple[float, ...]:
+        f = getattr(step, "frequency", 0.0)
+        return (f,) if f > 0 else ()
+
+    def levels(self, step: Model, ctx: PlanContext) -> tuple[float, float]:
+        """Least and greatest modal force (N) the step excites."""
+        level = getattr(step, "excitation", None)
+        if level is None:
+            return 0.0, 0.0
+        f = ctx.motor.modal_force(ctx.acceleration(level))
+        return f, f
+
+    def predicts_response(self) -> bool:
+        """Whether the planner predicts the step's response (checked against the limit)."""
+        return True
+
+    def summary(self, step: Model, lo: float, hi: float) -> str:
+        fs = ", ".join(f"{f:g}" for f in self.frequencies(step))
+        return f"{fs} Hz at {hi * 1e3:.3g} mN"
+
+    def analyze(self, data: StepData) -> StepResult:
+        return StepResult(data.index, data.kind, data.summary, data.frequency_hz)
+
+    def plot(self, result: StepResult, data: StepData, folder: Path) -> list[Path]:
+        return []

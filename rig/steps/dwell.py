@@ -1,0 +1,51 @@
+"""``dwell``: hold one frequency and level, settle, record; the steady state is analysed.
+
+    - dwell: {frequency: 26 Hz, excitation: 30.4 mN, settle: 5 s, record: 10 s}
+
+Segments: loop check, ramp up, settle, record, ramp down. ``rig analyze`` gives the steady
+response of the recorded stretch (fundamental and half peak-to-peak velocity, offset,
+harmonics) and plots its last half second with the phase portrait.
+"""
+
+from __future__ import annotations
+
+from rig.plan import Envelope, Segment
+from rig.schema import Frequency, Level, Model, Q, Seconds
+from rig.steps.base import StepType
+from rig.steps.steady import plot_last_steady, steady_results
+
+
+class DwellStep(Model):
+    frequency: Frequency
+    excitation: Level
+    settle: Seconds = "5 s"
+    record: Q("time", unit="s", gt=0, le=7 * 24 * 3600) = "10 s"
+
+
+def hold_segments(ctx, f: float, a: float, settle: float, record: float, *, suffix: str = "",
+                  check_time: float | None = None) -> list[Segment]:
+    """Loop check, ramp up, settle, record and ramp down at one frequency and level."""
+    segs = [ctx.check(f, min(ctx.check_level, a),
+                      ctx.check_time if check_time is None else check_time),
+            ctx.ramp(f"ramp up{suffix}", f, min(ctx.check_level, a), a)]
+    if settle > 0:
+        segs.append(Segment("control", f"settle{suffix}", f, settle, Envelope("hold", a),
+                            record=False))
+    segs.append(Segment("control", f"record{suffix}", f, record, Envelope("hold", a)))
+    segs.append(ctx.ramp(f"ramp down{suffix}", f, a, 0.0))
+    return segs
+
+
+class Dwell(StepType):
+    name = "dwell"
+    model = DwellStep
+
+    def segments(self, step, ctx):
+        return hold_segments(ctx, step.frequency, ctx.acceleration(step.excitation),
+                             step.settle, step.record)
+
+    def analyze(self, data):
+        return steady_results(data)
+
+    def plot(self, result, data, folder):
+        return plot_last_steady(result, folder, data.rate)

@@ -1,0 +1,109 @@
+"""``level_sweep``: the paper's slow triangular sweep of the excitation level at one frequency.
+
+    - level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, to: 40 mN},
+                    modulation: triangle, modulation_frequency: 0.003 Hz, cycles: 1}
+
+Segments: loop check, ramp to the start level, the triangle (``cycles`` times at
+``modulation_frequency``: one up and one down per cycle), ramp down. ``rig analyze`` gives the
+response against excitation per window, up and down, the jumps between steady branches and
+the stretches that are not periodic at the drive frequency, and plots them over the theory.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from analysis.sweep import sweep_curve
+from rig.plan import Envelope, Segment
+from rig.schema import Frequency, Level, Model, Q
+from rig.steps.base import StepType
+
+#: From a zero start level the loop check's level is ramped away over this time, s.
+RAMP_TO_ZERO_S = 0.25
+
+
+class Range(Model):
+    from_: Level = Field(alias="from")
+    to: Level
+
+    model_config = Model.model_config | {"populate_by_name": True}
+
+
+class LevelSweepStep(Model):
+    frequency: Frequency
+    excitation: Range
+    modulation: Literal["triangle"] = "triangle"
+    modulation_frequency: Q("frequency", unit="Hz", gt=0, le=1) = "0.003 Hz"
+    cycles: int = Field(1, ge=1, le=1000)
+
+
+class LevelSweep(StepType):
+    name = "level_sweep"
+    model = LevelSweepStep
+
+    def _ends(self, step, ctx):
+        return ctx.acceleration(step.excitation.from_), ctx.acceleration(step.excitation.to)
+
+    def segments(self, step, ctx):
+        f = step.frequency
+        a, b = self._ends(step, ctx)
+        segs = [ctx.check(f, ctx.check_level, ctx.check_time)]
+        if a > 0:
+            segs.append(ctx.ramp("ramp to start", f, ctx.check_level, a))
+        else:
+            segs.append(Segment("control", "ramp to zero", f, RAMP_TO_ZERO_S,
+                                Envelope("ramp", ctx.check_level, 0.0, RAMP_TO_ZERO_S),
+                                record=False))
+        dur = step.cycles / step.modulation_frequency
+        segs.append(Segment("control", "sweep", f, dur,
+                            Envelope("triangle", a, b, dur, step.modulation_frequency)))
+        if a > 0:
+            segs.append(ctx.ramp("ramp down", f, a, 0.0))
+        return segs
+
+    def levels(self, step, ctx):
+        a, b = self._ends(step, ctx)
+        m = ctx.motor
+        return m.modal_force(min(a, b)), m.modal_force(max(a, b))
+
+    def summary(self, step, lo, hi) -> str:
+        return (f"{step.frequency:g} Hz, {lo * 1e3:.3g} -> {hi * 1e3:.3g} mN, triangle at "
+                f"{step.modulation_frequency:g} Hz x {step.cycles}")
+
+    def analyze(self, data):
+        res = super().analyze(data)
+        for seg in data.segments:
+            curve = sweep_curve(seg.acceleration, seg.velocity, seg.displacement, data.rate,
+                                seg.frequency_hz, data.participation, frame=data.frame,
+                                ac_coupling_hz=data.ac_coupling_hz, first_index=seg.first_index,
+                                displacement_reference=data.rest_displacement,
+                                target=seg.target(data.latency, data.rate))
+            res.curve = curve
+            res.windows = curve.windows()
+            res.aperiodic = [{"direction": s.direction,
+                              "excitation_from_mN": s.excitation_from * 1e3,
+                              "excitation_to_mN": s.excitation_to * 1e3,
+                              "windows": s.windows} for s in curve.aperiodic]
+            res.jumps = [{"direction": j.direction, "time_s": j.time_s,
+                          "excitation_mN": j.excitation * 1e3,
+                          "velocity_before_mm_s": j.velocity_before * 1e3,
+                          "velocity_after_mm_s": j.velocity_after * 1e3} for j in curve.jumps]
+            if seg.cut:
+                res.note = "the sweep was cut short by the end of the run"
+        return res
+
+    def plot(self, result, data, folder):
+        from analysis.plots import response_figure, save
+        from analysis.prediction import predict_curve
+
+        curve = result.curve
+        if curve is None or not len(curve):
+            return []
+        fmax = float(np.max(curve.excitation)) * 1.05
+        branches = predict_curve(data.motor(), result.frequency_hz, fmax, points=300)
+        fig = response_figure(branches, curve,
+                              title=f"{result.summary}: measured (up/down) and theory")
+        return [save(fig, folder / f"step{result.index + 1:02d}-{result.kind}.png")]

@@ -1,0 +1,38 @@
+"""``prompt``: a line of text for the operator; the drive stays at 0 V until confirmed.
+
+    - prompt: Set the micrometer to 0.26 mm, then confirm.
+"""
+
+from __future__ import annotations
+
+from rig.plan import Envelope, Segment
+from rig.schema import Model
+from rig.steps.base import StepType
+from rig.yamlfile import FileError, key_path
+
+
+class PromptStep(Model):
+    text: str
+
+
+class Prompt(StepType):
+    name = "prompt"
+    model = PromptStep
+    body_is_text = True
+
+    def parse(self, body, doc, loc):
+        if not isinstance(body, str) or not body.strip():
+            raise FileError(doc.path, [(doc.line_of((*loc, self.name)),
+                                        key_path((*loc, self.name)),
+                                        "a prompt is a line of text for the operator")])
+        return PromptStep(text=body)
+
+    def segments(self, step, ctx):
+        return [Segment("prompt", "prompt", 0.0, 0.0, Envelope("hold", 0.0), record=False,
+                        text=step.text)]
+
+    def predicts_response(self) -> bool:
+        return False
+
+    def summary(self, step, lo, hi) -> str:
+        return step.text

@@ -1,0 +1,71 @@
+"""``ring_down``: dwell at a level, switch the drive off quickly, record the free decay; the
+decay gives the motor's loss factor eta and its damped frequency.
+
+    - ring_down: {frequency: 48 Hz, excitation: 10 mN, settle: 3 s, record: 5 s}
+
+Segments: loop check, ramp up, settle, a 1 s recorded dwell, the drive-off ramp
+(``ramp_off``), the free decay (``record``).
+"""
+
+from __future__ import annotations
+
+from analysis.identify import ring_down
+from analysis.steady import relative_motion
+from rig.plan import Envelope, Segment
+from rig.schema import Frequency, Level, Model, Q, Seconds
+from rig.steps.base import StepType
+from rig.steps.steady import steady_item
+
+#: The recorded dwell just before the drive goes off, s.
+DWELL_BEFORE_S = 1.0
+FREE_DECAY = "free decay"
+
+
+class RingDownStep(Model):
+    frequency: Frequency
+    excitation: Level
+    settle: Seconds = "3 s"
+    ramp_off: Q("time", unit="s", gt=0, le=1) = "0.02 s"
+    record: Q("time", unit="s", gt=0, le=600) = "5 s"
+
+
+class RingDown(StepType):
+    name = "ring_down"
+    model = RingDownStep
+
+    def segments(self, step, ctx):
+        f, a = step.frequency, ctx.acceleration(step.excitation)
+        segs = [ctx.check(f, min(ctx.check_level, a), ctx.check_time),
+                ctx.ramp("ramp up", f, min(ctx.check_level, a), a)]
+        if step.settle > 0:
+            segs.append(Segment("control", "settle", f, step.settle, Envelope("hold", a),
+                                record=False))
+        segs.append(Segment("control", "dwell", f, DWELL_BEFORE_S, Envelope("hold", a)))
+        segs.append(Segment("free", "drive off", f, step.ramp_off,
+                            Envelope("ramp", a, 0.0, step.ramp_off)))
+        segs.append(Segment("free", FREE_DECAY, f, step.record, Envelope("hold", 0.0)))
+        return segs
+
+    def analyze(self, data):
+        res = super().analyze(data)
+        for seg in data.segments:
+            if seg.kind == "control":
+                item, res.series = steady_item(data, seg)
+                res.results.append(item)
+            elif seg.label == FREE_DECAY:
+                # the drive is off: the table stands still, so the vibrometer sees the beam
+                # relative to its supports whatever its frame
+                v, _ = relative_motion(seg.acceleration, seg.velocity, seg.displacement,
+                                       data.rate, max(seg.frequency_hz, 1.0), frame="table")
+                try:
+                    rd = ring_down(v, data.rate)
+                    motor = data.motor()
+                    res.results.append({
+                        "eta": rd.eta(motor.omega0),
+                        "eta_log_decrement": rd.eta(motor.omega0, fit=False),
+                        "zeta": rd.zeta_fit, "frequency_hz": rd.frequency_hz,
+                        "peaks": rd.peaks})
+                except ValueError as exc:
+                    res.note = f"ring-down not identified: {exc}"
+                res.series = {"t": seg.t, "velocity": v}
+        return res
