@@ -12,9 +12,9 @@ Our reading of Phi: the paper defines ``Phi = |g_hat| / L_b``, "peak-to-peak win
 amplitude in radians". We take |g_hat| as the peak-to-peak excursion of the beam centre, so
 for a response of fundamental amplitude g1 (non-dimensional) ``Phi = 2 g1``: the wing, hinged
 at the support with lever arm L_b, sweeps an angle of about g_hat / L_b. An asymmetric
-response's offset tilts the stroke and does not enlarge it. As PHYSICS.md warns, no single
-reading of Phi and R reproduces the masses of Fig. 8: the equations are implemented as written
-and no constant is tuned to match the figure.
+response's offset tilts the stroke and does not enlarge it. No single reading of Phi and R
+reproduces the masses of Fig. 8 (the paper's own numbers disagree): the equations are
+implemented as written and no constant is tuned to match the figure.
 
 Section 5.2's parameters: nu = 15.68e-6 m^2/s, R = 4 L_b, Lambda = 7, C_L = 2.5, and the motor
 damping eta = 0.24 instead of the experimental 0.04.

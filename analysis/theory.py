@@ -164,10 +164,14 @@ def slow_flow_jacobian(m: Model, z, omega, g0, g1, psi):
     eta, b_, a_ = m.eta, m.b, m.a
     e = AERO_HARMONIC * m.eta_a * omega**2
     s = eta**2 + 4 * omega**2
+    # gradients (d/dg0, d/dg1, d/dpsi) of the in-phase (rb) and quadrature (rc) residuals;
+    # 2.25 = 3 x 3/4: the derivative of the cubic's (3/4) B g1^3 harmonic
     d_rb = np.stack([6 * b_ * g1 * g0, a_ - omega**2 + 3 * b_ * g0**2 + 2.25 * b_ * g1**2,
                      z * np.sin(psi)], axis=-1)
     d_rc = np.stack([np.zeros_like(g1), -eta * omega - 2 * e * g1, -z * np.cos(psi)], axis=-1)
     jac = np.empty((n, 3, 3))
+    # g0 is first order in slow time (eta g0' = -residual); g1 and g1 psi' come from inverting
+    # the 2x2 slow-time matrix [[eta, -2 omega], [2 omega, eta]] (determinant s) on (-rb, rc)
     jac[:, 0, 0] = -(a_ + 3 * b_ * g0**2 + 1.5 * b_ * g1**2) / eta
     jac[:, 0, 1] = -3 * b_ * g0 * g1 / eta
     jac[:, 0, 2] = 0.0

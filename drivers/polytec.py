@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 from drivers.base import DeviceError
 
-# Range numbers (RIG.md): velocity decoders in mm/s/V, the OVD-10 displacement decoder in um/V.
+# Range numbers of the OFV-3001 S command set: velocity decoders in mm/s/V, the OVD-10
+# displacement decoder in um/V.
 VELOCITY_RANGES = {
     "OVD-01": {1: 5, 5: 1, 25: 2, 125: 3, 1000: 4},
     "OVD-02": {5: 6, 25: 7, 125: 8, 1000: 9},

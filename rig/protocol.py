@@ -1,4 +1,4 @@
-"""Protocol files: what an experiment does, in people's units (ARCHITECTURE.md's shape).
+"""Protocol files: what an experiment does, in people's units.
 
 A protocol names its rig file, the specimen setting (spring and compression), its limits (within
 the rig's), the control settings, and a list of steps, each a one-key mapping::

@@ -1,6 +1,6 @@
 """The data-acquisition hardware as the simulator sees it: sample-rate coercion, range, bits.
 
-Two module types cover the rigs of RIG.md:
+Two module types cover the DAQ hardware this controller is built for:
 
 - ``delta_sigma`` (NI 9234-like): rates are ``master_clock_hz / n`` with ``n = 1..max_divisor``;
   the requested rate is rounded up to the nearest available one, so 4096 S/s becomes

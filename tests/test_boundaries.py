@@ -1,4 +1,4 @@
-"""The package boundaries of ARCHITECTURE.md, checked on the sources' imports."""
+"""The package boundaries (README, "What is here"), checked on the sources' imports."""
 
 import ast
 from pathlib import Path

@@ -47,7 +47,7 @@ def test_appendix_a_by_hand():
 
 
 def test_kinematics_of_rig_md():
-    # RIG.md: per 1 g the base moves 0.97 mm at 16 Hz (97.6 mm/s) and 0.37 mm at 26 Hz
+    # the rig's kinematics: per 1 g the base moves 0.97 mm at 16 Hz (97.6 mm/s), 0.37 mm at 26 Hz
     for f, disp, vel in ((16, 0.97e-3, 97.6e-3), (26, 0.37e-3, 60e-3)):
         w = 2 * math.pi * f
         assert 9.80665 / w**2 == pytest.approx(disp, rel=0.01)
