@@ -15,6 +15,7 @@ a :class:`rig.schema.Model` with people's units), and says
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -128,7 +129,7 @@ class StepResult:
         return d
 
 
-class StepType:
+class StepType(ABC):
     """Base of every step type; subclasses set ``name`` and ``model`` and plan their segments."""
 
     name: ClassVar[str]
@@ -140,8 +141,9 @@ class StepType:
         """Validate the step's body (the value under its key) into ``model``."""
         return validate(self.model, doc, body, prefix=loc)
 
+    @abstractmethod
     def segments(self, step: Model, ctx: PlanContext) -> list[Segment]:
-        raise NotImplementedError(f"step type {self.name} plans no segments")
+        """What the engine does for this step, in order."""
 
     def frequencies(self, step: Model) -> tuple[float, ...]:
         f = getattr(step, "frequency", 0.0)
