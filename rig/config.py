@@ -11,13 +11,13 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, Strict, model_validator
 
 from drivers.base import BackendRequest, ChannelRequest, Role
 from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
-from rig.schema import Model, Q, validate
+from rig.schema import Count, Flag, Model, Q, validate
 from rig.shaker_model import ShakerModel
 from rig.yamlfile import Document, FileError, load
 from sim.adc import AdcParams
@@ -33,19 +33,39 @@ BUILTIN_RIG = "harne-wang-2015.yaml"
 VELOCITY_OUTPUT_V = 10.0
 DISPLACEMENT_OUTPUT_V = 8.0
 
+#: The longest time from an abort decision to the start of the ramp at the output, s: the
+#: drive already queued (queue_blocks x block_size samples) plays out first.
+MAX_ABORT_LATENCY_S = 0.5
+
+
 class Daq(Model):
+    """The DAQ. ``queue_blocks`` blocks of ``block_size`` samples of drive are kept queued
+    ahead of the output: what the host may lag behind, and what plays out after an abort is
+    decided (at most :data:`MAX_ABORT_LATENCY_S`). ``buffer`` is the input buffer: how far the
+    host may fall behind in reading before the acquisition overflows."""
+
     device: str = "cDAQ1"
     sample_rate: Q("frequency", unit="Hz", ge=1000, le=51200) = "4096 Hz"
-    block_size: int = Field(256, ge=32, le=8192)
+    block_size: Count = Field(256, ge=32, le=8192)
     module: Literal["ni9234", "x_series"] = "ni9234"
-    ai_latency: int = Field(40, ge=0, le=1000, description="AO-to-AI delay, samples")
+    ai_latency: Count = Field(40, ge=0, le=1000, description="AO-to-AI delay, samples")
     ai_range: Q("voltage", unit="V", gt=0, le=60) = "5 V"
-    ai_bits: int = Field(24, ge=8, le=32)
+    ai_bits: Count = Field(24, ge=8, le=32)
     ao_channel: str = "cDAQ1Mod2/ao0"
     ao_range: Q("voltage", unit="V", gt=0, le=10) = "10 V"
     sync: Literal["start_trigger", "shared_clock"] = "start_trigger"
     buffer: Q("time", unit="s", ge=0.5, le=600) = "10 s"
-    queue_blocks: int = Field(4, ge=2, le=64, description="drive blocks kept ahead")
+    queue_blocks: Count = Field(4, ge=2, le=64, description="drive blocks kept ahead")
+
+    @model_validator(mode="after")
+    def _abort_latency(self):
+        latency = self.queue_blocks * self.block_size / self.sample_rate
+        if latency > MAX_ABORT_LATENCY_S:
+            raise ValueError(
+                f"queue_blocks x block_size = {self.queue_blocks * self.block_size} samples = "
+                f"{latency:.2f} s of drive queued: an abort would reach the output only after "
+                f"that; at most {MAX_ABORT_LATENCY_S:g} s (lower queue_blocks or block_size)")
+        return self
 
 
 class Accelerometer(Model):
@@ -131,15 +151,15 @@ class Limits(Model):
     base_acceleration: Q("acceleration", unit="g", gt=0, le=50 * STANDARD_GRAVITY) = "4 g"
     drive: Q("voltage", unit="V", gt=0, le=10) = "2.5 V"
     response_velocity: Q("velocity", unit="mm/s", gt=0) = "3000 mm/s"
-    ramp_down: Q("time", unit="s", gt=0, le=10) = "1 s"
+    ramp_down: Q("time", unit="s", ge=0.1, le=10) = "1 s"
 
 
 class Simulator(Model):
-    seed: int = 0
-    substeps: int = Field(1, ge=1, le=64)
-    ideal_shaker: bool = False
+    seed: Count = Field(0, ge=0, le=2**32 - 1)
+    substeps: Count = Field(1, ge=1, le=64)
+    ideal_shaker: Flag = False
     initial_well: Literal[1, -1] = 1
-    pace: float = Field(0.0, ge=0, le=100)
+    pace: Annotated[float, Strict()] = Field(0.0, ge=0, le=100)
 
 
 class RigConfig(Model):
@@ -270,7 +290,7 @@ def check_spec(doc: Document) -> None:
     spec = doc.data.get("spec")
     if spec is None:
         raise FileError(doc.path, [(1, "spec", "missing: the file must start with 'spec: 1'")])
-    if spec != SPEC_VERSION:
+    if type(spec) is not int or spec != SPEC_VERSION:  # true and 1.0 are not a version
         raise FileError(doc.path, [(doc.line_of(("spec",)), "spec",
                                     f"version {spec!r} is not supported; this software reads "
                                     f"spec {SPEC_VERSION}")])

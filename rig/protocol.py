@@ -27,7 +27,7 @@ from pydantic import Field, model_validator
 
 from drivers.base import STANDARD_GRAVITY
 from rig.config import RigConfig, check_spec, load_rig
-from rig.schema import Level, Model, Q, validate
+from rig.schema import Count, Level, Model, Q, validate
 from rig.steps import StepRegistry, StepType
 from rig.yamlfile import Document, FileError, key_path, load
 
@@ -56,23 +56,40 @@ class Limits(Model):
     response_velocity: Q("velocity", unit="mm/s", gt=0)
 
 
-class Control(Model):
-    """Sine-control settings; the bands are +- around the target."""
+#: What the loop check may drive at, and below what target the tolerance bands sleep: each
+#: a modal force or a base acceleration. Larger values would switch the protections off.
+MAX_CHECK_LEVEL = {"force": 20e-3, "acceleration": 0.1 * STANDARD_GRAVITY}
+MAX_MIN_TARGET = {"force": 5e-3, "acceleration": 0.05 * STANDARD_GRAVITY}
 
-    alarm_band: Q("decibel", gt=0, le=20) = "1 dB"
-    abort_band: Q("decibel", gt=0, le=40) = "3 dB"
-    hold: Q("time", unit="s", gt=0, le=60) = "0.5 s"
+
+def _at_most(level: tuple[float, str], limits: dict[str, float], key: str) -> None:
+    value, dim = level
+    if value > limits[dim]:
+        shown = (f"{limits[dim] * 1e3:g} mN" if dim == "force"
+                 else f"{limits[dim] / STANDARD_GRAVITY:g} g")
+        raise ValueError(f"{key} is out of range: at most {shown}")
+
+
+class Control(Model):
+    """Sine-control settings; the bands are +- around the target. Every range keeps the alarm
+    and abort bands meaningful: no setting switches the tolerance checks off."""
+
+    alarm_band: Q("decibel", ge=0.1, le=6) = "1 dB"
+    abort_band: Q("decibel", ge=0.5, le=12) = "3 dB"
+    hold: Q("time", unit="s", ge=0.05, le=5) = "0.5 s"
     rate_limit: Q("rate", ge=0.5, le=200) = "20 dB/s"
-    ramp_down: Q("time", unit="s", gt=0, le=10) | None = None
+    ramp_down: Q("time", unit="s", ge=0.1, le=10) | None = None
     check_level: Level = "0.02 g"
     check_time: Q("time", unit="s", ge=0.25, le=30) = "1 s"
-    tracker_cycles: int = Field(4, ge=1, le=64)
+    tracker_cycles: Count = Field(4, ge=1, le=64)
     min_target: Level = "0.5 mN"
 
     @model_validator(mode="after")
     def _bands(self):
         if self.abort_band <= self.alarm_band:
             raise ValueError("abort_band must be wider than alarm_band")
+        _at_most(self.check_level, MAX_CHECK_LEVEL, "check_level")
+        _at_most(self.min_target, MAX_MIN_TARGET, "min_target")
         return self
 
 
@@ -177,6 +194,9 @@ def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
         p = Path(doc.path).resolve().parent / p
     if not p.exists():
         raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"no rig file at {p}")])
+    if not p.is_file():
+        what = "a folder" if p.is_dir() else "not a regular file (a device or a pipe)"
+        raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"{p} is {what}: refused")])
     return p
 
 

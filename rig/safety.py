@@ -74,7 +74,12 @@ class SafetyMonitor:
     def check_block(self, block: Block) -> Decision:
         """Limits and flags on the raw samples of one block."""
         lim = self.limits
+        # one NaN would pass every peak comparison below: a non-finite sample is a fault
+        finite = np.isfinite(block.data.sum(axis=1))
         for i, label in enumerate(self.labels):
+            if not finite[i]:
+                return Decision(ABORT, f"sensor fault: {label} delivered a non-finite sample "
+                                "(NaN or inf)", "fault")
             if block.fault(i):
                 return Decision(ABORT, f"sensor fault: {label} (open cable or lost signal)",
                                 "fault")

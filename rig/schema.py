@@ -8,9 +8,10 @@ unknown keys (with the allowed ones listed) and missing keys.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Strict, ValidationError
 
 from drivers.base import STANDARD_GRAVITY
 from rig.units import QuantityError, parse_quantity, registry
@@ -58,6 +59,8 @@ def Q(  # noqa: N802 - reads like a type
         except QuantityError as exc:
             raise ValueError(str(exc)) from None
         v = q.value
+        if not math.isfinite(v):
+            raise ValueError(f"{value!r} is not a finite number")
 
         def show(x: float) -> str:
             return f"{_to_unit(x, q.dimension, unit):g} {unit}".strip()
@@ -146,8 +149,17 @@ def _inner_model(annotation):
     return None
 
 
-#: Drive frequencies an APS 400-class shaker can do: DC to about 200 Hz.
+#: A whole number as written: true, false and 1.0 are not counts.
+Count = Annotated[int, Strict()]
+#: true or false as written (not 0, 1, "yes").
+Flag = Annotated[bool, Strict()]
+
+#: Drive frequencies: an APS 400-class shaker does DC to about 200 Hz; below 1 Hz the
+#: controller's tracking window (whole cycles) would be longer than a person waits.
+MIN_FREQUENCY_HZ = 1.0
 MAX_FREQUENCY_HZ = 200.0
+#: The longest a step may last, s (a week): no value can make a run's duration overflow.
+MAX_STEP_S = 7 * 24 * 3600.0
 
 
 def _level(value: Any) -> tuple[float, str]:
@@ -165,5 +177,5 @@ def _level(value: Any) -> tuple[float, str]:
 
 #: An excitation level: (value in N or m/s^2, "force" or "acceleration").
 Level = Annotated[tuple[float, str], BeforeValidator(_level)]
-Frequency = Q("frequency", unit="Hz", gt=0, le=MAX_FREQUENCY_HZ)
-Seconds = Q("time", unit="s", ge=0, le=7 * 24 * 3600)
+Frequency = Q("frequency", unit="Hz", ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ)
+Seconds = Q("time", unit="s", ge=0, le=MAX_STEP_S)

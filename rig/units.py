@@ -1,13 +1,16 @@
 """Quantities as people write them (``16 Hz``, ``30.4 mN``, ``0.5 g``, ``42.1 kN/m``), in SI.
 
-Parsing is pint's; this module adds what a vibration lab means: ``g`` next to an acceleration
-is standard gravity (pint reads it as the gram), and an excitation may be given as a modal
-force or as a base acceleration.
+The text is read by a strict grammar first: one plain decimal number, then a unit expression
+(``mm/s/V``, ``kg/m^3``, ``V/(m/s^2)``) that pint resolves. Nothing is ever evaluated as
+arithmetic: ``9**9**9 mN`` or ``10**400 mN`` is refused at once, not computed. This module
+adds what a vibration lab means: ``g`` next to an acceleration is standard gravity (pint reads
+it as the gram), and an excitation may be given as a modal force or as a base acceleration.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 import re
 from dataclasses import dataclass
 
@@ -37,6 +40,14 @@ DIMENSIONS = {
 }
 
 _LONE_G = re.compile(r"(?<![A-Za-z_])g(?![A-Za-z_0-9])")
+#: A plain decimal number (at most 3 exponent digits), then optionally a unit expression.
+_NUMBER = r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]{1,3})?"
+_QUANTITY = re.compile(rf"\s*({_NUMBER})\s*(.*?)\s*")
+#: A unit expression: names, '/', '*', '.', parentheses, and small integer powers only.
+_UNIT = re.compile(r"[A-Za-z_\u00b5\u03bc\u2126\u00b0%]"
+                   r"(?:[A-Za-z0-9_\u00b5\u03bc\u2126\u00b0%/*. ()-]|\^-?[1-9]|\*\*-?[1-9])*")
+#: The longest text read as a quantity.
+MAX_CHARS = 64
 
 
 class QuantityError(ValueError):
@@ -94,23 +105,28 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
     if not isinstance(text, str) or not text.strip():
         raise QuantityError(f"expected a quantity ({allowed}), got {text!r}")
     raw = text.strip()
-    if "rate" in expected:
-        m = re.fullmatch(r"([-+]?[0-9.eE+-]+)\s*dB/s", raw)
-        if m:
-            return Quantity(_number(m.group(1), raw), "rate")
-    if "decibel" in expected:
-        m = re.fullmatch(r"([-+]?[0-9.eE+-]+)\s*dB", raw)
-        if m:
-            return Quantity(_number(m.group(1), raw), "decibel")
+    if len(raw) > MAX_CHARS:
+        raise QuantityError(f"{raw[:MAX_CHARS]!r}...: too long for a quantity")
+    m = _QUANTITY.fullmatch(raw)
+    if m is None:
+        raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): write a number and "
+                            f"a unit, e.g. '{_example(expected[0])}'")
+    number = _number(m.group(1), raw)
+    unit_text = m.group(2)
+    if "rate" in expected and re.fullmatch(r"dB\s*/\s*s", unit_text):
+        return Quantity(number, "rate")
+    if "decibel" in expected and unit_text == "dB":
+        return Quantity(number, "decibel")
+    if unit_text and _UNIT.fullmatch(unit_text) is None:
+        raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {unit_text!r} is "
+                            "not a unit (names, '/', '*', '^' with a small power)")
     ureg = registry()
     gravity = "acceleration" in expected or "sensitivity_accel" in expected
-    src = _LONE_G.sub("g_n", raw) if gravity else raw
+    src = _LONE_G.sub("g_n", unit_text) if gravity else unit_text
     try:
-        q = ureg.Quantity(src)
+        q = ureg.Quantity(number, ureg.parse_units(src) if src else ureg.dimensionless)
     except Exception as exc:  # pint raises several unrelated types for bad input
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {exc}") from None
-    if not isinstance(q, pint.Quantity):
-        q = ureg.Quantity(q)
     dim = _dimension_of(q)
     if dim == "dimensionless" and "dimensionless" not in expected and q.unitless:
         example = _example(expected[0])
@@ -119,16 +135,16 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
         raise QuantityError(f"{raw!r} is a {dim}; expected {allowed}")
     unit = DIMENSIONS[dim]
     value = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
-    if value != value or value in (float("inf"), float("-inf")):
+    if not math.isfinite(value):
         raise QuantityError(f"{raw!r} is not a finite number")
     return Quantity(value, dim)
 
 
 def _number(s: str, raw: str) -> float:
-    try:
-        return float(s)
-    except ValueError:
-        raise QuantityError(f"cannot read {raw!r}") from None
+    value = float(s)  # the grammar admits only what float() reads
+    if not math.isfinite(value):
+        raise QuantityError(f"{raw!r} is not a finite number")
+    return value
 
 
 def _example(dim: str) -> str:

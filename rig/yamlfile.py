@@ -2,17 +2,36 @@
 which file, line and key went wrong.
 
 Only the safe subset of YAML is read (``yaml.SafeLoader``: no object construction). Duplicate
-keys, which YAML silently resolves to the last one, are errors here.
+keys, which YAML silently resolves to the last one, are errors here. Nothing a file says can
+make reading it expensive: only regular files of at most :data:`MAX_BYTES` are read; aliases
+are expanded into at most :data:`MAX_VALUES` values and :data:`MAX_DEPTH` levels (a
+"billion laughs" file or an alias that contains itself is refused, not expanded); merge keys
+and tags are refused; a number too long or too large to read is an error at its line.
 """
 
 from __future__ import annotations
 
+import os
+import stat
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+#: The largest file read, bytes: protocol and rig files are a few kilobytes.
+MAX_BYTES = 1 << 20
+#: The most values (mappings, lists, scalars; aliases counted each time they are used).
+MAX_VALUES = 100_000
+#: The deepest nesting of mappings and lists.
+MAX_DEPTH = 32
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+class _TooBigError(Exception):
+    def __init__(self, line: int | None, key: str, message: str):
+        self.problem = (line, key, message)
 
 
 class FileError(ValueError):
@@ -71,14 +90,13 @@ def load(path: str | Path, text: str | None = None) -> Document:
     """Parse a YAML file into plain data with line numbers. Raises :class:`FileError`."""
     path = str(path)
     if text is None:
-        try:
-            raw = Path(path).read_bytes()
-        except OSError as exc:
-            raise FileError(path, [(None, "", f"cannot read the file: {exc.strerror}")]) from None
+        raw = read_regular_file(path, MAX_BYTES, FileError)
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise FileError(path, [(None, "", f"not UTF-8 text ({exc.reason})")]) from None
+    elif len(text) > MAX_BYTES:
+        raise FileError(path, [(None, "", f"larger than {MAX_BYTES // 1024} KiB: refused")])
     loader = None
     try:
         loader = yaml.SafeLoader(text)  # its reader rejects unprintable characters already
@@ -102,44 +120,110 @@ def load(path: str | Path, text: str | None = None) -> Document:
         raise FileError(path, [(None, "", "the file is empty")])
     problems: list[tuple[int | None, str, str]] = []
     constructor = yaml.SafeLoader("")
-    doc.data = _build(node, (), doc, problems, constructor)
+    try:
+        doc.data = _build(node, (), doc, problems, constructor, _Budget())
+    except _TooBigError as exc:
+        raise FileError(path, [exc.problem]) from None
     if problems:
         raise FileError(path, problems)
     return doc
 
 
+def read_regular_file(path: str, limit: int, error=None) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes. A folder, a device, a pipe or a
+    larger file is refused before anything is read: ``error(path, problems)`` is raised
+    (:class:`FileError` by default)."""
+    error = error or FileError
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise error(path, [(None, "", f"cannot read the file: {exc.strerror}")]) from None
+    if not stat.S_ISREG(st.st_mode):
+        what = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a device or a pipe)"
+        raise error(path, [(None, "", f"{what}: refused")])
+    if st.st_size > limit:
+        raise error(path, [(None, "", f"larger than {limit // 1024} KiB: refused")])
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(path, [(None, "", f"cannot read the file: {exc.strerror}")]) from None
+    if len(data) > limit:
+        raise error(path, [(None, "", f"larger than {limit // 1024} KiB: refused")])
+    return data
+
+
+class _Budget:
+    def __init__(self) -> None:
+        self.values = 0
+        self.open: set[int] = set()  # the nodes being built: an alias to one is a cycle
+
+
 _PLAIN_TAGS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 
 
-def _build(node, loc, doc: Document, problems, constructor):
-    doc.lines.setdefault(loc, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode | yaml.SequenceNode) and node.tag not in _PLAIN_TAGS:
-        problems.append((node.start_mark.line + 1, key_path(loc),
-                         f"not valid YAML here: the tag {node.tag} is not allowed (plain "
-                         "mappings, lists and values only)"))
-        return None
-    if isinstance(node, yaml.MappingNode):
-        out: dict = {}
-        for key_node, value_node in node.value:
-            if not isinstance(key_node, yaml.ScalarNode):
-                problems.append((key_node.start_mark.line + 1, key_path(loc),
-                                 "keys must be plain words"))
-                continue
-            key = constructor.construct_object(key_node)
-            key = str(key) if not isinstance(key, str) else key
-            child = (*loc, key)
-            if key in out:
-                problems.append((key_node.start_mark.line + 1, key_path(child),
-                                 "given twice (YAML would keep only the last)"))
-                continue
-            doc.lines[child] = key_node.start_mark.line + 1
-            out[key] = _build(value_node, child, doc, problems, constructor)
-            doc.lines[child] = key_node.start_mark.line + 1
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_build(v, (*loc, i), doc, problems, constructor) for i, v in enumerate(node.value)]
+def _build(node, loc, doc: Document, problems, constructor, budget: _Budget):
+    line = node.start_mark.line + 1
+    budget.values += 1
+    if budget.values > MAX_VALUES:
+        raise _TooBigError(line, key_path(loc),
+                           f"more than {MAX_VALUES} values (aliases expanded): refused")
+    if len(loc) > MAX_DEPTH:
+        raise _TooBigError(line, key_path(loc),
+                           f"nested more than {MAX_DEPTH} levels deep: refused")
+    doc.lines.setdefault(loc, line)
+    if isinstance(node, yaml.MappingNode | yaml.SequenceNode):
+        if node.tag not in _PLAIN_TAGS:
+            problems.append((line, key_path(loc), f"not valid YAML here: the tag {node.tag} is "
+                             "not allowed (plain mappings, lists and values only)"))
+            return None
+        if id(node) in budget.open:
+            raise _TooBigError(line, key_path(loc), "an alias refers to a mapping or list "
+                               "that contains it: refused")
+        budget.open.add(id(node))
+        try:
+            if isinstance(node, yaml.MappingNode):
+                return _mapping(node, loc, doc, problems, constructor, budget)
+            return [_build(v, (*loc, i), doc, problems, constructor, budget)
+                    for i, v in enumerate(node.value)]
+        finally:
+            budget.open.discard(id(node))
     try:
         return constructor.construct_object(node)
-    except yaml.YAMLError as exc:
-        problems.append((node.start_mark.line + 1, key_path(loc), f"cannot read value: {exc}"))
+    except (yaml.YAMLError, ValueError, OverflowError) as exc:
+        problems.append((line, key_path(loc), f"cannot read value: {_short(exc)}"))
         return None
+
+
+def _mapping(node, loc, doc: Document, problems, constructor, budget: _Budget) -> dict:
+    out: dict = {}
+    for key_node, value_node in node.value:
+        line = key_node.start_mark.line + 1
+        if key_node.tag == _MERGE_TAG:
+            problems.append((line, key_path(loc), "merge keys (<<) are not supported: write "
+                             "the keys out"))
+            continue
+        if not isinstance(key_node, yaml.ScalarNode):
+            problems.append((line, key_path(loc), "keys must be plain words"))
+            continue
+        try:
+            key = constructor.construct_object(key_node)
+        except (yaml.YAMLError, ValueError, OverflowError) as exc:
+            problems.append((line, key_path(loc), f"cannot read key: {_short(exc)}"))
+            continue
+        key = str(key) if not isinstance(key, str) else key
+        child = (*loc, key)
+        if key in out:
+            problems.append((line, key_path(child), "given twice (YAML would keep only the last)"))
+            continue
+        doc.lines[child] = line
+        out[key] = _build(value_node, child, doc, problems, constructor, budget)
+        doc.lines[child] = line
+    return out
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    if "digits" in text:  # Python's guard against huge integers
+        return "a number with too many digits"
+    return text[:200]

@@ -33,6 +33,15 @@ KINDS = {
     "drive_underflow": None,
 }
 
+#: The latest a fault can happen, s (a week of rig time).
+MAX_TIME_S = 7 * 24 * 3600.0
+#: The values each fault takes: (least, greatest, what it is).
+VALUE_RANGES = {
+    "amplifier_clip": (1e-6, 10.0, "the amplifier's output limit in volts"),
+    "lost_samples": (1, 10_000_000, "the number of samples lost"),
+    "device_error": (-(2**31), -1, "a (negative) DAQmx error code"),
+}
+
 _FAULT = re.compile(
     r"^(?P<kind>[a-z_]+)@(?P<at>[0-9]*\.?[0-9]+(?:e[-+]?[0-9]+)?)s?"
     r"(?:\+(?P<dur>[0-9]*\.?[0-9]+(?:e[-+]?[0-9]+)?)s?)?"
@@ -54,8 +63,19 @@ class Fault:
             raise BackendSpecError(
                 f"unknown fault {self.kind!r}; known faults: {', '.join(sorted(KINDS))}"
             )
-        if self.at_s < 0 or (self.duration_s is not None and self.duration_s <= 0):
-            raise BackendSpecError(f"fault {self.kind}: time must be >= 0, duration > 0")
+        if not 0 <= self.at_s <= MAX_TIME_S or (
+                self.duration_s is not None and not 0 < self.duration_s <= MAX_TIME_S):
+            raise BackendSpecError(f"fault {self.kind}: time must be from 0 to {MAX_TIME_S:g} s,"
+                                   f" a duration above 0 and at most {MAX_TIME_S:g} s")
+        if self.value is not None:
+            lo, hi, what = VALUE_RANGES.get(self.kind, (None, None, "no value"))
+            if lo is None:
+                raise BackendSpecError(f"fault {self.kind} takes no value")
+            if not (math.isfinite(self.value) and lo <= self.value <= hi):
+                raise BackendSpecError(f"fault {self.kind}={self.value!r}: {what} from {lo:g} "
+                                       f"to {hi:g}")
+            if self.kind in ("lost_samples", "device_error") and self.value != int(self.value):
+                raise BackendSpecError(f"fault {self.kind}={self.value!r}: a whole number")
 
     @property
     def effective_value(self) -> float | None:

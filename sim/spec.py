@@ -7,6 +7,7 @@ unpaced), ``latency`` (samples), ``substeps``, ``ideal`` (stiff shaker), ``frame
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 from drivers.base import BackendSpec, BackendSpecError, parse_bool
@@ -25,15 +26,18 @@ def config_from_spec(spec: BackendSpec, base: SimConfig) -> SimConfig:
         if "faults" in opts:
             cfg = replace(cfg, faults=cfg.faults + parse_faults(opts.pop("faults")))
         if "seed" in opts:
-            cfg = replace(cfg, seed=int(opts.pop("seed")))
+            cfg = replace(cfg, seed=_number(opts.pop("seed"), "seed", 0, 2**32 - 1, int))
         if "pace" in opts:
-            cfg = replace(cfg, pace=float(opts.pop("pace")))
+            cfg = replace(cfg, pace=_number(opts.pop("pace"), "pace", 0, 100, float))
         if "substeps" in opts:
-            cfg = replace(cfg, substeps=int(opts.pop("substeps")))
+            cfg = replace(cfg, substeps=_number(opts.pop("substeps"), "substeps", 1, 64, int))
         if "latency" in opts:
-            cfg = replace(cfg, adc=replace(cfg.adc, latency_samples=int(opts.pop("latency"))))
+            latency = _number(opts.pop("latency"), "latency", 0, 1000, int)
+            cfg = replace(cfg, adc=replace(cfg.adc, latency_samples=latency))
         if "module" in opts:
             module = opts.pop("module")
+            if module not in ("delta_sigma", "multiplexed"):
+                raise ValueError(f"module={module!r}: delta_sigma or multiplexed")
             cfg = replace(cfg, adc=AdcParams.x_series() if module == "multiplexed"
                           else AdcParams())
         if "ideal" in opts:
@@ -50,3 +54,15 @@ def config_from_spec(spec: BackendSpec, base: SimConfig) -> SimConfig:
             f"unknown option(s) for the simulated rig: {', '.join(sorted(opts))}; known: "
             + ", ".join(OPTIONS))
     return cfg
+
+
+def _number(text: str, key: str, lo: float, hi: float, kind):
+    """An option's number: ``kind`` (int or float), finite, in [lo, hi]."""
+    try:
+        value = kind(text)
+    except ValueError:
+        what = "a whole number" if kind is int else "a number"
+        raise ValueError(f"{key}={text!r}: expected {what}") from None
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{key}={text!r}: allowed from {lo:g} to {hi:g}")
+    return value

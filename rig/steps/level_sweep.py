@@ -14,11 +14,11 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from analysis.sweep import sweep_curve
 from rig.plan import Envelope, Segment
-from rig.schema import Frequency, Level, Model, Q
+from rig.schema import MAX_STEP_S, Count, Frequency, Level, Model, Q
 from rig.steps.base import StepType
 
 #: From a zero start level the loop check's level is ramped away over this time, s.
@@ -36,8 +36,15 @@ class LevelSweepStep(Model):
     frequency: Frequency
     excitation: Range
     modulation: Literal["triangle"] = "triangle"
-    modulation_frequency: Q("frequency", unit="Hz", gt=0, le=1) = "0.003 Hz"
-    cycles: int = Field(1, ge=1, le=1000)
+    modulation_frequency: Q("frequency", unit="Hz", ge=1e-4, le=1) = "0.003 Hz"
+    cycles: Count = Field(1, ge=1, le=1000)
+
+    @model_validator(mode="after")
+    def _duration(self):
+        if self.cycles / self.modulation_frequency > MAX_STEP_S:
+            raise ValueError(f"{self.cycles} cycles at {self.modulation_frequency:g} Hz last "
+                             f"longer than {MAX_STEP_S / 86400:g} days")
+        return self
 
 
 class LevelSweep(StepType):

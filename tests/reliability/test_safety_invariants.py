@@ -16,7 +16,7 @@ FAULTS = st.one_of(
     st.builds(lambda k, t: f"{k}@{t:.2f}s", st.sampled_from(
         ["accel_open", "vibrometer_loss", "drive_underflow"]), st.floats(0.2, 6)),
     st.builds(lambda t, v: f"amplifier_clip@{t:.2f}s={v:.3f}", st.floats(0, 6),
-              st.floats(0.0001, 0.5)),
+              st.floats(0.001, 0.5)),  # a clip of 0 V is refused by the fault's validation
     st.builds(lambda t, v: f"lost_samples@{t:.2f}s={v}", st.floats(0, 6), st.integers(1, 2000)),
     st.builds(lambda t: f"device_error@{t:.2f}s=-200279", st.floats(0, 6)),
 )
@@ -43,7 +43,7 @@ def protocols(draw):
         else:
             steps.append(f"- stepped_sine: {{frequencies: [{f} Hz, {f + 4} Hz], excitation: "
                          f"{level:.2f} mN, settle: 0.3 s, record: 0.3 s}}")
-    drive = draw(st.floats(0.05, 2.0))
+    drive = round(draw(st.floats(0.05, 2.0)), 3)  # the limit exactly as the protocol says it
     spring = draw(st.sampled_from(["42.1 kN/m", "337 kN/m", "2370 kN/m"]))
     preload = draw(st.sampled_from(["0", "0.75", "0.95", "1.10"]))
     text = protocol_text("\n".join("    " + s for s in steps) + "\n", spring=spring,

@@ -1,0 +1,60 @@
+"""Input that cannot hurt: every hostile protocol or rig file gets one clear
+``file:line: key: message`` and exit status 2, with bounded memory (the benchmark
+tests/bench/bench_hostile.py prints the time and memory of each)."""
+
+import re
+import tracemalloc
+
+import pytest
+
+from rig.cli import main as rig_main
+from rig.protocol import load_protocol
+from rig.yamlfile import FileError
+from tests.reliability.hostile_inputs import CASES, expected_words, write_case
+
+#: The memory one bad input may take while it is read (tracemalloc peak).
+MAX_BYTES = 200 * 2**20
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
+    path = write_case(tmp_path, name)
+    tracemalloc.start()
+    try:
+        with pytest.raises(FileError) as err:
+            load_protocol(path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < MAX_BYTES
+    assert expected_words(name) in str(err.value), str(err.value)
+    assert rig_main(["check", path]) == 2
+    out = capsys.readouterr().err
+    assert "Traceback" not in out
+    # file:line: key: message (the key may be empty for a whole-file problem)
+    first = out.splitlines()[0]
+    assert re.match(r"rig check: error: [^:]+\.yaml(:\d+)?: ", first), first
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("sim:faults=amplifier_clip@1s=1e400", "amplifier's output limit"),
+    ("sim:faults=amplifier_clip@1s=-0.2", "amplifier's output limit"),
+    ("sim:faults=lost_samples@1s=2.5", "whole number"),
+    ("sim:faults=device_error@1s=5", "error code"),
+    ("sim:faults=accel_open@1e400s", "time must be"),
+    ("sim:faults=accel_open@1s=3", "takes no value"),
+    ("sim:pace=1e400", "pace"),
+    ("sim:latency=-3", "latency"),
+    ("sim:seed=x", "seed"),
+    ("sim:module=quantum", "module"),
+])
+def test_fault_and_option_values_are_validated(tmp_path, spec, words, capsys):
+    from tests.rig.helpers import protocol_text
+
+    path = tmp_path / "p.yaml"
+    path.write_text(protocol_text("    - dwell: {frequency: 16 Hz, excitation: 5 mN}\n"))
+    assert rig_main(["run", str(path), "--yes", "--quiet", "--backend", spec,
+                     "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert not list(tmp_path.glob("*.mcap"))  # nothing was run, no log was made
