@@ -62,7 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="write the figure to this file")
     s.set_defaults(verb="aero")
 
-    s = sub.add_parser("run", help="run a protocol (simulated rig unless --backend)")
+    s = sub.add_parser("run", help="run a protocol (simulated rig unless --backend)",
+                       epilog="exit status: 0 completed; 2 bad input, nothing run; 3 error "
+                       "(device, software, log); 4 aborted (a limit, a fault, a declined "
+                       "prompt); 130 interrupted (a signal or an operator's abort)")
     s.add_argument("protocol", nargs="?", help="protocol file (default: the built-in Fig. 5d "
                    "sweep)")
     s.add_argument("--backend", default="sim", help="backend spec: sim, sim:faults=..., "

@@ -159,8 +159,12 @@ class ConsolePrompter:
 
     def ask(self, text: str) -> None:
         self._result = None
-        print(f"\n>>> {text}\n    press Enter to continue, or type 'no' to stop: ",
-              end="", file=self._stream, flush=True)
+        try:
+            print(f"\n>>> {text}\n    press Enter to continue, or type 'no' to stop: ",
+                  end="", file=self._stream, flush=True)
+        except (OSError, ValueError):  # nobody can see the question: it is not confirmed
+            self._result = False
+            return
 
         def wait() -> None:
             try:

@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
-from rig.control import ControlSettings, SineController
+from rig.control import SineController
+from rig.engine_settings import EngineSettings
 from rig.metadata import RunMetadata
 from rig.plan import PlannedStep, Segment
 from rig.prompts import AutoConfirm, Prompter
@@ -37,29 +38,9 @@ from rig.records import (
     SegmentEnd,
     SegmentStart,
 )
-from rig.safety import ABORT, ALARM, SafetyLimits, SafetyMonitor
+from rig.safety import ABORT, ALARM, SafetyMonitor
 from rig.signals import stop_on_signals
 from rig.stream import Stream
-
-#: Ramp to 0 V at the end of a step and before a change of frequency, s.
-STEP_RAMP_S = 0.5
-
-
-@dataclass(frozen=True)
-class EngineSettings:
-    """How the engine runs, from the rig and protocol files (``rig.session.engine_settings``).
-
-    ``prior_gain`` is |drive-to-acceleration gain| (m/s^2 per V) at a frequency before any
-    measurement: the rig file's shaker model.
-    """
-
-    block_size: int
-    queue_blocks: int
-    ramp_down_s: float
-    control: ControlSettings
-    safety: SafetyLimits
-    prior_gain: Callable[[float], float]
-    step_ramp_s: float = STEP_RAMP_S
 
 
 class RunAbortError(Exception):
@@ -201,15 +182,22 @@ class Engine:
             try:
                 self.backend.stop()
             finally:
+                outcome, reason = self._with_failures(outcome, reason)
                 self._event("run_end", f"{outcome}: {reason}", outcome=outcome)
-                failed_before = len(self.stream.failures)
                 self.stream.publish(RunEnd(
                     self.r, outcome, reason, self.r, self.r / self.rate, self._steps_done,
                     len(self.steps), tuple(str(f) for f in self.stream.failures)))
-                late = [f for f in self.stream.failures[failed_before:] if f.essential]
-                if late and outcome == "completed":  # the end itself could not be kept
-                    outcome, reason = "error", f"{reason}; then {late[0]}"
+                # the end record itself may not have been kept
+                outcome, reason = self._with_failures(outcome, reason)
         return outcome, reason
+
+    def _with_failures(self, outcome: str, reason: str) -> tuple[str, str]:
+        """An essential subscriber's failure is part of how the run ended: said in the reason,
+        and a run that would have completed ended as an error."""
+        fatal = self.stream.fatal
+        if fatal is None or str(fatal) in reason:
+            return outcome, reason
+        return ("error" if outcome == "completed" else outcome), f"{reason}; then {fatal}"
 
     def _ramp_down(self) -> None:
         """Drive amplitude linearly to 0 over the ramp-down time, then flush the queue."""

@@ -1,9 +1,10 @@
 """The log: a subscriber that writes the engine's records into one MCAP file per run, as the
 run goes. The layout (topics, encodings, schemas, metadata) is :mod:`analysis.logformat`'s.
 
-The writer closes a chunk (zstd) every ``chunk_seconds`` of rig time, so a crash loses at most
-that much; the file is fsynced when the run ends. It is an essential subscriber: if the log
-cannot be written, the run stops (the engine ramps down and the run ends as an error).
+The writer closes a chunk (zstd) every ``chunk_seconds`` (0.25 s) of rig time, so a crash loses
+at most about that much; the file is fsynced when the run ends. It is an essential subscriber:
+if the log cannot be written, the run stops (the engine ramps down and the run ends as an
+error).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import os
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
@@ -54,23 +56,30 @@ from rig.records import (
     SegmentStart,
 )
 
+#: Rig time between chunk closes, s: a crash loses at most about this much (and the first
+#: data are on disk this long after the drive starts).
+CHUNK_SECONDS = 0.25
+
 
 class Recorder:
     """Writes one run's MCAP log.
 
     Parameters
     ----------
-    path : where to write (the folder must exist)
-    chunk_seconds : rig time between chunk closes (a crash loses at most this)
+    path : where to write: a new file (it must not exist: a log is never overwritten)
+    file : the file already created at ``path`` (``rig.session.create_log``), if any
+    chunk_seconds : rig time between chunk closes (a crash loses at most about this)
     clock : wall-clock source for the end record's time (injectable for tests)
     """
 
     name = "recorder"
     essential = True
 
-    def __init__(self, path: str | Path, *, chunk_seconds: float = 1.0,
+    def __init__(self, path: str | Path, *, file: BinaryIO | None = None,
+                 chunk_seconds: float = CHUNK_SECONDS,
                  clock: Callable[[], float] = time.time) -> None:
         self.path = Path(path)
+        self._opened = file
         self.chunk_seconds = chunk_seconds
         self._clock = clock
         self._file = None
@@ -99,7 +108,8 @@ class Recorder:
 
     def _start(self, rs: RunStart) -> None:
         meta = rs.metadata
-        self._file = open(self.path, "wb")  # noqa: SIM115 - closed at the end record
+        # exclusive creation: an existing file is never overwritten
+        self._file = self._opened or open(self.path, "xb")  # noqa: SIM115 - closed at the end
         w = Writer(self._file, chunk_size=64 * 1024 * 1024, compression=CompressionType.ZSTD)
         w.start(profile="", library=f"shaker-rig {LOG_FORMAT}")
         self._writer = w

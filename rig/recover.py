@@ -27,7 +27,11 @@ def recover(src: str | Path, dst: str | Path) -> dict:
         if fh.read(5) != b"\x89MCAP":
             raise LogError(f"{src}: not an MCAP file")
         fh.seek(0)
-        with open(dst, "wb") as out:
+        try:
+            out = open(dst, "xb")  # noqa: SIM115 - a recovered file never overwrites one
+        except FileExistsError:
+            raise LogError(f"{dst} exists: choose another output") from None
+        with out:
             w = Writer(out, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD)
             w.start(profile="", library="shaker-rig recover")
             schema_ids: dict[int, int] = {0: 0}

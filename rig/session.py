@@ -7,16 +7,19 @@ engine for a plan and a backend with the subscribers they choose.
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import BinaryIO
 
 from drivers.base import Backend, BackendError, BackendRegistry, BackendSpecError
 from rig.control import ControlSettings
-from rig.engine import Engine, EngineSettings, RunResult
+from rig.engine import Engine, RunResult
+from rig.engine_settings import EngineSettings
 from rig.errors import UsageError
 from rig.live_response import LiveResponse
 from rig.metadata import build_metadata
@@ -93,22 +96,47 @@ def safe_name(name: str) -> str:
     return clean[:80]
 
 
-def log_path(out: str | None, protocol_name: str) -> Path:
-    """Where a run's log goes: ``out`` (a folder, or a new ``.mcap`` file), else ``runs/``."""
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    fname = f"{safe_name(protocol_name)}-{stamp}.mcap"
-    if out is None:
-        folder = Path("runs")
-        folder.mkdir(parents=True, exist_ok=True)
-        return folder / fname
-    p = Path(out)
-    if p.suffix == ".mcap":
+def create_log(out: str | None, protocol_name: str) -> tuple[Path, BinaryIO]:
+    """Create a run's log file exclusively: ``out`` (a folder, or a ``.mcap`` file that must
+    not exist), else ``runs/``. In a folder the name is the protocol's and the time, with
+    ``-2``, ``-3``... when runs start in the same second: a log is never overwritten, and two
+    runs never share one, whatever their timing (the file is created with ``O_EXCL``)."""
+    if out is not None and Path(out).suffix == ".mcap":
+        p = Path(out)
         p.parent.mkdir(parents=True, exist_ok=True)
-        if p.exists():
-            raise UsageError(f"{p} exists: a run log is never overwritten")
-        return p
-    p.mkdir(parents=True, exist_ok=True)
-    return p / fname
+        try:
+            return p, open(p, "xb")  # noqa: SIM115 - the recorder closes it
+        except FileExistsError:
+            raise UsageError(f"{p} exists: a run log is never overwritten") from None
+    folder = Path("runs") if out is None else Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{safe_name(protocol_name)}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
+    for k in range(1, 10_000):
+        p = folder / (f"{stem}.mcap" if k == 1 else f"{stem}-{k}.mcap")
+        try:
+            return p, open(p, "xb")  # noqa: SIM115 - the recorder closes it
+        except FileExistsError:
+            continue
+    raise UsageError(f"{folder}: no free log name for {stem} (10,000 runs in one second?)")
+
+
+def say(text: str, stream) -> None:
+    """Print for a person; a closed pipe or a dead terminal silences the stream for the rest of
+    the process (it is pointed at the null device) instead of ending the run."""
+    try:
+        print(text, file=stream, flush=True)
+    except (OSError, ValueError):  # BrokenPipeError, EIO after SIGHUP, a closed file
+        silence(stream)
+
+
+def silence(stream) -> None:
+    try:
+        fd = stream.fileno()
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+    except (OSError, ValueError):
+        pass
 
 
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
@@ -119,12 +147,12 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     extra = {}
     if not backend.info.simulated and vibrometer:
         extra = prepare_instruments(plan, backend)
-    path = log_path(out, plan.protocol.name)
+    path, file = create_log(out, plan.protocol.name)
     info = backend.info
-    print(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
-          f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
-                    else "") + f"; {plan.duration_s:.0f} s of rig time", file=sys.stderr)
-    subscribers = [Recorder(path), *([display] if display is not None else [])]
+    say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
+        f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
+                  else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
+    subscribers = [Recorder(path, file=file), *([display] if display is not None else [])]
     engine = engine_for(plan, backend, subscribers=subscribers, prompter=prompter,
                         backend_spec=backend_spec, extra_metadata=extra)
     if display is not None:

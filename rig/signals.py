@@ -1,4 +1,13 @@
-"""Signals that end a run: each only asks the engine to stop; the engine ramps down itself."""
+"""Signals that end a run: each only asks the engine to stop; the engine ramps down itself.
+
+Every signal whose default action ends the process and that can be caught is turned into an
+interruption: SIGINT (Ctrl-C), SIGTERM (kill, a service manager), SIGHUP (the terminal or the
+SSH session dropped), SIGQUIT (Ctrl-\\), SIGUSR1 and SIGUSR2; on Windows SIGINT and SIGBREAK
+(Ctrl-Break; closing the console window also arrives as SIGBREAK, with a few seconds' grace
+before Windows ends the process). SIGKILL, SIGSTOP, a segfault or running out of memory cannot
+be caught by any process: for those a hardware run has its supervisor (``rig.supervisor``),
+which puts 0 V on the output when the worker dies.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +17,9 @@ import threading
 from collections.abc import Callable, Iterator
 
 #: The signals a run turns into an interruption (a ramp-down, outcome ``interrupted``).
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOP_SIGNALS = tuple(getattr(signal, name) for name in (
+    "SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGBREAK")
+    if hasattr(signal, name))
 
 
 @contextlib.contextmanager

@@ -23,7 +23,8 @@ from analysis.steady import (
 )
 from drivers.base import BackendRequest, DeviceError, Role
 from rig.control import ControlSettings
-from rig.engine import Engine, EngineSettings
+from rig.engine import Engine
+from rig.engine_settings import EngineSettings
 from rig.metadata import build_metadata
 from rig.plan import Envelope, PlannedStep, Segment
 from rig.records import InputBlock, RunStart, SegmentStart

@@ -1,0 +1,241 @@
+"""No run lies about how it ended, no log is overwritten, and no closed pipe, dropped terminal
+or full disk cancels the ramp-down (issue: reliability II)."""
+
+import errno
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis.recording import read
+from rig.cli import main as rig_main
+from rig.plan import plan
+from rig.protocol import load_protocol
+from rig.records import Event
+from tests.rig.helpers import make_run, protocol_text, run
+
+ROOT = Path(__file__).parents[2]
+DWELL = """\
+    - dwell: {frequency: 16 Hz, excitation: 20 mN, settle: 2 s, record: 6 s}
+    """
+
+
+def write_protocol(folder, steps=DWELL) -> Path:
+    path = folder / "p.yaml"
+    path.write_text(protocol_text(steps))
+    return path
+
+
+def assert_drive_ramped(drive, rate, f=16.0):
+    """Written drive ends at 0 V with no step beyond the sine's own slope at its peak."""
+    assert np.all(drive[-256:] == 0.0)
+    peak = np.max(np.abs(drive))
+    assert np.max(np.abs(np.diff(drive))) <= 2 * np.pi * f / rate * peak * 1.05 + 1e-9
+
+
+class Capture:
+    """The simulated backend, keeping every drive sample written (independent of the log)."""
+
+    def __init__(self, inner):
+        self._b = inner
+        self.info, self.request = inner.info, inner.request
+        self.written = []
+
+    def start(self, first):
+        self.written.append(np.array(first))
+        self._b.start(first)
+
+    def write(self, drive):
+        self.written.append(np.array(drive))
+        self._b.write(drive)
+
+    def read(self, n, timeout=10.0):
+        return self._b.read(n, timeout)
+
+    def stop(self):
+        self._b.stop()
+
+    @property
+    def drive_queued(self):
+        return self._b.drive_queued
+
+    @property
+    def output_voltage(self):
+        return self._b.output_voltage
+
+    @property
+    def drive(self):
+        return np.concatenate(self.written)
+
+
+# ---- the exit status tells the truth ----------------------------------------------------------
+
+
+def test_a_device_error_during_the_final_ramp_is_an_error_everywhere(tmp_path, capsys):
+    path = write_protocol(tmp_path)
+    end = plan(load_protocol(path), predict=False).duration_s
+    code = rig_main(["run", str(path), "--yes", "--quiet", "--out", str(tmp_path),
+                     "--backend", f"sim:faults=device_error@{end + 0.05:.3f}s=-200361"])
+    screen = capsys.readouterr().err
+    (log,) = tmp_path.glob("*.mcap")
+    rec = read(log)
+    assert code == 3
+    assert rec.outcome == "error" and "-200361" in rec.end["reason"]
+    assert "error: " in screen.splitlines()[-1] and "-200361" in screen
+    assert "completed" not in screen.splitlines()[-1]
+
+
+@pytest.mark.parametrize("spec, outcome, code", [
+    ("sim", "completed", 0),
+    ("sim:faults=accel_open@4s", "aborted", 4),
+    ("sim:faults=drive_underflow@4s", "error", 3),
+])
+def test_exit_status_log_and_screen_agree(tmp_path, capsys, spec, outcome, code):
+    path = write_protocol(tmp_path)
+    got = rig_main(["run", str(path), "--yes", "--quiet", "--out", str(tmp_path),
+                    "--backend", spec])
+    (log,) = tmp_path.glob("*.mcap")
+    assert got == code
+    assert read(log).outcome == outcome
+    assert capsys.readouterr().err.splitlines()[-1].startswith(f"{outcome}: ")
+
+
+# ---- every signal that can end the process ramps first ----------------------------------------
+
+
+@pytest.mark.parametrize("sig", ["SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGTERM"])
+def test_each_catchable_signal_ramps_down_and_marks_the_log_interrupted(tmp_path, sig):
+    def progress(p):
+        if p.elapsed_s > 5 and not fired:
+            fired.append(True)
+            os.kill(os.getpid(), getattr(signal, sig))
+
+    fired = []
+    result, backend, rec, _ = run(tmp_path, protocol_text(DWELL), progress=progress,
+                                  handle_signals=True)
+    assert fired
+    assert result.outcome == "interrupted" and sig in result.reason
+    assert rec.complete and rec.outcome == "interrupted"
+    assert any(e["kind"] == "ramp_down" for e in rec.events)
+    assert backend.output_voltage == 0.0
+    assert_drive_ramped(rec.drive, rec.sample_rate_hz)
+
+
+# ---- logs are never overwritten ---------------------------------------------------------------
+
+
+def test_eight_runs_started_together_into_one_folder_keep_eight_logs(tmp_path):
+    path = write_protocol(tmp_path, "    - dwell: {frequency: 16 Hz, excitation: 5 mN, "
+                                    "settle: 0.5 s, record: 1 s}\n")
+    out = tmp_path / "runs"
+    procs = [subprocess.Popen([sys.executable, "-m", "rig.cli", "run", str(path), "--yes",
+                               "--quiet", "--out", str(out)], cwd=ROOT,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(8)]
+    results = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0] * 8, [r[1] for r in results]
+    logs = sorted(out.glob("*.mcap"))
+    assert len(logs) == 8
+    reported = sorted(Path(r[0].split("log: ")[1].strip()).name for r in results)
+    assert reported == [p.name for p in logs]
+    for log in logs:
+        rec = read(log)
+        assert rec.complete and rec.outcome == "completed"
+
+
+def test_an_explicit_log_path_that_exists_is_refused_and_kept(tmp_path, capsys):
+    path = write_protocol(tmp_path)
+    target = tmp_path / "mine.mcap"
+    target.write_bytes(b"precious")
+    assert rig_main(["run", str(path), "--yes", "--quiet", "--out", str(target)]) == 2
+    assert "never overwritten" in capsys.readouterr().err
+    assert target.read_bytes() == b"precious"
+
+
+def test_recover_never_overwrites(tmp_path):
+    path = write_protocol(tmp_path)
+    assert rig_main(["run", str(path), "--yes", "--quiet", "--out", str(tmp_path / "a.mcap")]) \
+        == 0
+    other = tmp_path / "b.mcap"
+    other.write_bytes(b"keep")
+    assert rig_main(["recover", str(tmp_path / "a.mcap"), "--out", str(other)]) == 2
+    assert other.read_bytes() == b"keep"
+
+
+# ---- no output failure cancels the ramp -------------------------------------------------------
+
+
+class DiskFull:
+    """A log file that fills the disk: writes fail with ENOSPC once ``full`` says so."""
+
+    def __init__(self, path, full):
+        self._f = open(path, "xb")  # noqa: SIM115
+        self.full = full
+
+    def write(self, data):
+        if self.full():
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return self._f.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+
+def _disk_full_run(tmp_path, spec, full_when):
+    from rig.recorder import Recorder
+
+    state = {"ramping": False, "index": 0}
+
+    def watch(record):
+        state["index"] = getattr(record, "index", state["index"])
+        if isinstance(record, Event) and record.kind == "ramp_down":
+            state["ramping"] = True
+
+    watch.essential = False
+    log = tmp_path / "full.mcap"
+    runner, backend, _ = make_run(tmp_path, protocol_text(DWELL), spec=spec, wrap=Capture,
+                                  subscribers=[watch])
+    recorder = next(s for s in runner.stream.subscribers if isinstance(s, Recorder))
+    recorder._opened = DiskFull(log, lambda: full_when(state))
+    recorder.path = log
+    result = runner.run()
+    return result, backend, log
+
+
+def test_disk_full_during_the_run_ramps_down_and_ends_as_error(tmp_path):
+    result, backend, log = _disk_full_run(tmp_path, "sim", lambda s: s["index"] > 5 * 4266)
+    assert result.outcome == "error" and "No space left" in result.reason
+    assert "recorder" in result.reason
+    assert backend.output_voltage == 0.0
+    assert_drive_ramped(backend.drive, backend.info.sample_rate_hz)
+    rec = read(log)  # what reached the disk is readable, as a crashed log
+    assert not rec.complete and rec.duration_s > 4.0
+
+
+def test_disk_full_during_the_ramp_does_not_cut_it_short(tmp_path):
+    result, backend, log = _disk_full_run(tmp_path, "sim:faults=accel_open@5s",
+                                          lambda s: s["ramping"])
+    assert result.outcome == "aborted" and "sensor fault" in result.reason
+    assert "No space left" in result.reason  # the log's failure is said too
+    assert backend.output_voltage == 0.0
+    assert_drive_ramped(backend.drive, backend.info.sample_rate_hz)
+
+
+def test_a_closed_progress_pipe_does_not_end_the_run(tmp_path):
+    """``rig run --yes 2>&1 | head -1``: the pipe closes after the first line."""
+    path = write_protocol(tmp_path, "    - dwell: {frequency: 16 Hz, excitation: 5 mN, "
+                                    "settle: 1 s, record: 40 s}\n")
+    p = subprocess.Popen([sys.executable, "-m", "rig.cli", "run", str(path), "--yes",
+                          "--out", str(tmp_path)], cwd=ROOT, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT)
+    first = p.stdout.readline()
+    p.stdout.close()
+    assert p.wait(timeout=300) == 0
+    assert b"running" in first
+    (log,) = tmp_path.glob("*.mcap")
+    rec = read(log)
+    assert rec.complete and rec.outcome == "completed" and rec.duration_s > 40
