@@ -29,6 +29,7 @@ Log times are nanoseconds: the run's wall-clock start plus ``index / rate``, nev
 
 from __future__ import annotations
 
+import hashlib
 import json
 import struct
 from typing import Any
@@ -115,7 +116,7 @@ class LogError(ValueError):
 
 
 class _Meta(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="ignore")
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
 
     def to_record(self) -> dict[str, str]:
         """The MCAP metadata record: text as it is, everything else as JSON."""
@@ -148,7 +149,7 @@ def _validate(cls, data: Any, name: str):
 def _json(raw: str, name: str, key: str):
     try:
         return json.loads(raw)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, RecursionError):
         raise LogError(f"metadata '{name}', key {key}: not valid JSON") from None
 
 
@@ -235,6 +236,15 @@ class EndMeta(_Meta):
     failures: tuple[str, ...] = ()  # subscribers that failed and were detached
     recovered: bool = False  # written by rig recover for a crashed run
     last_log_time_ns: int = 0  # recovered: the log time of the last intact message
+    metadata_digest: str = ""  # of the metadata records written before the run
+
+
+def metadata_digest(records: dict[str, dict[str, str]]) -> str:
+    """SHA-256 of the metadata records (all but ``end``), whatever order they were read in:
+    the end record carries it, so a reader detects a record changed after the run."""
+    canon = json.dumps({k: dict(sorted(v.items())) for k, v in sorted(records.items())
+                        if k != META_END}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canon.encode()).hexdigest()
 
 
 class SegmentEvent(_Meta):

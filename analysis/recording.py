@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Message, Metadata
-from mcap.stream_reader import StreamReader
 
 from analysis.logformat import (
     ENC_INT32,
@@ -44,8 +43,10 @@ from analysis.logformat import (
     SegmentEvent,
     SpecimenMeta,
     decode_block,
+    metadata_digest,
     parse_channels,
 )
+from analysis.logstream import MAGIC, Ends, open_log, records
 
 __all__ = ["LogError", "Recording", "read"]
 
@@ -69,7 +70,8 @@ class Recording:
     control, response, events : lists of dicts as logged
     segments : the typed ``segment`` events, in order
     outcome : "completed", "aborted", "interrupted", "error" or "crashed" (no end record)
-    complete : the end record is there
+    complete : the end record, the data section's end and the footer are there (a log cut
+        while it was being finished has its end record but not its index)
     problems : what the reader found wrong (truncation, damage)
     attachments : name -> bytes
     """
@@ -134,13 +136,11 @@ def _decode(value: str):
 def read(path: str | Path) -> Recording:
     """Load a run log. Reads crashed (truncated) logs as far as they are intact."""
     path = str(path)
-    try:
-        fh = open(path, "rb")  # noqa: SIM115
-    except OSError as exc:
-        raise LogError(f"{path}: cannot open: {exc.strerror}") from None
+    fh = open_log(path)
+    ends = Ends()
     with fh:
         head = fh.read(8)
-        if head[:5] != b"\x89MCAP":
+        if head[:5] != MAGIC:
             raise LogError(f"{path}: not an MCAP file (no MCAP magic at the start)")
         fh.seek(0)
         channels: dict[int, str] = {}
@@ -150,7 +150,7 @@ def read(path: str | Path) -> Recording:
                                                             *JSON_TOPICS)}
         problems: list[str] = []
         try:
-            for rec in StreamReader(fh, record_size_limit=1 << 30).records:
+            for rec in records(fh, ends):
                 if isinstance(rec, Message):
                     box = messages.get(channels.get(rec.channel_id, ""))
                     if box is not None:
@@ -158,14 +158,14 @@ def read(path: str | Path) -> Recording:
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Metadata):
-                    raw_meta[rec.name] = dict(rec.metadata)
+                    raw_meta.setdefault(rec.name, dict(rec.metadata))
                 elif isinstance(rec, Attachment):
                     attachments[rec.name] = bytes(rec.data)
         except (McapError, EOFError, struct.error, ValueError, OSError, MemoryError) as exc:
             problems.append(f"the log ends early or is damaged after "
                             f"{len(messages[TOPIC_RAW])} blocks ({type(exc).__name__}: {exc}); "
                             "everything before is kept")
-        except Exception as exc:  # the stream reader can fail in many ways on damage
+        except Exception as exc:  # noqa: BLE001 - the stream reader fails in many ways on damage
             problems.append(f"the log is damaged after {len(messages[TOPIC_RAW])} blocks "
                             f"({type(exc).__name__}); everything before is kept")
     if META_RUN not in raw_meta or META_CHANNELS not in raw_meta:
@@ -194,11 +194,19 @@ def read(path: str | Path) -> Recording:
     didx, dval = _drive(messages[TOPIC_DRIVE], problems)
     decoded = {t: _jsonl(messages[t], t, problems) for t in JSON_TOPICS}
     segments = _segments(decoded[TOPIC_EVENTS], problems)
-    complete = end is not None
+    complete = end is not None and ends.data_end and ends.footer
     outcome = end.outcome if end is not None else "crashed"
-    if not complete:
+    if end is None:
         problems.insert(0, f"no end record: the run crashed (or is still being written); "
                         f"{index.size / rate:.1f} s of data are readable")
+    elif not complete:
+        problems.insert(0, "the end record is there but the file's index and summary are cut "
+                        "off (the run was killed while its log was being finished): rig recover "
+                        "LOG makes a complete copy")
+    if end is not None and end.metadata_digest and \
+            end.metadata_digest != metadata_digest(raw_meta):
+        problems.append("the metadata records differ from those the run wrote (their digest "
+                        "in the end record does not match): the log was changed after the run")
     metadata = {name: {k: _decode(v) for k, v in rec.items()} for name, rec in raw_meta.items()}
     return Recording(path, metadata, run, chans, specimen, plan, end, rate, names, index, data,
                      bidx, flags, didx, dval, decoded[TOPIC_CONTROL], decoded[TOPIC_RESPONSE],
@@ -232,6 +240,10 @@ def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
             break
         if c != channels:
             problems.append(f"raw block {i} has {c} channels, expected {channels}; left out")
+            break
+        if blocks and first < blocks[-1][0] + blocks[-1][1]:
+            problems.append(f"raw block {i} starts at sample {first}, before the end of the "
+                            "block before it: it and those after it are left out")
             break
         blocks.append((first, n, enc, fl, vals))
         total += n
@@ -269,7 +281,11 @@ def _jsonl(msgs: list[bytes], topic: str, problems: list[str]) -> list[dict]:
     out = []
     for i, m in enumerate(msgs):
         try:
-            out.append(json.loads(m))
-        except ValueError:
-            problems.append(f"{topic} message {i} is not valid JSON; left out")
+            value = json.loads(m)
+        except (ValueError, RecursionError):
+            value = None
+        if isinstance(value, dict):
+            out.append(value)
+        else:
+            problems.append(f"{topic} message {i} is not a JSON object; left out")
     return out

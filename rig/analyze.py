@@ -88,7 +88,12 @@ def analyze(rec: Recording, steps: StepRegistry | None = None) -> list[StepResul
             res = StepResult(data.index, data.kind, data.summary, data.frequency_hz,
                              note=f"no analysis: step type {data.kind!r} is not installed")
         else:
-            res = step_type.analyze(data)
+            try:
+                res = step_type.analyze(data)
+            except Exception as exc:  # noqa: BLE001 - a log is untrusted: say so, go on
+                res = StepResult(data.index, data.kind, data.summary, data.frequency_hz,
+                                 note=f"not analysed: the step's data do not make sense "
+                                      f"({type(exc).__name__}: {str(exc)[:120]})")
         if note and not res.note:
             res.note = note
         res.data = data
@@ -105,5 +110,11 @@ def plot(rec: Recording, results: list[StepResult], folder: str | Path,
     for r in results:
         step_type = registry.get(r.kind)
         if step_type is not None and r.data is not None:
-            written += step_type.plot(r, r.data, folder)
+            try:
+                written += step_type.plot(r, r.data, folder)
+            except OSError:
+                raise  # the folder cannot be written: the caller says so
+            except Exception as exc:  # noqa: BLE001 - a log is untrusted: say so, go on
+                r.note = (r.note + "; " if r.note else "") + \
+                    f"not plotted ({type(exc).__name__}: {str(exc)[:120]})"
     return written

@@ -41,6 +41,7 @@ from analysis.logformat import (
     channels_record,
     encode_block,
     encode_drive,
+    metadata_digest,
 )
 from drivers.base import STANDARD_GRAVITY
 from rig.metadata import segment_meta
@@ -124,12 +125,13 @@ class Recorder:
         for topic, title, schema in JSON_SCHEMAS:
             sid = w.register_schema(title, "jsonschema", json.dumps(schema).encode())
             self._ch[topic] = w.register_channel(topic, "json", sid)
-        w.add_metadata(META_RUN, meta.run.to_record())
-        w.add_metadata(META_CHANNELS, channels_record(meta.channels))
-        w.add_metadata(META_SPECIMEN, meta.specimen.to_record())
-        w.add_metadata(META_PLAN, meta.plan.to_record())
-        for name, fields in meta.records.items():
-            w.add_metadata(name, dict(fields))
+        written = {META_RUN: meta.run.to_record(),
+                   META_CHANNELS: channels_record(meta.channels),
+                   META_SPECIMEN: meta.specimen.to_record(), META_PLAN: meta.plan.to_record(),
+                   **{name: dict(fields) for name, fields in meta.records.items()}}
+        for name, fields in written.items():
+            w.add_metadata(name, fields)
+        self._digest = metadata_digest(written)
         for name, data, media in meta.attachments:
             w.add_attachment(self._start_ns, self._start_ns, name, media, data)
         self._writer.flush()
@@ -142,7 +144,8 @@ class Recorder:
         record = EndMeta(outcome=end.outcome, reason=end.reason, samples=end.samples,
                          duration_s=end.duration_s, steps_completed=end.steps_completed,
                          steps_planned=end.steps_planned, failures=end.failures,
-                         finished_unix_ns=int(self._clock() * 1e9))
+                         finished_unix_ns=int(self._clock() * 1e9),
+                         metadata_digest=self._digest)
         self._writer.add_metadata(META_END, record.to_record())
         self._writer.finish()
         self._file.flush()

@@ -125,16 +125,20 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
     src = _LONE_G.sub("g_n", unit_text) if gravity else unit_text
     try:
         q = ureg.Quantity(number, ureg.parse_units(src) if src else ureg.dimensionless)
+        dim = _dimension_of(q)
+        unitless = q.unitless
     except Exception as exc:  # pint raises several unrelated types for bad input
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {exc}") from None
-    dim = _dimension_of(q)
-    if dim == "dimensionless" and "dimensionless" not in expected and q.unitless:
+    if dim == "dimensionless" and "dimensionless" not in expected and unitless:
         example = _example(expected[0])
         raise QuantityError(f"{raw!r} has no unit; expected {allowed}, e.g. '{example}'")
     if dim not in expected:
         raise QuantityError(f"{raw!r} is a {dim}; expected {allowed}")
     unit = DIMENSIONS[dim]
-    value = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
+    try:
+        value = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
+    except Exception as exc:  # e.g. logarithmic units that do not convert
+        raise QuantityError(f"cannot read {raw!r} as {dim}: {exc}") from None
     if not math.isfinite(value):
         raise QuantityError(f"{raw!r} is not a finite number")
     return Quantity(value, dim)

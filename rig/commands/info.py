@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 def main(args) -> int:
     from analysis.recording import read
@@ -34,5 +36,7 @@ def main(args) -> int:
         print(f"problem   {p}")
     if args.events:
         for e in rec.events:
-            print(f"  {e.get('t', 0):9.3f} s  {e.get('kind', ''):<16} {e.get('message', '')}")
+            t = e.get("t")
+            t = float(t) if isinstance(t, int | float) and not isinstance(t, bool) else math.nan
+            print(f"  {t:9.3f} s  {str(e.get('kind', ''))[:16]:<16} {str(e.get('message', ''))}")
     return 0 if rec.complete else 4

@@ -134,10 +134,13 @@ def test_log_reader_truncated_and_corrupted(tmp_path, good_log, cut, flips):
     except LogError as exc:
         assert str(path) in str(exc)
         return
-    # whatever came back is consistent
+    # whatever came back is consistent; an incomplete log says why (a log cut while it was
+    # being finished keeps its end record's outcome but is not complete without its index)
     assert rec.data.shape[1] == rec.index.size
     if not rec.complete:
-        assert rec.outcome == "crashed" and rec.problems
+        assert rec.problems
+    if rec.end_meta is None:
+        assert rec.outcome == "crashed"
 
 
 @FUZZ
@@ -147,3 +150,60 @@ def test_log_reader_random_bytes(tmp_path, data):
     path.write_bytes(b"\x89MCAP0\r\n" + data if data[:1] == b"\x00" else data)
     with pytest.raises(LogError, match=str(path)):
         read(path)
+
+
+# structure-aware: valid protocols with anchors, aliases, merge keys and unit expressions drawn
+# from a grammar that includes what a hostile user writes
+NUMBERS = st.one_of(st.sampled_from(["0", "1", "16", "0.003", "1e-300", "1e400", "10**400",
+                                     "9**9**9", "-2", ".5", "5" * 60, "nan", "inf"]),
+                    st.floats(allow_nan=False, allow_infinity=False, width=32).map(repr))
+UNITS = st.sampled_from(["Hz", "mN", "g", "G", "mg", "m/s^2", "m/s**2", "m/s**999", "kN/m",
+                         "s", "ms", "mm", "V", "dB", "dB/s", "", "**9", "kg", "Hz**-1",
+                         "(m/s)", "m/(s*s)", "1/s", "µm"])
+QUANTITY = st.builds(lambda n, u: f"{n} {u}".strip(), NUMBERS, UNITS)
+
+
+@st.composite
+def aliased_protocols(draw):
+    q = lambda: draw(QUANTITY)  # noqa: E731
+    anchor = f"&base {{frequency: {q()}, excitation: {q()}}}"
+    steps = []
+    for _ in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["dwell", "level_sweep", "ring_down", "stepped_sine",
+                                     "alias", "merge", "prompt"]))
+        if kind == "alias":
+            steps.append("- dwell: *base")
+        elif kind == "merge":
+            steps.append("- dwell: {<<: *base, record: " + q() + "}")
+        elif kind == "prompt":
+            steps.append(f"- prompt: {draw(st.sampled_from(['go', 'No', '*base', '[]']))}")
+        elif kind == "level_sweep":
+            steps.append(f"- level_sweep: {{frequency: {q()}, excitation: {{from: {q()}, to: "
+                         f"{q()}}}, modulation_frequency: {q()}, cycles: "
+                         f"{draw(st.sampled_from(['1', '2', 'true', '1.0', '-1', '9' * 5000]))}}}")
+        elif kind == "stepped_sine":
+            steps.append(f"- stepped_sine: {{frequencies: [{q()}, {q()}], excitation: {q()}}}")
+        else:
+            steps.append(f"- {kind}: {{frequency: {q()}, excitation: {q()}, settle: {q()}}}")
+    control = draw(st.sampled_from(["", "control: {min_target: " + q() + "}",
+                                    "control: {hold: " + q() + ", abort_band: " + q() + "}"]))
+    return (f"spec: 1\nname: fuzz\nrig: {ROOT}/protocols/rigs/harne-wang-2015.yaml\n"
+            f"base: {anchor}\nspecimen: {{spring_stiffness: 42.1 kN/m, preload_ratio: 0.95}}\n"
+            "limits: {base_acceleration: 2 g, drive: 2 V, response_velocity: 2500 mm/s}\n"
+            f"{control}\nsteps:\n" + "\n".join("  " + s for s in steps) + "\n")
+
+
+@FUZZ
+@given(text=aliased_protocols())
+def test_protocol_loader_aliases_merges_and_units(tmp_path, text):
+    from rig.plan import plan
+
+    path = tmp_path / "p.yaml"
+    path.write_text(text, encoding="utf-8")
+    try:
+        proto = load_protocol(path)
+    except FileError as exc:
+        assert str(path) in str(exc)
+        return
+    pl = plan(proto, predict=False)
+    assert all(s.duration_s < 31 * 86400 for s in pl.steps)

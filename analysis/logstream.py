@@ -1,0 +1,96 @@
+"""Reading an untrusted MCAP file record by record, with every size bounded.
+
+The mcap library's stream reader would decompress a chunk into whatever size the chunk (or its
+zstd frame) declares: a 99 KB file can ask for gigabytes. Here chunks are taken whole from the
+stream reader and decompressed by us into at most :data:`MAX_CHUNK_BYTES` (and never more than
+the chunk record declares), then split into records by the library. A folder, a pipe or a
+device is refused before it is opened (opening a FIFO would wait for a writer forever).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import stat
+from collections.abc import Iterator
+from dataclasses import replace
+
+import zstandard
+from mcap.records import Chunk, DataEnd, Footer
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from analysis.logformat import LogError
+
+#: The largest record read from the file, bytes.
+MAX_RECORD_BYTES = 256 << 20
+#: The largest chunk after decompression, bytes (the writer closes a chunk every 0.25 s of
+#: rig time: a few tens of kilobytes).
+MAX_CHUNK_BYTES = 64 << 20
+MAGIC = b"\x89MCAP"
+
+
+def open_log(path: str):
+    """Open a regular file for reading; :class:`LogError` for anything else."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise LogError(f"{path}: cannot open: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise LogError(f"{path}: a folder, not a log")
+    if not stat.S_ISREG(st.st_mode):
+        raise LogError(f"{path}: not a regular file (a pipe or a device): refused")
+    try:
+        return open(path, "rb")  # noqa: SIM115 - the caller closes it
+    except OSError as exc:
+        raise LogError(f"{path}: cannot open: {exc.strerror}") from None
+
+
+class Ends:
+    """What the stream showed of the file's end: the data section's end and the footer."""
+
+    def __init__(self) -> None:
+        self.data_end = False
+        self.footer = False
+
+
+def records(fh, ends: Ends | None = None) -> Iterator:
+    """The records of an MCAP stream, chunks opened (boundedly). Raises the library's errors,
+    ``EOFError`` or :class:`LogError` where the file is damaged."""
+    ends = ends or Ends()
+    for rec in StreamReader(fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records:
+        if isinstance(rec, Chunk):
+            yield from breakup_chunk(_opened(rec))
+        else:
+            if isinstance(rec, DataEnd):
+                ends.data_end = True
+            elif isinstance(rec, Footer):
+                ends.footer = True
+            yield rec
+
+
+def _opened(chunk: Chunk) -> Chunk:
+    size = chunk.uncompressed_size
+    if size > MAX_CHUNK_BYTES:
+        raise LogError(f"a chunk declares {size} bytes uncompressed (more than "
+                       f"{MAX_CHUNK_BYTES >> 20} MiB): refused")
+    if chunk.compression == "":
+        return chunk
+    if chunk.compression != "zstd":
+        raise LogError(f"a chunk is compressed with {chunk.compression!r}; this software "
+                       "writes zstd")
+    reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data))
+    parts, got = [], 0
+    try:
+        while got <= size:  # never more than one byte past what the chunk declares
+            part = reader.read(size + 1 - got)
+            if not part:
+                break
+            parts.append(part)
+            got += len(part)
+    except zstandard.ZstdError as exc:
+        raise LogError(f"a chunk does not decompress: {exc}") from None
+    data = b"".join(parts)
+    if len(data) != size:
+        raise LogError(f"a chunk decompresses to {'more' if len(data) > size else 'fewer'} "
+                       f"bytes than the {size} it declares")
+    return replace(chunk, compression="", data=data)
