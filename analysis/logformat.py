@@ -237,6 +237,7 @@ class EndMeta(_Meta):
     recovered: bool = False  # written by rig recover for a crashed run
     last_log_time_ns: int = 0  # recovered: the log time of the last intact message
     metadata_digest: str = ""  # of the metadata records written before the run
+    supervisor: str = ""  # recovered: what the supervisor did when the worker died
 
 
 def metadata_digest(records: dict[str, dict[str, str]]) -> str:

@@ -41,6 +41,7 @@ from drivers.base import (
     ReadTimeoutError,
     check_drive,
 )
+from drivers.watchdog import HardwareWatchdog, WatchdogUnsupportedError
 
 #: DAQmx error codes and the project exception each becomes.
 ERROR_CLASSES: dict[int, type[BackendError]] = {
@@ -73,7 +74,8 @@ def load_daqmx() -> types.SimpleNamespace:
         raise DeviceNotFoundError(f"the nidaqmx package is not installed: {exc}") from None
     return types.SimpleNamespace(Task=nidaqmx.Task, constants=constants, errors=errors,
                                  stream_readers=stream_readers, stream_writers=stream_writers,
-                                 system=getattr(nidaqmx, "system", None))
+                                 system=getattr(nidaqmx, "system", None),
+                                 types=getattr(nidaqmx, "types", None))
 
 
 def translate(exc: Exception, what: str, daqmx) -> Exception:
@@ -102,10 +104,12 @@ class DaqBackend:
     daqmx : the nidaqmx namespace (tests pass a fake of its task layer)
     sync : "start_trigger" or "shared_clock"
     buffer_s : input and output buffer length, s
+    watchdog_s : if > 0, a DAQmx watchdog task (where the device has one) sets the output to
+        0 V by itself when the host has not written for this long (a hung or dead process)
     """
 
     def __init__(self, device: str, request: BackendRequest, *, daqmx=None,
-                 sync: str = "start_trigger", buffer_s: float = 10.0,
+                 sync: str = "start_trigger", buffer_s: float = 10.0, watchdog_s: float = 0.0,
                  warn: Callable[[str], None] | None = None) -> None:
         self.device = device
         self.request = request
@@ -117,6 +121,8 @@ class DaqBackend:
         self._reader = None
         self._writer = None
         self._stopped = False
+        self._watchdog_s = watchdog_s
+        self.watchdog: HardwareWatchdog | None = None
         self._started = False
         self._read = 0
         self._written = 0
@@ -143,10 +149,11 @@ class DaqBackend:
         opts = dict(spec.options)
         sync = opts.pop("sync", str(request.extras.get("sync", "start_trigger")))
         buffer_s = float(opts.pop("buffer", request.extras.get("buffer_s", 10.0)))
+        watchdog_s = float(opts.pop("watchdog", request.extras.get("watchdog_s", 0.0)))
         if opts:
             raise BackendSpecError(f"unknown option(s) for nidaq: {', '.join(sorted(opts))}; "
-                                   "known: sync, buffer")
-        return cls(device, request, sync=sync, buffer_s=buffer_s)
+                                   "known: sync, buffer, watchdog")
+        return cls(device, request, sync=sync, buffer_s=buffer_s, watchdog_s=watchdog_s)
 
     # ---- configuration -----------------------------------------------------------------------
 
@@ -211,7 +218,8 @@ class DaqBackend:
             ai_latency_samples=req.ai_latency_samples,
             description=f"NI-DAQmx {self.device} ({self.sync})",
             vibrometer_frame=req.vibrometer_frame,
-            settings={"device": self.device, "sync": self.sync, "buffer_samples": samps},
+            settings={"device": self.device, "sync": self.sync, "buffer_samples": samps,
+                      "hardware_watchdog": self._arm_watchdog()},
         )
 
     # ---- the contract ------------------------------------------------------------------------
@@ -225,6 +233,8 @@ class DaqBackend:
             raise DeviceError("backend already started (or stopped): open a new one")
         self._write_checked(first_block)
         try:
+            if self.watchdog is not None:
+                self.watchdog.start()
             self._ao.start()  # armed: it waits for the AI start trigger or sample clock
             self._ai.start()
         except BaseException as exc:
@@ -271,8 +281,22 @@ class DaqBackend:
 
     # ---- internals ---------------------------------------------------------------------------
 
+    def _arm_watchdog(self) -> str:
+        """Configure the hardware watchdog if asked; what the log says about it."""
+        if self._watchdog_s <= 0:
+            return "not asked for (rig file: daq.watchdog)"
+        try:
+            self.watchdog = HardwareWatchdog(self.daqmx, self.device, self.request.ao_physical,
+                                             self._watchdog_s)
+        except WatchdogUnsupportedError as exc:
+            self._warn(f"{self.device}: {exc}; only the software paths set 0 V")
+            return str(exc)
+        return f"armed: 0 V on {self.request.ao_physical} after {self._watchdog_s:g} s"
+
     def _write_checked(self, drive: np.ndarray) -> None:
         arr = check_drive(drive, self.request.ao_range_v)
+        if self.watchdog is not None and self._started:
+            self.watchdog.kick()
         try:
             self._writer.write_many_sample(arr, timeout=10.0)
         except BaseException as exc:
@@ -290,6 +314,9 @@ class DaqBackend:
     def _fail_safe(self) -> None:
         """Stop, put 0 V on the output, release: each step tried whatever the others do."""
         # cleanup goes on whatever each step raises
+        if self.watchdog is not None:
+            self.watchdog.close()
+            self.watchdog = None
         for task in (self._ao, self._ai):
             if task is not None:
                 with contextlib.suppress(Exception):
@@ -302,22 +329,7 @@ class DaqBackend:
         self._release()
 
     def _zero_output(self) -> None:
-        """A stopped AO channel holds its last value: write 0 V on demand with a fresh task."""
-        try:
-            task = self.daqmx.Task()
-        except Exception:  # noqa: BLE001 - no driver: nothing was ever output
-            return
-        try:
-            task.ao_channels.add_ao_voltage_chan(self.request.ao_physical,
-                                                 min_val=-self.request.ao_range_v,
-                                                 max_val=self.request.ao_range_v)
-            task.write(0.0, auto_start=True)
-            task.stop()
-        except Exception:  # noqa: BLE001
-            pass
-        finally:
-            with contextlib.suppress(Exception):
-                task.close()
+        zero_output(self.daqmx, self.request.ao_physical, self.request.ao_range_v)
 
     def _release(self) -> None:
         for attr in ("_ai", "_ao"):
@@ -326,6 +338,27 @@ class DaqBackend:
                 with contextlib.suppress(Exception):
                     task.close()
                 setattr(self, attr, None)
+
+
+def zero_output(daqmx, ao_physical: str, ao_range_v: float) -> bool:
+    """Write 0 V to an AO channel through a fresh on-demand task (a stopped AO channel holds
+    its last value). Never raises; returns whether the write went through. Used by every stop
+    path and by the supervisor when the worker process died."""
+    try:
+        task = daqmx.Task()
+    except Exception:  # noqa: BLE001 - no driver: nothing was ever output
+        return False
+    try:
+        task.ao_channels.add_ao_voltage_chan(ao_physical, min_val=-ao_range_v,
+                                             max_val=ao_range_v)
+        task.write(0.0, auto_start=True)
+        task.stop()
+        return True
+    except Exception:  # noqa: BLE001
+        return False
+    finally:
+        with contextlib.suppress(Exception):
+            task.close()
 
 
 def list_devices(daqmx=None) -> tuple[list[str], str]:

@@ -76,6 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress display")
     s.add_argument("--no-vibrometer", action="store_true",
                    help="hardware runs: do not set up the vibrometer over RS-232")
+    s.add_argument("--supervisor", choices=("auto", "on", "off"), default="auto",
+                   help="run under a supervisor process that sets 0 V if the run dies "
+                   "(auto: on hardware)")
+    s.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(verb="run")
 
     s = sub.add_parser("devices", help="list DAQ devices and VISA resources")

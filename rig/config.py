@@ -56,6 +56,7 @@ class Daq(Model):
     sync: Literal["start_trigger", "shared_clock"] = "start_trigger"
     buffer: Q("time", unit="s", ge=0.5, le=600) = "10 s"
     queue_blocks: Count = Field(4, ge=2, le=64, description="drive blocks kept ahead")
+    watchdog: Q("time", unit="s", ge=0, le=10) = "1 s"  # hardware watchdog; 0 s: none
 
     @model_validator(mode="after")
     def _abort_latency(self):
@@ -267,7 +268,7 @@ class RigConfig(Model):
             ai_latency_samples=d.ai_latency,
             vibrometer_frame=vib.frame,
             extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
-                    "buffer_s": d.buffer},
+                    "buffer_s": d.buffer, "watchdog_s": d.watchdog},
         )
 
 

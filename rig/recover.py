@@ -27,6 +27,9 @@ def recover(src: str | Path, dst: str | Path) -> dict:
     src, dst = Path(src), Path(dst)
     if dst.exists() and src.resolve() == dst.resolve():
         raise LogError("recover writes a new file: give another output path")
+    from rig.supervisor import sidecar
+
+    note = sidecar(src) or {}
     with open_log(str(src)) as fh:
         if fh.read(5) != MAGIC:
             raise LogError(f"{src}: not an MCAP file")
@@ -39,7 +42,7 @@ def recover(src: str | Path, dst: str | Path) -> dict:
             raise LogError(f"cannot create {dst}: {exc.strerror}") from None
         try:
             with out:
-                summary = _copy(fh, out)
+                summary = _copy(fh, out, str(note.get("what", ""))[:500])
         except BaseException:
             with contextlib.suppress(OSError):
                 dst.unlink()
@@ -47,7 +50,7 @@ def recover(src: str | Path, dst: str | Path) -> dict:
     return summary
 
 
-def _copy(fh, out) -> dict:
+def _copy(fh, out, supervisor: str) -> dict:
     w = Writer(out, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD)
     w.start(profile="", library="shaker-rig recover")
     schema_ids: dict[int, int] = {0: 0}
@@ -94,8 +97,9 @@ def _copy(fh, out) -> dict:
     if end is None:
         end = EndMeta(outcome="crashed",
                       reason="the run crashed: this log was recovered by rig recover; data "
-                             "after the last intact chunk are lost",
-                      recovered=True, last_log_time_ns=last_time,
+                             "after the last intact chunk are lost"
+                             + (f"; {supervisor}" if supervisor else ""),
+                      recovered=True, last_log_time_ns=last_time, supervisor=supervisor,
                       finished_unix_ns=int(time.time() * 1e9)).to_record()
     w.add_metadata(META_END, end)
     w.finish()

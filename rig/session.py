@@ -27,6 +27,7 @@ from rig.plan import Plan
 from rig.prompts import AutoConfirm, Prompter
 from rig.recorder import Recorder
 from rig.safety import SafetyLimits
+from rig.supervisor import announce
 
 
 def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
@@ -148,6 +149,7 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     if not backend.info.simulated and vibrometer:
         extra = prepare_instruments(plan, backend)
     path, file = create_log(out, plan.protocol.name)
+    announce(path)  # to the supervisor, if this is a supervised worker
     info = backend.info
     say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
         f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced

@@ -13,6 +13,8 @@ three. Spec options: see :mod:`sim.spec`.
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 from collections import deque
 from collections.abc import Callable
@@ -215,6 +217,8 @@ class SimBackend:
                 continue
             if f.at_s < t_end:
                 self._fired.add(i)
+                if f.kind == "process_kill":  # what no handler can catch: the supervisor's case
+                    os.kill(os.getpid(), signal.SIGKILL)
                 if f.kind == "device_error":
                     code = int(f.effective_value)
                     self._fail(DeviceError(

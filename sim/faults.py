@@ -11,6 +11,7 @@ A fault is ``kind@time[+duration][=value]``; several are joined with ``;``, e.g.
 | lost_samples      | the acquisition drops value samples (index jumps)    | samples (100)    |
 | device_error      | the device reports an error on the next read         | code (-200279)   |
 | drive_underflow   | the host stalls: the output runs dry                 | -                |
+| process_kill      | the process running the rig dies (SIGKILL)           | -                |
 
 Without a duration a fault lasts to the end of the run.
 """
@@ -31,6 +32,7 @@ KINDS = {
     "lost_samples": 100.0,
     "device_error": -200279.0,
     "drive_underflow": None,
+    "process_kill": None,
 }
 
 #: The latest a fault can happen, s (a week of rig time).
@@ -93,7 +95,7 @@ class Fault:
 
 
 #: Faults that happen once, at their time, rather than lasting.
-ONCE = ("device_error", "drive_underflow", "lost_samples")
+ONCE = ("device_error", "drive_underflow", "lost_samples", "process_kill")
 
 
 def sensor_fault_mask(faults: tuple[Fault, ...], t0_s: float, t1_s: float) -> int:

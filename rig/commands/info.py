@@ -34,6 +34,11 @@ def main(args) -> int:
               "copy)")
     for p in rec.problems:
         print(f"problem   {p}")
+    from rig.supervisor import sidecar
+
+    note = sidecar(args.log)
+    if note is not None:
+        print(f"supervisor {str(note.get('what', 'recorded something'))[:300]}")
     if args.events:
         for e in rec.events:
             t = e.get("t")

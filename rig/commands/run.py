@@ -32,6 +32,9 @@ def main(args) -> int:
     if not args.yes and not sys.stdin.isatty():
         raise UsageError("the protocol has prompts and there is no terminal to answer them: "
                          "use --yes for unattended runs")
+    if not args.worker and (args.supervisor == "on" or args.supervisor == "auto" and
+                            not args.backend.strip().lower().startswith("sim")):
+        return _supervised(args, proto)
     prompter = AutoConfirm() if args.yes else ConsolePrompter()
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
     res, path = run_protocol(pl, backend_spec=args.backend, out=args.out, prompter=prompter,
@@ -39,3 +42,38 @@ def main(args) -> int:
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
     return EXIT_CODES.get(res.outcome, 3)
+
+
+def _supervised(args, proto) -> int:
+    """Run the worker under the supervisor (``rig.supervisor``); say what it saw."""
+    from rig.session import say
+    from rig.supervisor import supervise
+
+    argv = [sys.executable, "-m", "rig.cli", "run", *([args.protocol] if args.protocol else []),
+            "--backend", args.backend, "--worker", *(["--rig", args.rig] if args.rig else []),
+            *(["--out", args.out] if args.out else []), *(["--yes"] if args.yes else []),
+            *(["--quiet"] if args.quiet else []),
+            *(["--no-vibrometer"] if args.no_vibrometer else [])]
+    request = proto.rig.backend_request(proto.motor())
+    simulated = args.backend.strip().lower().startswith("sim")
+
+    def zero() -> bool:
+        if simulated:
+            return False  # the simulated output is in the worker: it ended with it
+        from drivers.daq import load_daqmx, zero_output
+
+        try:
+            return zero_output(load_daqmx(), request.ao_physical, request.ao_range_v)
+        except Exception:  # noqa: BLE001 - no driver: nothing was ever output
+            return False
+
+    v = supervise(argv, zero)
+    if v.died:
+        what = v.signal or f"exit status {v.worker_exit}"
+        done = (f"the output was set to 0 V {v.zeroed_after_s * 1e3:.1f} ms later"
+                if v.output_zeroed else "no output to zero (simulated)" if simulated
+                else "0 V could NOT be written: check the output")
+        say(f"error: the run's worker died ({what}); {done}", sys.stderr)
+        if v.log:
+            say(f"log: {v.log} (crashed: rig recover {v.log} makes a complete copy)", sys.stdout)
+    return v.exit_code

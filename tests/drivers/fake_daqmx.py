@@ -9,14 +9,20 @@ import types
 
 import numpy as np
 from nidaqmx import constants, errors
+from nidaqmx import types as nidaqmx_types
 
 
 class FakeDevice:
     """What the fake tasks share: the stream, the output terminal, the call log, faults."""
 
-    def __init__(self, *, rate_coercion=None, fail=None, driver_present=True):
+    def __init__(self, *, rate_coercion=None, fail=None, driver_present=True,
+                 watchdog_supported=True, output_file=None):
         self.calls: list[tuple] = []
         self.tasks: list[FakeTask] = []
+        self.watchdogs: list[FakeWatchdogTask] = []
+        self.watchdog_supported = watchdog_supported
+        # the AO terminal, shared through a file by processes that drive the same fake device
+        self.output_file = output_file
         self.written = 0
         self.read = 0
         self.output_voltage = 0.0
@@ -28,6 +34,17 @@ class FakeDevice:
         self.driver_present = driver_present
         self.overloaded: list[str] = []
         self.open: list[str] = []
+
+    @property
+    def output_voltage(self) -> float:
+        return self._output
+
+    @output_voltage.setter
+    def output_voltage(self, value: float) -> None:
+        self._output = value
+        if self.output_file is not None:
+            with open(self.output_file, "a") as fh:
+                fh.write(f"{value!r}\n")
 
     def log(self, *call):
         self.calls.append(call)
@@ -55,12 +72,47 @@ class FakeDevice:
             dev.log("Task", t.name)
             return t
 
+        def watchdog_factory(device_name, task_name="", timeout=10):
+            if not dev.watchdog_supported:
+                raise errors.DaqError("Watchdog timer is not supported by this device", -200452)
+            wd = FakeWatchdogTask(dev, device_name, timeout)
+            dev.watchdogs.append(wd)
+            return wd
+
         return types.SimpleNamespace(
             Task=task_factory, constants=constants, errors=errors,
             stream_readers=types.SimpleNamespace(AnalogMultiChannelReader=FakeReader),
             stream_writers=types.SimpleNamespace(AnalogSingleChannelWriter=FakeWriter),
-            system=None,
+            system=types.SimpleNamespace(WatchdogTask=watchdog_factory),
+            types=nidaqmx_types,
         )
+
+
+class FakeWatchdogTask:
+    """A DAQmx watchdog: records its configuration, starts and resets."""
+
+    def __init__(self, dev, device_name, timeout):
+        self.dev, self.device_name, self.timeout = dev, device_name, timeout
+        self.states = None
+        self.resets = 0
+        self.started = self.closed = False
+        dev.log("WatchdogTask", device_name, timeout)
+
+    def cfg_watchdog_ao_expir_states(self, expiration_states):
+        self.states = list(expiration_states)
+        return self.states
+
+    def start(self):
+        self.started = True
+
+    def reset_timer(self):
+        self.resets += 1
+
+    def stop(self):
+        self.started = False
+
+    def close(self):
+        self.closed = True
 
 
 class FakeChannel:
