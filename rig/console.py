@@ -19,7 +19,14 @@ from rich.live import Live
 from rich.table import Table
 
 from drivers.base import STANDARD_GRAVITY
-from rig.records import ControlUpdate, Event, ResponseWindow, RunStart, SegmentStart
+from rig.records import (
+    ControlUpdate,
+    Event,
+    InputBlock,
+    ResponseWindow,
+    RunStart,
+    SegmentStart,
+)
 
 
 @dataclass
@@ -51,10 +58,13 @@ class ProgressTracker:
         self._segment = ""
         self._response = math.nan
         self._last = -math.inf
+        self._end = 0
 
     def __call__(self, record) -> None:
-        if isinstance(record, ControlUpdate):
-            t = record.index / self._rate
+        if isinstance(record, InputBlock):
+            self._end = record.block.index + record.block.n
+        elif isinstance(record, ControlUpdate):
+            t = self._end / self._rate  # rig time read so far
             if t - self._last < self.every_s:
                 return
             self._last = t

@@ -56,7 +56,7 @@ class InputBlock:
 
 @dataclass(frozen=True)
 class ControlUpdate:
-    """The controller's state after measuring the input block that ends at ``index``."""
+    """The controller's state after measuring the input block that starts at ``index``."""
 
     index: int
     step: int

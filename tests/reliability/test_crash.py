@@ -1,7 +1,10 @@
 """Crash durability: a run killed with SIGKILL leaves a log that `rig info` calls crashed and
-`rig recover` turns into a complete, indexed MCAP; at most the last chunk (about a second of
-rig time) is lost. The seconds lost at each kill point are printed."""
+`rig recover` turns into a complete, indexed MCAP; at most the last chunk (0.25 s of rig time)
+and the block being read are lost, and the first data are on disk 0.25 s after the drive
+starts. Twenty kill times drawn at random (seeded), two of them in the first second; the
+seconds lost at each and the maximum are printed."""
 
+import random
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +22,12 @@ PROTOCOL = """\
     """
 
 
-@pytest.mark.parametrize("kill_at", [0.6, 3.3, 17.9, 41.2])
+KILLS = sorted({0.3, 0.8, *(round(x, 2) for x in random.Random(2026).sample(
+    [t / 100 for t in range(100, 6000)], 18))})
+LOSSES: list[float] = []
+
+
+@pytest.mark.parametrize("kill_at", KILLS)
 def test_sigkill_loses_at_most_the_last_chunk(tmp_path, kill_at, capsys):
     proto = tmp_path / "p.yaml"
     proto.write_text(protocol_text(PROTOCOL))
@@ -32,10 +40,14 @@ def test_sigkill_loses_at_most_the_last_chunk(tmp_path, kill_at, capsys):
     assert not rec.complete and rec.outcome == "crashed"
     kept = rec.duration_s
     lost = killed_at - kept
+    LOSSES.append(lost)
     with capsys.disabled():
         print(f"\n  killed at {killed_at:.2f} s of rig time: log readable to {kept:.2f} s, "
-              f"lost {lost:.2f} s")
-    assert lost <= 1.0 + 2 * 256 / rec.sample_rate_hz  # one chunk (1 s) plus a block
+              f"lost {lost:.2f} s (the largest of {len(LOSSES)} kills so far: "
+              f"{max(LOSSES):.2f} s)")
+    block = 256 / rec.sample_rate_hz
+    assert lost <= 0.25 + 2 * block  # one chunk (0.25 s) plus the block being read
+    assert kept >= min(killed_at, 0.25) - block  # the first data are on disk within 0.25 s
     assert rig_main(["info", str(log)]) == 4
     out = tmp_path / "recovered.mcap"
     assert rig_main(["recover", str(log), "--out", str(out)]) == 0
