@@ -8,6 +8,7 @@ fails is detached and the run goes on). It turns the records into a :class:`Prog
 
 from __future__ import annotations
 
+import io
 import math
 import sys
 import threading
@@ -109,6 +110,15 @@ class LiveDisplay:
         self._last_line = -math.inf
         self._last_step = None
         self._live: Live | None = None
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Render once into memory before the run: rich imports and builds what it needs on
+        its first render, which would otherwise stall the engine's loop mid-run."""
+        scratch = Console(file=io.StringIO(), highlight=False, soft_wrap=True, width=100)
+        p = Progress(1, 1, "dwell", "warm-up", 0.0, 0.0, 16.0, 1.0, 1.0, 0.1, 0.01)
+        scratch.print(self._line(p))
+        scratch.print(self._table(p))
 
     def __enter__(self):
         if self.tty:

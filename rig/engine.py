@@ -15,6 +15,7 @@ during the ramp (the log keeps it) but cannot stop it: the stream isolates their
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -116,9 +117,6 @@ class Engine:
 
     # ---- entry point -------------------------------------------------------------------------
 
-    def subscribe(self, subscriber) -> None:
-        self.stream.subscribe(subscriber)
-
     def request_stop(self, why: str) -> None:
         """Ask the run to ramp down and end as interrupted (signals, a viewer's abort)."""
         if self._stop is None:
@@ -127,6 +125,16 @@ class Engine:
 
     def run(self) -> RunResult:
         outcome, reason = "completed", "the protocol ran to its end"
+        # what exists before the run (libraries, the plan, the metadata) is left out of the
+        # garbage collector's scans: no collection pause of theirs can starve the output
+        gc.collect()
+        gc.freeze()
+        try:
+            return self._run(outcome, reason)
+        finally:
+            gc.unfreeze()
+
+    def _run(self, outcome: str, reason: str) -> RunResult:
         with stop_on_signals(self.request_stop, enabled=self.handle_signals):
             try:
                 self._start()
@@ -155,8 +163,7 @@ class Engine:
                     f"; {info.sample_rate_hz:.6g} S/s" +
                     (f" (asked {info.requested_rate_hz:g}: coerced)" if info.rate_coerced
                      else ""))
-        # the backend starts with the plan's first drive block (see _write); the first
-        # queue_blocks blocks are queued before anything is read
+        # the backend starts with the plan's first drive block (see _write)
 
     def _shutdown(self, outcome: str, reason: str) -> tuple[str, str]:
         if self._segment is not None:  # cut short: the live analysis stops here
@@ -205,8 +212,11 @@ class Engine:
         ramp = max(1, math.ceil(self.settings.ramp_down_s * self.rate / self.n))
         start = ctl.amplitude
         if start > 0:
+            # the ramp reaches the output after the drive already queued: w - r samples
             self._event("ramp_down", f"ramping the drive from {start:.3g} V to 0 V over "
-                        f"{ramp * self.n / self.rate:.2f} s")
+                        f"{ramp * self.n / self.rate:.2f} s; it reaches the output "
+                        f"{(self.w - self.r) / self.rate:.3f} s after the decision",
+                        decided_at=self.r, ramp_from=self.w)
         for k in range(ramp):
             self._pump(ctl.ramp_block(self.w, self.n, start * (1 - (k + 1) / ramp)),
                        checks=False)

@@ -31,14 +31,13 @@ from drivers.base import (
     ChannelInfo,
     DeviceError,
     DriveUnderflowError,
-    InputOverflowError,
-    ReadTimeoutError,
     Role,
     check_drive,
 )
 from sim.acquisition import acquire
 from sim.config import SimConfig
 from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
+from sim.pacing import CODE_DRIVE_UNDERFLOW, PacedClock
 from sim.plant import (
     OUT_BEAM_V,
     OUT_BEAM_X,
@@ -59,9 +58,6 @@ from sim.sensors import (
     sensor_vector,
 )
 from sim.spec import config_from_spec
-
-CODE_DRIVE_UNDERFLOW = -200290
-CODE_INPUT_OVERWRITTEN = -200279
 
 
 class SimBackend:
@@ -129,8 +125,6 @@ class SimBackend:
                 "accelerometer_sensitivity_v_per_g": cfg.accelerometer.sensitivity_v_per_g,
             },
         )
-        self._clock = clock
-        self._sleep = sleep
         self._rng = np.random.default_rng(cfg.seed)
         self._state = np.zeros(STATE_SIZE)
         self._state[X_BEAM] = cfg.rest_displacement
@@ -154,7 +148,7 @@ class SimBackend:
         self._started = False
         self._stopped = False
         self._failed: Exception | None = None
-        self._t0 = 0.0
+        self._paced = PacedClock(rate, cfg.pace, cfg.buffer_seconds, clock, sleep)
         self._last_drive_v = 0.0
         self._faults = cfg.faults
         self._fired: set[int] = set()
@@ -197,7 +191,17 @@ class SimBackend:
             flags = np.zeros((3, lat), dtype=np.uint8)
             sense(rest, self._noise_block(lat), self._sensors, self._sstate, 0, self._ring, flags)
             self._ring_flags[:] = flags
-        self._t0 = self._clock()
+        if self.config.pace > 0:
+            self._warm_up()  # a paced rig's clock starts now: no compilation after this
+        self._paced.start()
+
+    def _warm_up(self) -> None:
+        """Run the compiled kernel once on copies of the state (loads it from numba's cache)."""
+        n = 1
+        acquire(self._state.copy(), np.zeros(n), self._plant, self.config.substeps,
+                np.empty((OUT_ROWS, n)), self._sensors, self._sstate.copy(), np.zeros((2, n)),
+                0, self._ring.copy(), self._ring_flags.copy(), self._ring_pos.copy(),
+                np.empty((3, n)), np.empty((3, n), dtype=np.uint8), np.zeros(3, np.uint8))
 
     def write(self, drive: np.ndarray) -> None:
         self._check_running()
@@ -369,22 +373,13 @@ class SimBackend:
         return phys
 
     def _pace(self, upto_index: int, timeout: float) -> None:
-        """Hold the virtual clock to wall-clock time, as hardware would."""
-        rate = self._rate * self.config.pace
-        hw_index = (self._clock() - self._t0) * rate
-        behind = hw_index - self._delivered
-        if behind > self.config.buffer_seconds * self._rate:
-            self._fail(InputOverflowError(
-                f"input buffer overwritten: the reader is {behind / self._rate:.1f} s behind",
-                code=CODE_INPUT_OVERWRITTEN, sample_index=self._delivered,
-            ))
-        if hw_index > self._plant_index + self._queued:
-            self._fail(DriveUnderflowError(
-                "output stopped to prevent regeneration: drive was not written in time",
-                code=CODE_DRIVE_UNDERFLOW, sample_index=int(hw_index),
-            ))
-        wait = (upto_index - hw_index) / rate
-        if wait > timeout:
-            raise ReadTimeoutError(f"read of {upto_index} samples would exceed the timeout")
-        if wait > 0:
-            self._sleep(wait)
+        """Hold the virtual clock to ``pace`` times wall-clock time (:mod:`sim.pacing`)."""
+        error = self._paced.check(upto_index, self._plant_index, self._queued, self._delivered,
+                                  timeout)
+        if error is not None:
+            self._fail(error)
+
+    @property
+    def clock_slip_s(self) -> float:
+        """Paced runs: wall-clock time the simulated clock stood still for host stalls."""
+        return self._paced.slip_s

@@ -56,7 +56,12 @@ def test_fault_matrix(tmp_path, fault, spec, change, outcome, words, event, caps
     else:
         assert np.all(rec.drive[-256:] == 0.0)
     if outcome == "aborted":
-        assert any(e["kind"] == "ramp_down" for e in rec.events)
+        ramp = next(e for e in rec.events if e["kind"] == "ramp_down")
+        latency = (ramp["ramp_from"] - ramp["decided_at"]) / rec.sample_rate_hz
+        with capsys.disabled():
+            print(f"  {'':<34}    abort decided at {ramp['decided_at'] / rec.sample_rate_hz:.2f}"
+                  f" s; the ramp reached the output {latency:.3f} s later (bound 0.5 s)")
+        assert latency <= 0.5
         # ramped, not stepped: the last nonzero drive samples decay smoothly
         d = rec.drive
         peak = np.max(np.abs(d))
