@@ -237,3 +237,35 @@ def test_a_fourth_channel_in_another_order_is_set_up_and_scaled_by_its_role():
     np.testing.assert_allclose(blk.data[info.row(Role.BASE_ACCELERATION)], 9.80665 * d)
     np.testing.assert_allclose(blk.data[info.row(Role.BEAM_DISPLACEMENT)], 0.25 * d * 5.12e-3)
     b.stop()
+
+
+def test_the_hardware_watchdog_is_armed_at_start_kicked_per_block_and_closed():
+    from dataclasses import replace
+
+    req = replace(request(), extras={**request().extras, "watchdog_s": 0.8})
+    dev = FakeDevice(rate_coercion=ni9234)
+    b = DaqBackend("cDAQ1", req, daqmx=dev.namespace(), watchdog_s=0.8)
+    (wd,) = dev.watchdogs
+    assert wd.timeout == 0.8 and not wd.started
+    (state,) = wd.states
+    assert state.physical_channel == req.ao_physical and state.expiration_state == 0.0
+    assert state.output_type == constants.WatchdogAOExpirState.VOLTAGE
+    assert b.info.settings["hardware_watchdog"].startswith("armed")
+    b.start(np.zeros(N))
+    assert wd.started
+    for _ in range(3):
+        b.write(np.zeros(N))
+    assert wd.resets == 3
+    b.stop()
+    assert wd.closed
+
+
+def test_a_device_without_a_watchdog_is_named_and_the_run_can_go_on():
+    dev = FakeDevice(rate_coercion=ni9234, watchdog_supported=False)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        b = DaqBackend("cDAQ1", request(), daqmx=dev.namespace(), watchdog_s=1.0)
+    assert "no hardware watchdog" in b.info.settings["hardware_watchdog"]
+    assert any("no hardware watchdog" in str(x.message) for x in w)
+    b.start(np.zeros(N))
+    b.stop()

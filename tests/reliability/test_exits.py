@@ -239,3 +239,33 @@ def test_a_closed_progress_pipe_does_not_end_the_run(tmp_path):
     (log,) = tmp_path.glob("*.mcap")
     rec = read(log)
     assert rec.complete and rec.outcome == "completed" and rec.duration_s > 40
+
+
+class NaNAt:
+    """The simulated rig, with one NaN in the beam velocity from ``at_s`` on (a broken
+    driver or cable would deliver that; every peak comparison passes a NaN)."""
+
+    def __init__(self, at_s):
+        self.at_s = at_s
+
+    def __call__(self, inner):
+        cap = Capture(inner)
+        read = cap.read
+        at = self.at_s
+
+        def nan_read(n, timeout=10.0):
+            blk = read(n, timeout)
+            if blk.index > at * cap.info.sample_rate_hz:
+                blk.data[1, n // 2] = np.nan
+            return blk
+
+        cap.read = nan_read
+        return cap
+
+
+def test_a_nan_sample_is_a_sensor_fault(tmp_path):
+    result, backend, rec, _ = run(tmp_path, protocol_text(DWELL), wrap=NaNAt(4.0))
+    assert result.outcome == "aborted" and "non-finite" in result.reason
+    assert "vibrometer velocity" in result.reason
+    assert rec.complete and rec.outcome == "aborted"
+    assert_drive_ramped(backend.drive, backend.info.sample_rate_hz)
