@@ -11,20 +11,21 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import Field, Strict, model_validator
 
-from drivers.base import BackendRequest, ChannelRequest, Role
+from drivers.base import STANDARD_GRAVITY, BackendRequest, ChannelRequest, Role
 from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
 from rig.schema import Count, Flag, Model, Q, validate
 from rig.shaker_model import ShakerModel
 from rig.yamlfile import Document, FileError, load
-from sim.adc import AdcParams
-from sim.config import SimConfig
 from sim.motor import MotorParams, specimen_motor
-from sim.sensors import STANDARD_GRAVITY, AccelerometerParams, VibrometerParams
-from sim.shaker import ShakerParams
+
+if TYPE_CHECKING:  # the simulator is imported only when a simulated rig is built
+    from sim.adc import AdcParams
+    from sim.config import SimConfig
+    from sim.shaker import ShakerParams
 
 SPEC_VERSION = 1
 BUILTIN_RIG = "harne-wang-2015.yaml"
@@ -201,6 +202,8 @@ class RigConfig(Model):
         )
 
     def shaker_params(self) -> ShakerParams:
+        from sim.shaker import ShakerParams
+
         s = self.shaker
         return ShakerParams(
             armature_mass=s.armature_mass, fixture_mass=s.fixture_mass,
@@ -211,6 +214,8 @@ class RigConfig(Model):
         )
 
     def adc_params(self) -> AdcParams:
+        from sim.adc import AdcParams
+
         d = self.daq
         base = AdcParams.ni9234() if d.module == "ni9234" else AdcParams.x_series()
         return AdcParams(
@@ -220,6 +225,9 @@ class RigConfig(Model):
         )
 
     def sim_config(self, motor: MotorParams) -> SimConfig:
+        from sim.config import SimConfig
+        from sim.sensors import AccelerometerParams, VibrometerParams
+
         acc = self.channels.acceleration
         vib = self.vibrometer
         return SimConfig(

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 from typing import Literal
 
-import numpy as np
 from pydantic import Field, model_validator
 
-from analysis.sweep import sweep_curve
 from rig.plan import Envelope, Segment
 from rig.schema import MAX_STEP_S, Count, Frequency, Level, Model, Q
 from rig.steps.base import StepType
@@ -81,6 +79,8 @@ class LevelSweep(StepType):
                 f"{step.modulation_frequency:g} Hz x {step.cycles}")
 
     def analyze(self, data):
+        from analysis.sweep import sweep_curve
+
         res = super().analyze(data)
         for seg in data.segments:
             curve = sweep_curve(seg.acceleration, seg.velocity, seg.displacement, data.rate,
@@ -109,7 +109,7 @@ class LevelSweep(StepType):
         curve = result.curve
         if curve is None or not len(curve):
             return []
-        fmax = float(np.max(curve.excitation)) * 1.05
+        fmax = float(curve.excitation.max()) * 1.05
         branches = predict_curve(data.motor(), result.frequency_hz, fmax, points=300)
         fig = response_figure(branches, curve,
                               title=f"{result.summary}: measured (up/down) and theory")

@@ -9,8 +9,6 @@ Segments: loop check, ramp up, settle, a 1 s recorded dwell, the drive-off ramp
 
 from __future__ import annotations
 
-from analysis.identify import ring_down
-from analysis.steady import relative_motion
 from rig.plan import Envelope, Segment
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
@@ -47,6 +45,9 @@ class RingDown(StepType):
         return segs
 
     def analyze(self, data):
+        from analysis.identify import ring_down
+        from analysis.steady import relative_motion
+
         res = super().analyze(data)
         for seg in data.segments:
             if seg.kind == "control":

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from analysis.steady import base_acceleration_amplitude, relative_motion, steady_response
 from rig.steps.base import RecordedSegment, StepData, StepResult
 
 #: The time-series plot of a steady step shows its last this many seconds.
@@ -13,6 +12,8 @@ PLOT_LAST_S = 0.5
 
 def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     """The steady response of one recorded segment, and its series for the plot."""
+    from analysis.steady import base_acceleration_amplitude, relative_motion, steady_response
+
     f, rate, first = seg.frequency_hz, data.rate, seg.first_index
     v, d = relative_motion(seg.acceleration, seg.velocity, seg.displacement, rate, f,
                            frame=data.frame, first_index=first,
