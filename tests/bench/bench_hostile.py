@@ -21,13 +21,18 @@ def main():
     for name in CASES:
         folder = Path(tempfile.mkdtemp())
         path = write_case(folder, name)
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        # GNU time reports the child's own peak (RUSAGE_CHILDREN would keep the largest ever)
+        timer = ["/usr/bin/time", "-f", "%M"] if Path("/usr/bin/time").exists() else []
         t0 = time.perf_counter()
-        res = subprocess.run([sys.executable, "-m", "rig.cli", "check", path],
+        res = subprocess.run([*timer, sys.executable, "-m", "rig.cli", "check", path],
                              capture_output=True, text=True)
         dt = time.perf_counter() - t0
-        kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        worst_kb = max(worst_kb, kb, before)
+        if timer:
+            kb = int(res.stderr.strip().splitlines()[-1])
+            res.stderr = "\n".join(res.stderr.strip().splitlines()[:-1])
+        else:
+            kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        worst_kb = max(worst_kb, kb)
         if dt > worst_t:
             worst_t, worst_name = dt, name
         status = "exit 2" if res.returncode == 2 else f"EXIT {res.returncode}"
