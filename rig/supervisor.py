@@ -10,15 +10,19 @@ the worker died rather than ended, records what it did in ``LOG.supervisor.json`
 log, where ``rig info`` and ``rig recover`` find it. Signals sent to the supervisor are passed
 on to the worker, so ``kill`` of either ramps down.
 
-The worker tells the supervisor its log's path through a pipe (``RIG_SUPERVISOR_FD``).
+The worker tells the supervisor its log's path through a small file the supervisor names in
+``RIG_SUPERVISOR_FILE`` (a file, not a pipe: the same on Windows, where NI-DAQmx rigs mostly
+run, as on POSIX).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -26,7 +30,7 @@ from pathlib import Path
 
 from rig.signals import STOP_SIGNALS
 
-WORKER_ENV = "RIG_SUPERVISOR_FD"
+WORKER_ENV = "RIG_SUPERVISOR_FILE"
 SIDECAR_SUFFIX = ".supervisor.json"
 #: Exit codes a worker gives when it ended the run itself (see rig.commands.run).
 WORKER_EXITS = (0, 2, 3, 4, 130)
@@ -45,28 +49,29 @@ class Verdict:
 
 def announce(path: Path | str) -> None:
     """In a worker: tell the supervisor where the log is (no-op without a supervisor)."""
-    fd = os.environ.get(WORKER_ENV)
-    if not fd:
+    handshake = os.environ.pop(WORKER_ENV, "")
+    if not handshake:
         return
     try:
-        os.write(int(fd), f"{path}\n".encode())
-        os.close(int(fd))
-    except (OSError, ValueError):
+        with open(handshake, "w", encoding="utf-8") as fh:
+            fh.write(f"{path}\n")
+    except OSError:
         pass
-    os.environ.pop(WORKER_ENV, None)
 
 
 def supervise(argv: list[str], zero_output: Callable[[], bool], *,
               clock: Callable[[], float] = time.monotonic) -> Verdict:
     """Run the worker ``argv`` and put 0 V on the output when it ends, however it ends."""
-    r, w = os.pipe()
-    env = {**os.environ, WORKER_ENV: str(w)}
-    proc = subprocess.Popen(argv, pass_fds=(w,), env=env)
-    os.close(w)
+    fd, handshake = tempfile.mkstemp(prefix="rig-supervisor-", suffix=".txt")
+    os.close(fd)
+    env = {**os.environ, WORKER_ENV: handshake}
+    proc = subprocess.Popen(argv, env=env)
 
     def forward(signum, _frame):
+        # (a console's Ctrl-C reaches the worker itself; Windows sends only some signals)
         if proc.poll() is None:
-            proc.send_signal(signum)
+            with contextlib.suppress(OSError, ValueError):
+                proc.send_signal(signum)
 
     old = {sig: signal.signal(sig, forward) for sig in STOP_SIGNALS}
     try:
@@ -77,8 +82,12 @@ def supervise(argv: list[str], zero_output: Callable[[], bool], *,
     ended = clock()
     zeroed = zero_output()  # first: nothing may delay this
     after = clock() - ended
-    with os.fdopen(r, "rb") as pipe:
-        lines = pipe.read().decode(errors="replace").splitlines()
+    try:
+        lines = Path(handshake).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        lines = []
+    with contextlib.suppress(OSError):
+        os.unlink(handshake)
     log = lines[-1] if lines else ""
     died = code < 0 or code not in WORKER_EXITS
     name = signal.Signals(-code).name if code < 0 and -code in signal.valid_signals() else ""
