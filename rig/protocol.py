@@ -19,6 +19,7 @@ Every error names the file, the line and the key. The step types are those of a
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -183,21 +184,45 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     return Protocol(head, parsed, rig, doc, rig_doc, registry)
 
 
+#: Folders searched for rig files after the protocol's own (os.pathsep-separated).
+RIG_PATH_ENV = "RIG_PATH"
+
+
+def rig_candidates(protocol_path: str, rig: str) -> list[Path]:
+    """Where a protocol's ``rig:`` is looked for, in order: an absolute path as it is; else
+    relative to the protocol file's folder (and, for a linked protocol, its target's); then in
+    each folder of ``$RIG_PATH`` (as written, then by its file name); then the package's own
+    rig files by file name. So a copied ``protocols/`` folder, or a checkout without symbolic
+    links (Git for Windows), still finds the paper's rig."""
+    p = Path(rig)
+    if p.is_absolute():
+        return [p]
+    here = Path(protocol_path).parent
+    out = [here / p]
+    resolved = Path(protocol_path).resolve().parent
+    if resolved != here.resolve():
+        out.append(resolved / p)
+    for folder in filter(None, os.environ.get(RIG_PATH_ENV, "").split(os.pathsep)):
+        out += [Path(folder) / p, Path(folder) / p.name]
+    out.append(Path(str(resources.files("rig") / "defaults")) / p.name)
+    return out
+
+
 def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
     if override is not None:
         return Path(override)
     if head.rig is None:
         return None
-    p = Path(head.rig)
-    if not p.is_absolute():
-        # relative to the protocol file itself (a symlinked protocol uses its target's folder)
-        p = Path(doc.path).resolve().parent / p
-    if not p.exists():
-        raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"no rig file at {p}")])
-    if not p.is_file():
-        what = "a folder" if p.is_dir() else "not a regular file (a device or a pipe)"
-        raise FileError(doc.path, [(doc.line_of(("rig",)), "rig", f"{p} is {what}: refused")])
-    return p
+    line = doc.line_of(("rig",))
+    tried = rig_candidates(doc.path, head.rig)
+    found = next((c for c in tried if c.exists()), None)
+    if found is None:
+        raise FileError(doc.path, [(line, "rig", f"no rig file {head.rig!r}; looked in "
+                                    + ", ".join(str(c) for c in tried))])
+    if not found.is_file():
+        what = "a folder" if found.is_dir() else "not a regular file (a device or a pipe)"
+        raise FileError(doc.path, [(line, "rig", f"{found} is {what}: refused")])
+    return found
 
 
 def _check_limits(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:
