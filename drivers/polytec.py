@@ -94,10 +94,13 @@ class Ofv3001:
         self._settle = settle_s
 
     @classmethod
-    def open(cls, resource_name: str, *, resource_manager=None, **kw) -> Ofv3001:
+    def open(cls, resource_name: str, *, resource_manager=None, visa_backend: str = "",
+             **kw) -> Ofv3001:
+        """Open the controller through ``resource_manager``, or a new one on ``visa_backend``
+        ("@py": pyvisa-py; "": NI-VISA)."""
         import pyvisa
 
-        rm = resource_manager or pyvisa.ResourceManager()
+        rm = resource_manager or pyvisa.ResourceManager(visa_backend)
         res = rm.open_resource(resource_name)
         configure_serial(res)
         dev = cls(res, **kw)

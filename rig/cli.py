@@ -83,7 +83,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(verb="run")
 
     s = sub.add_parser("devices", help="list DAQ devices and VISA resources")
-    s.add_argument("--visa-backend", default="", help="pyvisa backend, e.g. @py")
+    s.add_argument("--visa-backend", default=None,
+                   help="pyvisa backend: @py (pyvisa-py) or '' (NI-VISA); default: the rig "
+                   "file's (vibrometer.visa_backend)")
+    s.add_argument("--rig", help="rig file whose VISA backend to use (default: the paper's)")
     s.set_defaults(verb="devices")
 
     s = sub.add_parser("check", help="validate a protocol and dry-run its plan")

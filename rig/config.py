@@ -91,6 +91,9 @@ class Channels(Model):
 
 class Vibrometer(Model):
     resource: str = "ASRL/dev/ttyS0::INSTR"
+    # the VISA implementation: "@py" (pyvisa-py with pyserial: `pip install shaker-rig[hardware]`)
+    # or "" (NI-VISA, installed with NI's drivers)
+    visa_backend: Literal["", "@py", "@ivi"] = "@py"
     velocity_decoder: Literal["OVD-01", "OVD-02"] = "OVD-01"
     velocity_range: Q("velocity_per_voltage", unit="mm/s/V", gt=0) = "1000 mm/s/V"
     displacement_range: Q("length_per_voltage", unit="um/V", gt=0) = "5120 um/V"

@@ -12,7 +12,13 @@ def main(args) -> int:
         print(f"  {d}")
     if note:
         print(f"  none: {note}")
-    visa, vnote = visa_resources(args.visa_backend)
+    backend = args.visa_backend
+    if backend is None:
+        from rig.config import load_rig
+
+        backend = load_rig(args.rig)[0].vibrometer.visa_backend
+    print(f"VISA implementation: {backend or 'NI-VISA'}")
+    visa, vnote = visa_resources(backend)
     print("VISA resources:")
     for r in visa:
         print(f"  {r}")

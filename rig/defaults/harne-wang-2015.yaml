@@ -35,6 +35,7 @@ channels:
 
 vibrometer:
   resource: ASRL/dev/ttyS0::INSTR
+  visa_backend: "@py"          # pyvisa-py (pip install shaker-rig[hardware]); "" for NI-VISA
   velocity_decoder: OVD-01
   velocity_range: 1000 mm/s/V   # range 4; +-5 V input -> +-5000 mm/s
   displacement_range: 5120 um/V # OVD-10 range 7; 4 mV steps of 20.48 um
