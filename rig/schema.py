@@ -110,7 +110,10 @@ def _problem(model, doc: Document, err: dict, prefix: tuple) -> tuple[int | None
     for head in ("Value error, ", "Assertion failed, "):
         if msg.startswith(head):
             msg = msg[len(head):]
-    if kind in ("model_type", "dict_type", "model_attributes_type"):
+    if kind == "string_type" and isinstance(err.get("input"), bool):
+        msg = ("expected text, got true/false: YAML reads a bare yes, no, on, off, true or "
+               "false as a truth value; put the text in quotes")
+    elif kind in ("model_type", "dict_type", "model_attributes_type"):
         msg = f"expected a mapping of keys, got {_kind(err.get('input'))}"
     elif kind in ("list_type", "tuple_type"):
         msg = f"expected a list, got {_kind(err.get('input'))}"

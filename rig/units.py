@@ -40,6 +40,8 @@ DIMENSIONS = {
 }
 
 _LONE_G = re.compile(r"(?<![A-Za-z_])g(?![A-Za-z_0-9])")
+#: "G" (gauss) or "mg" (milligram) where an acceleration is expected: almost surely meant as g.
+_SHOUTED_G = re.compile(r"(?<![A-Za-z_])(G|mg)(?![A-Za-z_0-9])")
 #: A plain decimal number (at most 3 exponent digits), then optionally a unit expression.
 _NUMBER = r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]{1,3})?"
 _QUANTITY = re.compile(rf"\s*({_NUMBER})\s*(.*?)\s*")
@@ -122,6 +124,9 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
                             "not a unit (names, '/', '*', '^' with a small power)")
     ureg = registry()
     gravity = "acceleration" in expected or "sensitivity_accel" in expected
+    if gravity and _SHOUTED_G.search(unit_text):
+        raise QuantityError(f"{raw!r}: 'G' is the gauss, and 'mg' the milligram; did you mean "
+                            "g (standard gravity) or milli-g (write 'mg_n' or '0.001 g')?")
     src = _LONE_G.sub("g_n", unit_text) if gravity else unit_text
     try:
         q = ureg.Quantity(number, ureg.parse_units(src) if src else ureg.dimensionless)

@@ -29,9 +29,10 @@ def main(args) -> int:
             for v in s.violations:
                 print(f"step {s.index + 1} ({s.kind}): {v}", file=sys.stderr)
         raise UsageError("the protocol would exceed its limits (see rig check); nothing was run")
-    if not args.yes and not sys.stdin.isatty():
-        raise UsageError("the protocol has prompts and there is no terminal to answer them: "
-                         "use --yes for unattended runs")
+    prompts = [s for s in pl.steps if any(g.kind == "prompt" for g in s.segments)]
+    if prompts and not args.yes and not sys.stdin.isatty():
+        raise UsageError(f"the protocol has {len(prompts)} prompt(s) and there is no terminal "
+                         "to answer them: use --yes for unattended runs (nothing was opened)")
     if not args.worker and (args.supervisor == "on" or args.supervisor == "auto" and
                             not args.backend.strip().lower().startswith("sim")):
         return _supervised(args, proto)

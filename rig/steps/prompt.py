@@ -22,9 +22,12 @@ class Prompt(StepType):
 
     def parse(self, body, doc, loc):
         if not isinstance(body, str) or not body.strip():
+            why = "a prompt is a line of text for the operator"
+            if isinstance(body, bool):
+                why += (" (YAML reads a bare yes, no, on, off, true or false as a truth value: "
+                        "put the text in quotes)")
             raise FileError(doc.path, [(doc.line_of((*loc, self.name)),
-                                        key_path((*loc, self.name)),
-                                        "a prompt is a line of text for the operator")])
+                                        key_path((*loc, self.name)), why)])
         return PromptStep(text=body)
 
     def segments(self, step, ctx):

@@ -131,3 +131,49 @@ def test_every_shipped_protocol_is_valid_and_within_its_limits():
     for f in files:
         pl = plan(load_protocol(f), predict=False)
         assert pl.ok, f
+
+
+@pytest.mark.parametrize("text, words", [
+    ("    - prompt: No\n", "put the text in quotes"),
+    ("    - prompt: yes\n", "put the text in quotes"),
+])
+def test_yaml_booleans_where_text_is_expected_get_a_hint(tmp_path, text, words):
+    from tests.rig.helpers import protocol_text
+
+    path = tmp_path / "p.yaml"
+    path.write_text(protocol_text(text))
+    with pytest.raises(FileError, match=words) as err:
+        load_protocol(path)
+    assert f"{path}:" in str(err.value) and "steps[0]" in str(err.value)
+
+
+def test_a_yaml_boolean_as_the_name_gets_a_hint(tmp_path):
+    from tests.rig.helpers import protocol_text
+
+    path = tmp_path / "p.yaml"
+    path.write_text(protocol_text("    - dwell: {frequency: 16 Hz, excitation: 5 mN}\n")
+                    .replace("name: test", "name: on"))
+    with pytest.raises(FileError, match="put the text in quotes") as err:
+        load_protocol(path)
+    assert ":2: name:" in str(err.value)
+
+
+def test_a_protocol_without_prompts_runs_without_a_terminal(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    from tests.rig.helpers import protocol_text
+
+    path = tmp_path / "p.yaml"
+    path.write_text(protocol_text("    - dwell: {frequency: 16 Hz, excitation: 5 mN, "
+                                  "settle: 0.5 s, record: 0.5 s}\n"))
+    res = subprocess.run([sys.executable, "-m", "rig.cli", "run", str(path), "--quiet",
+                          "--out", str(tmp_path)], stdin=subprocess.DEVNULL,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    with_prompt = tmp_path / "q.yaml"
+    with_prompt.write_text(protocol_text("    - prompt: mount the spring\n"))
+    res = subprocess.run([sys.executable, "-m", "rig.cli", "run", str(with_prompt), "--quiet",
+                          "--out", str(tmp_path)], stdin=subprocess.DEVNULL,
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and "1 prompt(s)" in res.stderr

@@ -52,3 +52,15 @@ def test_range():
     assert (a.value, b.value, n) == (0.0, 0.04, 401)
     with pytest.raises(QuantityError, match="START:STOP:COUNT"):
         parse_range("0mN:40mN", "force")
+
+
+@pytest.mark.parametrize("text", ["0.5 G", "50 mg", "1 G"])
+def test_shouted_g_and_milligram_in_an_acceleration_get_a_hint(text):
+    with pytest.raises(QuantityError, match="did you mean g"):
+        parse_quantity(text, "force", "acceleration")
+
+
+def test_milli_g_can_be_written_and_grams_stay_grams():
+    assert parse_quantity("2 mg_n", "acceleration").value == pytest.approx(2e-3 * 9.80665)
+    assert parse_quantity("32.5 g", "mass").value == pytest.approx(0.0325)
+    assert parse_quantity("50 mg", "mass").value == pytest.approx(50e-6)
