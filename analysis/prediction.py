@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis import floquet
 from analysis.theory import ASYMMETRIC, Model, branches_against_excitation, solve
 from sim.motor import MotorParams
 
@@ -59,6 +58,8 @@ def predict_levels(
     forces = np.atleast_1d(np.asarray(forces, dtype=float))
     sol = solve(m, motor.z_from_force(forces), omega)
     if exact and len(sol):
+        from analysis import floquet  # compiled shooting: only for the exact check
+
         verdict = floquet.check(m, sol)
         found, fstable, mode = verdict.matched, verdict.stable, verdict.orbits.mode
         exact_g1 = np.where(found, verdict.orbits.g1, np.nan)
@@ -117,6 +118,8 @@ def predict_curve(
                                           points=points):
         n = br.g1.size
         if exact and n:
+            from analysis import floquet
+
             starts = floquet.one_term_start(br.g0, br.g1, br.psi, omega)
             orb = floquet.shoot_branch(m, -br.z, omega, starts)
             rel = np.abs(orb.g1 - br.g1) / br.g1

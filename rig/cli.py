@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 from rig.commands.common import specimen_args
 from rig.errors import UsageError
-from rig.units import QuantityError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -120,14 +119,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed: not an error
         sys.stderr.close()
         return 0
-    except (UsageError, QuantityError) as exc:
+    except UsageError as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except ValueError as exc:  # FileError, LogError: the project's errors about inputs
-        from analysis.recording import LogError
+    except ValueError as exc:  # QuantityError, FileError, LogError: errors about inputs
+        from analysis.logformat import LogError
+        from rig.units import QuantityError
         from rig.yamlfile import FileError
 
-        if not isinstance(exc, FileError | LogError):
+        if not isinstance(exc, QuantityError | FileError | LogError):
             raise
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -58,8 +58,12 @@ class QuantityError(ValueError):
 
 @functools.lru_cache(maxsize=1)
 def registry() -> pint.UnitRegistry:
-    """The unit registry (built once per process: it takes a few hundred milliseconds)."""
-    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+    """The unit registry, built once per process. pint's own cache (in the user's cache
+    folder) makes that 10 ms instead of 200 ms after the first time."""
+    try:
+        ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=":auto:")
+    except OSError:  # no writable cache folder: build it from the definitions
+        ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
     ureg.define("decibel_per_second = [] = dB/s")
     return ureg
 

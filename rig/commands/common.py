@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 
 from rig.errors import UsageError
-from rig.units import parse_quantity
 
 
 def specimen_args(p: argparse.ArgumentParser) -> None:
@@ -19,6 +18,7 @@ def specimen_args(p: argparse.ArgumentParser) -> None:
 
 def motor_from_args(args):
     """The specimen's motor from --kappa/--spring and --preload-ratio/--compression."""
+    from rig.units import parse_quantity
     from sim.motor import specimen_motor
 
     if args.kappa is not None and not args.kappa > 0:
@@ -40,6 +40,8 @@ def motor_from_args(args):
 
 def excitation(text: str, motor) -> float:
     """Base acceleration amplitude (m/s^2) from a modal force (mN) or an acceleration (g)."""
+    from rig.units import parse_quantity
+
     q = parse_quantity(text, "force", "acceleration")
     if q.value < 0:
         raise UsageError(f"excitation must be >= 0, got {text}")
@@ -47,6 +49,8 @@ def excitation(text: str, motor) -> float:
 
 
 def initial_state(text: str | None) -> tuple[float | None, float]:
+
+    from rig.units import parse_quantity
     if text is None:
         return None, 0.0
     parts = [s.strip() for s in text.split(",")]
