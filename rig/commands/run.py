@@ -42,7 +42,16 @@ def main(args) -> int:
                              display=display, vibrometer=not args.no_vibrometer)
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
+    say(next_steps(res.outcome, path), sys.stderr)
     return EXIT_CODES.get(res.outcome, 3)
+
+
+def next_steps(outcome: str, log) -> str:
+    """What to do with the log now."""
+    plots = f"rig analyze {log} --plot plots/"
+    if outcome == "completed":
+        return f"next: {plots}"
+    return f"next: rig info {log} --events (what happened), then {plots}"
 
 
 def _supervised(args, proto) -> int:
@@ -76,5 +85,7 @@ def _supervised(args, proto) -> int:
                 else "0 V could NOT be written: check the output")
         say(f"error: the run's worker died ({what}); {done}", sys.stderr)
         if v.log:
-            say(f"log: {v.log} (crashed: rig recover {v.log} makes a complete copy)", sys.stdout)
+            say(f"log: {v.log}", sys.stdout)
+            say(f"next: rig recover {v.log} (a complete copy of what reached the disk), then "
+                f"rig info and rig analyze on the copy", sys.stderr)
     return v.exit_code

@@ -24,6 +24,11 @@ DWELL = """\
     """
 
 
+def outcome_line(screen: str) -> str:
+    """The screen's line with the outcome (the last but the "next:" hints)."""
+    return [line for line in screen.splitlines() if not line.startswith("next:")][-1]
+
+
 def write_protocol(folder, steps=DWELL) -> Path:
     path = folder / "p.yaml"
     path.write_text(protocol_text(steps))
@@ -85,8 +90,9 @@ def test_a_device_error_during_the_final_ramp_is_an_error_everywhere(tmp_path, c
     rec = read(log)
     assert code == 3
     assert rec.outcome == "error" and "-200361" in rec.end["reason"]
-    assert "error: " in screen.splitlines()[-1] and "-200361" in screen
-    assert "completed" not in screen.splitlines()[-1]
+    assert outcome_line(screen).startswith("error: ") and "-200361" in screen
+    assert "completed" not in outcome_line(screen)
+    assert screen.splitlines()[-1].startswith("next: rig info")
 
 
 @pytest.mark.parametrize("spec, outcome, code", [
@@ -101,7 +107,9 @@ def test_exit_status_log_and_screen_agree(tmp_path, capsys, spec, outcome, code)
     (log,) = tmp_path.glob("*.mcap")
     assert got == code
     assert read(log).outcome == outcome
-    assert capsys.readouterr().err.splitlines()[-1].startswith(f"{outcome}: ")
+    screen = capsys.readouterr().err
+    assert outcome_line(screen).startswith(f"{outcome}: ")
+    assert screen.splitlines()[-1].startswith("next: rig " + ("analyze" if code == 0 else "info"))
 
 
 # ---- every signal that can end the process ramps first ----------------------------------------
