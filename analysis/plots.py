@@ -4,8 +4,7 @@
   branches (stable solid, unstable dashed, symmetric black/blue, asymmetric orange; one-term
   solutions the exact check disagrees with are marked with crosses) and measured windows
   (up sweep: upward triangles, down sweep: downward triangles).
-- :func:`time_series_figure`: displacement and velocity against time and the phase portrait
-  (Figs 3, 4, 6).
+- the steps' other figures (dwell, stepped sine, ring-down): :mod:`analysis.step_figures`.
 - :func:`aero_figure`: supported mass and mass-specific power against frequency (Fig. 8).
 
 Every function returns a ``matplotlib.figure.Figure``; ``save(fig, path)`` writes it.
@@ -46,60 +45,52 @@ def response_figure(
     show_unstable: bool = True,
 ) -> Figure:
     """Velocity amplitude (mm/s) against excitation force (mN)."""
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = Figure(figsize=(7.6, 4.4))
     ax = fig.add_subplot()
+    kinds = set()
     for br in branches or ():
         colour = SYM_COLOUR if br.symmetric else ASYM_COLOUR
         f = br.excitation * 1e3
         v = br.velocity_amplitude * 1e3
         for sl in _segments(br.stable):
             ax.plot(f[sl], v[sl], "-", color=colour, lw=1.8)
+            kinds.add("symmetric" if br.symmetric else "asymmetric")
         if show_unstable:
             for sl in _segments(~br.stable):
                 ax.plot(f[sl], v[sl], "--", color=colour, lw=1.0)
+                kinds.add("unstable")
         bad = br.unreliable & np.isfinite(v)
         if bad.any():
             ax.plot(f[bad][::8], v[bad][::8], "x", color="crimson", ms=4)
+            kinds.add("unreliable")
     if curve is not None and len(curve):
-        up = curve.direction == "up"
         f = curve.excitation * 1e3
         v = curve.velocity_amplitude * 1e3
-        ax.plot(f[up], v[up], "^", ms=3.5, mfc="none", color="#2e7d32", label="up sweep")
-        ax.plot(f[~up], v[~up], "v", ms=3.5, mfc="none", color="#8e24aa", label="down sweep")
-    ax.plot([], [], "-", color=SYM_COLOUR, label="symmetric (stable)")
-    ax.plot([], [], "-", color=ASYM_COLOUR, label="asymmetric (stable)")
-    ax.plot([], [], "--", color="grey", label="unstable")
-    if branches:
-        ax.plot([], [], "x", color="crimson", label="one-term solution unreliable")
+        steady = curve.periodic
+        for direction, marker, colour in (("up", "^", "#2e7d32"), ("down", "v", "#8e24aa")):
+            sel = (curve.direction == direction) & steady
+            if sel.any():
+                ax.plot(f[sel], v[sel], marker, ms=3.5, mfc="none", color=colour,
+                        label=f"measured, {direction} sweep")
+        if (~steady).any():
+            ax.plot(f[~steady], v[~steady], ".", ms=3, color="grey",
+                    label="measured, not periodic (no steady amplitude)")
+    legend = {"symmetric": ("-", SYM_COLOUR, "theory, symmetric (stable)"),
+              "asymmetric": ("-", ASYM_COLOUR, "theory, asymmetric (stable)"),
+              "unstable": ("--", "grey", "theory, unstable"),
+              "unreliable": ("x", "crimson", "one-term solution unreliable")}
+    for key, (style, colour, label) in legend.items():
+        if key in kinds:  # only what is drawn
+            ax.plot([], [], style, color=colour, label=label)
     ax.set_xlabel("excitation force F_m (mN)")
     ax.set_ylabel("velocity amplitude, fundamental (mm/s)")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     if title:
         ax.set_title(title, fontsize=9)
-    return fig
-
-
-def time_series_figure(t_s: np.ndarray, displacement: np.ndarray, velocity: np.ndarray,
-                       *, title: str = "") -> Figure:
-    """Displacement (mm) and velocity (mm/s) against time, and the phase portrait."""
-    fig = Figure(figsize=(9.6, 3.2))
-    a1, a2, a3 = fig.subplots(1, 3)
-    a1.plot(t_s, displacement * 1e3, lw=0.9)
-    a1.set_xlabel("time (s)")
-    a1.set_ylabel("displacement (mm)")
-    a2.plot(displacement * 1e3, velocity * 1e3, lw=0.9)
-    a2.set_xlabel("displacement (mm)")
-    a2.set_ylabel("velocity (mm/s)")
-    a3.plot(t_s, velocity * 1e3, lw=0.9)
-    a3.set_xlabel("time (s)")
-    a3.set_ylabel("velocity (mm/s)")
-    for a in (a1, a2, a3):
-        a.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
 

@@ -168,5 +168,15 @@ class StepType(ABC):
     def analyze(self, data: StepData) -> StepResult:
         return StepResult(data.index, data.kind, data.summary, data.frequency_hz)
 
+    def figure(self, result: StepResult, data: StepData):
+        """The step's figure (a matplotlib Figure), or None when it draws none."""
+        return None
+
     def plot(self, result: StepResult, data: StepData, folder: Path) -> list[Path]:
-        return []
+        """Write :meth:`figure` into ``folder``; returns the files written."""
+        fig = self.figure(result, data)
+        if fig is None:
+            return []
+        from analysis.plots import save
+
+        return [save(fig, Path(folder) / f"step{result.index + 1:02d}-{result.kind}.png")]

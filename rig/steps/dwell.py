@@ -12,7 +12,7 @@ from __future__ import annotations
 from rig.plan import Envelope, Segment
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
-from rig.steps.steady import plot_last_steady, steady_results
+from rig.steps.steady import dwell_plot, steady_results
 
 
 class DwellStep(Model):
@@ -47,5 +47,5 @@ class Dwell(StepType):
     def analyze(self, data):
         return steady_results(data)
 
-    def plot(self, result, data, folder):
-        return plot_last_steady(result, folder, data.rate)
+    def figure(self, result, data):
+        return dwell_plot(result, data)

@@ -102,15 +102,17 @@ class LevelSweep(StepType):
                 res.note = "the sweep was cut short by the end of the run"
         return res
 
-    def plot(self, result, data, folder):
-        from analysis.plots import response_figure, save
+    def figure(self, result, data):
+        from analysis.plots import response_figure
         from analysis.prediction import predict_curve
 
         curve = result.curve
         if curve is None or not len(curve):
-            return []
+            return None
         fmax = float(curve.excitation.max()) * 1.05
         branches = predict_curve(data.motor(), result.frequency_hz, fmax, points=300)
-        fig = response_figure(branches, curve,
-                              title=f"{result.summary}: measured (up/down) and theory")
-        return [save(fig, folder / f"step{result.index + 1:02d}-{result.kind}.png")]
+        from analysis.step_figures import specimen_title
+
+        motor = data.motor()
+        return response_figure(branches, curve, title=specimen_title(
+            motor, f"{result.frequency_hz:g} Hz", "level sweep, measured and theory"))

@@ -62,6 +62,7 @@ class RingDown(StepType):
                     rd = ring_down(v, data.rate)
                     motor = data.motor()
                     res.results.append({
+                        "sigma_per_s": rd.sigma_fit,
                         "eta": rd.eta(motor.omega0),
                         "eta_log_decrement": rd.eta(motor.omega0, fit=False),
                         "zeta": rd.zeta_fit, "frequency_hz": rd.frequency_hz,
@@ -70,3 +71,20 @@ class RingDown(StepType):
                     res.note = f"ring-down not identified: {exc}"
                 res.series = {"t": seg.t, "velocity": v}
         return res
+
+    def figure(self, result, data):
+        import numpy as np
+
+        from analysis.step_figures import ring_down_figure, specimen_title
+
+        decay = next((r for r in result.results if "sigma_per_s" in r), None)
+        s = result.series
+        if decay is None or s is None:
+            return None
+        v, t = s["velocity"], s["t"]
+        first = int(data.rate / max(decay["frequency_hz"], 1.0))  # one cycle
+        return ring_down_figure(t, v, sigma=decay["sigma_per_s"],
+                               start=float(np.max(np.abs(v[:max(first, 1)]))),
+                               title=specimen_title(data.motor(),
+                                                    f"{decay['frequency_hz']:.2f} Hz damped",
+                                                    f"ring-down, eta {decay['eta']:.4f}"))

@@ -14,7 +14,7 @@ from pydantic import Field
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
 from rig.steps.dwell import hold_segments
-from rig.steps.steady import plot_last_steady, steady_results
+from rig.steps.steady import frequency_response_plot, steady_results
 
 #: The loop check at every frequency after the first, s.
 LATER_CHECK_S = 0.5
@@ -45,5 +45,5 @@ class SteppedSine(StepType):
     def analyze(self, data):
         return steady_results(data)
 
-    def plot(self, result, data, folder):
-        return plot_last_steady(result, folder, data.rate)
+    def figure(self, result, data):
+        return frequency_response_plot(result, data)

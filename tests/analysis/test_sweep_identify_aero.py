@@ -9,8 +9,9 @@ import pytest
 
 from analysis import aero
 from analysis.identify import fit_eta_a, ring_down
-from analysis.plots import aero_figure, response_figure, save, time_series_figure
+from analysis.plots import aero_figure, response_figure, save
 from analysis.prediction import predict_curve
+from analysis.step_figures import dwell_figure
 from analysis.sweep import sweep_curve
 from analysis.theory import Model, folds_against_excitation
 from drivers.base import BackendRequest
@@ -189,7 +190,7 @@ def test_plots_are_written(tmp_path, paper_sweep):
     branches = predict_curve(MOTOR, 16.0, 40e-3, points=200)
     p1 = save(response_figure(branches, paper_sweep, title="t"), tmp_path / "r.png")
     t = np.linspace(0, 1, 500)
-    p2 = save(time_series_figure(t, 1e-3 * np.sin(50 * t), 0.05 * np.cos(50 * t)),
+    p2 = save(dwell_figure(t, 1e-3 * np.sin(50 * t), 0.05 * np.cos(50 * t)),
               tmp_path / "t.png")
     f = np.linspace(10, 60, 20)
     p3 = save(aero_figure(f, [("k", f * 1e-6, f)]), tmp_path / "a.png")
