@@ -16,7 +16,7 @@ from rig.cli import main as rig_main
 from rig.plan import plan
 from rig.protocol import load_protocol
 from rig.records import Event
-from tests.rig.helpers import make_run, protocol_text, run
+from tests.rig.helpers import WrappedBackend, make_run, protocol_text, run
 
 ROOT = Path(__file__).parents[2]
 DWELL = """\
@@ -42,12 +42,11 @@ def assert_drive_ramped(drive, rate, f=16.0):
     assert np.max(np.abs(np.diff(drive))) <= 2 * np.pi * f / rate * peak * 1.05 + 1e-9
 
 
-class Capture:
+class Capture(WrappedBackend):
     """The simulated backend, keeping every drive sample written (independent of the log)."""
 
     def __init__(self, inner):
-        self._b = inner
-        self.info, self.request = inner.info, inner.request
+        super().__init__(inner)
         self.written = []
 
     def start(self, first):
@@ -57,20 +56,6 @@ class Capture:
     def write(self, drive):
         self.written.append(np.array(drive))
         self._b.write(drive)
-
-    def read(self, n, timeout=10.0):
-        return self._b.read(n, timeout)
-
-    def stop(self):
-        self._b.stop()
-
-    @property
-    def drive_queued(self):
-        return self._b.drive_queued
-
-    @property
-    def output_voltage(self):
-        return self._b.output_voltage
 
     @property
     def drive(self):

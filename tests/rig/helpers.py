@@ -60,3 +60,32 @@ def run(tmp_path, text, **kw):
 
 def recorder_of(engine) -> Recorder:
     return next(s for s in engine.stream.subscribers if isinstance(s, Recorder))
+
+
+class WrappedBackend:
+    """A test's backend around another one: every call passes through; override what the test
+    changes."""
+
+    def __init__(self, inner):
+        self._b = inner
+        self.info, self.request = inner.info, inner.request
+
+    def start(self, first):
+        self._b.start(first)
+
+    def write(self, drive):
+        self._b.write(drive)
+
+    def read(self, n, timeout=10.0):
+        return self._b.read(n, timeout)
+
+    def stop(self):
+        self._b.stop()
+
+    @property
+    def drive_queued(self):
+        return self._b.drive_queued
+
+    @property
+    def output_voltage(self):
+        return self._b.output_voltage

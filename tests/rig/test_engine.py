@@ -25,7 +25,7 @@ from rig.records import (
 from rig.schema import Frequency, Level, Model, Q
 from rig.steps import StepRegistry, StepType
 from rig.steps.base import StepResult
-from tests.rig.helpers import protocol_text, run
+from tests.rig.helpers import WrappedBackend, protocol_text, run
 from tests.rig.test_runner import assert_ramped_to_zero
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -178,40 +178,21 @@ def test_an_essential_subscriber_failing_mid_run_ramps_down(tmp_path):
 # ---- channels by role ---------------------------------------------------------------------
 
 
-class ExtraChannel:
+class ExtraChannel(WrappedBackend):
     """The simulated rig behind another channel order and a fourth channel (a microphone)."""
 
     def __init__(self, inner):
-        self._b = inner
-        acc, vel, disp = inner.info.channels
+        super().__init__(inner)
         self.order = (2, 0, 1)  # displacement, acceleration, velocity
         mic = ChannelInfo("microphone", "Pa", 20.0, 0.0, Role.OTHER)
         chans = (*(inner.info.channels[i] for i in self.order), mic)
         self.info = replace(inner.info, channels=chans)
-        self.request = inner.request
-
-    def start(self, first):
-        self._b.start(first)
-
-    def write(self, drive):
-        self._b.write(drive)
 
     def read(self, n, timeout=10.0):
         blk = self._b.read(n, timeout)
         hum = 0.01 * np.sin(np.arange(blk.index, blk.index + n) * 0.3)
         data = np.vstack([blk.data[list(self.order)], hum])
         return Block(blk.index, data, np.append(blk.flags[list(self.order)], 0))
-
-    def stop(self):
-        self._b.stop()
-
-    @property
-    def drive_queued(self):
-        return self._b.drive_queued
-
-    @property
-    def output_voltage(self):
-        return self._b.output_voltage
 
 
 def test_a_backend_with_a_fourth_channel_in_another_order_needs_no_engine_edits(tmp_path):
