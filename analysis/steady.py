@@ -20,6 +20,9 @@ from analysis.harmonics import fit_harmonics
 
 #: Harmonics used to describe a steady state (the 100 Hz analysis filter would keep fewer).
 N_HARMONICS = 15
+#: The least share of the (low-passed) velocity's power in the drive harmonics that is
+#: called periodic.
+MIN_HARMONIC_SHARE = 0.95
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,7 @@ class SteadyResponse:
     symmetric: bool
     periodic: bool
     aperiodic_fraction: float
+    harmonic_power_share: float = 1.0  # of the low-passed velocity, in the drive harmonics
     frame: str = "relative"
 
     def as_report(self) -> dict:
@@ -65,6 +69,7 @@ class SteadyResponse:
             "symmetric": self.symmetric,
             "periodic": self.periodic,
             "aperiodic_fraction": self.aperiodic_fraction,
+            "harmonic_power_share": self.harmonic_power_share,
             "frame": self.frame,
         }
 
@@ -162,6 +167,7 @@ def steady_response(
     displacement_reference: float = 0.0,
     first_index: int = 0,
     periodic_tolerance: float = 0.1,
+    min_harmonic_share: float = MIN_HARMONIC_SHARE,
 ) -> SteadyResponse:
     """Describe a steady state from relative velocity and displacement records.
 
@@ -173,8 +179,13 @@ def steady_response(
         Where the displacement reading was zeroed, relative to the flat beam (m): a fringe
         counter counts from its reset, so the offset is reading + reference.
     periodic_tolerance : float
-        Largest share of the velocity (rms) not explained by harmonics of the drive, and
-        largest change of the amplitude between the record's halves, for a periodic verdict.
+        Five times the largest change of the amplitude between the record's halves, for a
+        periodic verdict.
+    min_harmonic_share : float
+        The least share of the velocity's power (after the 100 Hz low-pass, which takes out
+        the broadband sensor noise but no drive harmonic of interest) in the harmonics of the
+        drive, for a periodic verdict: so a response of 0.5 mm/s is judged like one of
+        500 mm/s, and only motion that is not periodic at the drive frequency is called so.
     """
     fit_v = fit_harmonics(
         velocity, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS, first_index=first_index
@@ -183,14 +194,18 @@ def steady_response(
         displacement, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
         first_index=first_index,
     )
+    filtered = _lowpassed(velocity, sample_rate_hz)
+    fit_f = fit_harmonics(filtered, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+                          first_index=first_index)
     half = velocity.size // 2
-    a1 = fit_harmonics(velocity[:half], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+    a1 = fit_harmonics(filtered[:half], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
                        first_index=first_index).amplitude
-    a2 = fit_harmonics(velocity[half:], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
+    a2 = fit_harmonics(filtered[half:], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
                        first_index=first_index + half).amplitude
     drift = abs(a1 - a2) / max(a1, a2, 1e-300)
-    aperiodic = fit_v.residual_rms / max(fit_v.rms, 1e-300)
-    periodic = aperiodic < periodic_tolerance and drift < periodic_tolerance / 5
+    share = 1.0 - (fit_f.residual_rms / max(fit_f.rms, 1e-300)) ** 2
+    aperiodic = 1.0 - share
+    periodic = share >= min_harmonic_share and drift < periodic_tolerance / 5
     offset = fit_d.offset + displacement_reference
     symmetric = abs(offset) < 0.1 * fit_d.amplitude
     return SteadyResponse(
@@ -203,7 +218,17 @@ def steady_response(
         symmetric=bool(symmetric),
         periodic=bool(periodic),
         aperiodic_fraction=float(max(aperiodic, drift)),
+        harmonic_power_share=float(share),
     )
+
+
+def _lowpassed(x: np.ndarray, sample_rate_hz: float) -> np.ndarray:
+    """The 100 Hz zero-phase low-pass (analysis.filters), where the rate allows it."""
+    from analysis.filters import CUTOFF_HZ, zero_phase_lowpass
+
+    if sample_rate_hz <= 2.5 * CUTOFF_HZ or x.size < 64:
+        return x
+    return zero_phase_lowpass(x, sample_rate_hz)
 
 
 def _half_peak_to_peak(fit) -> float:

@@ -57,3 +57,20 @@ def test_entry_point_runs():
                           "--excitation", "30.4mN", "--kappa", "0.0426", "--preload-ratio", "1.10",
                           "--duration", "6s", "--json"], capture_output=True, text=True, check=True)
     assert json.loads(out.stdout)["periodic"] is True
+
+
+@pytest.mark.parametrize("force_mn", [1.7, 5.0])
+def test_small_responses_are_periodic_and_agree_with_eq_4_10(capsys, force_mn):
+    """0.5 and 1.5 mm/s: the periodicity verdict works on the low-passed velocity (the sensor
+    noise is broadband), so small responses are measured like large ones; the reference is an
+    independent DOP853 integration of eq 4.10 (tests/reference.py)."""
+    from sim.motor import paper_motor
+    from tests.reference import reference
+
+    assert main(["simulate", "--frequency", "16Hz", "--excitation", f"{force_mn}mN",
+                 "--spring", "42.1kN/m", "--ideal-shaker", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = reference(paper_motor(spring_stiffness=42.1e3, preload_ratio=0.0), 16.0,
+                    force_mn * 1e-3)
+    assert out["periodic"] and out["harmonic_power_share"] > 0.95
+    assert out["velocity_amplitude_mm_s"] == pytest.approx(ref.velocity * 1e3, rel=0.01)
