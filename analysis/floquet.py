@@ -308,6 +308,10 @@ class Verdict:
         return self.agrees
 
 
+#: An orbit is symmetric when its mean displacement is within this share of its amplitude.
+SYMMETRY_TOLERANCE = 0.01
+
+
 def check(model, solutions, *, relative_tolerance: float = 0.3) -> Verdict:
     """Shoot from every one-term solution (A8's sign of z) and compare the verdicts.
 
@@ -320,7 +324,10 @@ def check(model, solutions, *, relative_tolerance: float = 0.3) -> Verdict:
     orbits = _mirror_pairs(model, s, orbits, starts)
     rel = np.abs(orbits.g1 - s.g1) / np.maximum(s.g1, 1e-300)
     near = orbits.converged & (rel < relative_tolerance)
-    near &= (s.kind == 0) | (np.sign(orbits.g0) == np.sign(s.g0))
+    # a symmetric solution matches only a symmetric orbit (mean displacement ~ 0), an
+    # asymmetric one only an orbit offset to its own side
+    symmetric_orbit = np.abs(orbits.g0) <= SYMMETRY_TOLERANCE * np.maximum(orbits.g1, 1e-300)
+    near &= np.where(s.kind == 0, symmetric_orbit, np.sign(orbits.g0) == np.sign(s.g0))
     matched = near.copy()
     # two one-term solutions that converge onto one orbit: only the closer one keeps it
     for i in np.nonzero(near)[0]:

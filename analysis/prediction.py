@@ -26,7 +26,9 @@ class Prediction:
     symmetric: bool
     stable_slow_flow: bool
     orbit_found: bool
-    stable: bool  # Floquet verdict where an orbit was found, else the slow flow's
+    stable: bool  # the Floquet verdict where an orbit was found; with the exact check but no
+    # orbit near the one-term solution, False (never called stable); without the check, the
+    # slow flow's
     exact_velocity_amplitude: float  # m/s, fundamental of the exact orbit (nan if none)
     loss_of_stability: str  # "stable", "period-doubling", ... or "none"
     reliable: bool  # orbit found and both verdicts agree
@@ -71,7 +73,10 @@ def predict_levels(
         exact_g1 = np.full(n, np.nan)
     out = []
     for i in range(len(sol)):
-        stable = bool(fstable[i]) if found[i] else bool(sol.stable[i])
+        if found[i]:
+            stable = bool(fstable[i])
+        else:  # checked and no exact orbit nearby: not a response anyone should expect
+            stable = bool(sol.stable[i]) and not exact
         out.append(Prediction(
             excitation=float(forces[sol.level[i]]),
             velocity_amplitude=float(motor.velocity_amplitude(sol.g1[i], frequency_hz)),

@@ -203,3 +203,17 @@ def test_branches_trace_every_solution():
     for s_g1 in solve(m, z, w).g1:
         near = min(np.min(np.abs(b.g1 - s_g1) / s_g1 + np.abs(b.z - z) / z) for b in branches)
         assert near < 0.02
+
+
+def test_a_symmetric_solution_is_not_matched_to_an_asymmetric_orbit():
+    """10 Hz, 337 kN/m, preload 1.10, 20 mN: the one-term symmetric solution's Newton lands on
+    an asymmetric exact orbit (offset 0.17 mm); that orbit is not the symmetric solution's, so
+    the one-term solution has no exact orbit nearby and is not called stable."""
+    from analysis.prediction import predict_levels
+
+    motor = paper_motor(spring_stiffness=337e3, preload_ratio=1.10)
+    (p,) = [p for p in predict_levels(motor, 10.0, np.array([20e-3])) if p.symmetric]
+    assert not p.orbit_found and not p.stable and not p.reliable
+    (q,) = [p for p in predict_levels(motor, 10.0, np.array([20e-3]), exact=False)
+            if p.symmetric]
+    assert q.stable  # the slow flow alone calls it stable: the reason for the exact check
