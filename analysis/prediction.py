@@ -73,10 +73,8 @@ def predict_levels(
         exact_g1 = np.full(n, np.nan)
     out = []
     for i in range(len(sol)):
-        if found[i]:
-            stable = bool(fstable[i])
-        else:  # checked and no exact orbit nearby: not a response anyone should expect
-            stable = bool(sol.stable[i]) and not exact
+        # checked and no exact orbit nearby: not a response anyone should expect
+        stable = bool(fstable[i]) if found[i] else bool(sol.stable[i]) and not exact
         out.append(Prediction(
             excitation=float(forces[sol.level[i]]),
             velocity_amplitude=float(motor.velocity_amplitude(sol.g1[i], frequency_hz)),
