@@ -12,6 +12,7 @@ One MCAP file per run:
 | ``/control`` | json (``jsonschema``) | per controller update: target, measured, drive, gain    |
 | ``/response``| json (``jsonschema``) | per response window: excitation mN, velocity, offset    |
 | ``/events``  | json (``jsonschema``) | step and segment boundaries, prompts, alarms, aborts    |
+| ``/log``     | json (``foxglove.Log``)| the same events for Foxglove's Log panel, with a level  |
 
 A binary message is :data:`HEADER` (first sample index, samples, channels, encoding: 1 int32
 codes, 2 float32, 3 float64), one flag byte per channel, then the channel-major payload. Codes
@@ -24,7 +25,11 @@ every structure by name), ``rig`` and ``protocol`` (the resolved files as JSON),
 ``calibration`` and ``vibrometer``; the protocol and rig files are attachments. The last record
 is ``end`` (:class:`EndMeta`): a log without it is a crashed run.
 
-Log times are nanoseconds: the run's wall-clock start plus ``index / rate``, never accumulated.
+Times are nanoseconds from the run's wall-clock start plus ``index / rate``, never accumulated.
+A message's *publish time* is the sample it refers to; its *log time* is when the run had
+read that far: a raw block's own first sample, and for the others the first sample of the
+latest raw block (the drive is written ahead of the inputs, a response window describes the
+past). So log times never decrease, per topic and across the file.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ LOG_FORMAT = "rig-log-2"
 
 TOPIC_RAW, TOPIC_DRIVE = "/raw", "/drive"
 TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS = "/control", "/response", "/events"
+TOPIC_LOG = "/log"
 JSON_TOPICS = (TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS)
 RAW_ENCODING = "x-rig-raw-v1"
 DRIVE_ENCODING = "x-rig-drive-v1"
@@ -97,10 +103,30 @@ EVENT_SCHEMA = {
         "message": {"type": "string"},
     },
 }
+#: Foxglove's well-known log message (its Log panel shows it), in its JSON form.
+FOXGLOVE_LOG_SCHEMA = {
+    "title": "foxglove.Log",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object", "properties": {"sec": {"type": "integer",
+                                                               "minimum": 0},
+                                                       "nsec": {"type": "integer",
+                                                                "minimum": 0}}},
+        "level": {"type": "integer", "enum": [0, 1, 2, 3, 4, 5],
+                  "description": "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal"},
+        "message": {"type": "string"},
+        "name": {"type": "string"},
+        "file": {"type": "string"},
+        "line": {"type": "integer", "minimum": 0},
+    },
+}
+LOG_INFO, LOG_WARNING, LOG_ERROR = 2, 3, 4
+
 #: (topic, schema name, JSON schema) of the JSON topics.
 JSON_SCHEMAS = ((TOPIC_CONTROL, "rig.Control", CONTROL_SCHEMA),
                 (TOPIC_RESPONSE, "rig.Response", RESPONSE_SCHEMA),
-                (TOPIC_EVENTS, "rig.Event", EVENT_SCHEMA))
+                (TOPIC_EVENTS, "rig.Event", EVENT_SCHEMA),
+                (TOPIC_LOG, "foxglove.Log", FOXGLOVE_LOG_SCHEMA))
 
 #: Event kinds with a meaning for the readers.
 EVENT_SEGMENT = "segment"

@@ -24,7 +24,10 @@ from analysis.logformat import (
     EVENT_SEGMENT,
     HEADER_LAYOUT,
     JSON_SCHEMAS,
+    LOG_ERROR,
     LOG_FORMAT,
+    LOG_INFO,
+    LOG_WARNING,
     META_CHANNELS,
     META_END,
     META_PLAN,
@@ -34,6 +37,7 @@ from analysis.logformat import (
     TOPIC_CONTROL,
     TOPIC_DRIVE,
     TOPIC_EVENTS,
+    TOPIC_LOG,
     TOPIC_RAW,
     TOPIC_RESPONSE,
     EndMeta,
@@ -90,6 +94,8 @@ class Recorder:
         self._resolution: np.ndarray | None = None
         self._last_flush_index = 0
         self._finished = False
+        self._now = 0  # first sample of the latest raw block
+        self._last_log = 0
         self.bytes_raw_samples = 0  # the samples as float32 would take, for the size figure
         self._handlers = {
             RunStart: self._start, DriveBlock: self._drive, InputBlock: self._raw,
@@ -167,6 +173,7 @@ class Recorder:
 
     def _raw(self, rec: InputBlock) -> None:
         block = rec.block
+        self._now = block.index  # what the run has read: the log time of what follows
         self._message(TOPIC_RAW, block.index,
                       encode_block(block.index, block.data, block.flags, self._resolution))
         self.bytes_raw_samples += block.data.size * 4
@@ -203,14 +210,23 @@ class Recorder:
         if self.is_open:  # a subscriber's failure after the end is in the run's result only
             self._json(TOPIC_EVENTS, ev.index, {"index": ev.index, "kind": ev.kind,
                                                 "message": ev.message, **ev.fields})
+            self._log(ev.index, ev.kind, ev.message, _level(ev))
+
+    def _log(self, index: int, kind: str, message: str, level: int) -> None:
+        t = self.time_ns(index)
+        self._message(TOPIC_LOG, index, json.dumps({
+            "timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000},
+            "level": level, "message": message, "name": kind, "file": "", "line": 0,
+        }).encode())
 
     def _segment(self, rec: SegmentStart) -> None:
         fields = SegmentEvent(step=rec.step, drive_index=rec.drive_index, samples=rec.samples,
                               segment=segment_meta(rec.segment))
+        message = f"{rec.step_kind}: {rec.segment.label}"
         self._json(TOPIC_EVENTS, rec.index, {
-            "index": rec.index, "kind": EVENT_SEGMENT,
-            "message": f"{rec.step_kind}: {rec.segment.label}",
+            "index": rec.index, "kind": EVENT_SEGMENT, "message": message,
             **fields.model_dump(mode="json")})
+        self._log(rec.index, EVENT_SEGMENT, message, LOG_INFO)
 
     def _json(self, topic: str, index: int, record: dict) -> None:
         rec = {"t": index / self._rate, **record}
@@ -219,12 +235,28 @@ class Recorder:
                                                default=_jsonable).encode())
 
     def _message(self, topic: str, index: int, data: bytes) -> None:
-        t = self.time_ns(index)
-        self._writer.add_message(self._ch[topic], log_time=t, data=data, publish_time=t)
+        # publish time: the sample the message refers to; log time: how far the run had read
+        # (never decreasing: the drive is written ahead, a response window describes the past)
+        log = max(self.time_ns(self._now), self._last_log)
+        self._last_log = log
+        self._writer.add_message(self._ch[topic], log_time=log, data=data,
+                                 publish_time=self.time_ns(index))
 
 
 def _ignore(_record) -> None:
     return None
+
+
+#: Event kinds a person should notice in Foxglove's Log panel.
+_WARNINGS = ("alarm", "samples_lost", "ramp_down", "subscriber_failed", "output_stopped")
+
+
+def _level(ev: Event) -> int:
+    if ev.kind == "run_end":
+        return LOG_INFO if ev.fields.get("outcome") == "completed" else LOG_ERROR
+    if ev.kind == "loop_check" and not ev.fields.get("ok", True):
+        return LOG_ERROR
+    return LOG_WARNING if ev.kind in _WARNINGS else LOG_INFO
 
 
 def _jsonable(x):

@@ -177,3 +177,30 @@ def test_rig_devices_says_what_is_missing(capsys):
     assert rig_main(["devices"]) == 0
     out = capsys.readouterr().out
     assert "DAQ devices" in out and "VISA resources" in out and "simulated rig" in out
+
+
+def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(SHORT))
+    runner.run()
+    rec = read(log)
+    rate, start = rec.sample_rate_hz, rec.run.start_unix_ns
+    last, per_topic, levels = 0, {}, []
+    with open(log, "rb") as fh:
+        reader = make_reader(fh)
+        for schema, channel, msg in reader.iter_messages(log_time_order=False):
+            assert msg.log_time >= last, channel.topic  # across the file, in file order
+            assert msg.log_time >= per_topic.get(channel.topic, 0)
+            last = per_topic[channel.topic] = msg.log_time
+            if channel.topic == "/drive":  # the publish time is the drive's own sample
+                index = int.from_bytes(msg.data[:8], "little")
+                assert msg.publish_time == start + round(index * 1e9 / rate)
+            if channel.topic == "/log":
+                assert schema.name == "foxglove.Log" and schema.encoding == "jsonschema"
+                entry = json.loads(msg.data)
+                assert set(entry) == {"timestamp", "level", "message", "name", "file", "line"}
+                assert entry["timestamp"]["nsec"] < 1_000_000_000
+                levels.append((entry["name"], entry["level"]))
+    names = [n for n, _ in levels]
+    assert "run_end" in names and "segment" in names
+    assert dict(levels)["run_end"] == 2  # info: the run completed
+    assert len(levels) == len(rec.events)  # every event, once
