@@ -222,7 +222,7 @@ class SimBackend:
             if f.at_s < t_end:
                 self._fired.add(i)
                 if f.kind == "process_kill":  # what no handler can catch: the supervisor's case
-                    os.kill(os.getpid(), signal.SIGKILL)
+                    os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
                 if f.kind == "device_error":
                     code = int(f.effective_value)
                     self._fail(DeviceError(
