@@ -1,15 +1,48 @@
 """A fake of the nidaqmx task layer: records every call, emulates the AO -> AI stream on a
 virtual clock (the AI channels read back the drive, as a loopback would), and raises the
 library's own exception classes with real DAQmx codes. Constants and errors are nidaqmx's.
+
+Every call is bound against the real package's signature (``inspect.signature(...).bind``)
+and every property set must exist on the real class, so a misspelt keyword or property in
+the backend fails its tests as it would fail on hardware.
 """
 
 from __future__ import annotations
 
+import inspect
 import types
 
+import nidaqmx
 import numpy as np
-from nidaqmx import constants, errors
+from nidaqmx import constants, errors, stream_readers, stream_writers
 from nidaqmx import types as nidaqmx_types
+from nidaqmx.system import WatchdogTask
+from nidaqmx.task import OutStream, Timing
+from nidaqmx.task.channels import AIChannel, AOChannel
+from nidaqmx.task.collections import AIChannelCollection, AOChannelCollection
+from nidaqmx.task.triggering import StartTrigger
+
+
+def real(function, *args, **kwargs) -> None:
+    """Bind a call against the real nidaqmx method: TypeError for a keyword it does not take."""
+    try:
+        inspect.signature(function).bind(None, *args, **kwargs)
+    except TypeError as exc:
+        raise TypeError(f"nidaqmx {function.__qualname__}: {exc}") from None
+
+
+def bound(function, *args, **kwargs) -> dict:
+    """The call's arguments by name, defaults filled in, bound against the real method."""
+    real(function, *args, **kwargs)
+    b = inspect.signature(function).bind(None, *args, **kwargs)
+    b.apply_defaults()
+    return b.arguments
+
+
+def real_property(cls, name: str) -> None:
+    """A property set on a fake must exist on the real class."""
+    if not isinstance(getattr(cls, name, None), property):
+        raise AttributeError(f"nidaqmx {cls.__name__} has no property {name!r}")
 
 
 class FakeDevice:
@@ -99,6 +132,7 @@ class FakeWatchdogTask:
         dev.log("WatchdogTask", device_name, timeout)
 
     def cfg_watchdog_ao_expir_states(self, expiration_states):
+        real(WatchdogTask.cfg_watchdog_ao_expir_states, expiration_states)
         self.states = list(expiration_states)
         return self.states
 
@@ -124,6 +158,7 @@ class FakeChannel:
         object.__setattr__(self, "props", {})
 
     def __setattr__(self, name, value):
+        real_property(AOChannel if self.kind == "add_ao_voltage_chan" else AIChannel, name)
         self.props[name] = value
         self._task.dev.log("set", self._task.name, self.physical, name, value)
 
@@ -140,12 +175,15 @@ class FakeChannels:
         return ch
 
     def add_ai_accel_chan(self, physical_channel, **kw):
+        real(AIChannelCollection.add_ai_accel_chan, physical_channel, **kw)
         return self._add("add_ai_accel_chan", physical_channel, kw)
 
     def add_ai_voltage_chan(self, physical_channel, **kw):
+        real(AIChannelCollection.add_ai_voltage_chan, physical_channel, **kw)
         return self._add("add_ai_voltage_chan", physical_channel, kw)
 
     def add_ao_voltage_chan(self, physical_channel, **kw):
+        real(AOChannelCollection.add_ao_voltage_chan, physical_channel, **kw)
         return self._add("add_ao_voltage_chan", physical_channel, kw)
 
 
@@ -154,11 +192,11 @@ class FakeTiming:
         self.task = task
         self._rate = None
 
-    def cfg_samp_clk_timing(self, rate, source="", active_edge=constants.Edge.RISING,
-                            sample_mode=constants.AcquisitionType.FINITE, samps_per_chan=1000):
-        self._rate = self.task.dev.coerce(rate)
-        self.task.dev.log("cfg_samp_clk_timing", self.task.name, rate, source, sample_mode,
-                          samps_per_chan)
+    def cfg_samp_clk_timing(self, *args, **kwargs):
+        a = bound(Timing.cfg_samp_clk_timing, *args, **kwargs)
+        self._rate = self.task.dev.coerce(a["rate"])
+        self.task.dev.log("cfg_samp_clk_timing", self.task.name, a["rate"], a["source"],
+                          a["sample_mode"], a["samps_per_chan"])
 
     @property
     def samp_clk_rate(self):
@@ -169,8 +207,9 @@ class FakeStartTrigger:
     def __init__(self, task):
         self.task = task
 
-    def cfg_dig_edge_start_trig(self, trigger_source, trigger_edge=constants.Edge.RISING):
-        self.task.dev.log("cfg_dig_edge_start_trig", self.task.name, trigger_source)
+    def cfg_dig_edge_start_trig(self, *args, **kwargs):
+        a = bound(StartTrigger.cfg_dig_edge_start_trig, *args, **kwargs)
+        self.task.dev.log("cfg_dig_edge_start_trig", self.task.name, a["trigger_source"])
 
 
 class FakeOutStream:
@@ -178,6 +217,7 @@ class FakeOutStream:
         object.__setattr__(self, "task", task)
 
     def __setattr__(self, name, value):
+        real_property(OutStream, name)
         self.task.dev.log("out_stream", self.task.name, name, value)
         object.__setattr__(self, name, value)
 
@@ -230,6 +270,7 @@ class FakeTask:
         self.closed = True
 
     def write(self, data, auto_start=False, timeout=10.0):
+        real(nidaqmx.Task.write, data, auto_start=auto_start, timeout=timeout)
         self.dev.log("write", self.name, data, auto_start)
         self.dev.output_voltage = float(np.atleast_1d(data)[-1])
 
@@ -239,6 +280,7 @@ class FakeWriter:
         self.task = out_stream.task
 
     def write_many_sample(self, data, timeout=10.0):
+        real(stream_writers.AnalogSingleChannelWriter.write_many_sample, data, timeout=timeout)
         dev = self.task.dev
         dev.maybe_fail("write", self.task)
         dev.log("write_many_sample", self.task.name, data.size)
@@ -253,6 +295,8 @@ class FakeReader:
         self.task = in_stream.task
 
     def read_many_sample(self, data, number_of_samples_per_channel=-1, timeout=10.0):
+        real(stream_readers.AnalogMultiChannelReader.read_many_sample, data,
+             number_of_samples_per_channel=number_of_samples_per_channel, timeout=timeout)
         dev = self.task.dev
         n = number_of_samples_per_channel
         dev.maybe_fail("read", self.task)

@@ -269,3 +269,24 @@ def test_a_device_without_a_watchdog_is_named_and_the_run_can_go_on():
     assert any("no hardware watchdog" in str(x.message) for x in w)
     b.start(np.zeros(N))
     b.stop()
+
+
+def test_the_fake_layer_fails_a_misspelt_keyword_or_property_as_the_real_package_would():
+    """Deliberate mistakes: every call is bound against nidaqmx's own signatures and every
+    property set must exist on nidaqmx's classes."""
+    task = FakeDevice().namespace().Task()
+    with pytest.raises(TypeError, match="sensitivty"):
+        task.ai_channels.add_ai_accel_chan("cDAQ1Mod1/ai0", sensitivty=100.0)
+    ch = task.ai_channels.add_ai_accel_chan("cDAQ1Mod1/ai0", sensitivity=100.0)
+    with pytest.raises(AttributeError, match="ai_couplng"):
+        ch.ai_couplng = constants.Coupling.AC
+    ch.ai_coupling = constants.Coupling.AC  # the real property passes
+    with pytest.raises(TypeError, match="sampl_mode"):
+        task.timing.cfg_samp_clk_timing(4096.0, sampl_mode=constants.AcquisitionType.CONTINUOUS)
+    with pytest.raises(AttributeError, match="regen_mod"):
+        task.out_stream.regen_mod = constants.RegenerationMode.DONT_ALLOW_REGENERATION
+    with pytest.raises(TypeError, match="trigger_sourc"):
+        task.triggers.start_trigger.cfg_dig_edge_start_trig(trigger_sourc="/cDAQ1/ai/StartTrigger")
+    ao = FakeDevice().namespace().Task()
+    with pytest.raises(TypeError, match="maxval"):
+        ao.ao_channels.add_ao_voltage_chan("cDAQ1Mod2/ao0", maxval=10.0)
