@@ -88,10 +88,28 @@ def translate(exc: Exception, what: str, daqmx) -> Exception:
     if isinstance(exc, errors.DaqError):
         code = int(exc.error_code)
         cls = ERROR_CLASSES.get(code, DeviceError)
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "DAQmx error"
         hint = HINTS.get(code)
-        return cls(f"{what}: {first}" + (f" ({hint})" if hint else ""), code=code)
+        return cls(f"{what}: {_first_line(exc)}" + (f" ({hint})" if hint else ""), code=code)
+    unsupported = tuple(getattr(errors, n) for n in (
+        "DaqFunctionNotSupportedError", "DaqNotSupportedError", "FeatureNotSupportedError")
+        if hasattr(errors, n))
+    if unsupported and isinstance(exc, unsupported):
+        return DeviceError(f"{what}: not supported by this NI-DAQmx or device: "
+                           f"{_first_line(exc)}")
+    rpc = getattr(errors, "RpcError", None)
+    if rpc is not None and isinstance(exc, rpc):
+        code = getattr(exc, "rpc_code", None)
+        return DeviceError(f"{what}: the link to the remote NI-DAQmx failed: {_first_line(exc)}",
+                           code=int(code) if isinstance(code, int) else None)
+    base = getattr(errors, "Error", None)
+    if base is not None and isinstance(exc, base):
+        return DeviceError(f"{what}: {type(exc).__name__}: {_first_line(exc)}")
     return exc
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 class DaqBackend:
@@ -200,6 +218,12 @@ class DaqBackend:
                                           samps_per_chan=samps)
             ao.triggers.start_trigger.cfg_dig_edge_start_trig(f"/{self.device}/ai/StartTrigger")
         ao.out_stream.regen_mode = c.RegenerationMode.DONT_ALLOW_REGENERATION
+        ao_rate = float(ao.timing.samp_clk_rate)
+        if abs(ao_rate - rate) > 1e-9 * rate:
+            raise BackendSpecError(f"{self.device}: the output runs at {ao_rate:.6g} S/s and the "
+                                   f"inputs at {rate:.6g} S/s: drive and measurement would drift "
+                                   "apart (choose a rate both modules can do)")
+        self._flags_supported = self._query_flags(ai.in_stream)
         self._reader = self.daqmx.stream_readers.AnalogMultiChannelReader(ai.in_stream)
         self._writer = self.daqmx.stream_writers.AnalogSingleChannelWriter(ao.out_stream)
         # accelerometer channels come scaled by DAQmx; voltage channels are scaled here
@@ -219,7 +243,9 @@ class DaqBackend:
             description=f"NI-DAQmx {self.device} ({self.sync})",
             vibrometer_frame=req.vibrometer_frame,
             settings={"device": self.device, "sync": self.sync, "buffer_samples": samps,
-                      "hardware_watchdog": self._arm_watchdog()},
+                      "hardware_watchdog": self._arm_watchdog(),
+                      "overload_flags": "overload" in self._flags_supported,
+                      "open_channel_flags": "open" in self._flags_supported},
         )
 
     # ---- the contract ------------------------------------------------------------------------
@@ -258,9 +284,9 @@ class DaqBackend:
                                           timeout=timeout)
             flags = np.zeros(chans, np.uint8)
             stream = self._ai.in_stream
-            if stream.overloaded_chans_exist:
+            if "overload" in self._flags_supported and stream.overloaded_chans_exist:
                 self._flag(flags, stream.overloaded_chans, FLAG_OVERRANGE)
-            if stream.open_chans_exist:
+            if "open" in self._flags_supported and stream.open_chans_exist:
                 self._flag(flags, stream.open_chans, FLAG_FAULT)
         except BaseException as exc:
             self._fail_safe()
@@ -280,6 +306,19 @@ class DaqBackend:
         self._fail_safe()
 
     # ---- internals ---------------------------------------------------------------------------
+
+    def _query_flags(self, stream) -> set[str]:
+        """Which of the module's overload and open-channel flags can be read: asked once, so
+        a module without them does not fail every read; the run is told what it lacks."""
+        supported = set()
+        for name, prop in (("overload", "overloaded_chans_exist"), ("open", "open_chans_exist")):
+            try:
+                getattr(stream, prop)
+                supported.add(name)
+            except Exception:  # noqa: BLE001 - any refusal means: this module has no such flag
+                self._warn(f"{self.device}: the input module reports no {name} flags; that "
+                           "protection rests on the full-scale check alone")
+        return supported
 
     def _arm_watchdog(self) -> str:
         """Configure the hardware watchdog if asked; what the log says about it."""

@@ -49,11 +49,14 @@ class FakeDevice:
     """What the fake tasks share: the stream, the output terminal, the call log, faults."""
 
     def __init__(self, *, rate_coercion=None, fail=None, driver_present=True,
-                 watchdog_supported=True, output_file=None):
+                 watchdog_supported=True, output_file=None, unsupported_flags=(),
+                 ao_rate_coercion=None):
         self.calls: list[tuple] = []
         self.tasks: list[FakeTask] = []
         self.watchdogs: list[FakeWatchdogTask] = []
         self.watchdog_supported = watchdog_supported
+        self.unsupported_flags = set(unsupported_flags)  # "overload", "open"
+        self.ao_coerce = ao_rate_coercion
         # the AO terminal, shared through a file by processes that drive the same fake device
         self.output_file = output_file
         self.written = 0
@@ -194,7 +197,9 @@ class FakeTiming:
 
     def cfg_samp_clk_timing(self, *args, **kwargs):
         a = bound(Timing.cfg_samp_clk_timing, *args, **kwargs)
-        self._rate = self.task.dev.coerce(a["rate"])
+        dev = self.task.dev
+        is_ao = any(c.kind == "add_ao_voltage_chan" for c in self.task.ao_channels.list)
+        self._rate = (dev.ao_coerce or dev.coerce)(a["rate"]) if is_ao else dev.coerce(a["rate"])
         self.task.dev.log("cfg_samp_clk_timing", self.task.name, a["rate"], a["source"],
                           a["sample_mode"], a["samps_per_chan"])
 
@@ -226,8 +231,14 @@ class FakeInStream:
     def __init__(self, task):
         self.task = task
 
+    def _supported(self, name):
+        if name in self.task.dev.unsupported_flags:
+            raise errors.DaqError("Specified property is not supported by the device or is "
+                                  "not applicable to the task.", -200452, self.task.name)
+
     @property
     def overloaded_chans_exist(self):
+        self._supported("overload")
         return bool(self.task.dev.overloaded)
 
     @property
@@ -236,6 +247,7 @@ class FakeInStream:
 
     @property
     def open_chans_exist(self):
+        self._supported("open")
         return bool(self.task.dev.open)
 
     @property

@@ -290,3 +290,42 @@ def test_the_fake_layer_fails_a_misspelt_keyword_or_property_as_the_real_package
     ao = FakeDevice().namespace().Task()
     with pytest.raises(TypeError, match="maxval"):
         ao.ao_channels.add_ao_voltage_chan("cDAQ1Mod2/ao0", maxval=10.0)
+
+
+def test_an_output_rate_other_than_the_input_rate_is_refused():
+    from drivers.base import BackendSpecError
+
+    dev = FakeDevice(rate_coercion=ni9234, ao_rate_coercion=lambda r: 4000.0)
+    with pytest.raises(BackendSpecError, match="drift"):
+        DaqBackend("cDAQ1", request(), daqmx=dev.namespace())
+
+
+def test_a_module_without_overload_or_open_flags_is_said_to_lack_them_and_still_runs():
+    dev = FakeDevice(rate_coercion=ni9234, unsupported_flags={"open"})
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        b = DaqBackend("cDAQ1", request(), daqmx=dev.namespace())
+    assert b.info.settings["overload_flags"] is True
+    assert b.info.settings["open_channel_flags"] is False
+    assert any("no open flags" in str(x.message) for x in w)
+    b.start(np.zeros(N))
+    b.write(np.zeros(N))
+    for _ in range(3):  # every read works: the flag is not asked again
+        b.read(N)
+        b.write(np.zeros(N))
+    b.stop()
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda e: e.DaqFunctionNotSupportedError("DAQmxCfgWatchdog is not supported"),
+     "not supported"),
+    (lambda e: e.RpcError(14, "connection refused"), "remote NI-DAQmx"),
+])
+def test_every_nidaqmx_exception_becomes_a_project_exception(make, words):
+    from nidaqmx import errors
+
+    from drivers.base import BackendError
+    from drivers.daq import load_daqmx, translate
+
+    out = translate(make(errors), "starting the tasks", load_daqmx())
+    assert isinstance(out, BackendError) and words in str(out)
