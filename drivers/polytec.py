@@ -57,10 +57,15 @@ class Ranges:
         return VELOCITY_OUTPUT_V * self.velocity_scale
 
 
+#: How long a query waits for the controller's answer, ms (it answers within tens of ms).
+TIMEOUT_MS = 2000
+
+
 def configure_serial(resource) -> None:
-    """9600 8N1, LF on both directions (set where the transport has these attributes)."""
+    """9600 8N1, LF on both directions, a timeout (set where the transport has these
+    attributes)."""
     for name, value in (("baud_rate", 9600), ("data_bits", 8), ("read_termination", "\n"),
-                        ("write_termination", "\n")):
+                        ("write_termination", "\n"), ("timeout", TIMEOUT_MS)):
         if hasattr(resource, name):
             setattr(resource, name, value)
     try:
@@ -71,6 +76,19 @@ def configure_serial(resource) -> None:
         if hasattr(resource, "stop_bits"):
             resource.stop_bits = constants.StopBits.one
     except ImportError:  # pragma: no cover - pyvisa is a dependency
+        pass
+
+
+def _discard_input(resource) -> None:
+    """Empty the receive buffer, where the transport can."""
+    flush = getattr(resource, "flush", None)
+    if flush is None:
+        return
+    try:
+        from pyvisa import constants
+
+        flush(constants.BufferOperation.discard_read_buffer)
+    except Exception:  # noqa: BLE001 - a transport without buffers has nothing to discard
         pass
 
 
@@ -102,10 +120,25 @@ class Ofv3001:
 
         rm = resource_manager or pyvisa.ResourceManager(visa_backend)
         res = rm.open_resource(resource_name)
-        configure_serial(res)
-        dev = cls(res, **kw)
-        dev.echo(False)
+        try:
+            configure_serial(res)
+            dev = cls(res, **kw)
+            dev.echo(False)
+            _discard_input(res)  # what the echo of ECHOOFF left behind
+        except BaseException:
+            res.close()
+            raise
         return dev
+
+    def close(self) -> None:
+        """Release the serial port (every path: see ``rig.hardware``)."""
+        self.res.close()
+
+    def __enter__(self) -> Ofv3001:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     # ---- low level ---------------------------------------------------------------------------
 

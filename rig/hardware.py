@@ -17,13 +17,14 @@ def prepare_vibrometer(rig: RigConfig, *, resource_manager=None, sleep=None) -> 
     kw = {"decoder": vib.velocity_decoder}
     if sleep is not None:
         kw["sleep"] = sleep
-    dev = Ofv3001.open(vib.resource, resource_manager=resource_manager,
-                       visa_backend=vib.visa_backend, **kw)
-    ranges = dev.configure(vib.velocity_range * 1e3, vib.displacement_range * 1e6)
+    with Ofv3001.open(vib.resource, resource_manager=resource_manager,
+                      visa_backend=vib.visa_backend, **kw) as dev:
+        ranges = dev.configure(vib.velocity_range * 1e3, vib.displacement_range * 1e6)
+        identity = dev.identify()
     return {
         "resource": vib.resource,
         "visa_backend": vib.visa_backend or "NI-VISA",
-        "identity": dev.identify(),
+        "identity": identity,
         "velocity_range_mm_s_per_v": repr(ranges.velocity_mm_s_per_v),
         "displacement_range_um_per_v": repr(ranges.displacement_um_per_v),
         "velocity_range_number": str(vib.velocity_range_number),

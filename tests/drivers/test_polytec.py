@@ -159,6 +159,42 @@ def test_prepare_vibrometer_sets_the_rig_files_ranges_and_reports_them():
     assert meta["velocity_range_mm_s_per_v"] == "1000.0"
     assert meta["displacement_range_um_per_v"] == "5120.0"
     assert "OFV-3001" in meta["identity"]
+    assert not rm.list_opened_resources()  # the serial port is released after the set-up
+
+
+def test_open_sets_a_timeout_discards_the_echo_and_closes_on_failure():
+    from drivers.polytec import TIMEOUT_MS
+
+    class Port:
+        def __init__(self, fail):
+            self.fail, self.closed, self.flushed, self.timeout = fail, False, None, None
+
+        def write(self, text):
+            if self.fail:
+                raise OSError("the port went away")
+
+        def flush(self, mask):
+            self.flushed = mask
+
+        def close(self):
+            self.closed = True
+
+    class RM:
+        def __init__(self, port):
+            self.port = port
+
+        def open_resource(self, name):
+            return self.port
+
+    good = Port(fail=False)
+    dev = Ofv3001.open("ASRL1::INSTR", resource_manager=RM(good))
+    assert good.timeout == TIMEOUT_MS and good.flushed == 1  # discard the read buffer
+    dev.close()
+    assert good.closed
+    bad = Port(fail=True)
+    with pytest.raises(OSError):
+        Ofv3001.open("ASRL1::INSTR", resource_manager=RM(bad))
+    assert bad.closed
 
 
 def replace_resource(vib):
