@@ -27,7 +27,6 @@ from drivers.base import (
     FLAG_FAULT,
     FLAG_OVERRANGE,
     STANDARD_GRAVITY,
-    BackendError,
     BackendInfo,
     BackendRequest,
     BackendSpec,
@@ -36,33 +35,10 @@ from drivers.base import (
     ChannelInfo,
     DeviceError,
     DeviceNotFoundError,
-    DriveUnderflowError,
-    InputOverflowError,
-    ReadTimeoutError,
     check_drive,
 )
+from drivers.daq_errors import translate
 from drivers.watchdog import HardwareWatchdog, WatchdogUnsupportedError
-
-#: DAQmx error codes and the project exception each becomes.
-ERROR_CLASSES: dict[int, type[BackendError]] = {
-    -200279: InputOverflowError,  # input buffer overwritten: reading too slowly
-    -200010: InputOverflowError,  # input FIFO overflow
-    -200361: InputOverflowError,  # onboard input FIFO overflow
-    -200714: InputOverflowError,  # the driver cannot keep up
-    -200284: ReadTimeoutError,  # samples not available in time
-    -200290: DriveUnderflowError,  # output stopped to prevent regeneration
-    -200016: DriveUnderflowError,  # output FIFO underflow
-    -200621: DriveUnderflowError,  # onboard output FIFO underflow
-    -200018: DriveUnderflowError,  # DAC conversion attempted before data were available
-    -200022: DeviceError,  # resource reserved (another task or program owns the device)
-    -200324: DeviceNotFoundError,  # device absent
-}
-HINTS = {
-    -200022: "the device is in use by another task or program",
-    -200324: "the device is not connected or its name is wrong (see `rig devices`)",
-    -200279: "the program read too slowly",
-    -200290: "the program did not write drive data in time",
-}
 
 
 def load_daqmx() -> types.SimpleNamespace:
@@ -76,40 +52,6 @@ def load_daqmx() -> types.SimpleNamespace:
                                  stream_readers=stream_readers, stream_writers=stream_writers,
                                  system=getattr(nidaqmx, "system", None),
                                  types=getattr(nidaqmx, "types", None))
-
-
-def translate(exc: Exception, what: str, daqmx) -> Exception:
-    """A DAQmx error as the project's exception (its code kept); others unchanged."""
-    errors = daqmx.errors
-    if isinstance(exc, errors.DaqNotFoundError):
-        return DeviceNotFoundError(
-            "NI-DAQmx driver not found: install NI-DAQmx on this machine to use nidaq: "
-            "backends (the simulated rig needs nothing: --backend sim)")
-    if isinstance(exc, errors.DaqError):
-        code = int(exc.error_code)
-        cls = ERROR_CLASSES.get(code, DeviceError)
-        hint = HINTS.get(code)
-        return cls(f"{what}: {_first_line(exc)}" + (f" ({hint})" if hint else ""), code=code)
-    unsupported = tuple(getattr(errors, n) for n in (
-        "DaqFunctionNotSupportedError", "DaqNotSupportedError", "FeatureNotSupportedError")
-        if hasattr(errors, n))
-    if unsupported and isinstance(exc, unsupported):
-        return DeviceError(f"{what}: not supported by this NI-DAQmx or device: "
-                           f"{_first_line(exc)}")
-    rpc = getattr(errors, "RpcError", None)
-    if rpc is not None and isinstance(exc, rpc):
-        code = getattr(exc, "rpc_code", None)
-        return DeviceError(f"{what}: the link to the remote NI-DAQmx failed: {_first_line(exc)}",
-                           code=int(code) if isinstance(code, int) else None)
-    base = getattr(errors, "Error", None)
-    if base is not None and isinstance(exc, base):
-        return DeviceError(f"{what}: {type(exc).__name__}: {_first_line(exc)}")
-    return exc
-
-
-def _first_line(exc: Exception) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 class DaqBackend:

@@ -325,7 +325,8 @@ def test_every_nidaqmx_exception_becomes_a_project_exception(make, words):
     from nidaqmx import errors
 
     from drivers.base import BackendError
-    from drivers.daq import load_daqmx, translate
+    from drivers.daq import load_daqmx
+    from drivers.daq_errors import translate
 
     out = translate(make(errors), "starting the tasks", load_daqmx())
     assert isinstance(out, BackendError) and words in str(out)
