@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
 
+from analysis.logformat import META_VIBROMETER
 from drivers.base import Backend, BackendError, BackendRegistry, BackendSpecError
 from rig.control import ControlSettings
 from rig.engine import Engine, RunResult
@@ -85,7 +86,7 @@ def prepare_instruments(plan: Plan, backend: Backend) -> dict[str, Mapping[str, 
     from rig.hardware import prepare_vibrometer
 
     try:
-        return {"vibrometer": prepare_vibrometer(plan.protocol.rig)}
+        return {META_VIBROMETER: prepare_vibrometer(plan.protocol.rig)}
     except Exception as exc:
         backend.stop()
         raise UsageError(f"vibrometer set-up failed, nothing was driven: {exc}") from None

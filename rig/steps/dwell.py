@@ -22,15 +22,22 @@ class DwellStep(Model):
     record: Q("time", unit="s", gt=0, le=7 * 24 * 3600) = "10 s"
 
 
-def hold_segments(ctx, f: float, a: float, settle: float, record: float, *, suffix: str = "",
-                  check_time: float | None = None) -> list[Segment]:
-    """Loop check, ramp up, settle, record and ramp down at one frequency and level."""
+def approach(ctx, f: float, a: float, settle: float, *, suffix: str = "",
+             check_time: float | None = None) -> list[Segment]:
+    """Loop check, ramp up and settle at one frequency, to the level ``a`` (m/s^2)."""
     segs = [ctx.check(f, min(ctx.check_level, a),
                       ctx.check_time if check_time is None else check_time),
             ctx.ramp(f"ramp up{suffix}", f, min(ctx.check_level, a), a)]
     if settle > 0:
         segs.append(Segment("control", f"settle{suffix}", f, settle, Envelope("hold", a),
                             record=False))
+    return segs
+
+
+def hold_segments(ctx, f: float, a: float, settle: float, record: float, *, suffix: str = "",
+                  check_time: float | None = None) -> list[Segment]:
+    """Loop check, ramp up, settle, record and ramp down at one frequency and level."""
+    segs = approach(ctx, f, a, settle, suffix=suffix, check_time=check_time)
     segs.append(Segment("control", f"record{suffix}", f, record, Envelope("hold", a)))
     segs.append(ctx.ramp(f"ramp down{suffix}", f, a, 0.0))
     return segs

@@ -12,6 +12,7 @@ from __future__ import annotations
 from rig.plan import Envelope, Segment
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
+from rig.steps.dwell import approach
 from rig.steps.steady import steady_item
 
 #: The recorded dwell just before the drive goes off, s.
@@ -33,11 +34,7 @@ class RingDown(StepType):
 
     def segments(self, step, ctx):
         f, a = step.frequency, ctx.acceleration(step.excitation)
-        segs = [ctx.check(f, min(ctx.check_level, a), ctx.check_time),
-                ctx.ramp("ramp up", f, min(ctx.check_level, a), a)]
-        if step.settle > 0:
-            segs.append(Segment("control", "settle", f, step.settle, Envelope("hold", a),
-                                record=False))
+        segs = approach(ctx, f, a, step.settle)
         segs.append(Segment("control", "dwell", f, DWELL_BEFORE_S, Envelope("hold", a)))
         segs.append(Segment("free", "drive off", f, step.ramp_off,
                             Envelope("ramp", a, 0.0, step.ramp_off)))
