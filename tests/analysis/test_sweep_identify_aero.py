@@ -203,17 +203,20 @@ def test_rig_predict_json_and_notes(capsys, tmp_path):
     code = rig_main(["predict", "--frequency", "26Hz", "--kappa", "0.0426", "--preload-ratio",
                      "1.10", "--excitation", "30.4mN", "--json"])
     assert code == 0
-    sols = json.loads(capsys.readouterr().out)
+    out = json.loads(capsys.readouterr().out)
+    sols = out["orbits"]
     for s in sols:
         assert {"excitation_mN", "velocity_amplitude_mm_s", "offset_mm", "symmetric",
-                "stable"} <= set(s)
-    asym = [s for s in sols if not s["symmetric"]]
-    assert len(asym) == 2 and all(s["stable"] and not s["stable_one_term"] for s in asym)
-    assert {round(s["offset_mm"], 3) for s in asym} == {-0.114, 0.114}
+                "stable", "one_term_velocity_amplitude_mm_s"} <= set(s)
+    asym = [s for s in sols if not s["symmetric"] and s["period"] == 1]
+    # the slow flow calls the asymmetric pair unstable; the exact orbits are stable
+    assert len(asym) == 2 and all(s["stable"] and not s["one_term_stable"] for s in asym)
+    assert sorted(round(s["offset_mm"], 3) for s in asym) == [-0.108, 0.108]
+    assert {b["kind"] for b in out["diagram"]["bifurcations"]} >= {"fold", "period-doubling"}
     code = rig_main(["predict", "--frequency", "26Hz", "--kappa", "0.0426", "--preload-ratio",
                      "1.10", "--excitation", "30.4mN", "--plot", str(tmp_path / "p.png")])
     out = capsys.readouterr().out
-    assert "one-term solution unreliable" in out and (tmp_path / "p.png").exists()
+    assert "one-term slow flow says unstable" in out and (tmp_path / "p.png").exists()
 
 
 def test_rig_predict_range_with_spring(capsys):

@@ -1,0 +1,403 @@
+"""The exact bifurcation diagram of eq 4.10 in excitation level or in drive frequency.
+
+Every branch of period-1 orbits in the range, with its Floquet multipliers and its located
+bifurcations, and the period-2 branches born at its period doublings:
+
+1. **Starts.** In level, each equilibrium at zero excitation is an orbit (the unloaded beam at
+   rest; two more for a bistable beam). In both level and frequency, the one-term solutions at
+   a dozen values across the range are shot (Newton at that fixed value) and every orbit that
+   no branch found so far passes through starts a new branch, continued both ways: that finds
+   the branches not connected to the starts, such as the high branch of a hardening resonance
+   or the cross-well orbit of a bistable beam.
+2. **Continuation** (``analysis.continuation``) follows each through its folds.
+3. **Branch switching.** At a branch point of a symmetric branch (a symmetry-breaking
+   pitchfork) both asymmetric branches are followed, along the null direction of
+   ``[M - I | dP/dp]`` that is not the old branch's tangent. At a period doubling the period-2
+   branch is followed the same way on the map over two periods. Period doublings of period-2
+   orbits are located but not followed further (a cascade); a branch that reaches a known one
+   is dropped as a duplicate.
+4. **Stability gaps.** Where none of the branches is stable, the range is reported: no stable
+   orbit of period 1 or 2 exists there, and the motion is of higher period or chaotic.
+
+Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.periodic_map``);
+``analysis.exact`` turns a diagram into physical units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.continuation import Continuation, Point, Trace
+from analysis.periodic_map import PeriodMap
+from analysis.theory import solve
+
+#: Values across the range at which one-term solutions seed branches.
+SEED_VALUES = 12
+#: Two fixed points at one parameter value are the same orbit when this close (scaled).
+SAME_ORBIT = 1e-4
+#: Scaled distances of the first point of a switched branch from the bifurcation, tried in turn.
+SWITCH_STEPS = (0.01, 0.003, 0.03)
+SAMPLES_PER_PERIOD = 256
+
+#: The three families, each continued on its own map: symmetric period-1 orbits on the
+#: half-period map, asymmetric period-1 orbits on the period map, period-2 orbits on the map
+#: over two periods.
+SYMMETRIC, ASYMMETRIC, PERIOD_2 = "symmetric", "asymmetric", "period-2"
+
+
+@dataclass(frozen=True)
+class Bifurcation:
+    kind: str  # "fold", "pitchfork", "branch-point", "period-doubling", "torus"
+    parameter: float
+    state: tuple[float, float]
+    multipliers: tuple[complex, complex]  # of the orbit's monodromy matrix
+    branch: int
+    period: int
+    g1: float  # the orbit's drive-frequency harmonic of g there
+    index: int  # between the branch's points index and index + 1
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One branch, its points in order, non-dimensional."""
+
+    family: str  # SYMMETRIC, ASYMMETRIC or PERIOD_2
+    p: np.ndarray
+    x: np.ndarray  # (n, 2) state at drive phase 0
+    multipliers: np.ndarray  # (n, 2) complex, of the monodromy matrix over the orbit's period
+    stable: np.ndarray
+    g1: np.ndarray  # drive-frequency harmonic of g (amplitude)
+    g0: np.ndarray  # mean of g
+    gp_half_range: np.ndarray  # half the peak-to-peak of g'
+    subharmonic: np.ndarray  # half-frequency harmonic of g (period 2; 0 for period 1)
+    cross_well: np.ndarray  # g changes sign over the orbit (both wells of a bistable beam)
+    end: str  # why the continuation stopped
+
+    @property
+    def period(self) -> int:
+        return 2 if self.family == PERIOD_2 else 1
+
+    @property
+    def symmetric(self) -> bool:
+        return self.family == SYMMETRIC
+
+
+@dataclass(frozen=True)
+class Diagram:
+    model: object
+    parameter: str  # "level" (|z|) or "omega"
+    fixed: float  # the other one
+    bounds: tuple[float, float]
+    branches: list[Branch]
+    bifurcations: list[Bifurcation]
+    unstable_ranges: list[tuple[float, float]]  # no stable period-1 or period-2 orbit
+
+    def orbits_at(self, p: float) -> list[Branch]:
+        """Every orbit of the diagram at parameter value p, each a one-point Branch: where a
+        branch crosses p, the orbit interpolated there and corrected by Newton at p."""
+        b = _Builder(self.model, self.parameter, self.fixed, self.bounds)
+        found: list[tuple[str, np.ndarray, Trace]] = []
+        xs = b.cont[SYMMETRIC].scale[0]
+        for br in self.branches:
+            cont = b.cont[br.family]
+            for i in np.nonzero((br.p[:-1] - p) * (br.p[1:] - p) <= 0)[0]:
+                w = 0.0 if br.p[i + 1] == br.p[i] else (p - br.p[i]) / (br.p[i + 1] - br.p[i])
+                pt = cont.correct_at((1 - w) * br.x[i] + w * br.x[i + 1], p)
+                if pt is None or any(f == br.family and np.linalg.norm(x - pt.x) < SAME_ORBIT
+                                     * xs for f, x, _ in found):
+                    continue
+                found.append((br.family, pt.x, Trace([pt], [], "point")))
+        return [_measure(b.maps, t, f) for f, _, t in found]
+
+
+def compute(model, parameter: str, fixed: float, bounds: tuple[float, float], *,
+            switch: bool = True) -> Diagram:
+    """The diagram of ``model`` in ``parameter`` ("level" or "omega") over ``bounds``."""
+    return _Builder(model, parameter, fixed, bounds).build(switch)
+
+
+class _Builder:
+    def __init__(self, model, parameter, fixed, bounds):
+        self.model = model
+        self.parameter = parameter
+        self.fixed = fixed
+        self.bounds = (float(bounds[0]), float(bounds[1]))
+        lo, hi = self.bounds
+        if not hi > lo:
+            raise ValueError(f"empty range {bounds}")
+        self.level_max = hi if parameter == "level" else fixed
+        self.maps = {SYMMETRIC: PeriodMap(model, parameter, fixed, symmetric=True),
+                     ASYMMETRIC: PeriodMap(model, parameter, fixed, 1),
+                     PERIOD_2: PeriodMap(model, parameter, fixed, 2)}
+        xs = self._state_scale()
+        margin = 1e-9 * (hi - lo)
+        self.cont = {f: Continuation(m, (lo - margin, hi + margin), state_scale=xs,
+                                     parameter_scale=hi - lo)
+                     for f, m in self.maps.items()}
+        self.traces: list[tuple[str, Trace]] = []
+        self.mirrors: set[int] = set()  # indices of traces made as mirror images
+
+    def _state_scale(self) -> float:
+        m = self.model
+        wells = np.sqrt(-m.a / m.b) if m.a < 0 else 0.0
+        return float(max(wells, np.cbrt(self.level_max / m.b), 1e-6))
+
+    # ---- the starts ----------------------------------------------------------------------
+
+    def _one_term_seeds(self):
+        lo, hi = self.bounds
+        for p in np.linspace(lo, hi, SEED_VALUES + 2)[1:-1]:
+            z, omega = self.maps[ASYMMETRIC].z_omega(p)
+            sol = solve(self.model, abs(z), omega)
+            for i in range(len(sol)):
+                # A8's sign of z shifts the one-term phase by half a period
+                g = sol.g0[i] - sol.g1[i] * np.cos(sol.psi[i])
+                gp = sol.g1[i] * omega * np.sin(sol.psi[i])
+                yield (SYMMETRIC if sol.kind[i] == 0 else ASYMMETRIC), np.array([g, gp]), p
+
+    def known(self, family: str, x: np.ndarray, p: float) -> bool:
+        """Whether a computed branch passes through the orbit (x, p): for period-1 orbits a
+        branch of either period-1 family, for period-2 orbits one of period 2."""
+        period_two = family == PERIOD_2
+        xs = self.cont[family].scale[0]
+        for fam, trace in self.traces:
+            if (fam == PERIOD_2) != period_two:
+                continue
+            cont = self.cont[fam]
+            ps = np.array([q.p for q in trace.points])
+            for i in np.nonzero((ps[:-1] - p) * (ps[1:] - p) <= 0)[0]:
+                a, b = trace.points[i], trace.points[i + 1]
+                w = 0.0 if b.p == a.p else (p - a.p) / (b.p - a.p)
+                guess = (1 - w) * a.x + w * b.x
+                if np.linalg.norm(guess - x) > 0.2 * xs:
+                    continue
+                pt = cont.correct_at(guess, p)
+                if pt is None:
+                    continue
+                images = [pt.x]
+                if period_two:  # a period-2 orbit has two fixed points of P_2
+                    res, _, _ = self.maps[ASYMMETRIC].evaluate(pt.x, p)
+                    images.append(pt.x + res)
+                if any(np.linalg.norm(im - x) < SAME_ORBIT * xs for im in images):
+                    return True
+        return False
+
+    # ---- building ----------------------------------------------------------------------
+
+    def build(self, switch: bool) -> Diagram:
+        lo, _ = self.bounds
+        up = np.array([0.0, 0.0, 1.0])
+        if self.parameter == "level" and lo <= 0.0:
+            m = self.model
+            self._start(SYMMETRIC, np.zeros(2), 0.0, up, both=False)
+            if m.a < 0:  # one well's equilibrium; the other's branch is its mirror image
+                self._start(ASYMMETRIC, np.array([np.sqrt(-m.a / m.b), 0.0]), 0.0, up,
+                            both=False)
+        for family, x, p in self._one_term_seeds():
+            pt = self.cont[family].correct_at(x, p)
+            if pt is not None and family == ASYMMETRIC and self._is_symmetric(pt):
+                family = SYMMETRIC
+            if pt is not None:
+                self._start(family, pt.x, pt.p, pt.tangent, both=True)
+        if switch:
+            self._switch_all()
+        return self._assemble()
+
+    def _start(self, family: str, x, p, direction, *, both: bool) -> None:
+        cont = self.cont[family]
+        first = cont.start(x, p, direction)
+        if first is None or self.known(family, first.x, first.p):
+            return
+        gap = {ASYMMETRIC: self._symmetry_gap, PERIOD_2: self._period_one_gap}.get(family)
+        fwd = cont.run(first, family_gap=gap)
+        if both:
+            back_first = cont.start(first.x, first.p, -first.tangent)
+            back = cont.run(back_first, family_gap=gap) if back_first else Trace([first])
+            fwd = _join(back, fwd)
+        if len(fwd.points) > 2:  # a trace that runs along a known branch is a duplicate
+            mid = fwd.points[len(fwd.points) // 2]
+            if self.known(family, mid.x, mid.p):
+                return
+        self.traces.append((family, fwd))
+        if family != SYMMETRIC:
+            mirror = self._mirror(fwd)
+            mid = mirror.points[len(mirror.points) // 2]
+            if not self.known(family, mid.x, mid.p):
+                self.mirrors.add(len(self.traces))
+                self.traces.append((family, mirror))
+
+    def _mirror(self, trace: Trace) -> Trace:
+        """The mirror image of an asymmetric (or period-2) trace: x -> -x(T/2), the same
+        parameter values and multipliers (the monodromy matrices are similar)."""
+        def image(q: Point) -> Point:
+            x = q.x + self.maps[SYMMETRIC].evaluate(q.x, q.p)[0]
+            return Point(x, q.p, q.mono, q.dp, q.tangent)
+
+        pts = [image(q) for q in trace.points]
+        crossings = [type(c)(c.kind, image(c.point), c.index) for c in trace.crossings]
+        return Trace(pts, crossings, trace.end)
+
+    def _symmetry_gap(self, pt: Point) -> np.ndarray:
+        """H(x) - x: zero where the orbit is symmetric."""
+        return self.maps[SYMMETRIC].evaluate(pt.x, pt.p)[0]
+
+    def _period_one_gap(self, pt: Point) -> np.ndarray:
+        """P_1(x) - x: zero where the orbit is of period 1."""
+        return self.maps[ASYMMETRIC].evaluate(pt.x, pt.p)[0]
+
+    def _is_symmetric(self, pt: Point) -> bool:
+        res, _, _ = self.maps[SYMMETRIC].evaluate(pt.x, pt.p)
+        return np.linalg.norm(res) < 1e-7 * self.cont[SYMMETRIC].scale[0]
+
+    def _switch_all(self) -> None:
+        done = 0
+        while done < len(self.traces):
+            family, trace = self.traces[done]
+            done += 1
+            if done - 1 in self.mirrors:
+                continue  # its bifurcations' branches are the mirrors of the original's
+            for c in trace.crossings:
+                # on the half-period map, a multiplier -1 is the symmetry-breaking pitchfork
+                if family == SYMMETRIC and c.kind == "period-doubling":
+                    for sign in (1.0, -1.0):
+                        self._switch(trace, c, ASYMMETRIC, sign)
+                elif family == ASYMMETRIC and c.kind == "period-doubling":
+                    self._switch(trace, c, PERIOD_2, 1.0)
+
+    def _switch(self, trace: Trace, c, family: str, sign: float) -> None:
+        """Onto the branch of ``family`` through the bifurcation ``c`` of ``trace``: along the
+        null direction of the new map's ``[M - I | dP/dp]`` that is not the old tangent."""
+        cont = self.cont[family]
+        bp = c.point
+        _, mono, dp = self.maps[family].evaluate(bp.x, bp.p)
+        _, _, vt = np.linalg.svd(cont._jacobian(mono, dp))
+        old = trace.points[c.index].tangent
+        n = vt[1] - (vt[1] @ old) * old if abs(vt[1] @ old) < abs(vt[2] @ old) else \
+            vt[2] - (vt[2] @ old) * old
+        n /= np.linalg.norm(n)
+        for step in SWITCH_STEPS:  # the first that lands on the new branch
+            v = np.array([*bp.x, bp.p]) / cont.scale + sign * step * n
+            pt = cont.correct(v, sign * n)
+            if pt is not None and not self._fell_back(family, bp, pt, step):
+                self._start(family, pt.x, pt.p, sign * n, both=False)
+                return
+
+    def _fell_back(self, family: str, bp: Point, pt: Point, step: float) -> bool:
+        """The corrector left the new branch: too far from the bifurcation (the old branch
+        meets the corrector's plane only far away), or onto an orbit of the old family."""
+        scale = self.cont[family].scale
+        d = np.linalg.norm((np.array([*pt.x, pt.p]) - np.array([*bp.x, bp.p])) / scale)
+        old = self._is_symmetric(pt) if family == ASYMMETRIC else self._is_period_one(pt)
+        return d > 10 * step or old
+
+    def _is_period_one(self, pt: Point) -> bool:
+        res, _, _ = self.maps[ASYMMETRIC].evaluate(pt.x, pt.p)
+        return np.linalg.norm(res) < 1e-7 * self.cont[ASYMMETRIC].scale[0]
+
+    # ---- assembly ----------------------------------------------------------------------
+
+    def _assemble(self) -> Diagram:
+        branches, bifs = [], []
+        pitchforks = [c.point.p for f, t in self.traces for c in t.crossings
+                      if f == SYMMETRIC and c.kind == "period-doubling"]
+        for family, trace in self.traces:
+            if family == PERIOD_2 and all(self._is_period_one(q) for q in trace.points):
+                continue  # a "period-2" branch that is the period-1 one twice
+            br = _measure(self.maps, trace, family)
+            index = len(branches)
+            branches.append(br)
+            for c in trace.crossings:
+                kind = _kind(family, c.kind)
+                if kind == "branch-point" and family == ASYMMETRIC and any(
+                        abs(c.point.p - q) < 1e-7 * abs(self.cont[family].scale[2])
+                        for q in pitchforks):
+                    continue  # the pitchfork, already reported on the symmetric branch
+                mu = _multipliers(family, c.point.mono)
+                g1 = _measure(self.maps, Trace([c.point]), family).g1[0]
+                bifs.append(Bifurcation(kind, c.point.p, (float(c.point.x[0]),
+                                                          float(c.point.x[1])),
+                                        (complex(mu[0]), complex(mu[1])), index, br.period,
+                                        float(g1), c.index))
+        return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
+                       _unstable_ranges(branches, bifs, self.bounds))
+
+
+def _kind(family: str, kind: str) -> str:
+    """The bifurcation of the orbit from the crossing on its family's map."""
+    if family == SYMMETRIC and kind == "period-doubling":
+        return "pitchfork"  # lambda = -1 of the half map: mu = +1, the symmetry breaks
+    return kind
+
+
+def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:
+    """Floquet multipliers over the orbit's period (for the half map, mu = lambda^2)."""
+    mu = np.linalg.eigvals(mono)
+    return mu * mu if family == SYMMETRIC else mu
+
+
+def _join(back: Trace, fwd: Trace) -> Trace:
+    """One trace from the backward trace (reversed) and the forward one, sharing the seed."""
+    n = len(back.points)
+    pts = back.points[::-1] + fwd.points[1:]
+    # tangents of the reversed part point backwards: flip them so the trace has one direction
+    pts = [Point(q.x, q.p, q.mono, q.dp, -q.tangent) if i < n else q for i, q in enumerate(pts)]
+    crossings = [type(c)(c.kind, c.point, n - 2 - c.index) for c in back.crossings]
+    crossings += [type(c)(c.kind, c.point, c.index + n - 1) for c in fwd.crossings]
+    return Trace(pts, crossings, f"{back.end}/{fwd.end}")
+
+
+def _measure(maps, trace: Trace, family: str) -> Branch:
+    n = len(trace.points)
+    k = 2 if family == PERIOD_2 else 1
+    pmap = maps[PERIOD_2 if k == 2 else ASYMMETRIC]
+    samples = SAMPLES_PER_PERIOD * k
+    p = np.array([q.p for q in trace.points])
+    x = np.array([q.x for q in trace.points])
+    mult = np.array([_multipliers(family, q.mono) for q in trace.points])
+    g1, g0, vh, sub, cross = (np.empty(n) for _ in range(5))
+    for i, q in enumerate(trace.points):
+        g, gp = pmap.sample(q.x, q.p, samples)
+        spec = np.fft.rfft(g) / samples
+        g0[i] = spec[0].real
+        g1[i] = 2 * abs(spec[k])
+        sub[i] = 2 * abs(spec[1]) if k == 2 else 0.0
+        vh[i] = 0.5 * (gp.max() - gp.min())
+        cross[i] = g.min() < 0.0 < g.max()
+    stable = np.all(np.abs(mult) < 1.0, axis=1)
+    return Branch(family, p, x, mult, stable, g1, g0, vh, sub, cross.astype(bool), trace.end)
+
+
+def _unstable_ranges(branches: list[Branch], bifs: list[Bifurcation], bounds
+                     ) -> list[tuple[float, float]]:
+    """Sub-ranges of ``bounds`` where no branch has a stable orbit. A stretch between two
+    points counts as stable up to the located bifurcation where stability changes in it."""
+    lo, hi = bounds
+    grid = np.linspace(lo, hi, 4001)
+    covered = np.zeros(grid.size, bool)
+    at = {(b.branch, b.index): b.parameter for b in bifs}
+    for k, br in enumerate(branches):
+        for i in range(br.p.size - 1):
+            a, b = br.p[i], br.p[i + 1]
+            if br.stable[i] != br.stable[i + 1]:
+                if (k, i) not in at:
+                    continue
+                a, b = (a, at[k, i]) if br.stable[i] else (at[k, i], b)
+            elif not br.stable[i]:
+                continue
+            a, b = sorted((a, b))
+            covered |= (grid >= a) & (grid <= b)
+    out = []
+    i = 0
+    while i < grid.size:
+        if covered[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < grid.size and not covered[j + 1]:
+            j += 1
+        if j > i:
+            out.append((float(grid[i]), float(grid[j])))
+        i = j + 1
+    return out
