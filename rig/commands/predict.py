@@ -114,8 +114,9 @@ def _row_text(force, p, bistable: bool) -> str:
         note.append("cross-well")
     if p.one_term_stable is not None and p.one_term_stable != o.stable:
         note.append(f"one-term slow flow says {'stable' if p.one_term_stable else 'unstable'}")
+    offset = 0.0 if o.symmetric else o.offset * 1e3
     return (f"{force * 1e3:8.3f} {o.velocity_amplitude * 1e3:8.2f} "
-            f"{o.velocity_half_range * 1e3:8.2f} {0.0 if o.symmetric else o.offset * 1e3:10.3f} {kind:>10} "
+            f"{o.velocity_half_range * 1e3:8.2f} {offset:10.3f} {kind:>10} "
             f"{o.period:>6} {'yes' if o.stable else 'no':>6} {mu:8.3f} {one:>8} {diff:>7}  "
             + "; ".join(note))
 
