@@ -262,3 +262,14 @@ class Continuation:
 
 class _NoPointError(Exception):
     """The corrector failed at a trial point while locating a bifurcation."""
+
+
+def joined(back: Trace, fwd: Trace) -> Trace:
+    """One trace from the backward trace (reversed) and the forward one, sharing the seed."""
+    n = len(back.points)
+    pts = back.points[::-1] + fwd.points[1:]
+    # tangents of the reversed part point backwards: flip them so the trace has one direction
+    pts = [Point(q.x, q.p, q.mono, q.dp, -q.tangent) if i < n else q for i, q in enumerate(pts)]
+    crossings = [type(c)(c.kind, c.point, n - 2 - c.index) for c in back.crossings]
+    crossings += [type(c)(c.kind, c.point, c.index + n - 1) for c in fwd.crossings]
+    return Trace(pts, crossings, f"{back.end}/{fwd.end}")

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.continuation import Continuation, Point, Trace
+from analysis.continuation import Continuation, Point, Trace, joined
 from analysis.periodic_map import PeriodMap
+from analysis.stability_gaps import no_stable_ranges
 from analysis.theory import solve
 
 #: Values across the range at which one-term solutions seed branches.
@@ -105,10 +106,17 @@ class Diagram:
             for i in np.nonzero((br.p[:-1] - p) * (br.p[1:] - p) <= 0)[0]:
                 w = 0.0 if br.p[i + 1] == br.p[i] else (p - br.p[i]) / (br.p[i + 1] - br.p[i])
                 pt = cont.correct_at((1 - w) * br.x[i] + w * br.x[i + 1], p)
-                if pt is None or any(f == br.family and np.linalg.norm(x - pt.x) < SAME_ORBIT
-                                     * xs for f, x, _ in found):
+                if pt is None:
                     continue
-                found.append((br.family, pt.x, Trace([pt], [], "point")))
+                family = br.family
+                if family == ASYMMETRIC and b._is_symmetric(pt):
+                    # an asymmetric branch that ran on along the symmetric ones
+                    family = SYMMETRIC
+                    pt = b.cont[SYMMETRIC].correct_at(pt.x, p) or pt
+                if any(f == family and np.linalg.norm(x - pt.x) < SAME_ORBIT * xs
+                       for f, x, _ in found):
+                    continue
+                found.append((family, pt.x, Trace([pt], [], "point")))
         return [_measure(b.maps, t, f) for f, _, t in found]
 
 
@@ -215,7 +223,7 @@ class _Builder:
         if both:
             back_first = cont.start(first.x, first.p, -first.tangent)
             back = cont.run(back_first, family_gap=gap) if back_first else Trace([first])
-            fwd = _join(back, fwd)
+            fwd = joined(back, fwd)
         if len(fwd.points) > 2:  # a trace that runs along a known branch is a duplicate
             mid = fwd.points[len(fwd.points) // 2]
             if self.known(family, mid.x, mid.p):
@@ -321,7 +329,7 @@ class _Builder:
                                         (complex(mu[0]), complex(mu[1])), index, br.period,
                                         float(g1), c.index))
         return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
-                       _unstable_ranges(branches, bifs, self.bounds))
+                       no_stable_ranges(branches, bifs, self.bounds))
 
 
 def _kind(family: str, kind: str) -> str:
@@ -335,17 +343,6 @@ def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:
     """Floquet multipliers over the orbit's period (for the half map, mu = lambda^2)."""
     mu = np.linalg.eigvals(mono)
     return mu * mu if family == SYMMETRIC else mu
-
-
-def _join(back: Trace, fwd: Trace) -> Trace:
-    """One trace from the backward trace (reversed) and the forward one, sharing the seed."""
-    n = len(back.points)
-    pts = back.points[::-1] + fwd.points[1:]
-    # tangents of the reversed part point backwards: flip them so the trace has one direction
-    pts = [Point(q.x, q.p, q.mono, q.dp, -q.tangent) if i < n else q for i, q in enumerate(pts)]
-    crossings = [type(c)(c.kind, c.point, n - 2 - c.index) for c in back.crossings]
-    crossings += [type(c)(c.kind, c.point, c.index + n - 1) for c in fwd.crossings]
-    return Trace(pts, crossings, f"{back.end}/{fwd.end}")
 
 
 def _measure(maps, trace: Trace, family: str) -> Branch:
@@ -367,37 +364,3 @@ def _measure(maps, trace: Trace, family: str) -> Branch:
         cross[i] = g.min() < 0.0 < g.max()
     stable = np.all(np.abs(mult) < 1.0, axis=1)
     return Branch(family, p, x, mult, stable, g1, g0, vh, sub, cross.astype(bool), trace.end)
-
-
-def _unstable_ranges(branches: list[Branch], bifs: list[Bifurcation], bounds
-                     ) -> list[tuple[float, float]]:
-    """Sub-ranges of ``bounds`` where no branch has a stable orbit. A stretch between two
-    points counts as stable up to the located bifurcation where stability changes in it."""
-    lo, hi = bounds
-    grid = np.linspace(lo, hi, 4001)
-    covered = np.zeros(grid.size, bool)
-    at = {(b.branch, b.index): b.parameter for b in bifs}
-    for k, br in enumerate(branches):
-        for i in range(br.p.size - 1):
-            a, b = br.p[i], br.p[i + 1]
-            if br.stable[i] != br.stable[i + 1]:
-                if (k, i) not in at:
-                    continue
-                a, b = (a, at[k, i]) if br.stable[i] else (at[k, i], b)
-            elif not br.stable[i]:
-                continue
-            a, b = sorted((a, b))
-            covered |= (grid >= a) & (grid <= b)
-    out = []
-    i = 0
-    while i < grid.size:
-        if covered[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < grid.size and not covered[j + 1]:
-            j += 1
-        if j > i:
-            out.append((float(grid[i]), float(grid[j])))
-        i = j + 1
-    return out

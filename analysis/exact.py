@@ -50,6 +50,11 @@ class ExactBranch:
     def period(self) -> int:
         return 2 if self.family == dg.PERIOD_2 else 1
 
+    @property
+    def unreliable(self) -> np.ndarray:
+        """Nothing is approximate on an exact branch (for plots shared with the one-term)."""
+        return np.zeros(self.stable.shape, bool)
+
 
 @dataclass(frozen=True)
 class ExactBifurcation:

@@ -26,13 +26,21 @@ DEFAULT_WINDOWS = WindowSpec("rect", cycles=8, overlap=0.5)
 
 @dataclass(frozen=True)
 class Jump:
-    """A jump between response branches, between two consecutive windows of one direction."""
+    """A jump between response branches, between two steady windows of one direction.
+
+    ``excitation`` is where the response left its branch: the last window on the old branch
+    was steady to its end, the first transitional one was not, so the departure lies between
+    the two windows' ends; the level is read there (the midpoint, +- ``uncertainty``) from the
+    windows' excitation, interpolated in time. The 100 Hz low-pass is zero-phase: it delays
+    nothing.
+    """
 
     direction: str
-    time_s: float
-    excitation: float  # N, modal force where it happened
+    time_s: float  # the estimated departure
+    excitation: float  # N, modal force at the departure
     velocity_before: float  # m/s
     velocity_after: float  # m/s
+    uncertainty: float = 0.0  # N, half the bracket
 
 
 @dataclass(frozen=True)
@@ -189,7 +197,7 @@ def sweep_curve(
         frame="relative",
         source_frame=frame,
     )
-    return _with_jumps(curve, jump_ratio)
+    return _with_jumps(curve, jump_ratio, spec_w.window_samples / sample_rate_hz)
 
 
 def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
@@ -212,7 +220,12 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
     return dirs
 
 
-def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
+#: A transitional run with more non-periodic windows than this is an irregular stretch, never a
+#: jump: the transient of a jump decays in a few cycles (about 1 s at most at 16 Hz).
+MAX_JUMP_IRREGULAR = 4
+
+
+def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> SweepCurve:
     """Locate jumps and irregular stretches.
 
     A window is transitional when its response is not periodic at the drive frequency or it
@@ -220,9 +233,9 @@ def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
     (|d ln v| > 3 |d ln F|: no steady branch away from a fold does that). A run of transitional
     windows of one direction, with a steady periodic window on each side and within 5% of the
     sweep's excitation range, is a jump when the amplitude differs across it by more than
-    ``ratio`` (the transient between may last several windows and be irregular). A run of three
-    or more non-periodic windows that is not a jump is reported as an irregular stretch: its
-    amplitudes are not steady states.
+    ``ratio`` (the transient between may last a few windows and be irregular, at most
+    ``MAX_JUMP_IRREGULAR`` non-periodic ones). A run of three or more non-periodic windows that
+    is not a jump is reported as an irregular stretch: its amplitudes are not steady states.
     """
     v = curve.velocity_amplitude
     f = curve.excitation
@@ -252,10 +265,21 @@ def _with_jumps(curve: SweepCurve, ratio: float) -> SweepCurve:
         a, b = (v[before], v[after]) if bounded else (v[i], v[j])
         # a jump is quick in excitation; a long irregular stretch is not a jump
         quick = bounded and abs(f[after] - f[before]) <= 0.05 * span
-        if quick and max(a, b) > ratio * max(min(a, b), 1e-300):
-            jumps.append(Jump(direction=str(d[i]), time_s=float(curve.time_s[i]),
-                              excitation=float(f[before]), velocity_before=float(a),
-                              velocity_after=float(b)))
+        irregular = np.count_nonzero(~per[i:j + 1]) > MAX_JUMP_IRREGULAR
+        if quick and not irregular and max(a, b) > ratio * max(min(a, b), 1e-300):
+            t = curve.time_s
+            lo, hi = t[before] + window_s / 2, t[i] + window_s / 2  # the two windows' ends
+            t_dep = 0.5 * (lo + hi)
+            if before >= 3:  # the old branch's excitation ramp, past its last window
+                run = slice(before - 3, before + 1)
+                slope = np.polyfit(t[run], f[run], 1)[0]
+                level = float(f[before] + slope * (t_dep - t[before]))
+                unc = abs(slope) * 0.5 * (hi - lo)
+            else:
+                level, unc = float(f[before]), 0.0
+            jumps.append(Jump(direction=str(d[i]), time_s=float(t_dep), excitation=level,
+                              velocity_before=float(a), velocity_after=float(b),
+                              uncertainty=float(unc)))
         elif np.count_nonzero(~per[i:j + 1]) >= 3:
             stretches.append(Stretch(str(d[i]), float(f[i]), float(f[j]),
                                      int(np.count_nonzero(~per[i:j + 1]))))

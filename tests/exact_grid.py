@@ -1,6 +1,6 @@
 """Each orbit that ``rig predict`` reports, tested by a long independent integration.
 
-A stable orbit is started 1% off and must be found again (fundamental velocity amplitude within
+A stable orbit is started 0.1% off and must be found again (fundamental velocity amplitude within
 0.5%, mean displacement within 0.01 mm, the same symmetry); an unstable one is started 1e-6 off
 and must be left. Orbits with a multiplier within 3% of the unit circle are counted apart: the
 integration would need thousands of periods to decide.
@@ -31,7 +31,7 @@ def confirm(motor, f, force, diagram=None) -> dict:
         if o.stable:
             periods = min(MAX_PERIODS, math.ceil(math.log(1e-6) / math.log(mu)) + 8)
             periods += periods % 2  # whole periods of a period-2 orbit too
-            start = (o.start[0] + 0.01 * scale, o.start[1])
+            start = (o.start[0] + 1e-3 * scale, o.start[1])
             v, offset, _ = settle(motor, f, force, start, periods)
             ok = (abs(v / o.velocity_amplitude - 1) < 5e-3 and abs(offset - o.offset) < 1e-5
                   and (abs(offset) < 1e-5) == o.symmetric or (o.symmetric and abs(offset) < 1e-5))

@@ -31,8 +31,12 @@ def main(args) -> int:
                 print(f"  {w['direction']:<5}{w['excitation_mN']:9.3f}"
                       f"{w['velocity_amplitude_mm_s']:10.2f}{w['offset_mm']:11.3f}")
             for j in r.jumps:
-                print(f"  jump ({j['direction']}) at {j['excitation_mN']:.2f} mN: "
-                      f"{j['velocity_before_mm_s']:.1f} -> {j['velocity_after_mm_s']:.1f} mm/s")
+                fold = (f"; exact fold at {j['exact_fold_mN']:.2f} mN, lag {j['lag_mN']:.2f} mN"
+                        if "exact_fold_mN" in j else "")
+                print(f"  jump ({j['direction']}) at {j['excitation_mN']:.2f} +- "
+                      f"{j['excitation_uncertainty_mN']:.2f} mN: "
+                      f"{j['velocity_before_mm_s']:.1f} -> {j['velocity_after_mm_s']:.1f} mm/s"
+                      + fold)
             for s in r.aperiodic:
                 print(f"  not periodic at the drive frequency ({s['direction']}) from "
                       f"{s['excitation_from_mN']:.2f} to {s['excitation_to_mN']:.2f} mN "

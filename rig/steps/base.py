@@ -113,6 +113,7 @@ class StepResult:
     series: dict | None = None
     note: str = ""
     data: Any = None  # the StepData it was made from (for its plot)
+    theory: Any = None  # the exact diagram behind it, when the specimen is known
 
     def as_dict(self) -> dict:
         d = {"index": self.index, "kind": self.kind, "summary": self.summary,

@@ -94,25 +94,51 @@ class LevelSweep(StepType):
                               "excitation_from_mN": s.excitation_from * 1e3,
                               "excitation_to_mN": s.excitation_to * 1e3,
                               "windows": s.windows} for s in curve.aperiodic]
-            res.jumps = [{"direction": j.direction, "time_s": j.time_s,
-                          "excitation_mN": j.excitation * 1e3,
-                          "velocity_before_mm_s": j.velocity_before * 1e3,
-                          "velocity_after_mm_s": j.velocity_after * 1e3} for j in curve.jumps]
+            res.theory = _exact_diagram(data, seg.frequency_hz, curve)
+            res.jumps = [_jump_row(j, res.theory) for j in curve.jumps]
             if seg.cut:
                 res.note = "the sweep was cut short by the end of the run"
         return res
 
     def figure(self, result, data):
         from analysis.plots import response_figure
-        from analysis.prediction import predict_curve
+        from analysis.step_figures import specimen_title
 
         curve = result.curve
         if curve is None or not len(curve):
             return None
-        fmax = float(curve.excitation.max()) * 1.05
-        branches = predict_curve(data.motor(), result.frequency_hz, fmax, points=300)
-        from analysis.step_figures import specimen_title
-
-        motor = data.motor()
+        branches = result.theory.branches if result.theory is not None else None
         return response_figure(branches, curve, title=specimen_title(
-            motor, f"{result.frequency_hz:g} Hz", "level sweep, measured and theory"))
+            data.motor(), f"{result.frequency_hz:g} Hz",
+            "level sweep, measured and exact theory"))
+
+
+def _exact_diagram(data, frequency_hz, curve):
+    """The exact diagram of the specimen over the sweep's range (None if it is not known)."""
+    motor = data.motor()
+    if motor is None or not len(curve):
+        return None
+    from analysis.exact import excitation_diagram
+
+    return excitation_diagram(motor, frequency_hz, float(curve.excitation.max()) * 1.05)
+
+
+def _jump_row(j, theory) -> dict:
+    """A jump, with the exact fold it follows and the lag: a sweep at a finite rate passes a
+    fold before the response leaves the branch, so an up sweep jumps above its fold and a down
+    sweep below it."""
+    row = {"direction": j.direction, "time_s": j.time_s,
+           "excitation_mN": j.excitation * 1e3,
+           "excitation_uncertainty_mN": j.uncertainty * 1e3,
+           "velocity_before_mm_s": j.velocity_before * 1e3,
+           "velocity_after_mm_s": j.velocity_after * 1e3}
+    if theory is not None:
+        folds = [b.excitation for b in theory.bifurcations
+                 if b.kind == "fold" and b.period == 1]
+        passed = [f for f in folds if (f <= j.excitation if j.direction == "up"
+                                       else f >= j.excitation)]
+        if passed or folds:
+            fold = min(passed or folds, key=lambda f: abs(f - j.excitation))
+            row["exact_fold_mN"] = fold * 1e3
+            row["lag_mN"] = abs(j.excitation - fold) * 1e3
+    return row
