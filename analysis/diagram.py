@@ -41,6 +41,10 @@ SAME_ORBIT = 1e-4
 #: Scaled distances of the first point of a switched branch from the bifurcation, tried in turn.
 SWITCH_STEPS = (0.01, 0.003, 0.03)
 SAMPLES_PER_PERIOD = 256
+#: A period-2 branch is followed for at most this many points: in a period-doubling cascade
+#: its continuation can wander for thousands of tiny steps between the cascade's branches (its
+#: end is then "max-points"; such a branch is unstable nearly everywhere).
+PERIOD_2_POINTS = 400
 
 #: The three families, each continued on its own map: symmetric period-1 orbits on the
 #: half-period map, asymmetric period-1 orbits on the period map, period-2 orbits on the map
@@ -142,7 +146,8 @@ class _Builder:
         xs = self._state_scale()
         margin = 1e-9 * (hi - lo)
         self.cont = {f: Continuation(m, (lo - margin, hi + margin), state_scale=xs,
-                                     parameter_scale=hi - lo)
+                                     parameter_scale=hi - lo,
+                                     max_points=PERIOD_2_POINTS if f == PERIOD_2 else 3000)
                      for f, m in self.maps.items()}
         self.traces: list[tuple[str, Trace]] = []
         self.mirrors: set[int] = set()  # indices of traces made as mirror images
