@@ -28,8 +28,22 @@ from sim.motor import MotorParams
 PAIRING_TOLERANCE = 0.3
 
 
+class _Family:
+    """What an orbit's family says of it (``family`` is one of analysis.diagram's three)."""
+
+    family: str
+
+    @property
+    def symmetric(self) -> bool:
+        return self.family == dg.SYMMETRIC
+
+    @property
+    def period(self) -> int:
+        return 2 if self.family == dg.PERIOD_2 else 1
+
+
 @dataclass(frozen=True)
-class ExactBranch:
+class ExactBranch(_Family):
     """A branch in physical units, its points in order."""
 
     family: str
@@ -41,14 +55,6 @@ class ExactBranch:
     stable: np.ndarray
     cross_well: np.ndarray
     max_multiplier: np.ndarray  # |mu| largest
-
-    @property
-    def symmetric(self) -> bool:
-        return self.family == dg.SYMMETRIC
-
-    @property
-    def period(self) -> int:
-        return 2 if self.family == dg.PERIOD_2 else 1
 
     @property
     def unreliable(self) -> np.ndarray:
@@ -77,7 +83,7 @@ class ExactBifurcation:
 
 
 @dataclass(frozen=True)
-class ExactOrbit:
+class ExactOrbit(_Family):
     family: str
     excitation: float  # N
     frequency_hz: float
@@ -89,14 +95,6 @@ class ExactOrbit:
     multipliers: tuple[complex, complex]
     start: tuple[float, float]  # (displacement m, velocity m/s) at drive phase 0: a run
     # started there, with A8's sign of the drive, is on the orbit
-
-    @property
-    def symmetric(self) -> bool:
-        return self.family == dg.SYMMETRIC
-
-    @property
-    def period(self) -> int:
-        return 2 if self.family == dg.PERIOD_2 else 1
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,24 @@ def _rhs(tau, y, out, eta, eta_a, a, b, z, omega):
     out[9] = j21 * y[8] + j22 * y[9] - z * tau * s
 
 
+@njit(cache=True, inline="always")
+def _rk4_step(tau, y, h, n, k1, k2, k3, k4, tmp, eta, eta_a, a, b, z, omega):
+    """One classical RK4 step of the first ``n`` states of ``y`` (2: the state alone; 10: with
+    the monodromy matrix and the parameter derivatives), in place."""
+    _rhs(tau, y, k1, eta, eta_a, a, b, z, omega)
+    for i in range(n):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    _rhs(tau + 0.5 * h, tmp, k2, eta, eta_a, a, b, z, omega)
+    for i in range(n):
+        tmp[i] = y[i] + 0.5 * h * k2[i]
+    _rhs(tau + 0.5 * h, tmp, k3, eta, eta_a, a, b, z, omega)
+    for i in range(n):
+        tmp[i] = y[i] + h * k3[i]
+    _rhs(tau + h, tmp, k4, eta, eta_a, a, b, z, omega)
+    for i in range(n):
+        y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
 @njit(cache=True)
 def period_map(g, gp, eta, eta_a, a, b, z, omega, halves, out):
     """Fill ``out`` (OUT_SIZE) with the flow over ``halves`` half periods, its monodromy
@@ -63,21 +81,10 @@ def period_map(g, gp, eta, eta_a, a, b, z, omega, halves, out):
     h = t_end / steps
     y = np.zeros(10)
     y[0], y[1], y[2], y[5] = g, gp, 1.0, 1.0
-    k1, k2, k3, k4, tmp = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.empty(10)
+    k1, k2, k3, k4, tmp = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.zeros(10)
     tau = 0.0
     for _ in range(steps):
-        _rhs(tau, y, k1, eta, eta_a, a, b, z, omega)
-        for i in range(10):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        _rhs(tau + 0.5 * h, tmp, k2, eta, eta_a, a, b, z, omega)
-        for i in range(10):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        _rhs(tau + 0.5 * h, tmp, k3, eta, eta_a, a, b, z, omega)
-        for i in range(10):
-            tmp[i] = y[i] + h * k3[i]
-        _rhs(tau + h, tmp, k4, eta, eta_a, a, b, z, omega)
-        for i in range(10):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        _rk4_step(tau, y, h, 10, k1, k2, k3, k4, tmp, eta, eta_a, a, b, z, omega)
         tau += h
     _rhs(t_end, y, k1, eta, eta_a, a, b, z, omega)
     for i in range(10):
@@ -94,24 +101,13 @@ def sample_orbit(g, gp, eta, eta_a, a, b, z, omega, k, samples, out_g, out_gp):
     h = 2.0 * math.pi * k / omega / (samples * sub)
     y = np.zeros(10)
     y[0], y[1] = g, gp
-    k1, k2, k3, k4, tmp = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.empty(10)
+    k1, k2, k3, k4, tmp = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.zeros(10)
     tau = 0.0
     for j in range(samples):
         out_g[j] = y[0]
         out_gp[j] = y[1]
         for _ in range(sub):
-            _rhs(tau, y, k1, eta, eta_a, a, b, z, omega)
-            for i in range(2):
-                tmp[i] = y[i] + 0.5 * h * k1[i]
-            _rhs(tau + 0.5 * h, tmp, k2, eta, eta_a, a, b, z, omega)
-            for i in range(2):
-                tmp[i] = y[i] + 0.5 * h * k2[i]
-            _rhs(tau + 0.5 * h, tmp, k3, eta, eta_a, a, b, z, omega)
-            for i in range(2):
-                tmp[i] = y[i] + h * k3[i]
-            _rhs(tau + h, tmp, k4, eta, eta_a, a, b, z, omega)
-            for i in range(2):
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            _rk4_step(tau, y, h, 2, k1, k2, k3, k4, tmp, eta, eta_a, a, b, z, omega)
             tau += h
 
 
