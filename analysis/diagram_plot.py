@@ -67,7 +67,7 @@ def diagram_figure(d, *, title: str = "", one_term: bool = True) -> Figure:
     ax.set_xlabel("excitation force F_m (mN)" if by_level else "drive frequency (Hz)")
     ax.set_ylabel("velocity amplitude, fundamental (mm/s)")
     if by_level:
-        ax.set_xlim(0, d.raw.bounds[1] and d.motor.force_from_z(d.raw.bounds[1]) * 1e3)
+        ax.set_xlim(0, d.motor.force_from_z(d.raw.bounds[1]) * 1e3)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
