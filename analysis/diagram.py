@@ -3,12 +3,10 @@
 Every branch of period-1 orbits in the range, with its Floquet multipliers and its located
 bifurcations, and the period-2 branches born at its period doublings:
 
-1. **Starts.** In level, each equilibrium at zero excitation is an orbit (the unloaded beam at
-   rest; two more for a bistable beam). In both level and frequency, the one-term solutions at
-   a dozen values across the range are shot (Newton at that fixed value) and every orbit that
-   no branch found so far passes through starts a new branch, continued both ways: that finds
-   the branches not connected to the starts, such as the high branch of a hardening resonance
-   or the cross-well orbit of a bistable beam.
+1. **Starts.** In level, each equilibrium at zero excitation (one, or three if bistable). In
+   level and frequency, the one-term solutions at a dozen values across the range, shot to
+   exact orbits: each orbit no branch passes through starts a branch, continued both ways (the
+   high branch of a hardening resonance, the cross-well orbit of a bistable beam).
 2. **Continuation** (``analysis.continuation``) follows each through its folds.
 3. **Branch switching.** At a branch point of a symmetric branch (a symmetry-breaking
    pitchfork) both asymmetric branches are followed, along the null direction of
@@ -25,7 +23,7 @@ Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.peri
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -311,7 +309,36 @@ class _Builder:
 
     # ---- assembly ----------------------------------------------------------------------
 
+    def _close_ends(self) -> None:
+        """End each branch that stopped at another family exactly at the located bifurcation
+        it meets there (an asymmetric branch at its pitchfork, a period-2 one at its period
+        doubling), instead of a fraction of a step before it."""
+        # (the pitchfork is the half map's "period-doubling": lambda = -1)
+        meets = {ASYMMETRIC: SYMMETRIC, PERIOD_2: ASYMMETRIC}
+        for n, (family, trace) in enumerate(self.traces):
+            if family not in meets or "bifurcation" not in trace.end:
+                continue
+            cands = [c.point for f, t in self.traces if f == meets[family]
+                     for c in t.crossings if c.kind == "period-doubling"]
+            scale = self.cont[family].scale
+            for end in (0, -1):
+                q = trace.points[end]
+                v = np.array([*q.x, q.p]) / scale
+                best = min(cands, default=None, key=lambda c: np.linalg.norm(
+                    np.array([*c.x, c.p]) / scale - v))
+                if best is None or np.linalg.norm(np.array([*best.x, best.p]) / scale - v) > 0.1:
+                    continue
+                _, mono, dp = self.maps[family].evaluate(best.x, best.p)
+                pt = Point(best.x, best.p, mono, dp, q.tangent)
+                if end == 0:
+                    trace.points.insert(0, pt)
+                    trace.crossings = [replace(c, index=c.index + 1) for c in trace.crossings]
+                else:
+                    trace.points.append(pt)
+            self.traces[n] = (family, trace)
+
     def _assemble(self) -> Diagram:
+        self._close_ends()
         branches, bifs = [], []
         pitchforks = [c.point.p for f, t in self.traces for c in t.crossings
                       if f == SYMMETRIC and c.kind == "period-doubling"]
@@ -367,5 +394,6 @@ def _measure(maps, trace: Trace, family: str) -> Branch:
         sub[i] = 2 * abs(spec[1]) if k == 2 else 0.0
         vh[i] = 0.5 * (gp.max() - gp.min())
         cross[i] = g.min() < 0.0 < g.max()
-    stable = np.all(np.abs(mult) < 1.0, axis=1)
+    # a bifurcation point (a multiplier on the unit circle) counts as stable: it bounds a range
+    stable = np.all(np.abs(mult) < 1.0 + 1e-6, axis=1)
     return Branch(family, p, x, mult, stable, g1, g0, vh, sub, cross.astype(bool), trace.end)

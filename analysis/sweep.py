@@ -220,9 +220,10 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
     return dirs
 
 
-#: A transitional run with more non-periodic windows than this is an irregular stretch, never a
-#: jump: the transient of a jump decays in a few cycles (about 1 s at most at 16 Hz).
-MAX_JUMP_IRREGULAR = 4
+#: A transitional run whose non-periodic windows last longer than this (their count times the
+#: windows' spacing) is an irregular stretch, never a jump: the transient of a jump decays in a
+#: fraction of a second (the beam's decay time is 0.17 s) plus the slow passage past the fold.
+MAX_JUMP_TRANSIENT_S = 2.0
 
 
 def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> SweepCurve:
@@ -233,8 +234,8 @@ def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> Sweep
     (|d ln v| > 3 |d ln F|: no steady branch away from a fold does that). A run of transitional
     windows of one direction, with a steady periodic window on each side and within 5% of the
     sweep's excitation range, is a jump when the amplitude differs across it by more than
-    ``ratio`` (the transient between may last a few windows and be irregular, at most
-    ``MAX_JUMP_IRREGULAR`` non-periodic ones). A run of three or more non-periodic windows that
+    ``ratio`` (the transient between may last a few windows and be irregular, for at most
+    ``MAX_JUMP_TRANSIENT_S``). A run of three or more non-periodic windows that
     is not a jump is reported as an irregular stretch: its amplitudes are not steady states.
     """
     v = curve.velocity_amplitude
@@ -250,6 +251,7 @@ def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> Sweep
     trans = ~per & (v > floor)
     trans[:-1] |= fast
     trans[1:] |= fast
+    spacing = float(np.median(np.diff(curve.time_s))) if v.size > 1 else 0.0
     jumps, stretches = [], []
     i = 0
     while i < v.size:
@@ -265,7 +267,7 @@ def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> Sweep
         a, b = (v[before], v[after]) if bounded else (v[i], v[j])
         # a jump is quick in excitation; a long irregular stretch is not a jump
         quick = bounded and abs(f[after] - f[before]) <= 0.05 * span
-        irregular = np.count_nonzero(~per[i:j + 1]) > MAX_JUMP_IRREGULAR
+        irregular = np.count_nonzero(~per[i:j + 1]) * spacing > MAX_JUMP_TRANSIENT_S
         if quick and not irregular and max(a, b) > ratio * max(min(a, b), 1e-300):
             t = curve.time_s
             lo, hi = t[before] + window_s / 2, t[i] + window_s / 2  # the two windows' ends
