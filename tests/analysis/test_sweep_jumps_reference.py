@@ -5,7 +5,8 @@ from its log. The reference integrates eq 4.10 again with scipy's DOP853, forced
 base acceleration itself (low-passed, interpolated), from rest 20 s before each reported jump,
 where only one branch exists. It leaves its branch where its per-period velocity amplitude first
 differs from the exact orbit of the old branch at the same level by more than 5% towards the
-new branch (past the fold, from the fold's orbit). The analysis must find each jump within 0.1 mN of that level.
+new branch (past the fold, from the fold's orbit). The analysis must find each jump within
+0.1 mN of that level.
 """
 
 from __future__ import annotations
