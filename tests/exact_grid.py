@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from analysis.exact import excitation_diagram
+from analysis.exact import excitation_diagram, pair_with_one_term
 from tests.reference import settle
 
 NEAR = 0.03
@@ -21,8 +21,15 @@ MAX_PERIODS = 1500
 
 def confirm(motor, f, force, diagram=None) -> dict:
     d = diagram or excitation_diagram(motor, f, force * 1.02)
-    out = {"stable_confirmed": 0, "unstable_left": 0, "near_bifurcation": 0, "failed": []}
-    for o in d.orbits_at(force):
+    out = {"stable_confirmed": 0, "unstable_left": 0, "near_bifurcation": 0, "failed": [],
+           "one_term_differences": [], "one_term_without_orbit": 0}
+    orbits = d.orbits_at(force)
+    for p in pair_with_one_term(motor, f, force, orbits):
+        if p.orbit is None:
+            out["one_term_without_orbit"] += 1
+        elif p.orbit.stable and math.isfinite(p.difference):
+            out["one_term_differences"].append(abs(p.difference))
+    for o in orbits:
         mu = max(abs(m) for m in o.multipliers)
         if abs(mu - 1.0) < NEAR:
             out["near_bifurcation"] += 1

@@ -61,15 +61,16 @@ def slow_sweep(motor, f_hz, fold_down, fold_up, slow):
 
 
 def _folds(motor, f):
-    d = excitation_diagram(motor, f, 40e-3)
+    d = excitation_diagram(motor, f, 60e-3)
     folds = sorted(b.excitation for b in d.bifurcations if b.kind == "fold" and b.period == 1)
     assert len(folds) == 2
     return folds
 
 
-@pytest.mark.parametrize("spring,ratio,f", [(42.1e3, 0.95, 16.0), (99.8e3, 0.95, 16.0),
-                                            (337e3, 0.95, 26.0), (337e3, 0.85, 26.0),
-                                            (42.1e3, 0.85, 26.0)])
+@pytest.mark.parametrize("spring,ratio,f", [
+    # four specimens at 16 Hz and four at 26 Hz, each with a fold on both ends of a hysteresis
+    (42.1e3, 0.95, 16.0), (99.8e3, 0.95, 16.0), (42.1e3, 1.0, 16.0), (99.8e3, 1.0, 16.0),
+    (337e3, 0.95, 26.0), (337e3, 0.85, 26.0), (42.1e3, 0.85, 26.0), (99.8e3, 0.95, 26.0)])
 def test_sweeps_jump_just_past_the_exact_folds(spring, ratio, f):
     motor = paper_motor(spring_stiffness=spring, preload_ratio=ratio)
     fold_down, fold_up = _folds(motor, f)
@@ -78,6 +79,8 @@ def test_sweeps_jump_just_past_the_exact_folds(spring, ratio, f):
     down = [j.excitation for j in curve.jumps if j.direction == "down"]
     assert len(up) == 1 and len(down) == 1, curve.jumps
     assert curve.aperiodic == []
+    print(f"{spring / 1e3:g} kN/m, {ratio}, {f:g} Hz: folds {fold_up * 1e3:.3f} (up sweep "
+          f"jumps at {up[0] * 1e3:.3f}) and {fold_down * 1e3:.3f} mN (down: {down[0] * 1e3:.3f})")
     assert 0.0 <= up[0] - fold_up < 0.05e-3
     assert 0.0 <= fold_down - down[0] < 0.05e-3
 

@@ -16,6 +16,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # for tests.exact_grid
 
 from analysis.exact import excitation_diagram  # noqa: E402
@@ -44,7 +46,8 @@ def main() -> int:
     cases = list(itertools.product(SPRINGS, RATIOS, FREQUENCIES))
     t0 = time.perf_counter()
     totals = {"stable_confirmed": 0, "unstable_left": 0, "near_bifurcation": 0, "failed": 0}
-    n_cases = no_stable = 0
+    n_cases = no_stable = without = 0
+    diffs = []
     with ProcessPoolExecutor(2) as pool:
         for rows in pool.map(one, cases):
             for spring, ratio, f, force, c, chaotic in rows:
@@ -53,6 +56,8 @@ def main() -> int:
                 for k in ("stable_confirmed", "unstable_left", "near_bifurcation"):
                     totals[k] += c[k]
                 totals["failed"] += len(c["failed"])
+                diffs += c["one_term_differences"]
+                without += c["one_term_without_orbit"]
                 for fail in c["failed"]:
                     print(f"FAILED {spring / 1e3:g} kN/m, ratio {ratio}, {f:g} Hz, "
                           f"{force * 1e3:g} mN: {fail}")
@@ -62,6 +67,11 @@ def main() -> int:
     print(f"unstable orbits left by it: {totals['unstable_left']}")
     print(f"orbits within 3% of the unit circle (not decided): {totals['near_bifurcation']}")
     print(f"failures: {totals['failed']}")
+    d = np.array(diffs)
+    print(f"one-term amplitude against the {d.size} stable exact orbits it pairs with: median "
+          f"{np.median(d):.1%}, 90th percentile {np.percentile(d, 90):.1%}, largest {d.max():.1%}"
+          f"; {np.mean(d > 0.05):.0%} of them off by more than 5%")
+    print(f"one-term solutions with no exact orbit near them: {without}")
     print(f"wall time: {time.perf_counter() - t0:.0f} s")
     return 0 if totals["failed"] == 0 else 1
 
