@@ -5,18 +5,23 @@ module and nothing else to know what a log holds.
 
 One MCAP file per run:
 
-| topic        | encoding              | what                                                    |
-|--------------|-----------------------|---------------------------------------------------------|
-| ``/raw``     | ``x-rig-raw-v1``      | every AI block: int32 ADC codes (lossless) or float64   |
-| ``/drive``   | ``x-rig-drive-v1``    | every drive block, float32 volts (finer than any DAC)   |
-| ``/control`` | json (``jsonschema``) | per controller update: target, measured, drive, gain    |
-| ``/response``| json (``jsonschema``) | per response window: excitation mN, velocity, offset    |
-| ``/events``  | json (``jsonschema``) | step and segment boundaries, prompts, alarms, aborts    |
-| ``/log``     | json (``foxglove.Log``)| the same events for Foxglove's Log panel, with a level  |
+| topic        | encoding                     | what                                          |
+|--------------|------------------------------|-----------------------------------------------|
+| ``/raw``     | protobuf ``rig.RawBlock``    | every AI block: integer ADC codes with their  |
+|              |                              | scale (lossless), or float64 where the        |
+|              |                              | backend gives floats                          |
+| ``/drive``   | protobuf ``rig.DriveBlock``  | every drive block, float32 volts              |
+| ``/signals`` | protobuf ``rig.Signals``     | for plotting: base acceleration (g), beam     |
+|              |                              | velocity (mm/s), displacement (mm), drive (V),|
+|              |                              | 100 Hz low-pass (causal), every 16th sample   |
+| ``/control`` | json (``jsonschema``)        | per controller update: target, measured, drive|
+| ``/response``| json (``jsonschema``)        | per response window: excitation, velocity     |
+| ``/events``  | json (``jsonschema``)        | step and segment boundaries, prompts, alarms  |
+| ``/log``     | json (``foxglove.Log``)      | the same events for Foxglove's Log panel      |
 
-A binary message is :data:`HEADER` (first sample index, samples, channels, encoding: 1 int32
-codes, 2 float32, 3 float64), one flag byte per channel, then the channel-major payload. Codes
-times the channel's ``resolution`` (metadata ``channels``) are SI values.
+The protobuf messages and their schema (a ``FileDescriptorSet``, Foxglove's ``protobuf``
+schema encoding) are in :mod:`analysis.log_messages`. Codes times their ``resolution`` are SI
+values; ``/signals`` is derived and plotted, never read back (``/raw`` is the record).
 
 Metadata records (each a string map; every value that is not text is JSON): ``run``
 (:class:`RunMeta`), ``channels`` (one :class:`ChannelMeta` per channel, by name, in row order),
@@ -36,27 +41,25 @@ from __future__ import annotations
 
 import hashlib
 import json
-import struct
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-LOG_FORMAT = "rig-log-2"
+LOG_FORMAT = "rig-log-3"
 
 TOPIC_RAW, TOPIC_DRIVE = "/raw", "/drive"
 TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS = "/control", "/response", "/events"
 TOPIC_LOG = "/log"
 JSON_TOPICS = (TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS)
-RAW_ENCODING = "x-rig-raw-v1"
-DRIVE_ENCODING = "x-rig-drive-v1"
-#: Binary block header: first sample index, samples, channels, payload encoding.
-HEADER = struct.Struct("<QIBB")
-HEADER_LAYOUT = ("<QIBB: first_index (uint64), samples (uint32), channels (uint8), encoding "
-                 "(uint8: 1 int32 codes, 2 float32, 3 float64); then one flag byte per channel "
-                 "(1 overrange, 2 fault); then the channel-major payload")
-ENC_INT32, ENC_FLOAT32, ENC_FLOAT64 = 1, 2, 3
-DTYPES = {ENC_INT32: "<i4", ENC_FLOAT32: "<f4", ENC_FLOAT64: "<f8"}
+PROTOBUF = "protobuf"
+TOPIC_SIGNALS = "/signals"
+#: The schema of each protobuf topic.
+PROTOBUF_TOPICS = {TOPIC_RAW: "RawBlock", TOPIC_DRIVE: "DriveBlock", TOPIC_SIGNALS: "Signals"}
+#: ``/signals`` carries every SIGNALS_DECIMATION-th sample (266.7 S/s at 4266.67 S/s: ten
+#: points per cycle at 26 Hz, above twice the low-pass's 100 Hz).
+SIGNALS_DECIMATION = 16
+FLAG_OVERRANGE, FLAG_FAULT = 1, 2
 
 # metadata record names
 META_RUN, META_CHANNELS, META_SPECIMEN, META_PLAN = "run", "channels", "specimen", "plan"
@@ -301,31 +304,59 @@ def parse_channels(record: dict[str, str]) -> dict[str, ChannelMeta]:
 # --------------------------------------------------------------------------------------------
 
 
-def encode_block(index: int, data: np.ndarray, flags: np.ndarray,
-                 resolution: np.ndarray | None) -> bytes:
-    """A ``/raw`` message: int32 codes when every value is a whole number of its channel's
-    resolution (lossless), float64 otherwise."""
+def encode_block(messages, index: int, data: np.ndarray, flags: np.ndarray,
+                 resolution: np.ndarray | None, names: list[str]) -> bytes:
+    """A ``/raw`` message: integer codes for a channel whose every value is a whole number of
+    its resolution (lossless), float64 values otherwise."""
     c, n = data.shape
-    payload, enc = None, ENC_FLOAT64
-    if resolution is not None and np.all(resolution > 0):
-        codes = np.rint(data / resolution[:, None])
-        if np.all(np.abs(data - codes * resolution[:, None]) <= 1e-6 * resolution[:, None]) \
-                and np.all(np.abs(codes) < 2**31):
-            payload, enc = codes.astype("<i4").tobytes(), ENC_INT32
-    if payload is None:
-        payload = data.astype("<f8").tobytes()
-    return HEADER.pack(index, n, c, enc) + bytes(flags.astype(np.uint8)) + payload
+    msg = messages.raw_block(first_index=int(index), samples=n)
+    for i in range(c):
+        ch = msg.channels.add(name=names[i], flags=int(flags[i]))
+        res = float(resolution[i]) if resolution is not None else 0.0
+        if res > 0:
+            codes = np.rint(data[i] / res)
+            if np.all(np.abs(data[i] - codes * res) <= 1e-6 * res) and \
+                    np.all(np.abs(codes) < 2**31):
+                ch.resolution = res
+                ch.codes.extend(codes.astype(np.int64).tolist())
+                continue
+        ch.values.extend(data[i].astype(np.float64).tolist())
+    return msg.SerializeToString()
 
 
-def encode_drive(index: int, samples: np.ndarray) -> bytes:
-    return HEADER.pack(index, samples.size, 1, ENC_FLOAT32) + b"\0" + \
-        samples.astype("<f4").tobytes()
+def encode_drive(messages, index: int, samples: np.ndarray) -> bytes:
+    msg = messages.drive_block(first_index=int(index), samples=samples.size)
+    msg.volts.extend(samples.astype(np.float32).tolist())
+    return msg.SerializeToString()
 
 
-def decode_block(msg: bytes) -> tuple[int, int, np.ndarray, np.ndarray, int]:
-    """(first index, samples, flags (channels,), values (channels, samples), encoding) of a
-    binary message; raises ``struct.error``, ``KeyError`` or ``ValueError`` on damage."""
-    first, n, c, enc = HEADER.unpack_from(msg)
-    flags = np.frombuffer(msg, np.uint8, c, HEADER.size)
-    values = np.frombuffer(msg, DTYPES[enc], c * n, HEADER.size + c).reshape(c, n)
-    return first, n, flags, values, enc
+def decode_block(messages, msg: bytes) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """(first index, samples, flags (channels,), SI values (channels, samples)) of a ``/raw``
+    message; raises ``ValueError`` on damage."""
+    try:
+        m = messages.raw_block.FromString(msg)
+    except Exception as exc:  # protobuf's DecodeError, and whatever a damaged buffer raises
+        raise ValueError(f"undecodable block: {exc}") from None
+    n = m.samples
+    values = np.empty((len(m.channels), n))
+    flags = np.empty(len(m.channels), np.uint8)
+    for i, ch in enumerate(m.channels):
+        v = np.asarray(ch.codes, float) * ch.resolution if len(ch.codes) else \
+            np.asarray(ch.values, float)
+        if v.size != n:
+            raise ValueError(f"channel {i} has {v.size} samples, the block {n}")
+        values[i] = v
+        flags[i] = ch.flags
+    return m.first_index, n, flags, values
+
+
+def decode_drive(messages, msg: bytes) -> tuple[int, np.ndarray]:
+    """(first index, volts) of a ``/drive`` message; raises ``ValueError`` on damage."""
+    try:
+        m = messages.drive_block.FromString(msg)
+    except Exception as exc:
+        raise ValueError(f"undecodable drive block: {exc}") from None
+    v = np.asarray(m.volts, float)
+    if v.size != m.samples:
+        raise ValueError(f"{v.size} volts for {m.samples} samples")
+    return m.first_index, v

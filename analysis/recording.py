@@ -20,8 +20,8 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Message, Metadata
 
+from analysis.log_messages import LogMessages
 from analysis.logformat import (
-    ENC_INT32,
     EVENT_SEGMENT,
     JSON_TOPICS,
     LOG_FORMAT,
@@ -43,6 +43,7 @@ from analysis.logformat import (
     SegmentEvent,
     SpecimenMeta,
     decode_block,
+    decode_drive,
     metadata_digest,
     parse_channels,
 )
@@ -189,9 +190,9 @@ def read(path: str | Path) -> Recording:
         raise LogError(f"{path}: {exc}") from None
     rate = run.sample_rate_hz
     names = list(chans)
-    res = np.array([chans[n].resolution for n in names])
-    index, data, bidx, flags = _raw(messages[TOPIC_RAW], len(names), res, problems)
-    didx, dval = _drive(messages[TOPIC_DRIVE], problems)
+    proto = LogMessages()
+    index, data, bidx, flags = _raw(proto, messages[TOPIC_RAW], len(names), problems)
+    didx, dval = _drive(proto, messages[TOPIC_DRIVE], problems)
     decoded = {t: _jsonl(messages[t], t, problems) for t in JSON_TOPICS}
     segments = _segments(decoded[TOPIC_EVENTS], problems)
     complete = end is not None and ends.data_end and ends.footer
@@ -225,7 +226,7 @@ def _segments(events: list[dict], problems: list[str]) -> list[SegmentEvent]:
     return out
 
 
-def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
+def _raw(proto, raw: list[bytes], channels: int, problems: list[str]):
     if not raw:
         return (np.zeros(0, np.int64), np.zeros((channels, 0)), np.zeros(0, np.int64),
                 np.zeros((0, channels), np.uint8))
@@ -233,9 +234,9 @@ def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
     total = 0
     for i, msg in enumerate(raw):
         try:
-            first, n, fl, vals, enc = decode_block(msg)
+            first, n, fl, vals = decode_block(proto, msg)
             c = fl.size
-        except (struct.error, KeyError, ValueError):
+        except ValueError:
             problems.append(f"raw block {i} is damaged; it and those after it are left out")
             break
         if c != channels:
@@ -245,29 +246,29 @@ def _raw(raw: list[bytes], channels: int, res: np.ndarray, problems: list[str]):
             problems.append(f"raw block {i} starts at sample {first}, before the end of the "
                             "block before it: it and those after it are left out")
             break
-        blocks.append((first, n, enc, fl, vals))
+        blocks.append((first, n, fl, vals))
         total += n
     index = np.empty(total, np.int64)
     data = np.empty((channels, total))
     bidx = np.empty(len(blocks), np.int64)
     flags = np.empty((len(blocks), channels), np.uint8)
     pos = 0
-    for j, (first, n, enc, fl, vals) in enumerate(blocks):
+    for j, (first, n, fl, vals) in enumerate(blocks):
         index[pos:pos + n] = np.arange(first, first + n)
-        data[:, pos:pos + n] = vals * res[:, None] if enc == ENC_INT32 else vals
+        data[:, pos:pos + n] = vals
         bidx[j] = first
         flags[j] = fl
         pos += n
     return index, data, bidx, flags
 
 
-def _drive(drive: list[bytes], problems: list[str]):
+def _drive(proto, drive: list[bytes], problems: list[str]):
     idx, vals = [], []
     for i, msg in enumerate(drive):
         try:
-            first, n, _fl, values, _enc = decode_block(msg)
-            v = values[0]
-        except (struct.error, KeyError, ValueError, IndexError):
+            first, v = decode_drive(proto, msg)
+            n = v.size
+        except ValueError:
             problems.append(f"drive block {i} is damaged; it and those after it are left out")
             break
         idx.append(np.arange(first, first + n))

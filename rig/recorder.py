@@ -19,10 +19,9 @@ from typing import BinaryIO
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
+from analysis.log_messages import LogMessages
 from analysis.logformat import (
-    DRIVE_ENCODING,
     EVENT_SEGMENT,
-    HEADER_LAYOUT,
     JSON_SCHEMAS,
     LOG_ERROR,
     LOG_FORMAT,
@@ -33,13 +32,15 @@ from analysis.logformat import (
     META_PLAN,
     META_RUN,
     META_SPECIMEN,
-    RAW_ENCODING,
+    PROTOBUF,
+    PROTOBUF_TOPICS,
     TOPIC_CONTROL,
     TOPIC_DRIVE,
     TOPIC_EVENTS,
     TOPIC_LOG,
     TOPIC_RAW,
     TOPIC_RESPONSE,
+    TOPIC_SIGNALS,
     EndMeta,
     SegmentEvent,
     channels_record,
@@ -49,6 +50,7 @@ from analysis.logformat import (
 )
 from drivers.base import STANDARD_GRAVITY
 from rig.metadata import segment_meta
+from rig.plot_signals import PlotSignals
 from rig.records import (
     ControlUpdate,
     DriveBlock,
@@ -92,6 +94,10 @@ class Recorder:
         self._rate = 0.0
         self._start_ns = 0
         self._resolution: np.ndarray | None = None
+        self._proto = LogMessages()
+        self._names: list[str] = []
+        self._signals: PlotSignals | None = None
+        self._pending: list[tuple[int, bytes]] = []  # the last block's /signals, written next
         self._last_flush_index = 0
         self._finished = False
         self._now = 0  # first sample of the latest raw block
@@ -123,11 +129,14 @@ class Recorder:
         self._rate = rs.info.sample_rate_hz
         self._start_ns = meta.run.start_unix_ns
         self._resolution = np.array([c.resolution for c in rs.info.channels])
-        self._ch = {
-            TOPIC_RAW: w.register_channel(TOPIC_RAW, RAW_ENCODING, 0, {"layout": HEADER_LAYOUT}),
-            TOPIC_DRIVE: w.register_channel(TOPIC_DRIVE, DRIVE_ENCODING, 0,
-                                            {"layout": HEADER_LAYOUT}),
-        }
+        self._names = [c.name for c in rs.info.channels]
+        self._signals = PlotSignals(self._proto, self._rate,
+                                    [str(c.role) for c in rs.info.channels])
+        self._ch = {}
+        for topic, message in PROTOBUF_TOPICS.items():
+            sid = w.register_schema(LogMessages.schema_name(message), PROTOBUF,
+                                    self._proto.schema)
+            self._ch[topic] = w.register_channel(topic, PROTOBUF, sid)
         for topic, title, schema in JSON_SCHEMAS:
             sid = w.register_schema(title, "jsonschema", json.dumps(schema).encode())
             self._ch[topic] = w.register_channel(topic, "json", sid)
@@ -152,6 +161,7 @@ class Recorder:
                          steps_planned=end.steps_planned, failures=end.failures,
                          finished_unix_ns=int(self._clock() * 1e9),
                          metadata_digest=self._digest)
+        self._write_signals()
         self._writer.add_metadata(META_END, record.to_record())
         self._writer.finish()
         self._file.flush()
@@ -173,9 +183,12 @@ class Recorder:
 
     def _raw(self, rec: InputBlock) -> None:
         block = rec.block
+        self._write_signals()  # the last block's, all before this block's first sample
         self._now = block.index  # what the run has read: the log time of what follows
         self._message(TOPIC_RAW, block.index,
-                      encode_block(block.index, block.data, block.flags, self._resolution))
+                      encode_block(self._proto, block.index, block.data, block.flags,
+                                   self._resolution, self._names))
+        self._pending = self._signals.block(block.index, block.data)
         self.bytes_raw_samples += block.data.size * 4
         end = block.index + block.n
         if end - self._last_flush_index >= self.chunk_seconds * self._rate:
@@ -183,7 +196,13 @@ class Recorder:
             self._last_flush_index = end
 
     def _drive(self, rec: DriveBlock) -> None:
-        self._message(TOPIC_DRIVE, rec.index, encode_drive(rec.index, rec.samples))
+        self._message(TOPIC_DRIVE, rec.index, encode_drive(self._proto, rec.index, rec.samples))
+        self._signals.drive(rec.index, rec.samples)
+
+    def _write_signals(self) -> None:
+        for index, data in self._pending:
+            self._message(TOPIC_SIGNALS, index, data, at_sample=True)
+        self._pending = []
 
     def _control(self, rec: ControlUpdate) -> None:
         st = rec.state
@@ -234,10 +253,11 @@ class Recorder:
         self._message(topic, index, json.dumps(rec, allow_nan=False,
                                                default=_jsonable).encode())
 
-    def _message(self, topic: str, index: int, data: bytes) -> None:
+    def _message(self, topic: str, index: int, data: bytes, *, at_sample: bool = False) -> None:
         # publish time: the sample the message refers to; log time: how far the run had read
-        # (never decreasing: the drive is written ahead, a response window describes the past)
-        log = max(self.time_ns(self._now), self._last_log)
+        # (never decreasing: the drive is written ahead, a response window describes the past),
+        # or for /signals its own sample (so a plot against log time has every point in place)
+        log = max(self.time_ns(index if at_sample else self._now), self._last_log)
         self._last_log = log
         self._writer.add_message(self._ch[topic], log_time=log, data=data,
                                  publish_time=self.time_ns(index))

@@ -8,7 +8,8 @@ import psutil
 import pytest
 from mcap.reader import make_reader
 
-from analysis.logformat import HEADER
+from analysis.log_messages import LogMessages
+from analysis.logformat import decode_block
 from tests.rig.helpers import make_run, protocol_text
 
 HOURS = float(os.environ.get("RIG_SOAK_HOURS", "2"))
@@ -50,7 +51,7 @@ def test_two_hours_of_rig_time(tmp_path, capsys):
                                               reverse=True):
             last = msg
             break
-        index, n, _, _ = HEADER.unpack_from(last.data)
+        index, n, _, _ = decode_block(LogMessages(), last.data)
         assert index == (n_raw - 1) * n
         assert last.log_time == start + round(index * 1e9 / rate)
     size_mb = log.stat().st_size / 1e6

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from analysis.log_messages import LogMessages
+from analysis.logformat import decode_block, decode_drive
 from analysis.recording import LogError, read
 from rig.cli import main as rig_main
 from rig.recover import recover
@@ -79,7 +81,7 @@ def test_timestamps_come_from_the_sample_counter(tmp_path):
     start = int(rec.metadata["run"]["start_unix_ns"])
     with open(log, "rb") as fh:
         for _, _ch, msg in make_reader(fh).iter_messages(topics=["/raw"]):
-            index = int.from_bytes(msg.data[:8], "little")
+            index = decode_block(LogMessages(), msg.data)[0]
             assert msg.log_time == start + round(index * 1e9 / rate)
 
 
@@ -192,7 +194,7 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
             assert msg.log_time >= per_topic.get(channel.topic, 0)
             last = per_topic[channel.topic] = msg.log_time
             if channel.topic == "/drive":  # the publish time is the drive's own sample
-                index = int.from_bytes(msg.data[:8], "little")
+                index = decode_drive(LogMessages(), msg.data)[0]
                 assert msg.publish_time == start + round(index * 1e9 / rate)
             if channel.topic == "/log":
                 assert schema.name == "foxglove.Log" and schema.encoding == "jsonschema"

@@ -1,0 +1,66 @@
+"""The ``/signals`` topic: the signals a person plots, derived from the raw blocks as they come.
+
+Foxglove's Plot panel draws one value per message against time, so ``/raw`` (one message per
+block of 256 samples) cannot be plotted sample by sample. This stream carries, for every 16th
+sample, the base acceleration (g), the beam velocity (mm/s) and displacement (mm) as the
+vibrometer measures them, and the drive (V) at that sample, all four through the same causal
+100 Hz low-pass (so they share its delay, about 3 ms at 16 Hz). It is for looking at; the
+analysis reads ``/raw``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from analysis.filters import StreamingLowpass
+from analysis.logformat import SIGNALS_DECIMATION
+from drivers.base import STANDARD_GRAVITY, Role
+
+#: (role, message field, scale from SI)
+FIELDS = ((Role.BASE_ACCELERATION, "base_acceleration_g", 1.0 / STANDARD_GRAVITY),
+          (Role.BEAM_VELOCITY, "beam_velocity_mm_s", 1e3),
+          (Role.BEAM_DISPLACEMENT, "beam_displacement_mm", 1e3))
+
+
+class PlotSignals:
+    """Turns input and drive blocks into ``(sample index, Signals bytes)`` messages."""
+
+    def __init__(self, messages, sample_rate_hz: float, roles: list[str]):
+        self._messages = messages
+        self._rate = sample_rate_hz
+        self._rows = [(roles.index(role), name, scale) for role, name, scale in FIELDS
+                      if role in roles]
+        self._filter = StreamingLowpass(sample_rate_hz, channels=len(self._rows) + 1)
+        self._drive = np.zeros(0, np.float32)
+        self._drive_first = 0
+
+    def drive(self, index: int, samples: np.ndarray) -> None:
+        """Keep the drive written ahead, from the oldest sample an input block can still ask."""
+        if self._drive.size == 0:
+            self._drive_first = index
+        end = self._drive_first + self._drive.size
+        if index > end:  # a gap: zeros (the output held at 0 V)
+            self._drive = np.concatenate([self._drive, np.zeros(index - end, np.float32)])
+        elif index < end:
+            samples = samples[end - index:]
+        self._drive = np.concatenate([self._drive, samples.astype(np.float32)])
+
+    def block(self, index: int, data: np.ndarray) -> list[tuple[int, bytes]]:
+        n = data.shape[1]
+        lo = index - self._drive_first
+        drive = np.zeros(n)
+        if 0 <= lo < self._drive.size:
+            part = self._drive[lo:lo + n]
+            drive[:part.size] = part
+        self._drive = self._drive[max(lo + n, 0):]  # what later blocks still need
+        self._drive_first = index + n if lo + n >= 0 else self._drive_first
+        rows = [data[r] * s for r, _, s in self._rows]
+        y = self._filter.filter(np.vstack([*rows, drive]))
+        first = (-index) % SIGNALS_DECIMATION
+        out = []
+        for k in range(first, n, SIGNALS_DECIMATION):
+            m = self._messages.signals(t_s=(index + k) / self._rate, drive_v=float(y[-1, k]))
+            for (_, name, _), v in zip(self._rows, y[:-1, k], strict=True):
+                setattr(m, name, float(v))
+            out.append((index + k, m.SerializeToString()))
+        return out
