@@ -104,6 +104,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="folder for the figures")
     s.set_defaults(verb="analyze")
 
+    s = sub.add_parser("layout", help="write the Foxglove layout for a run (signals, control, "
+                       "response, events)")
+    s.add_argument("file", nargs="?", help="the .json to write (default: print it)")
+    s.set_defaults(verb="layout")
+
     s = sub.add_parser("recover", help="turn a crashed log into a complete, indexed one")
     s.add_argument("log")
     s.add_argument("--out")
