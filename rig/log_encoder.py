@@ -1,0 +1,223 @@
+"""The engine's records as log messages: what both the log file and the live view publish.
+
+One encoder per run turns each record into ``LogMessage`` values (topic, log time, publish time,
+bytes) in the encodings of :mod:`analysis.logformat` (protobuf for the signal topics, JSON with
+JSON schemas for the others, ``foxglove.Log`` for the events). The recorder writes them into the
+MCAP file; the live view hands them to Foxglove's WebSocket server. Times follow one rule:
+
+* the publish time is the sample the message refers to;
+* the log time is how far the run had read (the first sample of the latest raw block), so it
+  never decreases although the drive is written ahead and a response window describes the
+  past; ``/signals`` messages are logged at their own sample and written just before the next
+  raw block, so they keep the order too.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.log_messages import LogMessages
+from analysis.logformat import (
+    EVENT_SEGMENT,
+    JSON_SCHEMAS,
+    LOG_ERROR,
+    LOG_INFO,
+    LOG_WARNING,
+    PROTOBUF,
+    PROTOBUF_TOPICS,
+    TOPIC_CONTROL,
+    TOPIC_DRIVE,
+    TOPIC_EVENTS,
+    TOPIC_LOG,
+    TOPIC_RAW,
+    TOPIC_RESPONSE,
+    TOPIC_SIGNALS,
+    SegmentEvent,
+    encode_block,
+    encode_drive,
+)
+from drivers.base import STANDARD_GRAVITY
+from rig.metadata import segment_meta
+from rig.plot_signals import PlotSignals
+from rig.records import (
+    ControlUpdate,
+    DriveBlock,
+    Event,
+    InputBlock,
+    ResponseWindow,
+    RunEnd,
+    RunStart,
+    SegmentEnd,
+    SegmentStart,
+)
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    topic: str
+    log_time: int  # ns
+    publish_time: int  # ns
+    data: bytes
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """What a sink registers for a topic: its message encoding and its schema."""
+
+    topic: str
+    message_encoding: str
+    schema_name: str
+    schema_encoding: str
+    schema: bytes
+
+
+def topic_specs(messages: LogMessages) -> list[TopicSpec]:
+    out = [TopicSpec(topic, PROTOBUF, LogMessages.schema_name(name), PROTOBUF, messages.schema)
+           for topic, name in PROTOBUF_TOPICS.items()]
+    out += [TopicSpec(topic, "json", title, "jsonschema", json.dumps(schema).encode())
+            for topic, title, schema in JSON_SCHEMAS]
+    return out
+
+
+class LogEncoder:
+    """Encodes one run's records; ``encode(record)`` returns the messages it makes."""
+
+    def __init__(self, messages: LogMessages | None = None) -> None:
+        self.proto = messages or LogMessages()
+        self.rate = 0.0
+        self.start_ns = 0
+        self._resolution: np.ndarray | None = None
+        self._names: list[str] = []
+        self._signals: PlotSignals | None = None
+        self._pending: list[tuple[int, bytes]] = []  # the last block's /signals
+        self._now = 0  # first sample of the latest raw block
+        self._last_log = 0
+        self._out: list[LogMessage] = []
+        self._handlers = {
+            RunStart: self._start, DriveBlock: self._drive, InputBlock: self._raw,
+            ControlUpdate: self._control, ResponseWindow: self._response, Event: self._event,
+            SegmentStart: self._segment, SegmentEnd: _ignore, RunEnd: self._end,
+        }
+
+    @property
+    def handled(self) -> set[type]:
+        return set(self._handlers)
+
+    def encode(self, record) -> list[LogMessage]:
+        self._out = []
+        self._handlers.get(type(record), _ignore)(record)
+        return self._out
+
+    def time_ns(self, index: int) -> int:
+        """Time of a sample: the run's start plus index / rate (integer arithmetic)."""
+        return self.start_ns + round(index * 1e9 / self.rate)
+
+    # ---- records -------------------------------------------------------------------------
+
+    def _start(self, rs: RunStart) -> None:
+        self.rate = rs.info.sample_rate_hz
+        self.start_ns = rs.metadata.run.start_unix_ns
+        self._resolution = np.array([c.resolution for c in rs.info.channels])
+        self._names = [c.name for c in rs.info.channels]
+        self._signals = PlotSignals(self.proto, self.rate, [str(c.role) for c in rs.info.channels])
+
+    def _end(self, _end: RunEnd) -> None:
+        self._flush_signals()
+
+    def _raw(self, rec: InputBlock) -> None:
+        block = rec.block
+        self._flush_signals()  # the last block's, all before this block's first sample
+        self._now = block.index
+        self._add(TOPIC_RAW, block.index, encode_block(
+            self.proto, block.index, block.data, block.flags, self._resolution, self._names))
+        self._pending = self._signals.block(block.index, block.data)
+
+    def _drive(self, rec: DriveBlock) -> None:
+        self._add(TOPIC_DRIVE, rec.index, encode_drive(self.proto, rec.index, rec.samples))
+        self._signals.drive(rec.index, rec.samples)
+
+    def _flush_signals(self) -> None:
+        for index, data in self._pending:
+            self._add(TOPIC_SIGNALS, index, data, at_sample=True)
+        self._pending = []
+
+    def _control(self, rec: ControlUpdate) -> None:
+        st = rec.state
+        self._json(TOPIC_CONTROL, rec.index, {
+            "step": rec.step, "segment": rec.segment, "frequency_hz": st.frequency_hz,
+            "target_g": st.target / STANDARD_GRAVITY,
+            "measured_g": st.measured / STANDARD_GRAVITY, "error_db": st.error_db,
+            "drive_v": st.drive, "gain_g_per_v": st.gain / STANDARD_GRAVITY,
+            "status": rec.status,
+        })
+
+    def _response(self, rec: ResponseWindow) -> None:
+        self._json(TOPIC_RESPONSE, rec.index, {
+            "step": rec.step, "frequency_hz": rec.frequency_hz,
+            "excitation_mN": rec.excitation * 1e3,
+            "base_acceleration_g": rec.base_acceleration / STANDARD_GRAVITY,
+            "velocity_amplitude_mm_s": rec.velocity_amplitude * 1e3,
+            "offset_mm": rec.offset * 1e3,
+            "harmonics_mm_s": [x * 1e3 for x in rec.harmonics],
+            "direction": rec.direction,
+        })
+
+    def _event(self, ev: Event) -> None:
+        self._json(TOPIC_EVENTS, ev.index, {"index": ev.index, "kind": ev.kind,
+                                            "message": ev.message, **ev.fields})
+        self._log(ev.index, ev.kind, ev.message, _level(ev))
+
+    def _segment(self, rec: SegmentStart) -> None:
+        fields = SegmentEvent(step=rec.step, drive_index=rec.drive_index, samples=rec.samples,
+                              segment=segment_meta(rec.segment))
+        message = f"{rec.step_kind}: {rec.segment.label}"
+        self._json(TOPIC_EVENTS, rec.index, {
+            "index": rec.index, "kind": EVENT_SEGMENT, "message": message,
+            **fields.model_dump(mode="json")})
+        self._log(rec.index, EVENT_SEGMENT, message, LOG_INFO)
+
+    # ---- encodings -----------------------------------------------------------------------
+
+    def _log(self, index: int, kind: str, message: str, level: int) -> None:
+        t = self.time_ns(index)
+        self._add(TOPIC_LOG, index, json.dumps({
+            "timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000},
+            "level": level, "message": message, "name": kind, "file": "", "line": 0,
+        }).encode())
+
+    def _json(self, topic: str, index: int, record: dict) -> None:
+        rec = {"t": index / self.rate, **record}
+        rec = {k: (None if isinstance(v, float) and v != v else v) for k, v in rec.items()}
+        self._add(topic, index, json.dumps(rec, allow_nan=False, default=_jsonable).encode())
+
+    def _add(self, topic: str, index: int, data: bytes, *, at_sample: bool = False) -> None:
+        log = max(self.time_ns(index if at_sample else self._now), self._last_log)
+        self._last_log = log
+        self._out.append(LogMessage(topic, log, self.time_ns(index), data))
+
+
+def _ignore(_record) -> None:
+    return None
+
+
+#: Event kinds a person should notice in Foxglove's Log panel.
+_WARNINGS = ("alarm", "samples_lost", "ramp_down", "subscriber_failed", "output_stopped")
+
+
+def _level(ev: Event) -> int:
+    if ev.kind == "run_end":
+        return LOG_INFO if ev.fields.get("outcome") == "completed" else LOG_ERROR
+    if ev.kind == "loop_check" and not ev.fields.get("ok", True):
+        return LOG_ERROR
+    return LOG_WARNING if ev.kind in _WARNINGS else LOG_INFO
+
+
+def _jsonable(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"cannot log {type(x).__name__}")
