@@ -73,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="log folder or .mcap file (default: runs/)")
     s.add_argument("--yes", action="store_true", help="confirm every prompt (unattended)")
     s.add_argument("--quiet", action="store_true", help="no progress display")
+    s.add_argument("--live", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="serve the run to Foxglove over its WebSocket protocol (default "
+                   "127.0.0.1:8765); its 'abort' service ramps the run down like Ctrl-C")
     s.add_argument("--no-vibrometer", action="store_true",
                    help="hardware runs: do not set up the vibrometer over RS-232")
     s.add_argument("--supervisor", choices=("auto", "on", "off"), default="auto",

@@ -143,8 +143,17 @@ def silence(stream) -> None:
 
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
                  prompter: Prompter | None = None, display=None,
-                 vibrometer: bool = True) -> tuple[RunResult, Path]:
-    """Run a planned protocol as ``rig run`` does; returns the result and the log's path."""
+                 vibrometer: bool = True, live=None) -> tuple[RunResult, Path]:
+    """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
+    ``live`` is a started :class:`rig.live_view.LiveView`, closed when the run ends."""
+    try:
+        return _run(plan, backend_spec, out, prompter, display, vibrometer, live)
+    finally:
+        if live is not None:
+            live.close()
+
+
+def _run(plan, backend_spec, out, prompter, display, vibrometer, live):
     backend = open_backend(backend_spec, plan)
     extra = {}
     if not backend.info.simulated and vibrometer:
@@ -155,9 +164,12 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
         f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
                   else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
-    subscribers = [Recorder(path, file=file), *([display] if display is not None else [])]
+    subscribers = [Recorder(path, file=file), *([display] if display is not None else []),
+                   *([live] if live is not None else [])]
     engine = engine_for(plan, backend, subscribers=subscribers, prompter=prompter,
                         backend_spec=backend_spec, extra_metadata=extra)
+    if live is not None:
+        live.on_abort = engine.request_stop
     if display is not None:
         with display:
             result = engine.run()

@@ -38,12 +38,34 @@ def main(args) -> int:
         return _supervised(args, proto)
     prompter = AutoConfirm() if args.yes else ConsolePrompter()
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
+    live = _live_view(args.live) if args.live else None
     res, path = run_protocol(pl, backend_spec=args.backend, out=args.out, prompter=prompter,
-                             display=display, vibrometer=not args.no_vibrometer)
+                             display=display, vibrometer=not args.no_vibrometer, live=live)
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
     say(next_steps(res.outcome, path), sys.stderr)
     return EXIT_CODES.get(res.outcome, 3)
+
+
+def _live_view(address: str):
+    """The live view's server, started before anything runs, with a warning off loopback."""
+    from rig.live_view import LiveView, parse_address
+    from rig.session import say
+
+    try:
+        host, port = parse_address(address)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        say(f"warning: the live view listens on {host}, not only on this computer: anyone who "
+            "can reach it can watch the run and abort it", sys.stderr)
+    try:
+        live = LiveView(host, port).start()
+    except Exception as exc:  # noqa: BLE001 - the SDK raises its own errors for a busy port
+        raise UsageError(f"--live {address}: cannot listen there ({exc})") from None
+    say(f"live view: {live.address} (Foxglove: Open connection > Foxglove WebSocket; "
+        "the 'abort' service ramps the run down)", sys.stderr)
+    return live
 
 
 def next_steps(outcome: str, log) -> str:
@@ -62,7 +84,7 @@ def _supervised(args, proto) -> int:
     argv = [sys.executable, "-m", "rig.cli", "run", *([args.protocol] if args.protocol else []),
             "--backend", args.backend, "--worker", *(["--rig", args.rig] if args.rig else []),
             *(["--out", args.out] if args.out else []), *(["--yes"] if args.yes else []),
-            *(["--quiet"] if args.quiet else []),
+            *(["--quiet"] if args.quiet else []), *(["--live", args.live] if args.live else []),
             *(["--no-vibrometer"] if args.no_vibrometer else [])]
     request = proto.rig.backend_request(proto.motor())
     simulated = args.backend.strip().lower().startswith("sim")

@@ -1,0 +1,176 @@
+"""The live view: ``rig run --live`` served over Foxglove's WebSocket protocol, seen by a real
+client (the ``websockets`` package speaking the protocol: JSON control messages, binary message
+data and service calls), and a flood by a client that never reads.
+
+Servers bind 127.0.0.1 only; every wait is bounded; the runs are paced by the simulated rig.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from websockets.exceptions import WebSocketException
+from websockets.sync.client import connect
+
+from analysis.log_messages import LogMessages
+from analysis.recording import read
+from rig.live_view import LiveView
+from tests.rig.helpers import WrappedBackend, make_run, protocol_text
+
+SUBPROTOCOL = "foxglove.sdk.v1"  # the SDK server's protocol (Foxglove speaks it)
+TOPICS = {"/raw", "/drive", "/signals", "/control", "/response", "/events", "/log", "/status"}
+OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE = 0x01, 0x02, 0x03
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _connect(port: int, deadline: float, *, slow: bool = False):
+    """A client; ``slow``: one that takes almost nothing off the network (a 4 KiB receive
+    buffer, at most one message queued), so the server's queue for it fills."""
+    while True:
+        try:
+            sock = None
+            if slow:
+                sock = socket.socket()
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+                sock.connect(("127.0.0.1", port))
+            return connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], sock=sock,
+                           open_timeout=2, max_size=None, max_queue=1 if slow else 16)
+        except (OSError, WebSocketException):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)  # the server is starting: a bounded wait for it to listen
+
+
+def _decode(topic: str, encoding: str, payload: bytes, proto: LogMessages):
+    if encoding == "json":
+        return json.loads(payload)
+    cls = {"/raw": proto.raw_block, "/drive": proto.drive_block, "/signals": proto.signals}
+    return cls[topic].FromString(payload)
+
+
+def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
+    proto_path = tmp_path / "dwell.yaml"
+    proto_path.write_text(protocol_text("""\
+        - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 2 s, record: 40 s}
+        """))
+    port, log = _free_port(), tmp_path / "live.mcap"
+    run = subprocess.Popen(
+        [sys.executable, "-m", "rig.cli", "run", str(proto_path), "--backend", "sim:pace=1",
+         "--yes", "--quiet", "--supervisor", "off", "--out", str(log),
+         "--live", f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    try:
+        decoded = _watch_then_abort(port)
+        out, err = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert set(decoded) == TOPICS, sorted(set(TOPICS) - set(decoded))
+    assert len(decoded["/raw"].channels) == 3
+    assert {"elapsed_s", "remaining_s", "step"} <= set(decoded["/status"])
+    assert run.returncode == 130, err
+    assert "live view: ws://127.0.0.1" in err
+    rec = read(log)
+    assert rec.outcome == "interrupted" and "live view" in rec.end["reason"]
+    assert rec.duration_s < 30  # stopped long before the 44 s planned
+    ramp = [e for e in rec.events if e["kind"] == "ramp_down"]
+    assert ramp, [e["kind"] for e in rec.events]
+    assert rec.drive[-1] == 0.0 and np.max(np.abs(rec.drive[-64:])) < np.max(np.abs(rec.drive))
+
+
+def _watch_then_abort(port: int) -> dict:
+    """Subscribe to everything, decode a message of every topic, then call the abort."""
+    proto = LogMessages()
+    with _connect(port, time.monotonic() + 30) as ws:
+        channels, services, decoded = {}, {}, {}
+        deadline = time.monotonic() + 30
+        while set(decoded) != TOPICS and time.monotonic() < deadline:
+            msg = ws.recv(timeout=10)
+            if isinstance(msg, str):
+                op = json.loads(msg)
+                if op["op"] == "advertise":
+                    new = {c["id"]: c for c in op["channels"]}
+                    channels.update(new)
+                    ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": i, "channelId": i} for i in new]}))
+                elif op["op"] == "advertiseServices":
+                    services.update({s["name"]: s["id"] for s in op["services"]})
+            elif msg[0] == OP_MESSAGE_DATA:
+                sub, _t = struct.unpack_from("<IQ", msg, 1)
+                ch = channels[sub]
+                decoded.setdefault(ch["topic"], _decode(ch["topic"], ch["encoding"], msg[13:],
+                                                        proto))
+        # the viewer's abort: a service call, as Foxglove's Service Call panel makes it
+        ws.send(bytes([OP_SERVICE_CALL]) + struct.pack("<III", services["abort"], 7, 4)
+                + b"json" + b"{}")
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            msg = ws.recv(timeout=10)
+            if isinstance(msg, bytes) and msg[0] == OP_SERVICE_RESPONSE:
+                assert struct.unpack_from("<II", msg, 1) == (services["abort"], 7)
+                return decoded
+    pytest.fail("no answer to the abort")
+
+
+class Timed(WrappedBackend):
+    """Measures the engine's time per block: from a read's return to the next read."""
+
+    def __init__(self, inner):
+        super().__init__(inner)
+        self.busy: list[float] = []
+        self._returned = None
+
+    def read(self, n, timeout=10.0):
+        if self._returned is not None:
+            self.busy.append(time.perf_counter() - self._returned)
+        blk = super().read(n, timeout)
+        self._returned = time.perf_counter()
+        return blk
+
+
+def test_a_client_that_never_reads_cannot_slow_the_control_loop(tmp_path):
+    live = LiveView("127.0.0.1", 0, backlog=64).start()
+    try:
+        with _connect(live.port, time.monotonic() + 10, slow=True) as ws:
+            op = json.loads(ws.recv(timeout=5))
+            while op["op"] != "advertise":
+                op = json.loads(ws.recv(timeout=5))
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": c["id"], "channelId": c["id"]} for c in op["channels"]]}))
+            # from here on the client reads nothing: its socket and the server's queue fill
+            runner, backend, _ = make_run(tmp_path, protocol_text("""\
+                - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 5 s}
+                """), spec="sim:pace=1", subscribers=[live], wrap=Timed)
+            result = runner.run()
+            received = 0  # now drain what reached it
+            try:
+                while True:
+                    ws.recv(timeout=1.0)
+                    received += 1
+            except (TimeoutError, WebSocketException):
+                pass
+    finally:
+        live.close()
+    assert result.outcome == "completed"
+    busy = np.array(backend.busy)
+    period = 256 / backend.info.sample_rate_hz
+    print(f"per-block time with a client that never reads: median {np.median(busy) * 1e3:.2f} "
+          f"ms, max {busy.max() * 1e3:.2f} ms, of a {period * 1e3:.1f} ms block; it received "
+          f"{received} messages")
+    assert busy.size > 80
+    assert busy.max() < 0.5 * period
+    # the client got messages (it was subscribed and served) and no more than was published
+    assert 0 < received <= busy.size * (1 + 16 + 1 + 1 + 2) + 100
