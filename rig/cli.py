@@ -107,6 +107,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="folder for the figures")
     s.set_defaults(verb="analyze")
 
+    s = sub.add_parser("serve", help="replay a run log to Foxglove over its WebSocket protocol, "
+                       "with playback control")
+    s.add_argument("log")
+    s.add_argument("--live", default="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="where to listen (default 127.0.0.1:8765)")
+    s.add_argument("--speed", type=float, default=1.0, help="replay speed (default 1)")
+    s.set_defaults(verb="serve")
+
     s = sub.add_parser("layout", help="write the Foxglove layout for a run (signals, control, "
                        "response, events)")
     s.add_argument("file", nargs="?", help="the .json to write (default: print it)")

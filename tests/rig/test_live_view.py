@@ -35,22 +35,17 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _connect(port: int, deadline: float, *, slow: bool = False):
-    """A client; ``slow``: one that takes almost nothing off the network (a 4 KiB receive
-    buffer, at most one message queued), so the server's queue for it fills."""
-    while True:
-        try:
-            sock = None
-            if slow:
-                sock = socket.socket()
-                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-                sock.connect(("127.0.0.1", port))
-            return connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], sock=sock,
-                           open_timeout=2, max_size=None, max_queue=1 if slow else 16)
-        except (OSError, WebSocketException):
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.1)  # the server is starting: a bounded wait for it to listen
+def _connect(port: int, *, slow: bool = False):
+    """A client of a server that is listening; ``slow``: one that takes almost nothing off the
+    network (a 4 KiB receive buffer, at most one message queued), so the server's queue for it
+    fills."""
+    sock = None
+    if slow:
+        sock = socket.socket()
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.connect(("127.0.0.1", port))
+    return connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], sock=sock,
+                   open_timeout=5, max_size=None, max_queue=1 if slow else 16)
 
 
 def _decode(topic: str, encoding: str, payload: bytes, proto: LogMessages):
@@ -72,8 +67,14 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
          "--live", f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     try:
+        for line in run.stderr:  # the server listens once the command says so
+            if "live view: ws://" in line:
+                break
+        else:
+            pytest.fail("rig run never said where the live view is")
         decoded = _watch_then_abort(port)
-        out, err = run.communicate(timeout=60)
+        out, rest = run.communicate(timeout=60)
+        err = line + rest
     finally:
         if run.poll() is None:
             run.kill()
@@ -94,7 +95,7 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
 def _watch_then_abort(port: int) -> dict:
     """Subscribe to everything, decode a message of every topic, then call the abort."""
     proto = LogMessages()
-    with _connect(port, time.monotonic() + 30) as ws:
+    with _connect(port) as ws:
         channels, services, decoded = {}, {}, {}
         deadline = time.monotonic() + 30
         while set(decoded) != TOPICS and time.monotonic() < deadline:
@@ -144,7 +145,7 @@ class Timed(WrappedBackend):
 def test_a_client_that_never_reads_cannot_slow_the_control_loop(tmp_path):
     live = LiveView("127.0.0.1", 0, backlog=64).start()
     try:
-        with _connect(live.port, time.monotonic() + 10, slow=True) as ws:
+        with _connect(live.port, slow=True) as ws:
             op = json.loads(ws.recv(timeout=5))
             while op["op"] != "advertise":
                 op = json.loads(ws.recv(timeout=5))

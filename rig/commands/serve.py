@@ -1,0 +1,40 @@
+"""``rig serve LOG``: replay a finished run to Foxglove, with playback control, until Ctrl-C."""
+
+from __future__ import annotations
+
+import sys
+
+from rig.errors import UsageError
+
+
+def main(args) -> int:
+    from rig.live_view import parse_address
+    from rig.replay import Replay
+    from rig.session import say
+
+    try:
+        host, port = parse_address(args.live)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if not args.speed > 0:
+        raise UsageError(f"--speed must be > 0, got {args.speed}")
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        say(f"warning: serving on {host}, not only on this computer", sys.stderr)
+    from mcap.exceptions import McapError
+
+    try:
+        replay = Replay(args.log, host, port, speed=args.speed)
+    except (OSError, ValueError, EOFError, McapError) as exc:
+        raise UsageError(f"{args.log}: cannot replay it ({exc}); a crashed log needs "
+                         f"rig recover {args.log} first") from None
+    replay.start()
+    say(f"serving {args.log} at {replay.address} ({len(replay.times)} messages, "
+        f"{(replay.end_ns - replay.start_ns) / 1e9:.1f} s; Foxglove: Open connection > "
+        "Foxglove WebSocket; Ctrl-C to stop)", sys.stderr)
+    try:
+        replay.serve()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        replay.close()
+    return 0
