@@ -149,8 +149,15 @@ class Replay:
             self._server = None
 
 
-class _Listener:
-    """Foxglove's playback bar: play, pause, speed, seek."""
+def _listener_base():
+    from foxglove.websocket import ServerListener
+
+    return ServerListener
+
+
+class _Listener(_listener_base()):
+    """Foxglove's playback bar: play, pause, speed, seek (the other callbacks: the SDK's
+    defaults)."""
 
     def __init__(self, replay: Replay):
         self.replay = replay
