@@ -70,7 +70,8 @@ class Replay:
         self._server = None
         self._channels: dict = {}
         self._ctx = None
-        self.subscribed = threading.Event()  # set when a client first subscribes
+        self._subscribed = threading.Condition()
+        self.subscriptions = 0  # channel subscriptions the server has taken, for tests
 
     def start(self) -> Replay:
         import foxglove
@@ -92,6 +93,11 @@ class Replay:
     @property
     def address(self) -> str:
         return f"ws://{self.host}:{self.port}"
+
+    def wait_subscriptions(self, n: int, timeout: float) -> bool:
+        """Wait until the server has taken ``n`` channel subscriptions (bounded)."""
+        with self._subscribed:
+            return self._subscribed.wait_for(lambda: self.subscriptions >= n, timeout)
 
     # ---- playback ------------------------------------------------------------------------
 
@@ -163,7 +169,9 @@ class _Listener(_listener_base()):
         self.replay = replay
 
     def on_subscribe(self, _client, _channel) -> None:
-        self.replay.subscribed.set()
+        with self.replay._subscribed:
+            self.replay.subscriptions += 1
+            self.replay._subscribed.notify_all()
 
     def on_playback_control_request(self, request):
         from foxglove.websocket import PlaybackCommand

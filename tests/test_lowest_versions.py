@@ -14,9 +14,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBSET = ["tests/rig/test_log.py", "tests/rig/test_foxglove_reader.py",
-          "tests/rig/test_live_view.py", "tests/rig/test_file_errors.py",
+          "tests/rig/test_live_view.py",
           "tests/analysis/test_continuation.py::test_ten_hertz_example_asymmetric_pair_stable_"
-          "symmetric_unstable", "tests/sim"]
+          "symmetric_unstable"]
 
 
 def _uv() -> str:

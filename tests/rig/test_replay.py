@@ -56,7 +56,8 @@ def test_replay_publishes_by_the_logs_time_with_pause_seek_and_end(log):
             assert {"/raw", "/signals", "/control", "/log"} <= set(topics.values())
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": i, "channelId": i} for i in topics]}))
-            assert replay.subscribed.wait(timeout=10)  # the server has the subscription
+            # every subscription taken before anything is published (bounded wait)
+            assert replay.wait_subscriptions(len(topics), timeout=10)
             replay.tick()  # starts the clock
             clock.t += 1.0
             first = replay.tick()  # one second of the log
