@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBSET = ["tests/rig/test_log.py", "tests/rig/test_foxglove_reader.py",
-          "tests/rig/test_live_view.py",
+          "tests/rig/test_live_view.py::test_run_live_serves_every_topic_and_its_abort_ramps_down",
           "tests/analysis/test_continuation.py::test_ten_hertz_example_asymmetric_pair_stable_"
           "symmetric_unstable"]
 

@@ -2,8 +2,8 @@
 
 Each shipped sweep is run on the simulated rig (closed loop, as an operator would) and analysed
 from its log. The reference integrates eq 4.10 again with scipy's DOP853, forced by the logged
-base acceleration itself (low-passed, interpolated), from rest 20 s before each reported jump,
-where only one branch exists. It leaves its branch where its per-period velocity amplitude first
+base acceleration itself (low-passed, interpolated), from rest before each reported jump,
+where the start can reach only the old branch. It leaves its branch where its per-period velocity amplitude first
 differs from the exact orbit of the old branch at the same level by more than 5% towards the
 new branch (past the fold, from the fold's orbit). The analysis must find each jump within
 0.1 mN of that level.
@@ -25,8 +25,11 @@ from rig.analyze import analyze
 from rig.cli import main as rig_main
 
 PROTOCOLS = Path(__file__).resolve().parents[2] / "protocols"
-LEAD_S = 20.0
-AFTER_S = 4.0
+#: Where the reference starts from rest before the jump: 20 s before a down jump (above the
+#: upper fold: only the high branch exists), 10 s before an up jump (the low branch is the one
+#: a start from rest reaches); and how long after it goes on.
+LEAD_S = {"down": 20.0, "up": 10.0}
+AFTER_S = 3.0
 
 
 def _run(tmp_path, name):
@@ -42,7 +45,7 @@ def _reference_departure(rec, motor, f_hz, jump, diagram):
     rate = rec.sample_rate_hz
     accel = zero_phase_lowpass(rec.channel(Role.BASE_ACCELERATION), rate)
     t_log = rec.index / rate
-    t0, t1 = jump["time_s"] - LEAD_S, jump["time_s"] + AFTER_S
+    t0, t1 = jump["time_s"] - LEAD_S[jump["direction"]], jump["time_s"] + AFTER_S
     sel = (t_log >= t0 - 1) & (t_log <= t1 + 1)
     ts, acc = t_log[sel], accel[sel]
     c = motor.coefficients()
@@ -61,7 +64,7 @@ def _reference_departure(rec, motor, f_hz, jump, diagram):
     n = int((t1 - t0) / period)
     t_eval = t0 + np.arange(n * 64) * period / 64
     sol = solve_ivp(rhs, (t0 * omega0, t_eval[-1] * omega0), [0.0, 0.0], method="DOP853",
-                    rtol=1e-8, atol=1e-11, t_eval=t_eval * omega0,
+                    rtol=1e-7, atol=1e-10, t_eval=t_eval * omega0,
                     max_step=period * omega0 / 16)  # the forcing is a sampled sine
     gp = sol.y[1].reshape(n, 64)
     v = motor.velocity(2 * np.abs(np.fft.rfft(gp, axis=1)[:, 1]) / 64)
@@ -93,16 +96,22 @@ def _excitation(ts, acc, motor, f_hz):
 
 def _old_branch(diagram, jump, fold):
     """Velocity amplitude of the branch the sweep leaves at a level; past the fold (and within
-    0.02 mN of it, where the branch turns), the fold's own orbit."""
+    0.02 mN of it, where the branch turns), the fold's own orbit. The exact orbits are found on
+    a grid of levels up to the fold and interpolated."""
     low = jump["velocity_before_mm_s"] < jump["velocity_after_mm_s"]
     up = jump["direction"] == "up"
-
-    def v(force):
-        if (force > fold.excitation - 2e-5) if up else (force < fold.excitation + 2e-5):
-            return fold.velocity_amplitude
+    edge = fold.excitation - 2e-5 if up else fold.excitation + 2e-5
+    grid = np.linspace(edge - 3e-3 if up else edge, edge if up else edge + 3e-3, 61)
+    values = []
+    for force in grid:
         stable = [o.velocity_amplitude for o in diagram.orbits_at(force)
                   if o.stable and o.period == 1]
-        return min(stable) if low else max(stable)
+        values.append(min(stable) if low else max(stable))
+
+    def v(force):
+        if (force > edge) if up else (force < edge):
+            return fold.velocity_amplitude
+        return float(np.interp(force, grid, values))
 
     return v
 

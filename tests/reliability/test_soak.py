@@ -1,6 +1,6 @@
 """Soak: two hours of rig time on the simulated rig at full speed. Memory stays flat (resident
 memory at 5 min and at 2 h printed), sample indices and timestamps do not drift, and the log is
-complete. About a minute of wall time."""
+complete. Under two minutes of wall time (100 s on this machine)."""
 
 import os
 
