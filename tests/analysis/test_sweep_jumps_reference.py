@@ -3,10 +3,10 @@
 Each shipped sweep is run on the simulated rig (closed loop, as an operator would) and analysed
 from its log. The reference integrates eq 4.10 again with scipy's DOP853, forced by the logged
 base acceleration itself (low-passed, interpolated), from rest before each reported jump,
-where the start can reach only the old branch. It leaves its branch where its per-period velocity amplitude first
-differs from the exact orbit of the old branch at the same level by more than 5% towards the
-new branch (past the fold, from the fold's orbit). The analysis must find each jump within
-0.1 mN of that level.
+where the start can reach only the old branch. It leaves its branch where its per-period
+velocity amplitude first differs from the exact orbit of the old branch at the same level by
+more than 5% towards the new branch (past the fold, from the fold's orbit). The analysis must
+find each jump within 0.1 mN of that level.
 """
 
 from __future__ import annotations
