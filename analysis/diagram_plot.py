@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.plots import ASYM_COLOUR, SYM_COLOUR, _segments
+from analysis.plots import ASYM_COLOUR, SYM_COLOUR, _segments, finish_response_axes
 
 P2_COLOUR = "#2e7d32"
 MARKERS = {"fold": "o", "pitchfork": "s", "period-doubling": "D", "branch-point": "^",
@@ -68,14 +68,7 @@ def diagram_figure(d, *, title: str = "", one_term: bool = True) -> Figure:
     ax.set_ylabel("velocity amplitude, fundamental (mm/s)")
     if by_level:
         ax.set_xlim(0, d.motor.force_from_z(d.raw.bounds[1]) * 1e3)
-    ax.set_ylim(bottom=0)
-    ax.grid(alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    if title:
-        ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    return fig
+    return finish_response_axes(fig, ax, title)
 
 
 def _one_term(ax, d, by_level: bool) -> set:

@@ -85,6 +85,12 @@ def response_figure(
     ax.set_xlabel("excitation force F_m (mN)")
     ax.set_ylabel("velocity amplitude, fundamental (mm/s)")
     ax.set_xlim(left=0)
+    return finish_response_axes(fig, ax, title)
+
+
+def finish_response_axes(fig: Figure, ax, title: str) -> Figure:
+    """The response plots' common end: amplitude from 0, a grid, the legend (only if anything
+    is labelled) outside the data on the right, the title."""
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
