@@ -175,7 +175,7 @@ def _physical(motor, parameter, fixed, raw: dg.Diagram) -> ExactDiagram:
         else:
             force, freq = np.full(b.p.size, fixed), _hz(motor, b.p)
         branches.append(ExactBranch(
-            b.family, force, freq, b.g1 * motor.length * 2 * math.pi * freq,
+            b.family, force, freq, motor.velocity_amplitude(b.g1, freq),
             motor.velocity(b.gp_half_range), motor.displacement(b.g0), b.stable, b.cross_well,
             np.abs(b.multipliers).max(axis=1)))
     bifs = []
@@ -186,7 +186,7 @@ def _physical(motor, parameter, fixed, raw: dg.Diagram) -> ExactDiagram:
             force, freq = float(motor.force_from_z(f.parameter)), float(fixed)
         else:
             force, freq = float(fixed), float(_hz(motor, f.parameter))
-        v = f.g1 * motor.length * 2 * math.pi * freq
+        v = motor.velocity_amplitude(f.g1, freq)
         bifs.append(ExactBifurcation(f.kind, force, freq, float(v),
                                      f.branch, f.period, f.multipliers,
                                      _jump(br, j) if f.kind == "fold" else "",
@@ -218,7 +218,7 @@ def _orbit(d: ExactDiagram, b: dg.Branch) -> ExactOrbit:
     else:
         force, freq = float(d.fixed), float(_hz(m, b.p[0]))
     mu = b.multipliers[0]
-    return ExactOrbit(b.family, force, freq, float(b.g1[0] * m.length * 2 * math.pi * freq),
+    return ExactOrbit(b.family, force, freq, float(m.velocity_amplitude(b.g1[0], freq)),
                       float(m.velocity(b.gp_half_range[0])), float(m.displacement(b.g0[0])),
                       bool(b.stable[0]), bool(b.cross_well[0]), (complex(mu[0]), complex(mu[1])),
                       (float(m.displacement(b.x[0, 0])), float(m.velocity(b.x[0, 1]))))

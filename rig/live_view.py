@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 
+from drivers.base import STANDARD_GRAVITY
 from rig.console import ProgressTracker
 from rig.log_encoder import LogEncoder, topic_specs
 from rig.records import RunEnd
@@ -120,14 +121,14 @@ class LiveView:
             self._server.publish_status(f"run {record.outcome}: {record.reason}", level)
 
     def _status(self, p) -> None:
-        g = 9.80665
+        rate = self._encoder.rate
         self._channels[TOPIC_STATUS].log(json.dumps({
             "step": p.step, "steps": p.steps, "kind": p.kind, "segment": p.segment,
             "elapsed_s": p.elapsed_s, "remaining_s": p.remaining_s,
-            "frequency_hz": p.frequency_hz, "target_g": p.target / g,
-            "measured_g": p.measured / g, "drive_v": p.drive, "outcome": p.outcome,
-        }).encode(), log_time=self._encoder.time_ns(int(p.elapsed_s * self._encoder.rate))
-            if self._encoder.rate else None)
+            "frequency_hz": p.frequency_hz, "target_g": p.target / STANDARD_GRAVITY,
+            "measured_g": p.measured / STANDARD_GRAVITY, "drive_v": p.drive,
+            "outcome": p.outcome,
+        }).encode(), log_time=self._encoder.time_ns(int(p.elapsed_s * rate)) if rate else None)
 
     def close(self) -> None:
         if self._server is not None:

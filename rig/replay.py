@@ -17,6 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from foxglove.websocket import ServerListener  # rig.replay is imported by rig serve only
+
 #: Largest share of messages published in one tick, so a seek far ahead does not flood.
 MAX_PER_TICK = 20_000
 
@@ -155,13 +157,7 @@ class Replay:
             self._server = None
 
 
-def _listener_base():
-    from foxglove.websocket import ServerListener
-
-    return ServerListener
-
-
-class _Listener(_listener_base()):
+class _Listener(ServerListener):
     """Foxglove's playback bar: play, pause, speed, seek (the other callbacks: the SDK's
     defaults)."""
 
