@@ -231,6 +231,16 @@ class EnvelopeMeta(_Meta):
     frequency_hz: float = 0.0
 
 
+class SweepMeta(_Meta):
+    """A sweep in frequency across the segment (``analysis.chirp.SweepLaw``): ``law`` "log"
+    (``rate`` in octaves per second) or "linear" (Hz/s), from ``f_start`` to ``f_end``."""
+
+    law: str
+    f_start: float
+    f_end: float
+    rate: float
+
+
 class SegmentMeta(_Meta):
     kind: str
     label: str
@@ -238,6 +248,7 @@ class SegmentMeta(_Meta):
     duration_s: float
     record: bool
     envelope: EnvelopeMeta
+    sweep: SweepMeta | None = None
 
 
 class StepMeta(_Meta):

@@ -12,6 +12,9 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
+import numpy as np
+
+from analysis.chirp import SweepLaw
 from analysis.recording import Recording
 from drivers.base import Role
 from rig.config import RigConfig
@@ -41,7 +44,7 @@ def motor_of(rec: Recording) -> MotorParams:
                      compression=rec.specimen.compression_m)
 
 
-def step_data(rec: Recording) -> list[tuple[StepData, str]]:
+def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepData, str]]:
     """Every planned step's data (its recorded segments), with a note when it is incomplete."""
     run = rec.run
     latency, rate = run.ai_latency_samples, rec.sample_rate_hz
@@ -65,24 +68,38 @@ def step_data(rec: Recording) -> list[tuple[StepData, str]]:
             if span.stop - span.start < MIN_SAMPLES:
                 note = "the run ended before this segment was recorded"
                 continue
+            sweep = None if seg.sweep is None else SweepLaw(**seg.sweep.model_dump())
             recorded.append(RecordedSegment(
                 label=seg.label, kind=seg.kind, frequency_hz=seg.frequency_hz,
                 envelope=Envelope(**seg.envelope.model_dump()), drive_index=s.drive_index,
                 first_index=int(rec.index[span.start]), t=rec.index[span] / rate,
                 acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
-                displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo))
+                displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
+                drive=_drive_for(rec, rec.index[span] - latency) if sweep else None,
+                sweep=sweep))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
-                        run.participation_kg, motor)
+                        run.participation_kg, motor, dict(options or {}))
         out.append((data, note))
     return out
 
 
-def analyze(rec: Recording, steps: StepRegistry | None = None) -> list[StepResult]:
-    """What each step type makes of its data; a step of an unknown type gets a note."""
+def _drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:
+    """The logged drive (V) at each of these drive indices (0 where none was logged)."""
+    pos = np.searchsorted(rec.drive_index, drive_index)
+    pos = np.minimum(pos, max(rec.drive_index.size - 1, 0))
+    if rec.drive_index.size == 0:
+        return np.zeros(drive_index.size)
+    return np.where(rec.drive_index[pos] == drive_index, rec.drive[pos], 0.0)
+
+
+def analyze(rec: Recording, steps: StepRegistry | None = None, *,
+            options: dict | None = None) -> list[StepResult]:
+    """What each step type makes of its data; a step of an unknown type gets a note.
+    ``options``: the analysis' settings, handed to every step type (``bandwidth_hz``)."""
     registry = steps or StepRegistry.default()
     results = []
-    for data, note in step_data(rec):
+    for data, note in step_data(rec, options):
         step_type = registry.get(data.kind)
         if step_type is None:
             res = StepResult(data.index, data.kind, data.summary, data.frequency_hz,

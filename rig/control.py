@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.chirp import ReferenceTracker, SweepLaw
 from analysis.spectral import Tracker
 from drivers.base import STANDARD_GRAVITY
 from rig.synthesis import sine
@@ -107,26 +108,78 @@ class SineController:
         self._history: deque = deque()  # (start, n, u_from, u_to, t_from, t_to)
         self._saturated = False
         self._phase0 = 0.0
+        self._sweep: tuple | None = None  # (SweepLaw, drive index of its start, its phase there)
+        self._correction = 1.0  # measured gain / prior gain, carried along a sweep
 
     # ---- frequency and gain ------------------------------------------------------------------
 
     def set_frequency(self, frequency_hz: float, at_index: int) -> None:
-        """Change the drive frequency (the amplitude should be 0 then). The phase stays
-        continuous at ``at_index``."""
-        if frequency_hz == self.frequency_hz:
+        """Hold a new drive frequency from ``at_index`` (the amplitude should be 0 then, except
+        at a sweep's end). The phase stays continuous at ``at_index``; the first frequency's
+        phase starts at 0 there (cos: the drive's crest)."""
+        if frequency_hz == self.frequency_hz and self._sweep is None:
             return
+        current = self.phase_at(at_index) if self.frequency_hz > 0 else 0.0
+        ended_sweep = self._sweep is not None
         new = 2 * math.pi * ((at_index * frequency_hz / self.rate) % 1.0)
-        if self.frequency_hz > 0:
-            # phase continuity: the new sine continues the old one's phase at at_index
-            old = 2 * math.pi * ((at_index * self.frequency_hz / self.rate) % 1.0) + self._phase0
-            self._phase0 = (old - new) % (2 * math.pi)
-        else:
-            # the first frequency: its phase starts at 0 at at_index (cos: the drive's crest)
-            self._phase0 = -new % (2 * math.pi)
+        self._phase0 = (current - new) % (2 * math.pi)
+        self._sweep = None
         self.frequency_hz = frequency_hz
         self._tracker = Tracker(self.rate, frequency_hz, self.settings.tracker_cycles)
-        self.gain = self.nominal_gain(frequency_hz)
-        self._history.clear()
+        if not ended_sweep:  # a new frequency starts from the prior; a sweep's end goes on
+            self._correction = 1.0
+            self._history.clear()
+        self.gain = self._correction * self.nominal_gain(frequency_hz)
+
+    def start_sweep(self, law: SweepLaw, at_index: int) -> None:
+        """Sweep the drive frequency along ``law`` from drive index ``at_index``, phase
+        continuous; the gain's correction to the prior is carried along the sweep."""
+        if self.frequency_hz != law.f_start:
+            self.set_frequency(law.f_start, at_index)
+        self._sweep = (law, at_index, self.phase_at(at_index))
+        lowest = min(law.f_start, law.f_end)
+        self._ref_tracker = ReferenceTracker(
+            math.ceil(self.settings.tracker_cycles * self.rate / lowest) + 1)
+
+    def end_sweep(self, at_index: int) -> None:
+        """Hold the sweep's end frequency from ``at_index`` on."""
+        if self._sweep is not None:
+            self.set_frequency(self._sweep[0].f_end, at_index)
+
+    @property
+    def sweeping(self) -> bool:
+        return self._sweep is not None
+
+    def frequency_at(self, index) -> np.ndarray | float:
+        """The drive frequency at drive index ``index`` (Hz)."""
+        if self._sweep is None:
+            return self.frequency_hz
+        law, s0, _ = self._sweep
+        return law.frequency((np.asarray(index, dtype=float) - s0) / self.rate)
+
+    def phase_at(self, index):
+        """The drive's phase (rad) at drive index ``index`` (scalar or array)."""
+        if self._sweep is not None:
+            law, s0, ph = self._sweep
+            c = law.cycles((np.asarray(index, dtype=float) - s0) / self.rate)
+            return 2 * math.pi * (c - np.floor(c)) + ph
+        c = np.asarray(index, dtype=float) * self.frequency_hz / self.rate
+        return 2 * math.pi * (c - np.floor(c)) + self._phase0
+
+    def new_tracker(self) -> ReferenceTracker:
+        """A tracker of another channel against this drive's phase (see :meth:`track`)."""
+        lowest = self.frequency_hz if self._sweep is None else \
+            min(self._sweep[0].f_start, self._sweep[0].f_end)
+        return ReferenceTracker(math.ceil(self.settings.tracker_cycles * self.rate / lowest) + 1)
+
+    def track(self, tracker: ReferenceTracker, x: np.ndarray, first_index: int) -> complex:
+        """The phasor of input samples ``x`` (from input index ``first_index``) against the
+        drive that produced them, over the controller's window (whole cycles at the newest
+        frequency)."""
+        idx = np.arange(first_index, first_index + x.size) - self.latency
+        f = float(self.frequency_at(idx[-1]))
+        window = round(self.settings.tracker_cycles * self.rate / f)
+        return tracker.update(np.asarray(x, dtype=np.float64), self.phase_at(idx), window)
 
     def nominal_gain(self, frequency_hz: float) -> float:
         return float(self._nominal(frequency_hz))
@@ -142,23 +195,29 @@ class SineController:
         tr = self._tracker
         if tr is None:
             raise RuntimeError("set_frequency first")
-        measured = tr.update(accel, first_index)
         end = first_index + accel.size - self.latency  # drive index the window ends at
-        lo = end - tr.n
+        if self._sweep is not None:
+            ref = self._ref_tracker
+            measured = abs(self.track(ref, accel, first_index))
+            n, ready = ref.window, ref.ready(ref.window)
+        else:
+            measured = tr.update(accel, first_index)
+            n, ready = tr.n, tr.ready
+        lo = end - n
         # drive blocks that ended before this window will never be needed again
         hist = self._history
         while len(hist) > 1 and hist[0][0] + hist[0][1] <= lo:
             hist.popleft()
         u, target = self._means(lo, end)
         s = self.settings
-        if tr.ready and u is not None and u > s.min_drive_for_gain and \
-                measured > s.min_measurable:
-            g_meas = measured / u
-            self.gain = self.gain * (g_meas / self.gain) ** s.gain_smoothing if self.gain > 0 \
-                else g_meas
+        if ready and u is not None and u > s.min_drive_for_gain and measured > s.min_measurable:
+            prior = self.nominal_gain(float(self.frequency_at(0.5 * (lo + end))))
+            c_meas = measured / u / prior if prior > 0 else 1.0
+            self._correction *= (c_meas / self._correction) ** s.gain_smoothing
+            self.gain = self._correction * self.nominal_gain(self.frequency_hz)
         return ControlState(
             frequency_hz=self.frequency_hz, target=target or 0.0, measured=measured,
-            drive=self.amplitude, gain=self.gain, ready=tr.ready, saturated=self._saturated,
+            drive=self.amplitude, gain=self.gain, ready=ready, saturated=self._saturated,
         )
 
     def drive_block(self, start: int, n: int, target_from: float, target_to: float, *,
@@ -168,6 +227,9 @@ class SineController:
         ``open_loop`` uses the nominal gain (the loop check) instead of the estimate.
         """
         s = self.settings
+        if self._sweep is not None:  # the frequency the block ends at, and its gain
+            self.frequency_hz = float(self.frequency_at(start + n))
+            self.gain = self._correction * self.nominal_gain(self.frequency_hz)
         g = self.nominal_gain(self.frequency_hz) if open_loop else self.gain
         want = target_to / g if g > 0 else 0.0
         dt = n / self.rate
@@ -183,7 +245,7 @@ class SineController:
         new = min(new, s.drive_limit_v)
         self.amplitude = new
         self._remember(start, n, prev, new, target_from, target_to)
-        return sine(start, n, self.rate, self.frequency_hz, prev, new, self._phase0)
+        return self._synth(start, n, prev, new)
 
     def ramp_block(self, start: int, n: int, to_amplitude: float) -> np.ndarray:
         """A block moving the drive amplitude linearly to ``to_amplitude`` volts, no control
@@ -194,7 +256,7 @@ class SineController:
         self._remember(start, n, prev, new, 0.0, 0.0)
         if self.frequency_hz <= 0:
             return np.zeros(n)
-        return sine(start, n, self.rate, self.frequency_hz, prev, new, self._phase0)
+        return self._synth(start, n, prev, new)
 
     def fixed_block(self, start: int, n: int, amplitude: float) -> np.ndarray:
         """A block at a fixed drive amplitude (volts) from its first sample, no control and no
@@ -202,7 +264,7 @@ class SineController:
         new = max(0.0, min(amplitude, self.settings.drive_limit_v))
         self.amplitude = new
         self._remember(start, n, new, new, 0.0, 0.0)
-        return sine(start, n, self.rate, self.frequency_hz, new, new, self._phase0)
+        return self._synth(start, n, new, new)
 
     def check_verdict(self) -> CheckVerdict:
         """After a loop check: is the loop closed and its gain plausible?"""
@@ -228,6 +290,13 @@ class SineController:
                             f"({ratio:.2f}x nominal)")
 
     # ---- bookkeeping ---------------------------------------------------------------------
+
+    def _synth(self, start: int, n: int, u0: float, u1: float) -> np.ndarray:
+        """Samples start..start+n of the drive, its amplitude linear from u0 to u1."""
+        if self._sweep is None:
+            return sine(start, n, self.rate, self.frequency_hz, u0, u1, self._phase0)
+        amp = u0 + (u1 - u0) * np.arange(1, n + 1) / n
+        return amp * np.cos(self.phase_at(np.arange(start, start + n)))
 
     def _remember(self, start, n, u0, u1, t0, t1) -> None:
         self._history.append((start, n, u0, u1, t0, t1))

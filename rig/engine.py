@@ -19,7 +19,6 @@ import gc
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +26,7 @@ from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
 from rig.control import SineController
 from rig.engine_settings import EngineSettings
 from rig.metadata import RunMetadata
+from rig.outcome import RunAbortError, RunResult
 from rig.plan import PlannedStep, Segment
 from rig.prompts import AutoConfirm, Prompter
 from rig.records import (
@@ -42,27 +42,6 @@ from rig.records import (
 from rig.safety import ABORT, ALARM, SafetyMonitor
 from rig.signals import stop_on_signals
 from rig.stream import Stream
-
-
-class RunAbortError(Exception):
-    """Stop the run: ramp down, record why."""
-
-    def __init__(self, reason: str, outcome: str = "aborted", code: str = ""):
-        super().__init__(reason)
-        self.reason = reason
-        self.outcome = outcome
-        self.code = code
-
-
-@dataclass
-class RunResult:
-    outcome: str  # completed | aborted | interrupted | error
-    reason: str
-    samples: int
-    duration_s: float
-    steps_completed: int
-    events: list[dict] = field(default_factory=list)
-    failures: list[str] = field(default_factory=list)
 
 
 def _idle() -> None:
@@ -247,6 +226,8 @@ class Engine:
             self._guard_bands()
         if seg.kind == "check":
             self.safety.reset_bands()
+        if seg.sweep is not None:
+            ctl.start_sweep(seg.sweep, self.w)
         blocks = max(1, math.ceil(seg.duration_s * self.rate / self.n))
         seg_start = self.w
         u0 = ctl.amplitude
@@ -270,6 +251,8 @@ class Engine:
                 drive = ctl.drive_block(self.w, self.n, float(env(t0)), float(env(t1)),
                                         open_loop=seg.kind == "check")
             self._pump(drive)
+        if seg.sweep is not None:
+            ctl.end_sweep(self.w)
         self._end_segment()
         if seg.kind == "check":
             verdict = ctl.check_verdict()

@@ -20,6 +20,7 @@ from analysis.logformat import (
     SegmentMeta,
     SpecimenMeta,
     StepMeta,
+    SweepMeta,
 )
 from drivers.base import BackendInfo
 from rig.plan import PlannedStep, Segment
@@ -56,7 +57,10 @@ def segment_meta(seg: Segment) -> SegmentMeta:
                        duration_s=seg.duration_s, record=seg.record,
                        envelope=EnvelopeMeta(shape=env.shape, a=env.a, b=env.b,
                                              duration_s=env.duration_s,
-                                             frequency_hz=env.frequency_hz))
+                                             frequency_hz=env.frequency_hz),
+                       sweep=None if seg.sweep is None else SweepMeta(
+                           law=seg.sweep.law, f_start=seg.sweep.f_start, f_end=seg.sweep.f_end,
+                           rate=seg.sweep.rate))
 
 
 def plan_meta(steps: tuple[PlannedStep, ...]) -> PlanMeta:

@@ -13,6 +13,9 @@ Segment kinds:
 - ``open``: open loop at a fixed drive amplitude of ``envelope.a`` volts (``rig simulate``);
 - ``prompt``: the drive is at 0 V until the operator confirms.
 
+A ``control`` segment with a ``sweep`` (:class:`analysis.chirp.SweepLaw`) moves the drive
+frequency along it, phase-continuously, from ``frequency_hz`` (its start) to its end.
+
 Every control step starts with a loop check and ends by ramping to 0 V, so each step is safe
 alone. Targets are base-acceleration amplitudes in m/s^2 at the drive frequency.
 """
@@ -24,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from analysis.chirp import SweepLaw
 from drivers.base import STANDARD_GRAVITY
 
 if TYPE_CHECKING:
@@ -73,6 +77,8 @@ class Segment:
     envelope: Envelope
     record: bool = True
     text: str = ""
+    #: a sweep in frequency across the segment (``frequency_hz`` is its start), or None
+    sweep: SweepLaw | None = None
 
 
 @dataclass(frozen=True)
@@ -119,7 +125,7 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
     rig = protocol.rig
     shaker = rig.shaker_model(motor)
     ctx = PlanContext(protocol, protocol.acceleration(ctl.check_level), ctl.check_time,
-                      ctl.rate_limit)
+                      ctl.rate_limit, ctl.tracker_cycles)
     lim = head.limits
     steps = []
     for i, (step_type, step) in enumerate(protocol.steps):
@@ -128,8 +134,9 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         lo_f, hi_f = step_type.levels(step, ctx)
         driven = [s for s in segs if s.kind in ("check", "control", "free")]
         peak_a = max((s.envelope.peak for s in driven), default=0.0)
-        peak_drive = max((s.envelope.peak / shaker.gain_magnitude(s.frequency_hz)
-                          for s in driven if s.frequency_hz > 0), default=0.0)
+        peak_drive = max((s.envelope.peak / shaker.gain_magnitude(f)
+                          for s in driven if s.frequency_hz > 0 for f in _frequencies_of(s)),
+                         default=0.0)
         resp = (0.0, 0.0)
         if predict and step_type.predicts_response():
             resp = _expected_response(motor, freqs, lo_f, hi_f)
@@ -151,6 +158,13 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         ))
     ramp_down = ctl.ramp_down if ctl.ramp_down is not None else rig.limits.ramp_down
     return Plan(protocol, tuple(steps), ramp_down)
+
+
+def _frequencies_of(seg: Segment) -> np.ndarray:
+    """The drive frequencies a segment passes (a sweep's, 64 points along it)."""
+    if seg.sweep is None:
+        return np.array([seg.frequency_hz])
+    return np.geomspace(seg.sweep.f_start, seg.sweep.f_end, 64)
 
 
 def _expected_response(motor, freqs, lo_f, hi_f) -> tuple[float, float]:

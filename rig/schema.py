@@ -9,6 +9,7 @@ unknown keys (with the allowed ones listed) and missing keys.
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Strict, ValidationError
@@ -178,6 +179,22 @@ def _level(value: Any) -> tuple[float, str]:
     return (q.value, q.dimension)
 
 
+_SWEEP_RATE = re.compile(r"\s*([0-9]+(?:\.[0-9]*)?|\.[0-9]+)\s*(oct|Hz)\s*/\s*(min|s)\s*")
+
+
+def _sweep_rate(value: Any) -> tuple[float, str]:
+    m = _SWEEP_RATE.fullmatch(value) if isinstance(value, str) else None
+    if m is None:
+        raise ValueError(f"{value!r} is not a sweep rate: write octaves per minute ('1 oct/min', "
+                         "a logarithmic sweep) or Hz per second ('0.5 Hz/s', a linear one)")
+    number = float(m.group(1)) / (60.0 if m.group(3) == "min" else 1.0)
+    if not number > 0:
+        raise ValueError(f"{value!r} is out of range: must be above 0")
+    return number, "log" if m.group(2) == "oct" else "linear"
+
+
+#: A sweep rate: (octaves per second, "log") or (Hz per second, "linear").
+SweepRate = Annotated[tuple[float, str], BeforeValidator(_sweep_rate)]
 #: An excitation level: (value in N or m/s^2, "force" or "acceleration").
 Level = Annotated[tuple[float, str], BeforeValidator(_level)]
 Frequency = Q("frequency", unit="Hz", ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ)

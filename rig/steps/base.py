@@ -35,6 +35,8 @@ class PlanContext:
     check_level: float  # m/s^2, the loop check's level
     check_time: float  # s
     rate_limit_db_s: float
+    tracker_cycles: int = 4
+
 
     @property
     def motor(self):
@@ -50,7 +52,9 @@ class PlanContext:
         return max(0.5, 20 * math.log10(max(hi / lo, 1.0)) / self.rate_limit_db_s)
 
     def check(self, frequency_hz: float, level: float, duration_s: float) -> Segment:
-        """The loop check: open loop at ``level`` from the prior gain."""
+        """The loop check: open loop at ``level`` from the prior gain, at least long enough
+        for the tracker's window and two cycles more at a low frequency."""
+        duration_s = max(duration_s, (self.tracker_cycles + 2) / frequency_hz)
         return Segment("check", "loop check", frequency_hz, duration_s, Envelope("hold", level))
 
     def ramp(self, label: str, frequency_hz: float, a: float, b: float, *,
@@ -75,6 +79,8 @@ class RecordedSegment:
     velocity: np.ndarray
     displacement: np.ndarray
     cut: bool  # the run ended before the segment did
+    drive: np.ndarray | None = None  # V, the drive sample each column answers (index - latency)
+    sweep: Any = None  # analysis.chirp.SweepLaw of a swept segment
 
     def target(self, latency: int, rate: float) -> np.ndarray:
         """The target envelope at each column's drive time (inputs lag by the latency)."""
@@ -97,6 +103,7 @@ class StepData:
     rest_displacement: float
     participation: float
     motor: Any  # callable -> sim.motor.MotorParams of the logged specimen
+    options: dict = field(default_factory=dict)  # the analysis' settings (rig analyze options)
 
 
 @dataclass
@@ -114,6 +121,7 @@ class StepResult:
     note: str = ""
     data: Any = None  # the StepData it was made from (for its plot)
     theory: Any = None  # the exact diagram behind it, when the specimen is known
+    extra: dict = field(default_factory=dict)  # further results, as they go into the report
 
     def as_dict(self) -> dict:
         d = {"index": self.index, "kind": self.kind, "summary": self.summary,
@@ -125,6 +133,7 @@ class StepResult:
             d["amplitude"] = "fundamental-harmonic velocity amplitude, beam relative to supports"
         if self.results:
             d["results"] = self.results
+        d.update(self.extra)
         if self.note:
             d["note"] = self.note
         return d
