@@ -80,6 +80,11 @@ CONTROL_SCHEMA = {
         "drive_v": {"type": "number"},
         "gain_g_per_v": {"type": "number"},
         "status": {"type": "string"},
+        "notch_db": {"type": "number",
+                     "description": "how far the response limit lowered the target, dB"},
+        "response": {"type": ["number", "null"],
+                     "description": "the limited response amplitude, SI (m/s or m); null "
+                                    "without a response limit"},
     },
 }
 RESPONSE_SCHEMA = {

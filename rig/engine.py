@@ -25,6 +25,7 @@ import numpy as np
 from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
 from rig.control import SineController
 from rig.engine_settings import EngineSettings
+from rig.limiting import ResponseLimiter
 from rig.metadata import RunMetadata
 from rig.outcome import RunAbortError, RunResult
 from rig.plan import PlannedStep, Segment
@@ -82,6 +83,9 @@ class Engine:
         self.controller = SineController(self.rate, settings.control, info.ai_latency_samples,
                                          settings.prior_gain)
         self.safety = SafetyMonitor(settings.safety, info.channels, self.rate)
+        self.limiter = None if settings.response_limit is None else ResponseLimiter(
+            settings.response_limit, info.channels, info.vibrometer_frame,
+            (self.queue_blocks * self.n + info.ai_latency_samples) / self.rate)
         self.duration_s = sum(s.duration_s for s in self.steps)
         self.w = 0  # next drive index to write
         self.r = 0  # next input index expected
@@ -228,6 +232,8 @@ class Engine:
             self.safety.reset_bands()
         if seg.sweep is not None:
             ctl.start_sweep(seg.sweep, self.w)
+        if self.limiter is not None:
+            self.limiter.restart(ctl)
         blocks = max(1, math.ceil(seg.duration_s * self.rate / self.n))
         seg_start = self.w
         u0 = ctl.amplitude
@@ -248,8 +254,10 @@ class Engine:
                 # open loop at a fixed drive amplitude (volts), e.g. `rig simulate`
                 drive = ctl.fixed_block(self.w, self.n, env.a)
             else:
-                drive = ctl.drive_block(self.w, self.n, float(env(t0)), float(env(t1)),
-                                        open_loop=seg.kind == "check")
+                lo, hi = float(env(t0)), float(env(t1))
+                if self.limiter is not None and seg.kind == "control":
+                    lo, hi = self._notched(lo, hi)
+                drive = ctl.drive_block(self.w, self.n, lo, hi, open_loop=seg.kind == "check")
             self._pump(drive)
         if seg.sweep is not None:
             ctl.end_sweep(self.w)
@@ -261,6 +269,16 @@ class Engine:
             if not verdict.ok:
                 raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
             self._guard_bands()
+
+    def _notched(self, lo: float, hi: float) -> tuple[float, float]:
+        """The profile's targets across the next block, lowered by the response limit."""
+        lim = self.limiter
+        before = lim.factor
+        hi = lim.target(hi, self.n / self.rate)
+        change = lim.transition(self.r, self.controller.frequency_hz, self.rate)
+        if change is not None:
+            self._event(change[0], change[1], **change[2])
+        return lo * before, hi
 
     def _end_segment(self) -> None:
         seg, self._segment = self._segment, None
@@ -353,6 +371,11 @@ class Engine:
             return
         state = ctl.measure(block.data[self._acc_row], block.index)
         status = "ok"
+        lim = self.limiter
+        if lim is not None and self._segment is not None and self._segment.kind == "control":
+            lim.observe(ctl, block)
+            if lim.notch_db > 0.01:
+                status = "notched"
         if checks:
             seg = self._segment
             if seg is not None and seg.kind == "control" and \
@@ -368,7 +391,8 @@ class Engine:
                 status = "saturated"
         self.stream.publish(ControlUpdate(
             block.index, self._step.index if self._step else -1,
-            self._segment.label if self._segment else "", state, status))
+            self._segment.label if self._segment else "", state, status,
+            *((lim.notch_db, lim.response) if lim is not None else ())))
 
     # ---- events ------------------------------------------------------------------------------
 

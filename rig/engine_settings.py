@@ -8,6 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from rig.control import ControlSettings
+from rig.limiting import ResponseLimitSettings
 from rig.safety import SafetyLimits
 
 #: Ramp to 0 V at the end of a step and before a change of frequency, s.
@@ -29,3 +30,4 @@ class EngineSettings:
     safety: SafetyLimits
     prior_gain: Callable[[float], float]
     step_ramp_s: float = STEP_RAMP_S
+    response_limit: ResponseLimitSettings | None = None

@@ -15,6 +15,7 @@ MCAP file; the live view hands them to Foxglove's WebSocket server. Times follow
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,7 +152,8 @@ class LogEncoder:
             "target_g": st.target / STANDARD_GRAVITY,
             "measured_g": st.measured / STANDARD_GRAVITY, "error_db": st.error_db,
             "drive_v": st.drive, "gain_g_per_v": st.gain / STANDARD_GRAVITY,
-            "status": rec.status,
+            "status": rec.status, "notch_db": rec.notch_db,
+            "response": None if math.isnan(rec.response) else rec.response,
         })
 
     def _response(self, rec: ResponseWindow) -> None:

@@ -147,6 +147,9 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         if peak_drive > lim.drive * (1 + 1e-9):
             violations.append(f"expected drive {peak_drive:.3g} V above the limit of "
                               f"{lim.drive:.3g} V")
+        notch = ctl.response_limit
+        if notch is not None and notch.velocity is not None:  # the notch holds it there
+            resp = (min(resp[0], notch.velocity), min(resp[1], notch.velocity))
         if resp[1] > lim.response_velocity:
             violations.append(f"expected response {resp[1] * 1e3:.0f} mm/s above the limit of "
                               f"{lim.response_velocity * 1e3:.0f} mm/s")

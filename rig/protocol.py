@@ -11,6 +11,11 @@ the rig's), the control settings, and a list of steps, each a one-key mapping::
     - stepped_sine: {frequencies: [16 Hz, 20 Hz, 26 Hz], excitation: 10 mN, settle: 3 s,
                      record: 5 s}
     - ring_down: {frequency: 48 Hz, excitation: 10 mN, settle: 3 s, record: 5 s}
+    - swept_sine: {from: 5 Hz, to: 80 Hz, rate: 1 oct/min, direction: both,
+                   excitation: 0.02 g}
+
+``control: {response_limit: {velocity: 50 mm/s}}`` holds the response below a limit by
+lowering the target (notching) instead of aborting (:mod:`rig.limiting`).
 
 Excitation levels are modal forces (``mN``) or base acceleration amplitudes (``g``, ``m/s^2``).
 Every error names the file, the line and the key. The step types are those of a
@@ -28,6 +33,7 @@ from pydantic import Field, model_validator
 
 from drivers.base import STANDARD_GRAVITY
 from rig.config import RigConfig, check_spec, load_rig
+from rig.limiting import ResponseLimitSettings
 from rig.schema import Count, Level, Model, Q, validate
 from rig.steps import StepRegistry, StepType
 from rig.yamlfile import Document, FileError, key_path, load
@@ -71,6 +77,27 @@ def _at_most(level: tuple[float, str], limits: dict[str, float], key: str) -> No
         raise ValueError(f"{key} is out of range: at most {shown}")
 
 
+class ResponseLimit(Model):
+    """Hold the beam's response (its amplitude at the drive frequency, relative to the
+    supports) at most at ``velocity`` or ``displacement`` by lowering the target base
+    acceleration, the notch moving at most ``rate``; see :mod:`rig.limiting`."""
+
+    velocity: Q("velocity", unit="mm/s", gt=0) | None = None
+    displacement: Q("length", unit="mm", gt=0, le=0.05) | None = None
+    rate: Q("rate", ge=0.5, le=200) = "20 dB/s"
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.velocity is None) == (self.displacement is None):
+            raise ValueError("give the limit as velocity or as displacement (exactly one)")
+        return self
+
+    def settings(self) -> ResponseLimitSettings:
+        if self.velocity is not None:
+            return ResponseLimitSettings("velocity", self.velocity, self.rate)
+        return ResponseLimitSettings("displacement", self.displacement, self.rate)
+
+
 class Control(Model):
     """Sine-control settings; the bands are +- around the target. Every range keeps the alarm
     and abort bands meaningful: no setting switches the tolerance checks off."""
@@ -84,6 +111,7 @@ class Control(Model):
     check_time: Q("time", unit="s", ge=0.25, le=30) = "1 s"
     tracker_cycles: Count = Field(4, ge=1, le=64)
     min_target: Level = "0.5 mN"
+    response_limit: ResponseLimit | None = None
 
     @model_validator(mode="after")
     def _bands(self):
@@ -176,6 +204,14 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
             parsed.append((step_type, step_type.parse(body, doc, inner)))
         except FileError as exc:
             problems.extend(exc.problems)
+    notch = head.control.response_limit
+    if notch is not None and notch.velocity is not None and \
+            notch.velocity >= head.limits.response_velocity:
+        problems.append((doc.line_of(("control", "response_limit", "velocity")),
+                         "control.response_limit.velocity",
+                         f"{notch.velocity * 1e3:g} mm/s is not below the abort limit "
+                         f"limits.response_velocity ({head.limits.response_velocity * 1e3:g} "
+                         "mm/s): the abort limit must stay above the response limit"))
     if problems:
         raise FileError(doc.path, problems)
     rig_file = _rig_path(doc, head, rig_path)

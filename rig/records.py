@@ -62,7 +62,9 @@ class ControlUpdate:
     step: int
     segment: str
     state: ControlState
-    status: str  # ok | alarm | saturated
+    status: str  # ok | alarm | saturated | notched
+    notch_db: float = 0.0  # how far the response limit lowered the target, dB
+    response: float = float("nan")  # the limited response amplitude, SI (nan: no limit)
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
             abort_band_db=ctl.abort_band, hold_s=ctl.hold,
             min_target=proto.acceleration(ctl.min_target)),
         prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
+        response_limit=ctl.response_limit.settings() if ctl.response_limit else None,
     )
 
 
