@@ -105,7 +105,32 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("log")
     s.add_argument("--json", action="store_true")
     s.add_argument("--plot", help="folder for the figures")
+    s.add_argument("--bandwidth", default="1 Hz",
+                   help="a swept sine's tracking-filter bandwidth (default 1 Hz)")
     s.set_defaults(verb="analyze")
+
+    s = sub.add_parser("calibrate", help="commission a rig: latency, accelerometer, shaker, "
+                       "vibrometer; writes the rig file's next revision",
+                       epilog="Each workflow runs on the rig (the simulated one unless "
+                       "--backend), prompts for what a person must do, checks its result, and "
+                       "writes NAME.rN.yaml beside the rig file with the old values in its "
+                       "history. The rig file itself is never written over.")
+    s.add_argument("workflow", choices=("latency", "accelerometer", "shaker", "vibrometer"))
+    s.add_argument("--rig", help="the rig file to calibrate (default: the paper's)")
+    s.add_argument("--backend", default="sim", help="backend spec: sim, nidaq:cDAQ1")
+    s.add_argument("--out", help="log folder or .mcap file (default: runs/)")
+    s.add_argument("--rig-out", help="where to write the new revision (default NAME.rN.yaml)")
+    s.add_argument("--dry-run", action="store_true", help="run and report; write no rig file")
+    s.add_argument("--yes", action="store_true", help="confirm every prompt (unattended)")
+    s.add_argument("--spring", help="the specimen's spring (default: the rig's stiffest)")
+    s.add_argument("--preload-ratio", type=float, default=0.0)
+    s.add_argument("--level", help="base acceleration (default: the workflow's own)")
+    s.add_argument("--reference", default="1 g@159.2 Hz",
+                   help="accelerometer: the calibrator's level and frequency")
+    s.add_argument("--tolerance", default="2%", help="checks against the file's values")
+    s.add_argument("--range", default="5 Hz:80 Hz", help="shaker: the sweep's range")
+    s.add_argument("--plot", help="folder for the workflow's figure")
+    s.set_defaults(verb="calibrate")
 
     s = sub.add_parser("serve", help="replay a run log to Foxglove over its WebSocket protocol, "
                        "with playback control")

@@ -50,6 +50,7 @@ class Daq(Model):
     block_size: Count = Field(256, ge=32, le=8192)
     module: Literal["ni9234", "x_series"] = "ni9234"
     ai_latency: Count = Field(40, ge=0, le=1000, description="AO-to-AI delay, samples")
+    ai_latency_fraction: Q("dimensionless", ge=0, lt=1) = 0.0  # its fractional part
     ai_range: Q("voltage", unit="V", gt=0, le=60) = "5 V"
     ai_bits: Count = Field(24, ge=8, le=32)
     ao_channel: str = "cDAQ1Mod2/ao0"
@@ -126,6 +127,26 @@ class Vibrometer(Model):
         return DISPLACEMENT_RANGES[round(self.displacement_range * 1e6, 6)]
 
 
+class ShakerResponse(Model):
+    """The drive-to-acceleration transfer function measured by ``rig calibrate shaker`` with
+    a specimen mounted: the controller's prior gain at every frequency (see
+    :mod:`rig.shaker_model`). Units are in the keys' names."""
+
+    specimen: str = ""
+    frequency_hz: list[Q("dimensionless", gt=0, le=1000)] = Field(min_length=4)
+    gain_g_per_v: list[Q("dimensionless", gt=0)]
+    phase_deg: list[Q("dimensionless", ge=-360, le=360)]
+
+    @model_validator(mode="after")
+    def _table(self):
+        n = len(self.frequency_hz)
+        if len(self.gain_g_per_v) != n or len(self.phase_deg) != n:
+            raise ValueError("frequency_hz, gain_g_per_v and phase_deg must be as long")
+        if any(b <= a for a, b in zip(self.frequency_hz, self.frequency_hz[1:], strict=False)):
+            raise ValueError("frequency_hz must rise")
+        return self
+
+
 class Shaker(Model):
     model: str = "APS 400 ELECTRO-SEIS"
     armature_mass: Q("mass", unit="kg", gt=0) = "0.9 kg"
@@ -136,6 +157,7 @@ class Shaker(Model):
     amplifier_bandwidth: Q("frequency", unit="Hz", gt=10) = "1000 Hz"
     amplifier_input_limit: Q("voltage", unit="V", gt=0, le=10) = "3 V"
     stroke: Q("length", unit="mm", gt=0) = "75 mm"
+    response: ShakerResponse | None = None
 
 
 class Beam(Model):
@@ -159,7 +181,32 @@ class Limits(Model):
     ramp_down: Q("time", unit="s", ge=0.1, le=10) = "1 s"
 
 
+class Actual(Model):
+    """What the simulated rig really is where it differs from the rest of the file (a rig not
+    yet calibrated): calibration must find these, the controller never reads them."""
+
+    ai_latency: Q("dimensionless", ge=0, le=1000) | None = None  # samples, fraction allowed
+    sensitivity: Q("sensitivity_accel", unit="", gt=0) | None = None
+    force_per_volt: Q("force_per_voltage", unit="N/V", gt=0) | None = None
+    suspension_frequency: Q("frequency", unit="Hz", gt=0, le=50) | None = None
+    suspension_damping: Q("dimensionless", ge=0, le=2) | None = None
+    amplifier_bandwidth: Q("frequency", unit="Hz", gt=10) | None = None
+    velocity_scale_ratio: Q("dimensionless", gt=0.5, lt=2) | None = None  # true / file
+
+
+class HistoryEntry(Model):
+    """One calibration that made this revision of the file: what changed, from what."""
+
+    date: str
+    workflow: str
+    revision: Count
+    changed: dict[str, str] = Field(default_factory=dict)  # key -> "old -> new"
+    result: str = ""
+    log: str = ""
+
+
 class Simulator(Model):
+    actual: Actual = Actual()
     seed: Count = Field(0, ge=0, le=2**32 - 1)
     substeps: Count = Field(1, ge=1, le=64)
     ideal_shaker: Flag = False
@@ -171,6 +218,8 @@ class RigConfig(Model):
     spec: Literal[1]
     name: str
     description: str = ""
+    revision: Count = Field(1, ge=1)
+    history: list[HistoryEntry] = Field(default_factory=list)
     daq: Daq = Daq()
     channels: Channels = Channels()
     vibrometer: Vibrometer = Vibrometer()
@@ -197,23 +246,33 @@ class RigConfig(Model):
     def shaker_model(self, motor: MotorParams) -> ShakerModel:
         """The controller's prior: this rig's shaker carrying ``motor``'s rigid mass."""
         s = self.shaker
+        r = s.response
         return ShakerModel(
             moving_mass=s.armature_mass + s.fixture_mass + motor.rigid_mass,
             suspension_frequency_hz=s.suspension_frequency,
             suspension_damping_ratio=s.suspension_damping, force_per_volt=s.force_per_volt,
             amplifier_bandwidth_hz=s.amplifier_bandwidth,
+            measured=None if r is None else (tuple(r.frequency_hz), tuple(
+                g * STANDARD_GRAVITY for g in r.gain_g_per_v), tuple(r.phase_deg)),
         )
 
     def shaker_params(self) -> ShakerParams:
         from sim.shaker import ShakerParams
 
-        s = self.shaker
+        s, t = self.shaker, self.simulator.actual
+
+        def true(name, file_value):
+            v = getattr(t, name)
+            return file_value if v is None else v
+
         return ShakerParams(
             armature_mass=s.armature_mass, fixture_mass=s.fixture_mass,
-            suspension_frequency_hz=s.suspension_frequency,
-            suspension_damping_ratio=s.suspension_damping, force_per_volt=s.force_per_volt,
-            amplifier_bandwidth_hz=s.amplifier_bandwidth, input_limit_v=s.amplifier_input_limit,
-            stroke_limit=s.stroke, ideal=self.simulator.ideal_shaker,
+            suspension_frequency_hz=true("suspension_frequency", s.suspension_frequency),
+            suspension_damping_ratio=true("suspension_damping", s.suspension_damping),
+            force_per_volt=true("force_per_volt", s.force_per_volt),
+            amplifier_bandwidth_hz=true("amplifier_bandwidth", s.amplifier_bandwidth),
+            input_limit_v=s.amplifier_input_limit, stroke_limit=s.stroke,
+            ideal=self.simulator.ideal_shaker,
         )
 
     def adc_params(self) -> AdcParams:
@@ -221,10 +280,13 @@ class RigConfig(Model):
 
         d = self.daq
         base = AdcParams.ni9234() if d.module == "ni9234" else AdcParams.x_series()
+        true = self.simulator.actual.ai_latency
+        whole, frac = (d.ai_latency, d.ai_latency_fraction) if true is None else \
+            (int(true), true - int(true))
         return AdcParams(
             module=base.module, input_range_v=d.ai_range, bits=d.ai_bits,
             master_clock_hz=base.master_clock_hz, max_divisor=base.max_divisor,
-            max_rate_hz=base.max_rate_hz, latency_samples=d.ai_latency,
+            max_rate_hz=base.max_rate_hz, latency_samples=whole, latency_fraction=frac,
         )
 
     def sim_config(self, motor: MotorParams) -> SimConfig:
@@ -233,18 +295,24 @@ class RigConfig(Model):
 
         acc = self.channels.acceleration
         vib = self.vibrometer
+        t = self.simulator.actual
+        ratio = t.velocity_scale_ratio or 1.0
         return SimConfig(
             motor=motor,
             shaker=self.shaker_params(),
             accelerometer=AccelerometerParams(
-                sensitivity_v_per_g=acc.sensitivity * STANDARD_GRAVITY,
+                sensitivity_v_per_g=(t.sensitivity or acc.sensitivity) * STANDARD_GRAVITY,
                 noise_rms_g=acc.noise / STANDARD_GRAVITY,
                 ac_coupling_hz=acc.ac_coupling,
+                read_v_per_g=acc.sensitivity * STANDARD_GRAVITY,
             ),
             vibrometer=VibrometerParams(
-                velocity_scale=vib.velocity_range, displacement_scale=vib.displacement_range,
+                velocity_scale=vib.velocity_range * ratio,
+                displacement_scale=vib.displacement_range,
                 frame=vib.frame, velocity_noise_rms=vib.velocity_noise,
+                read_velocity_scale=vib.velocity_range,
             ),
+            reported_latency_samples=None if t.ai_latency is None else self.daq.ai_latency,
             adc=self.adc_params(),
             initial_well=self.simulator.initial_well,
             substeps=self.simulator.substeps,

@@ -163,6 +163,8 @@ class SineController:
             law, s0, ph = self._sweep
             c = law.cycles((np.asarray(index, dtype=float) - s0) / self.rate)
             return 2 * math.pi * (c - np.floor(c)) + ph
+        if np.ndim(index) == 0:
+            return 2 * math.pi * ((index * self.frequency_hz / self.rate) % 1.0) + self._phase0
         c = np.asarray(index, dtype=float) * self.frequency_hz / self.rate
         return 2 * math.pi * (c - np.floor(c)) + self._phase0
 
@@ -211,10 +213,17 @@ class SineController:
         u, target = self._means(lo, end)
         s = self.settings
         if ready and u is not None and u > s.min_drive_for_gain and measured > s.min_measurable:
-            prior = self.nominal_gain(float(self.frequency_at(0.5 * (lo + end))))
-            c_meas = measured / u / prior if prior > 0 else 1.0
-            self._correction *= (c_meas / self._correction) ** s.gain_smoothing
-            self.gain = self._correction * self.nominal_gain(self.frequency_hz)
+            if self._sweep is None:
+                g_meas = measured / u
+                self.gain = self.gain * (g_meas / self.gain) ** s.gain_smoothing \
+                    if self.gain > 0 else g_meas
+                nominal = self.nominal_gain(self.frequency_hz)
+                self._correction = self.gain / nominal if nominal > 0 else 1.0
+            else:  # along a sweep the correction to the prior is what is learnt
+                prior = self.nominal_gain(float(self.frequency_at(0.5 * (lo + end))))
+                c_meas = measured / u / prior if prior > 0 else 1.0
+                self._correction *= (c_meas / self._correction) ** s.gain_smoothing
+                self.gain = self._correction * self.nominal_gain(self.frequency_hz)
         return ControlState(
             frequency_hz=self.frequency_hz, target=target or 0.0, measured=measured,
             drive=self.amplitude, gain=self.gain, ready=ready, saturated=self._saturated,

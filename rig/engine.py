@@ -84,7 +84,7 @@ class Engine:
                                          settings.prior_gain)
         self.safety = SafetyMonitor(settings.safety, info.channels, self.rate)
         self.limiter = None if settings.response_limit is None else ResponseLimiter(
-            settings.response_limit, info.channels, info.vibrometer_frame,
+            settings.response_limit, info.channels, info.vibrometer_frame, self.rate,
             (self.queue_blocks * self.n + info.ai_latency_samples) / self.rate)
         self.duration_s = sum(s.duration_s for s in self.steps)
         self.w = 0  # next drive index to write
@@ -256,7 +256,10 @@ class Engine:
             else:
                 lo, hi = float(env(t0)), float(env(t1))
                 if self.limiter is not None and seg.kind == "control":
-                    lo, hi = self._notched(lo, hi)
+                    lo, hi, change = self.limiter.notched(lo, hi, self.n, self.r,
+                                                          ctl.frequency_hz)
+                    if change is not None:
+                        self._event(change[0], change[1], **change[2])
                 drive = ctl.drive_block(self.w, self.n, lo, hi, open_loop=seg.kind == "check")
             self._pump(drive)
         if seg.sweep is not None:
@@ -269,16 +272,6 @@ class Engine:
             if not verdict.ok:
                 raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
             self._guard_bands()
-
-    def _notched(self, lo: float, hi: float) -> tuple[float, float]:
-        """The profile's targets across the next block, lowered by the response limit."""
-        lim = self.limiter
-        before = lim.factor
-        hi = lim.target(hi, self.n / self.rate)
-        change = lim.transition(self.r, self.controller.frequency_hz, self.rate)
-        if change is not None:
-            self._event(change[0], change[1], **change[2])
-        return lo * before, hi
 
     def _end_segment(self) -> None:
         seg, self._segment = self._segment, None

@@ -53,9 +53,10 @@ class ResponseLimitSettings:
 class ResponseLimiter:
     """The notch on the target; see the module docstring."""
 
-    def __init__(self, settings: ResponseLimitSettings, channels, frame: str,
+    def __init__(self, settings: ResponseLimitSettings, channels, frame: str, rate: float,
                  lookahead_s: float = 0.0) -> None:
         self.settings = settings
+        self.rate = rate
         self.lookahead_s = lookahead_s
         roles = [c.role for c in channels]
         self._acc, self._vel = roles.index(Role.BASE_ACCELERATION), roles.index(Role.BEAM_VELOCITY)
@@ -109,6 +110,13 @@ class ResponseLimiter:
         step = 10 ** (self.settings.rate_db_s * dt / 20)
         self.factor = float(np.clip(want, self.factor / step, min(1.0, self.factor * step)))
         return profile * self.factor
+
+    def notched(self, lo: float, hi: float, n: int, index: int, frequency_hz: float):
+        """The profile's targets across the next ``n``-sample block, lowered: (from, to, the
+        notch's start or end at this block or None; see :meth:`transition`)."""
+        before = self.factor
+        hi = self.target(hi, n / self.rate)
+        return lo * before, hi, self.transition(index, frequency_hz, self.rate)
 
     @property
     def notch_db(self) -> float:

@@ -12,6 +12,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
@@ -71,9 +72,15 @@ def engine_for(plan: Plan, backend: Backend, *, subscribers=(), prompter: Prompt
                   **engine_kw)
 
 
-def open_backend(spec: str, plan: Plan) -> Backend:
+def open_backend(spec: str, plan: Plan, setup=None) -> Backend:
+    """The backend ``spec`` names, for ``plan``'s rig and specimen. ``setup`` (a function of
+    the simulator's :class:`~sim.config.SimConfig`) is what an operator's set-up does to the
+    simulated rig (an accelerometer on a calibrator, the vibrometer aimed at the table); on
+    hardware the protocol's prompts ask for it."""
     proto = plan.protocol
     request = proto.rig.backend_request(proto.motor())
+    if setup is not None and "sim" in request.extras:
+        request = replace(request, extras={**request.extras, "sim": setup(request.extras["sim"])})
     try:
         return BackendRegistry.from_entry_points().open(spec, request)
     except BackendSpecError as exc:
@@ -144,18 +151,19 @@ def silence(stream) -> None:
 
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
                  prompter: Prompter | None = None, display=None,
-                 vibrometer: bool = True, live=None) -> tuple[RunResult, Path]:
+                 vibrometer: bool = True, live=None, setup=None) -> tuple[RunResult, Path]:
     """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
-    ``live`` is a started :class:`rig.live_view.LiveView`, closed when the run ends."""
+    ``live`` is a started :class:`rig.live_view.LiveView`, closed when the run ends; ``setup``
+    as :func:`open_backend`'s."""
     try:
-        return _run(plan, backend_spec, out, prompter, display, vibrometer, live)
+        return _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup)
     finally:
         if live is not None:
             live.close()
 
 
-def _run(plan, backend_spec, out, prompter, display, vibrometer, live):
-    backend = open_backend(backend_spec, plan)
+def _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup):
+    backend = open_backend(backend_spec, plan, setup)
     extra = {}
     if not backend.info.simulated and vibrometer:
         extra = prepare_instruments(plan, backend)

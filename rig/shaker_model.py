@@ -14,12 +14,20 @@ first-order time constant. An ``ideal`` shaker (one with its own acceleration fe
 simulator's stiff shaker) has ``G = accel_per_volt / (1 + j w tau_amp)``.
 
 The real gain differs by the specimen's reaction: closed-loop control measures it.
+
+After ``rig calibrate shaker`` the rig file holds the transfer function measured with the
+specimen mounted (``shaker.response``): then the prior is that table, interpolated in log
+frequency (log magnitude and phase), and outside it the model above scaled to meet the table's
+nearest end.
 """
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -41,9 +49,28 @@ class ShakerModel:
     force_per_volt: float
     amplifier_bandwidth_hz: float
     ideal_accel_per_volt: float | None = None
+    #: (frequencies Hz, |G| m/s^2 per V, phase deg), rising: the measured transfer function
+    measured: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None
 
     def gain(self, frequency_hz: float) -> complex:
-        """Drive-to-base-acceleration gain, m/s^2 per V, with a rigid specimen."""
+        """Drive-to-base-acceleration gain, m/s^2 per V (the measured table where there is
+        one, else the model with a rigid specimen)."""
+        if self.measured is None:
+            return self.model_gain(frequency_hz)
+        f, mag, ph = self.measured
+        lo, hi = f[0], f[-1]
+        if frequency_hz < lo or frequency_hz > hi:  # the model, scaled to the table's end
+            end = 0 if frequency_hz < lo else -1
+            at = self.model_gain(f[end])
+            table = mag[end] * cmath.exp(1j * math.radians(ph[end]))
+            return self.model_gain(frequency_hz) * (table / at if abs(at) > 0 else 1.0)
+        x = np.log(np.asarray(f))
+        m = float(np.exp(np.interp(math.log(frequency_hz), x, np.log(np.asarray(mag)))))
+        p = float(np.interp(math.log(frequency_hz), x, np.unwrap(np.radians(ph))))
+        return m * cmath.exp(1j * p)
+
+    def model_gain(self, frequency_hz: float) -> complex:
+        """The model's gain, m/s^2 per V, with a rigid specimen (no measured table)."""
         w = 2.0 * math.pi * frequency_hz
         amp = 1.0 / complex(1.0, w / (2.0 * math.pi * self.amplifier_bandwidth_hz))
         if self.ideal_accel_per_volt is not None:

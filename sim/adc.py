@@ -37,6 +37,9 @@ class AdcParams:
     latency_samples : int
         Delay of the inputs relative to the output, samples (filter group delay plus
         AO-to-AI skew). To be calibrated on hardware, never assumed there.
+    latency_fraction : float
+        A further fraction of a sample of AO-to-AI skew (0 <= x < 1), applied to the drive by
+        linear interpolation between its samples.
     """
 
     module: str = "delta_sigma"
@@ -46,6 +49,7 @@ class AdcParams:
     max_divisor: int = 31
     max_rate_hz: float = 250e3
     latency_samples: int = 40
+    latency_fraction: float = 0.0
 
     def __post_init__(self) -> None:
         if self.module not in ("delta_sigma", "multiplexed"):
@@ -58,6 +62,9 @@ class AdcParams:
             raise ValueError(f"AdcParams.bits must be 8..32, got {self.bits!r}")
         if self.latency_samples < 0:
             raise ValueError(f"AdcParams.latency_samples must be >= 0, got {self.latency_samples}")
+        if not 0.0 <= self.latency_fraction < 1.0:
+            raise ValueError(f"AdcParams.latency_fraction must be in [0, 1), got "
+                             f"{self.latency_fraction}")
 
     @classmethod
     def ni9234(cls) -> AdcParams:

@@ -113,7 +113,8 @@ class SimBackend:
             requested_rate_hz=self.request.sample_rate_hz,
             channels=channels,
             ao_range_v=self.request.ao_range_v,
-            ai_latency_samples=cfg.adc.latency_samples,
+            ai_latency_samples=cfg.adc.latency_samples if cfg.reported_latency_samples is None
+            else cfg.reported_latency_samples,
             description=f"simulated rig ({cfg.adc.module} ADC, {cfg.vibrometer.frame} frame)",
             simulated=True,
             virtual_clock=cfg.pace == 0,
@@ -150,6 +151,7 @@ class SimBackend:
         self._failed: Exception | None = None
         self._paced = PacedClock(rate, cfg.pace, cfg.buffer_seconds, clock, sleep)
         self._last_drive_v = 0.0
+        self._drive_before = 0.0  # the last drive sample, for the fractional latency
         self._faults = cfg.faults
         self._fired: set[int] = set()
 
@@ -320,6 +322,10 @@ class SimBackend:
     def _acquire(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run plant, sensors and latency line over ``drive``; return readings and flags."""
         n = drive.size
+        mu = self.config.adc.latency_fraction
+        if mu > 0 and n:  # a fraction of a sample more skew: interpolate the drive
+            before, self._drive_before = self._drive_before, float(drive[-1])
+            drive = (1.0 - mu) * drive + mu * np.concatenate(([before], drive[:-1]))
         if self._phys.shape[1] < n:
             self._phys = np.empty((OUT_ROWS, n))
         if self._faults:

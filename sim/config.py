@@ -33,6 +33,9 @@ class SimConfig:
         x times wall-clock time, for rehearsals.
     buffer_seconds : float
         Input buffer of the acquisition in paced mode; falling further behind overflows it.
+    reported_latency_samples : int or None
+        The AO-to-AI delay the backend reports (what the rig file says), when the simulated
+        rig's true one (``adc.latency_samples``) differs: a latency still to be calibrated.
     """
 
     motor: MotorParams = field(default_factory=MotorParams)
@@ -48,6 +51,7 @@ class SimConfig:
     seed: int = 0
     pace: float = 0.0
     buffer_seconds: float = 10.0
+    reported_latency_samples: int | None = None
 
     def __post_init__(self) -> None:
         if self.initial_well not in (1, -1):

@@ -44,11 +44,18 @@ class AccelerometerParams:
         Broadband noise at the sample rate, g rms (datasheet resolution 0.00015 g rms, 1-10 kHz).
     ac_coupling_hz : float
         -3 dB corner of the IEPE AC coupling, Hz.
+    read_v_per_g : float or None
+        The sensitivity the DAQ scales the channel with (the rig file's), when it differs from
+        the accelerometer's true one (a sheet value that is wrong: what calibration finds).
+    calibrator : (amplitude m/s^2, frequency Hz) or None
+        The accelerometer sits on a handheld calibrator (a reference sine), not on the table.
     """
 
     sensitivity_v_per_g: float = 0.100
     noise_rms_g: float = 1.5e-4
     ac_coupling_hz: float = 0.5
+    read_v_per_g: float | None = None
+    calibrator: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not self.sensitivity_v_per_g > 0:
@@ -62,6 +69,10 @@ class AccelerometerParams:
     @property
     def volts_per_si(self) -> float:
         return self.sensitivity_v_per_g / STANDARD_GRAVITY
+
+    @property
+    def read_volts_per_si(self) -> float:
+        return (self.read_v_per_g or self.sensitivity_v_per_g) / STANDARD_GRAVITY
 
 
 @dataclass(frozen=True)
@@ -79,6 +90,12 @@ class VibrometerParams:
         ``"table"``: it rides on the shaker table and sees the beam relative to its supports.
     velocity_noise_rms : float
         Velocity output noise, m/s rms (*unverified*).
+    read_velocity_scale : float or None
+        The velocity scale the DAQ reads the decoder with (the rig file's), when the decoder's
+        true scale differs from it.
+    target : str
+        What the head is aimed at: ``"beam"`` (its centre) or ``"table"`` (the shaker table,
+        for the vibrometer's cross-check against the accelerometer; lab frame).
     """
 
     velocity_scale: float = 1.0
@@ -89,12 +106,18 @@ class VibrometerParams:
     displacement_limit_v: float = 8.0
     staircase_step_v: float = 0.004
     loss_noise_v: float = 0.3
+    read_velocity_scale: float | None = None
+    target: str = "beam"
 
     def __post_init__(self) -> None:
         if self.frame not in ("lab", "table"):
             raise ValueError(f"VibrometerParams.frame must be 'lab' or 'table', got {self.frame!r}")
         if not (self.velocity_scale > 0 and self.displacement_scale > 0):
             raise ValueError("VibrometerParams: decoder scales must be > 0")
+        if self.target not in ("beam", "table") or (self.target == "table" and
+                                                     self.frame != "lab"):
+            raise ValueError("VibrometerParams.target must be 'beam', or 'table' in the lab "
+                             f"frame; got {self.target!r} ({self.frame} frame)")
 
     @property
     def velocity_full_scale(self) -> float:
@@ -111,7 +134,8 @@ class VibrometerParams:
 
 # Layout of the sensor parameter vector handed to the kernel.
 (S_ACC_V_PER_SI, S_ACC_NOISE, S_HP_B0, S_HP_A1, S_LAB, S_VEL_SCALE, S_VEL_NOISE, S_VEL_LIMIT,
- S_DISP_SCALE, S_DISP_STEP, S_DISP_LIMIT, S_ADC_RANGE, S_ADC_LSB, S_LOSS_NOISE, S_COUNT) = range(15)
+ S_DISP_SCALE, S_DISP_STEP, S_DISP_LIMIT, S_ADC_RANGE, S_ADC_LSB, S_LOSS_NOISE, S_ACC_READ,
+ S_VEL_READ, S_CAL_AMP, S_CAL_W, S_TABLE, S_COUNT) = range(20)
 
 
 def sensor_vector(
@@ -135,6 +159,12 @@ def sensor_vector(
     p[S_ADC_RANGE] = adc.input_range_v
     p[S_ADC_LSB] = adc.lsb_v
     p[S_LOSS_NOISE] = vib.loss_noise_v
+    p[S_ACC_READ] = 1.0 / accel.read_volts_per_si
+    p[S_VEL_READ] = vib.read_velocity_scale or vib.velocity_scale
+    if accel.calibrator is not None:
+        p[S_CAL_AMP] = accel.calibrator[0]
+        p[S_CAL_W] = 2.0 * math.pi * accel.calibrator[1] / sample_rate_hz
+    p[S_TABLE] = 1.0 if vib.target == "table" else 0.0
     return p
 
 
@@ -148,8 +178,8 @@ def full_scales(accel: AccelerometerParams, vib: VibrometerParams, adc: AdcParam
 
 #: Sensor kernel state: high-pass previous input and output, held displacement volts,
 #: displacement at the decoder's reset (m). The fringe counter only counts from its reset.
-SS_HP_IN, SS_HP_OUT, SS_DISPLACEMENT_HELD, SS_DISPLACEMENT_ZERO = range(4)
-SENSOR_STATE = 4
+SS_HP_IN, SS_HP_OUT, SS_DISPLACEMENT_HELD, SS_DISPLACEMENT_ZERO, SS_CAL_N = range(5)
+SENSOR_STATE = 5
 
 
 @njit(cache=True)
@@ -187,7 +217,9 @@ def sense(phys, noise, p, st, faults, out, flags):
     f_acc = np.uint8(2) if acc_open else np.uint8(0)
     f_vib = np.uint8(2) if vib_loss else np.uint8(0)
     acc_v = p[S_ACC_V_PER_SI]
-    inv_acc_v = 1.0 / acc_v
+    inv_acc_v = p[S_ACC_READ]
+    cal = p[S_CAL_AMP]
+    table = p[S_TABLE] > 0.5
     vel_scale = p[S_VEL_SCALE]
     inv_vel_scale = 1.0 / vel_scale
     vel_noise_v = p[S_VEL_NOISE] * inv_vel_scale
@@ -200,7 +232,11 @@ def sense(phys, noise, p, st, faults, out, flags):
         fv = f_vib
         fd = f_vib
         # accelerometer: noise at the sensor, AC coupling, ADC
-        a_in = phys[OUT_BASE_A, k] + p[S_ACC_NOISE] * noise[0, k]
+        a_src = phys[OUT_BASE_A, k]
+        if cal > 0.0:  # on the handheld calibrator instead of the table
+            a_src = cal * math.cos(p[S_CAL_W] * st[SS_CAL_N])
+            st[SS_CAL_N] += 1.0
+        a_in = a_src + p[S_ACC_NOISE] * noise[0, k]
         hp = p[S_HP_A1] * st[SS_HP_OUT] + p[S_HP_B0] * (a_in - st[SS_HP_IN])
         if abs(hp) < 1e-200:  # no subnormals in a noise-free decay: they are 100x slower
             hp = 0.0
@@ -214,6 +250,9 @@ def sense(phys, noise, p, st, faults, out, flags):
         # vibrometer velocity decoder
         vel = phys[OUT_BEAM_V, k]
         disp = phys[OUT_BEAM_X, k]
+        if table:  # the head aimed at the table: its motion alone
+            vel = 0.0
+            disp = st[SS_DISPLACEMENT_ZERO]
         if lab:
             vel += phys[OUT_BASE_V, k]
             disp += phys[OUT_BASE_X, k]
@@ -232,7 +271,7 @@ def sense(phys, noise, p, st, faults, out, flags):
         q, over = _adc(v_vel, rng, lsb)
         if over:
             fv |= 1
-        out[ROW_VEL, k] = q * vel_scale
+        out[ROW_VEL, k] = q * p[S_VEL_READ]
         # displacement decoder: fringe counter staircase; holds while the signal is lost
         if not vib_loss:
             v_d = math.floor(disp * inv_disp_step + 0.5) * step

@@ -9,9 +9,17 @@ import sys
 def main(args) -> int:
     from analysis.recording import read
     from rig.analyze import analyze, plot
+    from rig.errors import UsageError
+    from rig.units import QuantityError, parse_quantity
 
+    try:
+        bandwidth = parse_quantity(getattr(args, "bandwidth", "1 Hz"), "frequency").value
+    except QuantityError as exc:
+        raise UsageError(f"--bandwidth: {exc}") from None
+    if not 0.05 <= bandwidth <= 20:
+        raise UsageError("--bandwidth must be within 0.05 Hz to 20 Hz")
     rec = read(args.log)
-    results = analyze(rec)
+    results = analyze(rec, options={"bandwidth_hz": bandwidth})
     if args.plot:
         for p in plot(rec, results, args.plot):
             print(f"plot: {p}", file=sys.stderr)
@@ -44,4 +52,11 @@ def main(args) -> int:
         for item in r.results:
             print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
                                    for k, v in item.items()))
+        for m in r.extra.get("modes", ()):
+            print(f"  linear mode fitted ({m['direction']}): {m['natural_frequency_hz']:.3f} Hz, "
+                  f"eta {m['eta']:.4f} ({m['points']} points, {m['rms_error'] * 100:.1f}% rms)")
+        if "mode_mean" in r.extra:
+            m = r.extra["mode_mean"]
+            print(f"  linear mode, up and down averaged: {m['natural_frequency_hz']:.3f} Hz, "
+                  f"eta {m['eta']:.4f}")
     return 0

@@ -3,7 +3,7 @@
 Each step type is one class in one module (a :class:`~rig.steps.base.StepType`) that owns its
 schema, its segments, its ``rig check`` summary, its expected levels and what ``rig analyze``
 makes of its data. The built-in ones: ``prompt``, ``loop_check``, ``dwell``, ``level_sweep``,
-``stepped_sine``, ``swept_sine``, ``ring_down``.
+``stepped_sine``, ``swept_sine``, ``ring_down``, ``record``.
 
 Adding a step type
 ------------------
@@ -45,12 +45,13 @@ from rig.steps.dwell import Dwell
 from rig.steps.level_sweep import LevelSweep
 from rig.steps.loop_check import LoopCheck
 from rig.steps.prompt import Prompt
+from rig.steps.record import Record
 from rig.steps.ring_down import RingDown
 from rig.steps.stepped_sine import SteppedSine
 from rig.steps.swept_sine import SweptSine
 
 ENTRY_POINT_GROUP = "rig.steps"
-BUILTIN = (Prompt, LoopCheck, LevelSweep, Dwell, SteppedSine, SweptSine, RingDown)
+BUILTIN = (Prompt, LoopCheck, LevelSweep, Dwell, SteppedSine, SweptSine, RingDown, Record)
 
 
 class StepRegistry:

@@ -18,13 +18,23 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_yaml_is_loaded_safely_everywhere():
     unsafe = re.compile(r"yaml\.(load|load_all|unsafe_load|full_load)\s*\(|Loader=yaml\.(Loader|"
                         r"FullLoader|UnsafeLoader)|yaml\.(Loader|FullLoader|UnsafeLoader)\(")
+    # ruamel.yaml (the rig file's revisions) only with its round-trip or safe loader
+    ruamel = re.compile(r"YAML\((?!typ=\"(rt|safe)\"\))")
     offenders = []
     for pkg in ("rig", "analysis", "drivers", "sim"):
         for f in (ROOT / pkg).rglob("*.py"):
             for n, line in enumerate(f.read_text().splitlines(), 1):
-                if unsafe.search(line):
+                if unsafe.search(line) or ruamel.search(line):
                     offenders.append(f"{f}:{n}: {line.strip()}")
     assert not offenders, offenders
+
+
+def test_the_round_trip_loader_constructs_no_python_object():
+    from ruamel.yaml import YAML
+
+    data = YAML(typ="rt").load("a: !!python/object/apply:os.system ['touch /tmp/pwned-rt']\n")
+    assert not Path("/tmp/pwned-rt").exists()
+    assert list(data["a"]) == ["touch /tmp/pwned-rt"]  # a tagged list, nothing run
 
 
 def test_yaml_tags_that_would_run_code_are_refused(tmp_path):

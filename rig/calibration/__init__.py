@@ -1,0 +1,26 @@
+"""``rig calibrate``: the workflows that commission a rig, each a protocol-like sequence run
+on the rig, analysed, checked, and written into the next revision of the rig file.
+
+- ``latency`` (:mod:`rig.calibration.latency`): the AO-to-AI delay;
+- ``accelerometer`` (:mod:`rig.calibration.accelerometer`): the sensitivity against a
+  handheld calibrator;
+- ``shaker`` (:mod:`rig.calibration.shaker`): the drive-to-acceleration transfer function with
+  the specimen mounted, the controller's prior from then on;
+- ``vibrometer`` (:mod:`rig.calibration.vibrometer`): its velocity against the integrated
+  accelerometer, the head on the table.
+
+See :mod:`rig.calibration.base` for how one runs.
+"""
+
+from __future__ import annotations
+
+from rig.calibration.accelerometer import Accelerometer
+from rig.calibration.base import Calibration, Options, Workflow, calibrate
+from rig.calibration.latency import Latency
+from rig.calibration.shaker import Shaker
+from rig.calibration.vibrometer import Vibrometer
+
+WORKFLOWS: dict[str, Workflow] = {w.name: w for w in (Latency(), Accelerometer(), Shaker(),
+                                                       Vibrometer())}
+
+__all__ = ["WORKFLOWS", "Calibration", "Options", "Workflow", "calibrate"]

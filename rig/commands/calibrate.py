@@ -1,0 +1,81 @@
+"""``rig calibrate WORKFLOW``: run one commissioning workflow (:mod:`rig.calibration`) and
+write the rig file's next revision."""
+
+from __future__ import annotations
+
+import sys
+
+from rig.errors import UsageError
+
+
+def options(args):
+    from rig.calibration import Options
+    from rig.units import parse_quantity
+
+    try:
+        o = Options(preload_ratio=args.preload_ratio)
+        if args.spring:
+            o.spring_stiffness = parse_quantity(args.spring, "stiffness").value
+        if args.level:
+            o.level = parse_quantity(args.level, "acceleration").value
+        level, _, freq = args.reference.partition("@")
+        o.reference_level = parse_quantity(level, "acceleration").value
+        o.reference_frequency = parse_quantity(freq or "159.2 Hz", "frequency").value
+        o.tolerance = float(args.tolerance.rstrip("% ")) / (100 if "%" in args.tolerance else 1)
+        lo, _, hi = args.range.partition(":")
+        o.f_low = parse_quantity(lo, "frequency").value
+        o.f_high = parse_quantity(hi, "frequency").value
+    except ValueError as exc:
+        raise UsageError(f"rig calibrate: {exc}") from None
+    if not (0 < o.tolerance < 1 and 0 < o.f_low < o.f_high and o.preload_ratio >= 0):
+        raise UsageError("rig calibrate: --tolerance in (0, 100%), --range LOW:HIGH rising, "
+                         "--preload-ratio >= 0")
+    return o
+
+
+def main(args) -> int:
+    from rig.calibration import WORKFLOWS, calibrate
+    from rig.config import builtin_rig_path
+    from rig.console import ConsolePrompter
+    from rig.prompts import AutoConfirm
+    from rig.session import say
+
+    opts = options(args)
+    wf = WORKFLOWS[args.workflow]
+    rig_path = args.rig or str(builtin_rig_path())
+    if not args.yes and not sys.stdin.isatty():
+        raise UsageError("a calibration asks the operator to set things up: use --yes for "
+                         "unattended runs (the simulated rig sets itself up)")
+    prompter = AutoConfirm() if args.yes else ConsolePrompter()
+    say(f"calibrate {wf.name}: {wf.title}", sys.stderr)
+    cal, log, new = calibrate(wf, rig_path, opts=opts, backend=args.backend, out=args.out,
+                              prompter=prompter, write=not args.dry_run,
+                              rig_out=args.rig_out)
+    print(f"# {wf.name}: {cal.summary}")
+    for row in cal.rows:
+        print("  " + ", ".join(f"{k} {v:.5g}" if isinstance(v, float) else f"{k} {v}"
+                               for k, v in row.items()))
+    for what, ok, detail in cal.checks:
+        print(f"  check {'ok  ' if ok else 'FAIL'} {what}: {detail}")
+    if args.plot:
+        from rig.calibration.figures import figure
+
+        fig = figure(cal)
+        if fig is not None:
+            from pathlib import Path
+
+            from analysis.plots import save
+
+            say(f"plot: {save(fig, Path(args.plot) / f'calibrate-{wf.name}.png')}", sys.stderr)
+    say(f"log: {log}", sys.stdout)
+    if new is not None:
+        say(f"rig file: {new} (revision written; {rig_path} is unchanged)", sys.stdout)
+        for key, change in cal.changes.items():
+            shown = "(table)" if isinstance(change, dict) else change
+            say(f"  {'.'.join(key)} = {shown}", sys.stdout)
+        return 0
+    if not cal.ok:
+        say("a check failed: no rig file was written", sys.stderr)
+        return 4
+    say("--dry-run: no rig file was written", sys.stderr)
+    return 0
