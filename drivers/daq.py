@@ -35,6 +35,7 @@ from drivers.base import (
     ChannelInfo,
     DeviceError,
     DeviceNotFoundError,
+    Role,
     check_drive,
 )
 from drivers.daq_errors import translate
@@ -87,6 +88,7 @@ class DaqBackend:
         self._read = 0
         self._written = 0
         self._buf = None
+        self.signal_monitor = None  # drivers.signal_monitor.SignalMonitor, during a run
         if sync not in ("start_trigger", "shared_clock"):
             raise BackendSpecError(f"sync must be start_trigger or shared_clock, got {sync!r}")
         if not request.channels:
@@ -236,6 +238,11 @@ class DaqBackend:
         data = self._buf * self._scale[:, None]
         over = np.max(np.abs(data), axis=1) >= 0.999 * self._fs
         flags[over] |= FLAG_OVERRANGE
+        if self.signal_monitor is not None and self.signal_monitor.lost:
+            # the vibrometer says its signal is gone: the simulator's sensor fault
+            for i, ch in enumerate(self.request.channels):
+                if ch.role in (Role.BEAM_VELOCITY, Role.BEAM_DISPLACEMENT):
+                    flags[i] |= FLAG_FAULT
         blk = Block(index=self._read, data=data, flags=flags)
         self._read += n
         return blk

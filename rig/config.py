@@ -100,6 +100,10 @@ class Vibrometer(Model):
     displacement_range: Q("length_per_voltage", unit="um/V", gt=0) = "5120 um/V"
     frame: Literal["lab", "table"] = "lab"
     velocity_noise: Q("velocity", unit="mm/s", ge=0) = "0.2 mm/s"
+    # hardware runs poll the controller's signal level (LEV): below this for two polls in a
+    # row, the signal is lost (a sensor fault, as the simulator's)
+    min_signal_level: Count = Field(1, ge=0, le=1000)
+    signal_poll: Q("time", unit="s", ge=0.05, le=10) = "0.5 s"
 
     @model_validator(mode="after")
     def _ranges_exist(self):

@@ -5,6 +5,7 @@ really has, and the log records it."""
 from __future__ import annotations
 
 from drivers.polytec import Ofv3001
+from drivers.signal_monitor import SignalMonitor
 from rig.config import RigConfig
 
 
@@ -30,3 +31,26 @@ def prepare_vibrometer(rig: RigConfig, *, resource_manager=None, sleep=None) -> 
         "velocity_range_number": str(vib.velocity_range_number),
         "displacement_range_number": str(vib.displacement_range_number),
     }
+
+
+class VibrometerWatch:
+    """The vibrometer's signal level polled for the length of a hardware run: the controller's
+    serial resource stays open, a :class:`~drivers.signal_monitor.SignalMonitor` asks it,
+    and :meth:`close` stops the polls and closes the resource (every path of the run)."""
+
+    def __init__(self, rig: RigConfig, *, resource_manager=None) -> None:
+        vib = rig.vibrometer
+        self.device = Ofv3001.open(vib.resource, resource_manager=resource_manager,
+                                   visa_backend=vib.visa_backend, decoder=vib.velocity_decoder)
+        self.monitor = SignalMonitor(self.device.signal_level, min_level=vib.min_signal_level,
+                                     interval_s=vib.signal_poll)
+
+    def start(self) -> VibrometerWatch:
+        self.monitor.start()
+        return self
+
+    def close(self) -> None:
+        try:
+            self.monitor.stop()
+        finally:
+            self.device.close()

@@ -164,9 +164,32 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
 
 def _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup):
     backend = open_backend(backend_spec, plan, setup)
-    extra = {}
+    extra, watch = {}, None
     if not backend.info.simulated and vibrometer:
         extra = prepare_instruments(plan, backend)
+        watch = watch_vibrometer(plan, backend)
+    try:
+        return _run_on(plan, backend, backend_spec, out, prompter, display, live, extra)
+    finally:
+        if watch is not None:
+            watch.close()
+
+
+def watch_vibrometer(plan: Plan, backend: Backend):
+    """The vibrometer's signal level polled during a hardware run (``rig.hardware``)."""
+    from rig.hardware import VibrometerWatch
+
+    try:
+        watch = VibrometerWatch(plan.protocol.rig).start()
+    except Exception as exc:
+        backend.stop()
+        raise UsageError(f"vibrometer signal polling could not start, nothing was driven: "
+                         f"{exc}") from None
+    backend.signal_monitor = watch.monitor
+    return watch
+
+
+def _run_on(plan, backend, backend_spec, out, prompter, display, live, extra):
     path, file = create_log(out, plan.protocol.name)
     announce(path)  # to the supervisor, if this is a supervised worker
     info = backend.info

@@ -18,9 +18,17 @@ devices:
       - q: "RES"
       - q: "OVR"
         r: "0"
-      - q: "LEV"
-        r: "12"
     properties:
+      signal_level:
+        # LEVSET is not the controller's: the tests' way to take the signal away
+        default: 12
+        getter:
+          q: "LEV"
+          r: "{:d}"
+        setter:
+          q: "LEVSET{:d}"
+        specs:
+          type: int
       velocity_range:
         default: 3
         getter:
