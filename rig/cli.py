@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pyvisa backend: @py (pyvisa-py) or '' (NI-VISA); default: the rig "
                    "file's (vibrometer.visa_backend)")
     s.add_argument("--rig", help="rig file whose VISA backend to use (default: the paper's)")
+    s.add_argument("--check", metavar="RIGFILE",
+                   help="compare the devices with what RIGFILE asks for (modules, channels, "
+                   "IEPE, rates, ranges, the vibrometer's answers); exit 1 on a mismatch")
+    s.add_argument("--no-vibrometer", action="store_true",
+                   help="--check: leave the vibrometer out")
     s.set_defaults(verb="devices")
 
     s = sub.add_parser("check", help="validate a protocol and dry-run its plan")

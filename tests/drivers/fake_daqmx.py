@@ -50,7 +50,7 @@ class FakeDevice:
 
     def __init__(self, *, rate_coercion=None, fail=None, driver_present=True,
                  watchdog_supported=True, output_file=None, unsupported_flags=(),
-                 ao_rate_coercion=None):
+                 ao_rate_coercion=None, hardware=None):
         self.calls: list[tuple] = []
         self.tasks: list[FakeTask] = []
         self.watchdogs: list[FakeWatchdogTask] = []
@@ -70,6 +70,9 @@ class FakeDevice:
         self.driver_present = driver_present
         self.overloaded: list[str] = []
         self.open: list[str] = []
+        # what System.local().devices finds: name -> {property: value} (a chassis lists its
+        # modules' names under "chassis_module_devices")
+        self.hardware = dict(hardware or {})
 
     @property
     def output_voltage(self) -> float:
@@ -119,7 +122,8 @@ class FakeDevice:
             Task=task_factory, constants=constants, errors=errors,
             stream_readers=types.SimpleNamespace(AnalogMultiChannelReader=FakeReader),
             stream_writers=types.SimpleNamespace(AnalogSingleChannelWriter=FakeWriter),
-            system=types.SimpleNamespace(WatchdogTask=watchdog_factory),
+            system=types.SimpleNamespace(WatchdogTask=watchdog_factory,
+                                         System=FakeSystem.of(dev)),
             types=nidaqmx_types,
         )
 
@@ -331,3 +335,52 @@ class FakeReader:
         dev.read += n
         dev.log("read_many_sample", self.task.name, n, timeout)
         return n
+
+
+class FakeDaqDevice:
+    """A ``nidaqmx.system.Device``: only the real class's properties can be read (any other
+    name is an AttributeError, as a misspelt property would be on hardware); a property the
+    fake's hardware does not list raises the driver's own error (a module without it)."""
+
+    def __init__(self, dev, name, props):
+        object.__setattr__(self, "_dev", dev)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_props", props)
+
+    def __getattr__(self, item):
+        from nidaqmx.system import Device
+
+        real_property(Device, item)
+        if item not in self._props:
+            raise errors.DaqError(f"Specified property is not supported by the device: {item}",
+                                  -200197)
+        value = self._props[item]
+        if item == "chassis_module_devices":
+            return [FakeDaqDevice(self._dev, n, self._dev.hardware[n]) for n in value]
+        if item in ("ai_physical_chans", "ao_physical_chans"):
+            return [types.SimpleNamespace(name=n) for n in value]
+        return value
+
+    def __setattr__(self, name, value):
+        raise AttributeError("device properties are read-only here")
+
+
+class FakeSystem:
+    """``nidaqmx.system.System``: ``local().devices`` lists the fake's hardware."""
+
+    def __init__(self, dev):
+        self._dev = dev
+
+    @classmethod
+    def of(cls, dev):
+        return types.SimpleNamespace(local=lambda: cls(dev))
+
+    @property
+    def devices(self):
+        real_property(nidaqmx.system.System, "devices")
+        if not self._dev.driver_present:
+            raise errors.DaqNotFoundError("Could not find an installation of NI-DAQmx.")
+        inside = {m for p in self._dev.hardware.values()
+                  for m in p.get("chassis_module_devices", ())}
+        return [FakeDaqDevice(self._dev, n, p) for n, p in self._dev.hardware.items()
+                if n not in inside]
