@@ -22,6 +22,16 @@ def main(args) -> int:
     lim = proto.head.limits
     print(f"limits    {lim.base_acceleration / STANDARD_GRAVITY:g} g, {lim.drive:g} V, "
           f"{lim.response_velocity * 1e3:g} mm/s")
+    notch = proto.head.control.response_limit
+    if notch is not None:
+        s = notch.settings()
+        print(f"notching  the target is lowered to hold the response at {s.shown(s.limit)} "
+              f"({s.quantity}, at most {s.rate_db_s:g} dB/s), below the abort limit")
+    rig = proto.rig
+    if rig.revision > 1 or rig.shaker.response is not None:
+        prior = "measured transfer function" if rig.shaker.response is not None else \
+            "shaker model (uncalibrated)"
+        print(f"rig file  revision {rig.revision}; the controller's prior: {prior}")
     print()
     print(f"{'#':>2}  {'step':<13}{'duration':>10}  {'peak accel':>10}  {'drive':>7}  "
           f"{'expected response':>19}  what")
