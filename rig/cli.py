@@ -114,6 +114,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a swept sine's tracking-filter bandwidth (default 1 Hz)")
     s.set_defaults(verb="analyze")
 
+    for verb, help_, arg, arg_help in (
+            ("campaign", "run a campaign (runs, predictions, basins) on Dask into one Parquet "
+             "table", "campaign", "the campaign file"),
+            ("reanalyze", "rig analyze over an archive of logs, in parallel, into one Parquet "
+             "table", "logs", "a folder (searched for .mcap) or a glob")):
+        s = sub.add_parser(verb, help=help_)
+        s.add_argument(arg, help=arg_help)
+        s.add_argument("--out", help="the result folder (default: campaigns/NAME)")
+        s.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT (default: "
+                       "DASK_SCHEDULER_ADDRESS, else a local cluster)")
+        s.add_argument("--workers", type=int, help="local cluster: worker processes "
+                       "(default: one per core)")
+        s.add_argument("--quiet", action="store_true", help="no progress lines")
+        s.set_defaults(verb=verb)
+
     s = sub.add_parser("calibrate", help="commission a rig: latency, accelerometer, shaker, "
                        "vibrometer; writes the rig file's next revision",
                        epilog="Each workflow runs on the rig (the simulated one unless "

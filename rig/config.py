@@ -308,13 +308,14 @@ class RigConfig(Model):
                 sensitivity_v_per_g=(t.sensitivity or acc.sensitivity) * STANDARD_GRAVITY,
                 noise_rms_g=acc.noise / STANDARD_GRAVITY,
                 ac_coupling_hz=acc.ac_coupling,
-                read_v_per_g=acc.sensitivity * STANDARD_GRAVITY,
+                # the DAQ scales by the file's value: it differs only where actual says so
+                read_v_per_g=None if t.sensitivity is None else acc.sensitivity * STANDARD_GRAVITY,
             ),
             vibrometer=VibrometerParams(
                 velocity_scale=vib.velocity_range * ratio,
                 displacement_scale=vib.displacement_range,
                 frame=vib.frame, velocity_noise_rms=vib.velocity_noise,
-                read_velocity_scale=vib.velocity_range,
+                read_velocity_scale=None if t.velocity_scale_ratio is None else vib.velocity_range,
             ),
             reported_latency_samples=None if t.ai_latency is None else self.daq.ai_latency,
             adc=self.adc_params(),

@@ -1,0 +1,100 @@
+"""Running a campaign's tasks on Dask (``distributed``): a local cluster sized to the machine
+by default (processes, one thread each), or an existing cluster (``--scheduler
+tcp://HOST:PORT``, or the ``DASK_SCHEDULER_ADDRESS`` convention Dask itself reads).
+
+The tasks are pure functions of their inputs (:mod:`rig.campaign.tasks`), so the results do
+not depend on the number of workers. Each finished task's rows are stored at once by the
+client (:class:`~rig.campaign.store.ResultStore`); a task whose key is stored already is not
+submitted. A worker that dies takes its task with it: that task is a row with the error, the
+others go on. Progress says how many tasks are done, running and failed.
+
+On a cluster of other machines, the campaign's folder (where run logs go) must be one they all
+see at the same path: a shared file system.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from rig.campaign.store import ResultStore
+from rig.campaign.tasks import Task, execute, row
+
+
+@dataclass
+class Summary:
+    tasks: int
+    skipped: int  # done before this start
+    done: int
+    failed: int
+    seconds: float
+    dashboard: str = ""
+
+
+def scheduler_address(given: str | None) -> str | None:
+    if given:
+        return given
+    import dask
+
+    return dask.config.get("scheduler-address", None) or os.environ.get(
+        "DASK_SCHEDULER_ADDRESS") or None
+
+
+def client_for(address: str | None, workers: int | None):
+    """A Dask client: of the cluster at ``address``, else of a new local cluster."""
+    from distributed import Client, LocalCluster
+
+    if address:
+        return Client(address), None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address="127.0.0.1:0", host="127.0.0.1")
+    return Client(cluster), cluster
+
+
+def run_tasks(tasks: list[Task], store: ResultStore, campaign: str, *,
+              address: str | None = None, workers: int | None = None,
+              progress: Callable[[str], None] = lambda s: None) -> Summary:
+    from distributed import as_completed
+
+    t0 = time.monotonic()
+    unique = list({t.key: t for t in tasks}.values())
+    todo = [t for t in unique if not store.done(t.key)]
+    skipped = len(unique) - len(todo)
+    summary = Summary(len(unique), skipped, 0, 0, 0.0)
+    if not todo:
+        summary.seconds = time.monotonic() - t0
+        return summary
+    client, cluster = client_for(address, workers)
+    try:
+        summary.dashboard = client.dashboard_link or ""
+        n_workers = len(client.scheduler_info()["workers"])
+        progress(f"dask: {n_workers} workers; dashboard "
+                 f"{summary.dashboard or '(none)'}; {len(todo)} tasks to run, {skipped} done "
+                 "before")
+        folder = str(store.folder.resolve())
+        futures = {client.submit(execute, t, campaign, folder, key=f"{t.kind}-{t.key}",
+                                 pure=False): t for t in todo}
+        for fut in as_completed(futures):
+            task = futures[fut]
+            try:
+                rows = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker died or the task was lost
+                rows = [row(task, campaign, outcome="failed",
+                            error=f"{type(exc).__name__}: {exc}")]
+            store.put(task.key, rows)
+            summary.done += 1
+            if any(r["outcome"] not in ("completed",) for r in rows):
+                summary.failed += 1
+            left = len(todo) - summary.done
+            running = min(n_workers, left)
+            progress(f"{summary.done + skipped}/{len(unique)} done, {running} running, "
+                     f"{left - running} queued, {summary.failed} failed; last: {task.label}")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    summary.seconds = time.monotonic() - t0
+    return summary

@@ -1,0 +1,222 @@
+"""Campaigns on a real ``distributed.LocalCluster``: the same table with 2 workers as with 1, a
+campaign killed halfway that completes without redoing its finished tasks, archive
+reanalysis with damaged logs, basins checked by an independent integration, predictions
+against the linear closed form."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from scipy.integrate import solve_ivp
+
+from rig.campaign.build import tasks_of
+from rig.campaign.executor import run_tasks
+from rig.campaign.spec import load_campaign
+from rig.campaign.store import ResultStore
+from rig.yamlfile import FileError
+from tests.rig.helpers import RIG
+
+DWELL = f"""spec: 1
+name: short-dwell
+rig: {RIG}
+specimen: {{spring_stiffness: 42.1 kN/m, preload_ratio: 0.95}}
+limits: {{base_acceleration: 2 g, drive: 2 V, response_velocity: 2500 mm/s}}
+steps:
+  - dwell: {{frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 1 s}}
+"""
+GRID = """spec: 1
+name: grid
+kind: runs
+grid:
+  template: dwell.yaml
+  springs: [42.1 kN/m, 99.8 kN/m]
+  preloads: [0.75, 0.95]
+  frequencies: [16 Hz, 26 Hz]
+"""
+BASINS = """spec: 1
+name: basins
+kind: basins
+basins: {spring: 42.1 kN/m, preload: 1.1, frequency: 16 Hz, excitation: 2 mN,
+         displacement: "-2.5 mm:2.5 mm:10", velocity: "-150 mm/s:150 mm/s:10", periods: 60}
+"""
+
+
+def campaign(tmp_path, text, name="c.yaml"):
+    (tmp_path / "dwell.yaml").write_text(DWELL)
+    (tmp_path / name).write_text(text)
+    return load_campaign(tmp_path / name)
+
+
+def table(folder):
+    t = pq.read_table(folder / "results.parquet").to_pandas()
+    return t.sort_values(["task", "window"]).reset_index(drop=True)
+
+
+def run(tmp_path, text, out, workers):
+    c, doc = campaign(tmp_path, text)
+    tasks = tasks_of(c, doc)
+    store = ResultStore(out)
+    s = run_tasks(tasks, store, c.name, workers=workers)
+    store.write_table(store.rows([t.key for t in tasks]))
+    return s, table(out)
+
+
+def test_two_workers_give_the_table_one_worker_gives(tmp_path):
+    s2, runs2 = run(tmp_path, GRID, tmp_path / "two", 2)
+    s1, runs1 = run(tmp_path, GRID, tmp_path / "one", 1)
+    assert s2.tasks == 8 and s2.done == 8 and s2.failed == 0
+    assert len(runs2) == 8 and set(runs2.outcome) == {"completed"}
+    assert runs1.equals(runs2)
+    assert sorted(runs2.spring_kN_m.unique()) == [42.1, 99.8]
+    assert all((tmp_path / "two" / p).exists() for p in runs2.log)
+    b2 = run(tmp_path, BASINS, tmp_path / "b2", 2)[1]
+    b1 = run(tmp_path, BASINS, tmp_path / "b1", 1)[1]
+    assert len(b2) == 100 and b1.equals(b2)
+
+
+def test_the_table_reads_in_pandas_polars_and_duckdb(tmp_path):
+    import duckdb
+    import polars
+
+    _, t = run(tmp_path, GRID, tmp_path / "out", 2)
+    path = tmp_path / "out" / "results.parquet"
+    assert polars.read_parquet(path).height == len(t)
+    [(n, v)] = duckdb.sql(f"select count(*), avg(velocity_mm_s) from '{path}'").fetchall()
+    assert n == len(t) and v == pytest.approx(t.velocity_mm_s.mean())
+
+
+def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
+    campaign(tmp_path, GRID)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "rig.cli", "campaign", str(tmp_path / "c.yaml"), "--out",
+           str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 180  # bounded: the first tasks take seconds
+    tasks = out / "tasks"
+    while time.monotonic() < deadline and len(list(tasks.glob("*.json"))) < 3:
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the client, its cluster and its workers at once
+    proc.wait(30)
+    before = {p.name: p.stat().st_mtime_ns for p in tasks.glob("*.json")}
+    assert 3 <= len(before) < 8, "the campaign was not caught halfway"
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"{len(before)} done before, {8 - len(before)} run now" in again.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in tasks.glob("*.json")}
+    assert len(after) == 8
+    assert all(after[k] == v for k, v in before.items())  # finished tasks were not redone
+    t = table(out)
+    assert len(t) == 8 and set(t.outcome) == {"completed"}
+
+
+def test_reanalyze_an_archive_with_damaged_logs(tmp_path):
+    from rig.campaign.tasks import Task
+    from rig.commands.reanalyze import logs_of
+    from tests.rig.helpers import run as run_protocol
+
+    (tmp_path / "one").mkdir()
+    result, _, rec, _ = run_protocol(tmp_path / "one", DWELL)
+    assert result.outcome == "completed"
+    archive = tmp_path / "archive"
+    archive.mkdir()
+    good = Path(rec.path)
+    for k in range(27):
+        shutil.copy(good, archive / f"run{k:02d}.mcap")
+    data = good.read_bytes()
+    (archive / "cut.mcap").write_bytes(data[:300])  # cut inside its header and metadata
+    (archive / "garbage.mcap").write_bytes(os.urandom(5000))
+    (archive / "empty.mcap").write_bytes(b"")
+    logs = logs_of(str(archive))
+    assert len(logs) == 30
+    tasks = [Task("reanalyze", p.name, {"log": str(p)}) for p in logs]
+    store = ResultStore(tmp_path / "re")
+    s = run_tasks(tasks, store, "re", workers=2)
+    rows = store.rows([t.key for t in tasks])
+    assert s.tasks == 30 and len(rows) == 30
+    bad = [r for r in rows if r["error"]]
+    assert sorted(Path(r["log"]).name for r in bad) == ["cut.mcap", "empty.mcap",
+                                                        "garbage.mcap"]
+    assert all(r["outcome"] == "damaged" for r in bad)
+    ok = [r for r in rows if not r["error"]]
+    assert len({round(r["velocity_mm_s"], 9) for r in ok}) == 1  # the same log, the same row
+
+
+def _long_run(motor, frequency_hz, force, x0, v0, periods=300):
+    """Eq 4.10 by DOP853 (not the RK4 of the basin map), much longer: the final offset and
+    velocity amplitude of the fundamental (mm, mm/s)."""
+    from analysis.theory import Model
+
+    m = Model.of(motor)
+    z, w = -motor.z_from_force(force), motor.omega_from_hz(frequency_hz)
+
+    def f(t, y):
+        g, gp = y
+        return [gp, z * math.cos(w * t) - m.eta * gp - m.eta_a * gp * abs(gp) - m.a * g
+                - m.b * g**3]
+
+    t_end = 2 * math.pi / w * periods
+    last = np.linspace(t_end - 2 * math.pi / w, t_end, 257)[:-1]
+    sol = solve_ivp(f, (0, t_end), [x0 / motor.length, v0 / (motor.length * motor.omega0)],
+                    method="DOP853", rtol=1e-10, atol=1e-12, t_eval=last)
+    g, gp = sol.y
+    v1 = 2 * abs(np.mean(gp * np.exp(-1j * w * last)))
+    return g.mean() * motor.length * 1e3, v1 * motor.length * motor.omega0 * 1e3
+
+
+def test_the_basin_map_of_a_bistable_motor_shows_both_wells(tmp_path):
+    from rig.config import load_rig
+
+    _, t = run(tmp_path, BASINS, tmp_path / "b", 2)
+    counts = Counter(t.attractor)
+    assert len(counts) == 2, counts
+    assert all(n >= 5 for n in counts.values())  # each from at least 5% of the 100 states
+    assert "non-periodic" not in counts
+    rig, _ = load_rig(RIG)
+    motor = rig.motor(spring_stiffness=42.1e3, preload_ratio=1.1)
+    for label in counts:
+        mine = t[t.attractor == label].iloc[[0, len(t[t.attractor == label]) // 2, -1]]
+        for _, r in mine.iterrows():
+            offset, v = _long_run(motor, 16.0, 2e-3, r.x0_mm * 1e-3, r.v0_mm_s * 1e-3)
+            assert offset == pytest.approx(r.offset_mm, abs=0.01)
+            assert v == pytest.approx(r.velocity_mm_s, rel=0.01)
+    assert {np.sign(x) for x in t.offset_mm.unique()} == {-1.0, 1.0}  # the two wells
+
+
+def test_predictions_against_the_linear_closed_form(tmp_path):
+    text = """spec: 1
+name: linear
+kind: predictions
+grid: {springs: [2370 kN/m], preloads: [0], frequencies: [30 Hz, 60 Hz], levels: [1 mN]}
+"""
+    _, t = run(tmp_path, text, tmp_path / "p", 1)
+    from rig.config import load_rig
+
+    rig, _ = load_rig(RIG)
+    m = rig.motor(spring_stiffness=2370e3, preload_ratio=0.0)
+    for _, r in t.iterrows():
+        w, w0 = 2 * math.pi * r.frequency_hz, m.omega0 * math.sqrt(m.linear_coefficient)
+        v = 1e-3 / m.modal_mass * w / abs(w0**2 - w**2 + 1j * m.eta * m.omega0 * w)
+        assert r.stable and r.velocity_mm_s == pytest.approx(v * 1e3, rel=0.01)
+
+
+def test_campaign_file_errors_name_file_line_and_key(tmp_path):
+    with pytest.raises(FileError) as e:
+        campaign(tmp_path, GRID.replace("springs:", "sprigs:"))
+    assert "c.yaml:6" in str(e.value) and "grid.sprigs" in str(e.value)
+    c, doc = campaign(tmp_path, "spec: 1\nname: x\nprotocols: [nothing-*.yaml]\n")
+    with pytest.raises(FileError, match="matches no file"):
+        tasks_of(c, doc)
