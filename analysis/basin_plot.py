@@ -19,17 +19,23 @@ def basin_figure(x0_mm, v0_mm_s, labels, *, title: str = "") -> Figure:
     order = [lab for lab, _ in counts.most_common() if lab != "non-periodic"]
     fig = Figure(figsize=(7.6, 5.0))
     ax = fig.add_subplot()
-    dx = np.min(np.diff(np.unique(x0))) if np.unique(x0).size > 1 else 1.0
-    dv = np.min(np.diff(np.unique(v0))) if np.unique(v0).size > 1 else 1.0
-    for k, lab in enumerate([*order, "non-periodic"]):
-        sel = np.array([s == lab for s in labels])
-        if not sel.any():
-            continue
-        colour = "0.75" if lab == "non-periodic" else COLOURS[k % len(COLOURS)]
-        ax.scatter(x0[sel], v0[sel], marker="s", s=max(4.0, 3000.0 / len(labels)),
-                   color=colour, label=f"{lab} ({sel.sum() / len(labels):.0%})")
-    ax.set_xlim(x0.min() - dx / 2, x0.max() + dx / 2)
-    ax.set_ylim(v0.min() - dv / 2, v0.max() + dv / 2)
+    names = [*order, "non-periodic"]
+    colours = [COLOURS[k % len(COLOURS)] for k in range(len(order))] + ["0.8"]
+    index = np.array([names.index(lab) for lab in labels])
+    xs, vs = np.unique(x0), np.unique(v0)
+    if xs.size * vs.size == len(labels):  # a full grid: one cell per state
+        from matplotlib.colors import BoundaryNorm, ListedColormap
+
+        cell = np.full((vs.size, xs.size), len(names) - 1)
+        cell[np.searchsorted(vs, v0), np.searchsorted(xs, x0)] = index
+        ax.pcolormesh(_edges(xs), _edges(vs), cell, cmap=ListedColormap(colours),
+                      norm=BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names)))
+    else:
+        ax.scatter(x0, v0, c=[colours[i] for i in index], marker="s", s=12)
+    for k, lab in enumerate(names):
+        share = float(np.mean(index == k))
+        if share > 0:
+            ax.plot([], [], "s", color=colours[k], label=f"{lab} ({share:.0%})")
     ax.set_xlabel("initial displacement (mm)")
     ax.set_ylabel("initial velocity (mm/s)")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
@@ -37,3 +43,10 @@ def basin_figure(x0_mm, v0_mm_s, labels, *, title: str = "") -> Figure:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    if centres.size == 1:
+        return np.array([centres[0] - 0.5, centres[0] + 0.5])
+    mid = (centres[1:] + centres[:-1]) / 2
+    return np.concatenate([[2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]])

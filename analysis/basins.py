@@ -95,10 +95,10 @@ def classify_states(motor, frequency_hz: float, force: float, states, periods: i
         for o in orbits:
             if o.period != period or not o.stable:
                 continue
-            pts = [np.array(o.start)] if period == 1 else [np.array(o.start)]
-            dist = min(float(np.max(np.abs((p - s[-1]) / scale))) for p in pts)
+            start = np.array(o.start)
+            dist = float(np.max(np.abs((start - s[-1]) / scale)))
             if period == 2:  # either phase of a period-2 orbit
-                dist = min(dist, float(np.max(np.abs((np.array(o.start) - s[-2]) / scale))))
+                dist = min(dist, float(np.max(np.abs((start - s[-2]) / scale))))
             if dist < 1e-3 * max(1.0, size) and (match is None or dist < match[0]):
                 match = (dist, o)
         if match is None:

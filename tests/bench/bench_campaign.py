@@ -1,0 +1,60 @@
+"""Benchmark (issue 14): the 24 level sweeps of Figs 5 and 7 as one campaign, on a Dask local
+cluster of 1 and of 2 worker processes, and the same tasks in a plain loop in this process.
+Prints the wall times, the speed-up of 2 workers over 1 (target: at least 1.8x on this 2-core
+machine) and Dask's overhead per task against the loop. ``--sweeps N`` takes the first N only.
+Run: ``python tests/bench/bench_campaign.py``. Not a timed test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from rig.campaign.executor import run_tasks
+from rig.campaign.store import ResultStore
+from rig.campaign.tasks import Task, execute
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def sweep_tasks(n: int) -> list[Task]:
+    from rig.campaign.build import _run_task
+
+    paths = sorted((ROOT / "protocols").glob("sweep-*.yaml"))[:n]
+    return [_run_task(p, p.read_text(), "sim", p.stem) for p in paths]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sweeps", type=int, default=24)
+    n = ap.parse_args().sweeps
+    tasks = sweep_tasks(n)
+    with tempfile.TemporaryDirectory() as tmp:
+        # warm the compiled kernels' on-disk cache once, so no run pays for compiling
+        execute(tasks[0], "warm", tmp)
+        t0 = time.perf_counter()
+        for t in tasks:
+            execute(t, "loop", str(Path(tmp) / "loop"))
+        loop = time.perf_counter() - t0
+        walls = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            s = run_tasks(tasks, ResultStore(Path(tmp) / f"w{workers}"), "bench",
+                          workers=workers)
+            walls[workers] = time.perf_counter() - t0
+            assert s.done == len(tasks) and s.failed == 0
+    rig_s = 333.3 * len(tasks)
+    print(f"{len(tasks)} sweep runs ({rig_s:.0f} s of rig time), control, safety, logging and "
+          "analysis included")
+    print(f"  plain loop, this process: {loop:7.1f} s  ({rig_s / loop:.0f}x real time)")
+    for w, t in walls.items():
+        print(f"  dask, {w} worker(s):       {t:7.1f} s  ({rig_s / t:.0f}x real time)")
+    print(f"  speed-up 2 workers / 1:   {walls[1] / walls[2]:.2f}x  (target >= 1.8x)")
+    print(f"  dask overhead per task:   {(walls[1] - loop) / len(tasks) * 1e3:.0f} ms "
+          "(1 worker against the loop: cluster start-up included)")
+
+
+if __name__ == "__main__":
+    main()
