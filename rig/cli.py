@@ -129,6 +129,16 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--quiet", action="store_true", help="no progress lines")
         s.set_defaults(verb=verb)
 
+    s = sub.add_parser("reproduce", help="the paper's Figs 3-8 on the simulated rig, into one "
+                       "static HTML report")
+    s.add_argument("--out", default="report", help="the report's folder (default report/)")
+    s.add_argument("--quick", action="store_true",
+                   help="every run shortened (sweeps 10x faster): a first look, not the paper's")
+    s.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT")
+    s.add_argument("--workers", type=int, help="local cluster: worker processes")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(verb="reproduce")
+
     s = sub.add_parser("calibrate", help="commission a rig: latency, accelerometer, shaker, "
                        "vibrometer; writes the rig file's next revision",
                        epilog="Each workflow runs on the rig (the simulated one unless "

@@ -1,0 +1,71 @@
+"""``rig reproduce``: the paper's Figs 3-8 on the simulated rig into one static HTML report
+(:mod:`rig.reproduce`)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+
+def main(args) -> int:
+    from analysis.recording import read
+    from rig.analyze import analyze
+    from rig.campaign.executor import run_tasks, scheduler_address
+    from rig.campaign.store import ResultStore
+    from rig.config import load_rig
+    from rig.metadata import software_version
+    from rig.reproduce.html import write_report
+    from rig.reproduce.runs import paper_runs
+    from rig.reproduce.sections import dwell_sections, save_into, sweep_sections
+    from rig.reproduce.theory import fig6_section, fig8_section
+    from rig.session import say
+
+    t0 = time.monotonic()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = paper_runs(quick=args.quick)
+    store = ResultStore(out / "campaign")
+
+    def progress(text: str) -> None:
+        if not args.quiet:
+            say(text, sys.stderr)
+
+    s = run_tasks([r.task for r in runs], store, "reproduce",
+                  address=scheduler_address(args.scheduler), workers=args.workers,
+                  progress=progress)
+    failed = [r for r in runs for row in store.rows([r.task.key]) if row["outcome"] !=
+              "completed"]
+    if failed:
+        say(f"{len(failed)} runs did not complete: {', '.join(r.task.label for r in failed)}",
+            sys.stderr)
+        return 4
+    progress(f"runs done in {time.monotonic() - t0:.0f} s; analysing")
+    analysed = {}
+    for r in runs:
+        [row] = store.rows([r.task.key])[:1]
+        analysed[r.task.key] = analyze(read(out / "campaign" / row["log"]))
+    rig, _ = load_rig()
+
+    def motor_of(run):
+        return rig.motor(spring_stiffness=run.spring_kn_m * 1e3, preload_ratio=run.preload)
+
+    save = save_into(out)
+    sections = dwell_sections(runs, analysed, motor_of, save)
+    sections += sweep_sections(runs, analysed, motor_of, save)
+    sections.append(fig6_section(lambda k, p: rig.motor(spring_stiffness=k, preload_ratio=p),
+                                 save))
+    sections.append(fig8_section(save))
+    sections.sort(key=lambda x: x.figure)
+    took = time.monotonic() - t0
+    quick = ("QUICK: every run shortened (sweeps 10x faster, dwells 2 s): a first look, not "
+             "the reproduction. ") if args.quick else ""
+    header = [f"{quick}{len(runs)} runs on the simulated rig ({s.skipped} reused from an "
+              f"earlier start), analysed and written in {took:.0f} s by {software_version()}.",
+              "Theory: the exact periodic orbits of eq 4.10 by continuation, with their Floquet "
+              "stability. Simulated rig: the same model integrated with the shaker, sensors, "
+              "DAQ, closed-loop control and logging of a real run. Paper: its words and "
+              "numbers, some of them hardware measurements."]
+    path = write_report(out, sections, header=header)
+    say(f"report: {path} ({took:.0f} s)", sys.stdout)
+    return 0

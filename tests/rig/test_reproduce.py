@@ -1,0 +1,41 @@
+"""``rig reproduce --quick``: the report's page in a real headless Chromium: every figure
+loads, every table is there, no script error, nothing fails to load. The screenshot is kept in
+``tests/artefacts/`` (a test artefact, not in the repository)."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+import pytest
+
+from tests.browser import chromium, inspect_page
+
+ARTEFACTS = Path(__file__).resolve().parents[1] / "artefacts"
+
+
+def test_the_report_opens_whole_in_a_browser(tmp_path):
+    from rig.commands.reproduce import main
+
+    out = tmp_path / "report"
+    args = argparse.Namespace(out=str(out), quick=True, scheduler=None, workers=2, quiet=True)
+    assert main(args) == 0
+    page = out / "index.html"
+    text = page.read_text()
+    for fig in ("3", "4", "5", "6", "7", "8"):
+        assert f"id='fig{fig}'" in text
+    images = re.findall(r"<img src='([^']+)'", text)
+    assert len(images) >= 7 and all((out / i).stat().st_size > 10_000 for i in images)
+    assert "<script" not in text
+    assert "QUICK" in text  # a shortened reproduction says so
+    if chromium() is None:
+        pytest.skip("no chromium: install Debian's chromium package (apt-get install chromium)"
+                    " to check the page in a browser")
+    ARTEFACTS.mkdir(exist_ok=True)
+    seen = inspect_page(page.resolve().as_uri(), ARTEFACTS / "reproduce-report.png")
+    assert seen["broken_images"] == [], seen["broken_images"]
+    assert seen["console_errors"] == [], seen["console_errors"]
+    assert seen["failed_requests"] == [], seen["failed_requests"]
+    assert seen["images"] == len(images) and seen["tables"] >= 6
+    assert (ARTEFACTS / "reproduce-report.png").stat().st_size > 50_000
