@@ -48,7 +48,9 @@ class Accelerometer(Workflow):
         cal = Calibration(self.name, f"sensitivity {mv_g:.4g} mV/g against {read:.4g} m/s^2 "
                           f"read of {opts.reference_level:.4g} m/s^2 at "
                           f"{opts.reference_frequency:g} Hz; the sheet's "
-                          f"{s_file * STANDARD_GRAVITY * 1e3:.4g} mV/g is {dev * 100:+.2f}%")
+                          f"{s_file * STANDARD_GRAVITY * 1e3:.4g} mV/g is {dev * 100:+.2f}% ("
+                          f"{'within' if abs(dev) <= opts.tolerance else 'outside'} the "
+                          f"{opts.tolerance * 100:g}% tolerance)")
         cal.values = {"sensitivity_v_per_m_s2": s, "sheet_deviation": dev,
                       "noise_m_s2_rms": p.residual_rms}
         cal.rows.append({"reference_m_s2": opts.reference_level, "frequency_hz": p.frequency_hz,
