@@ -133,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "static HTML report")
     s.add_argument("--out", default="report", help="the report's folder (default report/)")
     s.add_argument("--quick", action="store_true",
-                   help="every run shortened (sweeps 10x faster): a first look, not the paper's")
+                   help="every run shortened (sweeps 17x faster): a first look, not the paper's")
     s.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT")
     s.add_argument("--workers", type=int, help="local cluster: worker processes")
     s.add_argument("--quiet", action="store_true")

@@ -58,7 +58,7 @@ def main(args) -> int:
     sections.append(fig8_section(save))
     sections.sort(key=lambda x: x.figure)
     took = time.monotonic() - t0
-    quick = ("QUICK: every run shortened (sweeps 10x faster, dwells 2 s): a first look, not "
+    quick = ("QUICK: every run shortened (sweeps 17x faster, dwells 1 s): a first look, not "
              "the reproduction. ") if args.quick else ""
     header = [f"{quick}{len(runs)} runs on the simulated rig ({s.skipped} reused from an "
               f"earlier start), analysed and written in {took:.0f} s by {software_version()}.",

@@ -1,8 +1,8 @@
 """The runs behind the report: the shipped protocols of Figs 3-5 and 7 as one campaign.
 
 ``quick`` (for tests and a first look) shortens every run: the level sweeps' triangle at
-0.03 Hz instead of 0.003 Hz (33 s instead of 333 s: the sweep is then ten times faster than
-the paper's, and its jumps lag further behind the folds), the dwells' settle and record at 2 s.
+0.05 Hz instead of 0.003 Hz (20 s instead of 333 s: the sweep is then 17 times faster than
+the paper's, and its jumps lag further behind the folds), the dwells' settle and record at 1 s.
 The report says so on its first line.
 """
 
@@ -47,8 +47,8 @@ def paper_runs(*, quick: bool = False) -> list[Run]:
         path = folder / name
         text = path.read_text()
         if quick:
-            text = text.replace("modulation_frequency: 0.003 Hz", "modulation_frequency: 0.03 Hz")
-            text = text.replace("settle: 5 s, record: 10 s", "settle: 2 s, record: 2 s")
+            text = text.replace("modulation_frequency: 0.003 Hz", "modulation_frequency: 0.05 Hz")
+            text = text.replace("settle: 5 s, record: 10 s", "settle: 1 s, record: 1 s")
         runs.append(Run(fig, float(spring), float(preload), freq,
                         _run_task(path, text, "sim", path.stem)))
 

@@ -49,10 +49,11 @@ def one_run(folder, *, timed=False):
     if timed:
         timers["backend read"] = Timed(backend, "read")
         timers["backend write"] = Timed(backend, "write")
+        enc = rec._encoder
         for name in ("_raw", "_drive", "_control", "_response", "_event"):
-            timers[f"recorder.{name[1:]}"] = Timed(rec, name)
-        rec._handlers = {k: getattr(rec, v.__name__) if hasattr(rec, v.__name__) else v
-                         for k, v in rec._handlers.items()}  # dispatch to the timed methods
+            timers[f"log encoder.{name[1:]}"] = Timed(enc, name)
+        enc._handlers = {k: getattr(enc, v.__name__) if hasattr(enc, v.__name__) else v
+                         for k, v in enc._handlers.items()}  # dispatch to the timed methods
         timers["controller.measure"] = Timed(runner.controller, "measure")
         timers["controller.drive_block"] = Timed(runner.controller, "drive_block")
         timers["safety.check_block"] = Timed(runner.safety, "check_block")

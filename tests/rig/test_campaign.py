@@ -73,6 +73,9 @@ def run(tmp_path, text, out, workers):
 
 
 def test_two_workers_give_the_table_one_worker_gives(tmp_path):
+    import duckdb
+    import polars
+
     s2, runs2 = run(tmp_path, GRID, tmp_path / "two", 2)
     s1, runs1 = run(tmp_path, GRID, tmp_path / "one", 1)
     assert s2.tasks == 8 and s2.done == 8 and s2.failed == 0
@@ -80,20 +83,15 @@ def test_two_workers_give_the_table_one_worker_gives(tmp_path):
     assert runs1.equals(runs2)
     assert sorted(runs2.spring_kN_m.unique()) == [42.1, 99.8]
     assert all((tmp_path / "two" / p).exists() for p in runs2.log)
+    # the table as pandas (above), polars and DuckDB read it
+    path = tmp_path / "two" / "results.parquet"
+    assert polars.read_parquet(path).height == len(runs2)
+    [(n, v)] = duckdb.sql(f"select count(*), avg(velocity_mm_s) from '{path}'").fetchall()
+    assert n == len(runs2) and v == pytest.approx(runs2.velocity_mm_s.mean())
     b2 = run(tmp_path, BASINS, tmp_path / "b2", 2)[1]
     b1 = run(tmp_path, BASINS, tmp_path / "b1", 1)[1]
     assert len(b2) == 100 and b1.equals(b2)
-
-
-def test_the_table_reads_in_pandas_polars_and_duckdb(tmp_path):
-    import duckdb
-    import polars
-
-    _, t = run(tmp_path, GRID, tmp_path / "out", 2)
-    path = tmp_path / "out" / "results.parquet"
-    assert polars.read_parquet(path).height == len(t)
-    [(n, v)] = duckdb.sql(f"select count(*), avg(velocity_mm_s) from '{path}'").fetchall()
-    assert n == len(t) and v == pytest.approx(t.velocity_mm_s.mean())
+    basin_map_shows_both_wells(b2)
 
 
 def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
@@ -177,10 +175,11 @@ def _long_run(motor, frequency_hz, force, x0, v0, periods=300):
     return g.mean() * motor.length * 1e3, v1 * motor.length * motor.omega0 * 1e3
 
 
-def test_the_basin_map_of_a_bistable_motor_shows_both_wells(tmp_path):
+def basin_map_shows_both_wells(t):
+    """The bistable motor's map (16 Hz, 2 mN): both wells, each from at least 5% of the grid,
+    each checked from three of its states by an independent long integration."""
     from rig.config import load_rig
 
-    _, t = run(tmp_path, BASINS, tmp_path / "b", 2)
     counts = Counter(t.attractor)
     assert len(counts) == 2, counts
     assert all(n >= 5 for n in counts.values())  # each from at least 5% of the 100 states
