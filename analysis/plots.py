@@ -88,6 +88,19 @@ def response_figure(
     return finish_response_axes(fig, ax, title)
 
 
+def finish_stacked(fig: Figure, axes, title: str) -> Figure:
+    """The end of a figure of stacked axes sharing x: a grid on each, the first from 0 with the
+    legend outside on the right, the title over all."""
+    for a in axes:
+        a.grid(alpha=0.3, which="both")
+    axes[0].set_ylim(bottom=0)
+    axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def finish_response_axes(fig: Figure, ax, title: str) -> Figure:
     """The response plots' common end: amplitude from 0, a grid, the legend (only if anything
     is labelled) outside the data on the right, the title."""

@@ -15,6 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from analysis.plots import finish_stacked
+
 MEASURED = "#2e7d32"
 THEORY = "#1f3b73"
 
@@ -40,14 +42,7 @@ def frequency_response_figure(frequency_hz: Sequence[float], velocity: Sequence[
     a1.set_ylabel("velocity amplitude (mm/s)")
     a2.set_ylabel("phase to base accel. (deg)")
     a2.set_xlabel("drive frequency (Hz)")
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-    a1.set_ylim(bottom=0)
-    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    if title:
-        fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    return fig
+    return finish_stacked(fig, (a1, a2), title)
 
 
 def dwell_figure(t_s: np.ndarray, displacement: np.ndarray, velocity: np.ndarray,

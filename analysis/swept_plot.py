@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import constants
 
-from analysis.plots import SYM_COLOUR, _segments
+from analysis.plots import SYM_COLOUR, _segments, finish_stacked
 
 DIRECTION_COLOUR = {"up": "#2e7d32", "down": "#c62828"}
 
@@ -57,11 +57,4 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
     ticks = [x for x in (1, 2, 5, 10, 20, 50, 100, 200) if f_all.min() <= x <= f_all.max()]
     a3.set_xticks(ticks, [f"{x:g}" for x in ticks])
     a3.set_xticks([], minor=True)
-    for a in (a1, a2, a3):
-        a.grid(alpha=0.3, which="both")
-    a1.set_ylim(bottom=0)
-    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
-    if title:
-        fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    return fig
+    return finish_stacked(fig, (a1, a2, a3), title)

@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -42,15 +44,21 @@ def inspect_page(url: str, screenshot: Path, *, timeout: float = 60.0) -> dict:
                              "--remote-debugging-port=0", "--remote-debugging-address=127.0.0.1",
                              f"--user-data-dir={profile}", "--allow-file-access-from-files",
                              "about:blank"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + timeout
+    timer = threading.Timer(timeout, proc.kill)  # bounded: a hung browser is killed
+    timer.start()
     try:
-        port_file = Path(profile) / "DevToolsActivePort"
-        deadline = time.monotonic() + timeout
-        while not port_file.exists() or not port_file.read_text().strip():
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise TimeoutError("chromium did not open its DevTools port")
-            time.sleep(0.05)
-        port = port_file.read_text().split()[0]
+        port = None
+        for line in proc.stderr:  # "DevTools listening on ws://127.0.0.1:PORT/..."
+            m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
+            if m:
+                port = m.group(1)
+                break
+        # what it writes later is read and dropped: a full pipe would stall the browser
+        threading.Thread(target=proc.stderr.read, daemon=True).start()
+        if port is None:
+            raise TimeoutError("chromium did not open its DevTools port")
         import urllib.request
 
         targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json",
@@ -59,6 +67,7 @@ def inspect_page(url: str, screenshot: Path, *, timeout: float = 60.0) -> dict:
         with connect(page["webSocketDebuggerUrl"], max_size=None, open_timeout=10) as ws:
             return _drive(ws, url, screenshot, deadline)
     finally:
+        timer.cancel()
         proc.kill()
         proc.wait(10)
         shutil.rmtree(profile, ignore_errors=True)

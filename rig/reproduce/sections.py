@@ -95,6 +95,13 @@ def dwell_sections(runs, analysed, motor_of, save) -> list[Section]:
             else:  # no steady state to compare with an orbit
                 sim, diff = f"{v:.1f}, not periodic at the drive frequency", "n/a"
                 near = None
+                if orbits:
+                    sec.notes.append(
+                        f"{k}: started from rest, the simulated rig ends in motion that is not "
+                        f"periodic at 26 Hz (cross-well), although a stable orbit of "
+                        f"{shown} mm/s exists at this level: the responses coexist, and which "
+                        "one a run reaches depends on where it starts (see rig campaign's "
+                        "basins).")
             sec.rows.append({"what": f"{k}: velocity amplitude (fundamental), mm/s",
                              "paper": "", "theory": f"stable: {shown}" if shown else "none",
                              "simulated rig": sim, "difference": diff})

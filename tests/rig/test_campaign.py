@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
-import time
+import threading
 from collections import Counter
 from pathlib import Path
 
@@ -98,17 +99,22 @@ def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
     campaign(tmp_path, GRID)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "rig.cli", "campaign", str(tmp_path / "c.yaml"), "--out",
-           str(out), "--workers", "1", "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 180  # bounded: the first tasks take seconds
-    tasks = out / "tasks"
-    while time.monotonic() < deadline and len(list(tasks.glob("*.json"))) < 3:
-        if proc.poll() is not None:
-            break
-        time.sleep(0.05)
+           str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True, text=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # bounded: a campaign that hangs is killed by the timer, and its stderr then ends
+    timer = threading.Timer(180, lambda: os.killpg(proc.pid, signal.SIGKILL))
+    timer.start()
+    try:
+        for line in proc.stderr:  # the campaign's progress lines, as they come
+            m = re.match(r"(\d+)/8 done", line)
+            if m and int(m.group(1)) >= 3:
+                break
+    finally:
+        timer.cancel()
     os.killpg(proc.pid, signal.SIGKILL)  # the client, its cluster and its workers at once
     proc.wait(30)
+    tasks = out / "tasks"
     before = {p.name: p.stat().st_mtime_ns for p in tasks.glob("*.json")}
     assert 3 <= len(before) < 8, "the campaign was not caught halfway"
     again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
