@@ -109,6 +109,7 @@ class SineController:
         self._saturated = False
         self._phase0 = 0.0
         self._sweep: tuple | None = None  # (SweepLaw, drive index of its start, its phase there)
+        self._ref_tracker: ReferenceTracker | None = None  # the measurement during a sweep
         self._correction = 1.0  # measured gain / prior gain, carried along a sweep
 
     # ---- frequency and gain ------------------------------------------------------------------

@@ -235,8 +235,8 @@ def sweep_sections(runs, analysed, motor_of, save) -> list[Section]:
                                 "theory": f"{t:.2f}", "simulated rig": f"{m:.2f}",
                                 "difference": _pct(m, 3.6) + " from the paper"})
             sec.notes.append("The 3.6 is the paper's hardware measurement; the model and the "
-                             "simulated rig give their own ratio (PHYSICS: the experiments and "
-                             "the model differ, the model is the simulator's reference).")
+                             "simulated rig give their own ratio. The paper's experiments and its "
+                             "model differ; the model is the simulator's reference.")
         out.append(sec)
     return out
 
