@@ -7,14 +7,21 @@ Run: ``python tests/bench/bench_campaign.py``. Not a timed test.
 
 from __future__ import annotations
 
-import argparse
-import tempfile
-import time
-from pathlib import Path
+import os
 
-from rig.campaign.executor import run_tasks
-from rig.campaign.store import ResultStore
-from rig.campaign.tasks import Task, execute
+# one BLAS thread, as in Dask's workers (distributed sets the same): else the plain loop uses
+# both cores in its matrix products and is not the one-core reference it should be
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from rig.campaign.executor import run_tasks  # noqa: E402
+from rig.campaign.store import ResultStore  # noqa: E402
+from rig.campaign.tasks import Task, execute  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
