@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.steady import ac_coupling_response
 from drivers.base import Block, Role
 
 #: Notches shallower than this are not reported as notching (dB).
@@ -88,8 +89,7 @@ class ResponseLimiter:
         f = float(controller.frequency_at(block.index + block.n - controller.latency))
         w = 2 * math.pi * f
         if self._ac_hz > 0:
-            r = 1j * f / self._ac_hz
-            a = a / (r / (1 + r))
+            a = a / complex(ac_coupling_response(f, self._ac_hz))
         if self._lab:
             v = v - a / (1j * w)
         resp = abs(v) if self.settings.quantity == "velocity" else abs(v) / w

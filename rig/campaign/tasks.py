@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rig.metadata import software_version
+
 #: The result table's columns and their types (the names of pyarrow's type functions).
 COLUMNS: dict[str, str] = {
     "task": "string", "task_kind": "string", "campaign": "string", "label": "string",
@@ -33,12 +35,6 @@ COLUMNS: dict[str, str] = {
     "periodic": "bool_", "stable": "bool_", "period": "int64", "symmetric": "bool_",
     "x0_mm": "float64", "v0_mm_s": "float64", "attractor": "string", "details": "string",
 }
-
-
-def software_version() -> str:
-    from rig.metadata import software_version as v
-
-    return v()
 
 
 @dataclass(frozen=True)
