@@ -51,6 +51,7 @@ def _rows(r) -> list[dict]:
             "velocity_amplitude_mm_s": float(abs(v) * 1e3),
             "velocity_phase_deg": float(np.degrees(np.angle(v / a))),
             "displacement_amplitude_mm": float(abs(d) * 1e3),
+            "displacement_phase_deg": float(np.degrees(np.angle(d / a))),
         })
     return rows
 
