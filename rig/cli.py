@@ -149,7 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rig", help="the rig file to calibrate (default: the paper's)")
     s.add_argument("--backend", default="sim", help="backend spec: sim, nidaq:cDAQ1")
     s.add_argument("--out", help="log folder or .mcap file (default: runs/)")
-    s.add_argument("--rig-out", help="where to write the new revision (default NAME.rN.yaml)")
+    s.add_argument("--rig-out", help="where to write the new revision (default NAME.rN.yaml "
+                   "beside the rig file; for the built-in rig, in this folder)")
     s.add_argument("--dry-run", action="store_true", help="run and report; write no rig file")
     s.add_argument("--yes", action="store_true", help="confirm every prompt (unattended)")
     s.add_argument("--spring", help="the specimen's spring (default: the rig's stiffest)")

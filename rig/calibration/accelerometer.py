@@ -34,6 +34,15 @@ class Accelerometer(Workflow):
                 "  - prompt: Switch the calibrator off and mount the accelerometer back on the "
                 "table. Confirm.\n")
 
+    def limits(self, rig, opts):
+        """The calibrator's level is what the accelerometer reads: the acceleration limit
+        sits 50% above it (within the rig's hard limit; nothing is driven)."""
+        out = super().limits(rig, opts)
+        top = min(rig.limits.base_acceleration, max(STANDARD_GRAVITY,
+                                                    1.5 * opts.reference_level))
+        out["base_acceleration"] = f"{top / STANDARD_GRAVITY:g} g"
+        return out
+
     def setup(self, sim, opts):
         return replace(sim, accelerometer=replace(
             sim.accelerometer, calibrator=(opts.reference_level, opts.reference_frequency)))

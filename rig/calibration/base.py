@@ -69,7 +69,8 @@ class Workflow(ABC):
     def analyze(self, rec, rig, opts: Options) -> Calibration:
         """The result of a completed log."""
 
-    def limits(self, rig) -> dict[str, str]:
+    def limits(self, rig, opts: Options) -> dict[str, str]:
+        """The protocol's limits: within the rig's, and low (a calibration drives gently)."""
         lim = rig.limits
         g = STANDARD_GRAVITY
         return {"base_acceleration": f"{min(lim.base_acceleration, g) / g:g} g",
@@ -85,7 +86,7 @@ def specimen_spring(rig, opts: Options) -> float:
 
 def protocol_text(workflow: Workflow, rig, rig_path: Path, opts: Options) -> str:
     spring = specimen_spring(rig, opts)
-    lim = "\n".join(f"  {k}: {v}" for k, v in workflow.limits(rig).items())
+    lim = "\n".join(f"  {k}: {v}" for k, v in workflow.limits(rig, opts).items())
     return (f"spec: 1\nname: calibrate-{workflow.name}\n"
             f"description: rig calibrate {workflow.name} ({workflow.title})\n"
             f"rig: {rig_path.resolve()}\nspecimen:\n  spring_stiffness: {spring / 1e3:.6g} kN/m\n"

@@ -43,14 +43,22 @@ def main(args) -> int:
     opts = options(args)
     wf = WORKFLOWS[args.workflow]
     rig_path = args.rig or str(builtin_rig_path())
+    rig_out = args.rig_out
+    if args.rig is None and rig_out is None:  # never into the installed package's folder
+        from pathlib import Path
+
+        from rig.config import load_rig
+        from rig.rig_revision import revision_path
+
+        rig_out = str(revision_path(Path.cwd() / Path(rig_path).name,
+                                    load_rig(rig_path)[0].revision + 1))
     if not args.yes and not sys.stdin.isatty():
         raise UsageError("a calibration asks the operator to set things up: use --yes for "
                          "unattended runs (the simulated rig sets itself up)")
     prompter = AutoConfirm() if args.yes else ConsolePrompter()
     say(f"calibrate {wf.name}: {wf.title}", sys.stderr)
     cal, log, new = calibrate(wf, rig_path, opts=opts, backend=args.backend, out=args.out,
-                              prompter=prompter, write=not args.dry_run,
-                              rig_out=args.rig_out)
+                              prompter=prompter, write=not args.dry_run, rig_out=rig_out)
     print(f"# {wf.name}: {cal.summary}")
     for row in cal.rows:
         print("  " + ", ".join(f"{k} {v:.5g}" if isinstance(v, float) else f"{k} {v}"

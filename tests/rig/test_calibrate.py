@@ -150,3 +150,23 @@ def test_shaker_transfer_function_and_the_first_drive(tmp_path):
     assert abs(errors["before"]) > abs(errors["after"])
     print(f"first drive off its target: {errors['before']:+.2f} dB before, "
           f"{errors['after']:+.2f} dB after rig calibrate shaker")
+
+
+def test_the_built_in_rig_is_calibrated_into_this_folder_not_the_package(tmp_path, monkeypatch,
+                                                                        capsys):
+    import argparse
+
+    from rig.commands.calibrate import main
+    from rig.config import builtin_rig_path
+
+    monkeypatch.chdir(tmp_path)
+    before = builtin_rig_path().read_bytes()
+    args = argparse.Namespace(workflow="accelerometer", rig=None, backend="sim", out="logs",
+                              rig_out=None, dry_run=False, yes=True, spring=None,
+                              preload_ratio=0.0, level=None, reference="1 g@159.2 Hz",
+                              tolerance="2%", range="5 Hz:80 Hz", plot=None)
+    assert main(args) == 0
+    assert (tmp_path / "harne-wang-2015.r2.yaml").exists()
+    assert builtin_rig_path().read_bytes() == before
+    assert not list(builtin_rig_path().parent.glob("*.r2.yaml"))
+    assert "revision written" in capsys.readouterr().out
