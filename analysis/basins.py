@@ -2,7 +2,8 @@
 
 Each initial state (beam-centre displacement and velocity relative to the supports, at drive
 phase 0) is integrated over ``periods`` drive periods by the compiled RK4 of
-:mod:`analysis.periodic_map` (1024 steps per period), with A8's sign of the drive. The states at
+:mod:`analysis.periodic_map` (``sample_orbit``, 1024 steps per period), with A8's sign of the
+drive. The states at
 the start of the last :data:`SECTIONS` periods (a Poincare section) tell the attractor: period 1
 when consecutive ones agree, period 2 when every other one does, else *non-periodic* (chaotic,
 of a higher period, or not settled within ``periods``). A periodic attractor is named by the
@@ -12,37 +13,16 @@ velocity amplitude and offset; one that matches no exact orbit is named by its o
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from analysis.floquet import STEPS_PER_PERIOD
-from analysis.periodic_map import _rk4_step
+from analysis.periodic_map import sample_orbit
 
 #: Periods at the end whose sections classify the attractor.
 SECTIONS = 8
 #: Sections agreeing to this (non-dimensional state, relative to the orbit's size) are equal.
 TOLERANCE = 1e-4
-
-
-@njit(cache=True)
-def _sections(g0, gp0, eta, eta_a, a, b, z, omega, periods, keep, out):
-    """For each start state, the states at the start of the last ``keep`` of ``periods``."""
-    h = 2.0 * math.pi / omega / STEPS_PER_PERIOD
-    k1, k2, k3, k4, tmp = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.zeros(10)
-    y = np.zeros(10)
-    for i in range(g0.shape[0]):
-        y[0], y[1] = g0[i], gp0[i]
-        for p in range(periods):
-            if p >= periods - keep:
-                out[i, p - (periods - keep), 0] = y[0]
-                out[i, p - (periods - keep), 1] = y[1]
-            tau = 0.0
-            for _ in range(STEPS_PER_PERIOD):
-                _rk4_step(tau, y, h, 2, k1, k2, k3, k4, tmp, eta, eta_a, a, b, z, omega)
-                tau += h
 
 
 @dataclass(frozen=True)
@@ -62,11 +42,13 @@ def sections(motor, frequency_hz: float, force: float, states, periods: int,
 
     m = Model.of(motor)
     s = np.asarray(states, dtype=float).reshape(-1, 2)
-    g0 = s[:, 0] / motor.length
-    gp0 = s[:, 1] / (motor.length * motor.omega0)
+    z, w = -float(motor.z_from_force(force)), float(motor.omega_from_hz(frequency_hz))
     out = np.empty((s.shape[0], keep, 2))
-    _sections(g0, gp0, m.eta, m.eta_a, m.a, m.b, -float(motor.z_from_force(force)),
-              float(motor.omega_from_hz(frequency_hz)), int(periods), int(keep), out)
+    g, gp = np.empty(periods), np.empty(periods)  # the state at each period's start
+    for i, (x0, v0) in enumerate(s):
+        sample_orbit(x0 / motor.length, v0 / (motor.length * motor.omega0), m.eta, m.eta_a,
+                     m.a, m.b, z, w, int(periods), int(periods), g, gp)
+        out[i, :, 0], out[i, :, 1] = g[-keep:], gp[-keep:]
     out[:, :, 0] *= motor.length
     out[:, :, 1] *= motor.length * motor.omega0
     return out

@@ -16,6 +16,7 @@ the resonance.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,7 +58,7 @@ def swept_response(law: SweepLaw, drive_index: int, first_index: int, accelerati
     rate = sample_rate_hz
     n = np.asarray(acceleration).size
     idx = first_index + np.arange(n)
-    lat_int = round(latency) if float(latency).is_integer() else int(np.floor(latency))
+    lat_int = math.floor(latency)
     # the inputs answer the drive ``latency`` samples earlier
     t_in = (idx - latency - drive_index) / rate
     t_dr = (idx - lat_int - drive_index) / rate

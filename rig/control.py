@@ -138,9 +138,7 @@ class SineController:
         if self.frequency_hz != law.f_start:
             self.set_frequency(law.f_start, at_index)
         self._sweep = (law, at_index, self.phase_at(at_index))
-        lowest = min(law.f_start, law.f_end)
-        self._ref_tracker = ReferenceTracker(
-            math.ceil(self.settings.tracker_cycles * self.rate / lowest) + 1)
+        self._ref_tracker = self.new_tracker()
 
     def end_sweep(self, at_index: int) -> None:
         """Hold the sweep's end frequency from ``at_index`` on."""

@@ -21,7 +21,8 @@ def _level_text(level: tuple[float, str]) -> str:
     return f"{value * 1e3:.6g} mN" if kind == "force" else f"{value:.6g} m/s^2"
 
 
-def _run_task(path: Path, text: str, backend: str, label: str) -> Task:
+def run_task(path: Path, text: str, backend: str, label: str) -> Task:
+    """The task that runs one protocol (``text``, read as from ``path``), validated first."""
     from rig.protocol import load_protocol
 
     proto = load_protocol(path, text=text)  # its errors name the file, line and key
@@ -95,8 +96,8 @@ def tasks_of(c: CampaignFile, doc: Document) -> list[Task]:
                                                 f"protocols[{k}]", f"{pattern!r} matches no "
                                                 "file")])
                 paths += [Path(p) for p in found]
-            return [_run_task(p, p.read_text(), c.backend, p.stem) for p in paths]
-        return [_run_task(path, text, c.backend, f"{path.stem} {label}")
+            return [run_task(p, p.read_text(), c.backend, p.stem) for p in paths]
+        return [run_task(path, text, c.backend, f"{path.stem} {label}")
                 for path, text, label in _grid_protocols(c, here)]
     rig_path = (here / c.rig) if c.rig else builtin_rig_path()
     rig_text = Path(rig_path).read_text()

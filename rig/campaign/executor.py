@@ -38,8 +38,7 @@ def scheduler_address(given: str | None) -> str | None:
         return given
     import dask
 
-    return dask.config.get("scheduler-address", None) or os.environ.get(
-        "DASK_SCHEDULER_ADDRESS") or None
+    return dask.config.get("scheduler-address", None)  # DASK_SCHEDULER_ADDRESS lands here
 
 
 def client_for(address: str | None, workers: int | None):

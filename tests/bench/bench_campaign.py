@@ -27,10 +27,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def sweep_tasks(n: int) -> list[Task]:
-    from rig.campaign.build import _run_task
+    from rig.campaign.build import run_task
 
     paths = sorted((ROOT / "protocols").glob("sweep-*.yaml"))[:n]
-    return [_run_task(p, p.read_text(), "sim", p.stem) for p in paths]
+    return [run_task(p, p.read_text(), "sim", p.stem) for p in paths]
 
 
 def main() -> None:
