@@ -31,10 +31,12 @@ every structure by name), ``rig`` and ``protocol`` (the resolved files as JSON),
 is ``end`` (:class:`EndMeta`): a log without it is a crashed run.
 
 Times are nanoseconds from the run's wall-clock start plus ``index / rate``, never accumulated.
-A message's *publish time* is the sample it refers to; its *log time* is when the run had
-read that far: a raw block's own first sample, and for the others the first sample of the
-latest raw block (the drive is written ahead of the inputs, a response window describes the
-past). So log times never decrease, per topic and across the file.
+A message's *log time* is when the run had read that far: a raw block's own first sample, and
+for the others the first sample of the latest raw block (the drive is written ahead of the
+inputs, a response window describes the past), ``/signals`` excepted (its own sample). So log
+times never decrease, per topic and across the file. The sample a message refers to is in
+the message; its *publish time* is its log time (logs written before December 2026 have the
+sample referred to there: nothing reads it).
 """
 
 from __future__ import annotations
@@ -216,6 +218,8 @@ class ChannelMeta(_Meta):
     resolution: float = 0.0  # 0: stored as float64
     ac_coupling_hz: float = 0.0
     storage: str = ""
+    #: its row in the ``/raw`` blocks (a metadata map has no order; older logs relied on theirs)
+    row: int | None = None
 
 
 class SpecimenMeta(_Meta):
@@ -304,14 +308,23 @@ class SegmentEvent(_Meta):
 
 
 def channels_record(channels: dict[str, ChannelMeta]) -> dict[str, str]:
-    return {name: json.dumps(meta.model_dump(mode="json")) for name, meta in channels.items()}
+    return {name: json.dumps({**meta.model_dump(mode="json"), "row": row})
+            for row, (name, meta) in enumerate(channels.items())}
 
 
 def parse_channels(record: dict[str, str]) -> dict[str, ChannelMeta]:
+    """The channels in row order: by their ``row`` (the record's own order where none has
+    one)."""
     out = {name: _validate(ChannelMeta, _json(raw, META_CHANNELS, name),
                            f"{META_CHANNELS}.{name}") for name, raw in record.items()}
     if not out:
         raise LogError(f"metadata '{META_CHANNELS}' lists no channel")
+    rows = [m.row for m in out.values()]
+    if all(r is not None for r in rows):
+        if sorted(rows) != list(range(len(rows))):
+            raise LogError(f"metadata '{META_CHANNELS}': rows {sorted(rows)} are not "
+                           f"0..{len(rows) - 1}")
+        out = dict(sorted(out.items(), key=lambda kv: kv[1].row))
     return out
 
 
@@ -326,17 +339,19 @@ def encode_block(messages, index: int, data: np.ndarray, flags: np.ndarray,
     its resolution (lossless), float64 values otherwise."""
     c, n = data.shape
     msg = messages.raw_block(first_index=int(index), samples=n)
+    res = np.zeros(c) if resolution is None else np.asarray(resolution, dtype=np.float64)
+    step = np.where(res > 0, res, 1.0)[:, None]
+    with np.errstate(invalid="ignore"):  # a NaN or an infinity: that row is stored as floats
+        codes = np.rint(data / step)
+        lossless = (res > 0) & np.all(np.abs(data - codes * step) <= 1e-6 * step, axis=1) & \
+            np.all(np.abs(codes) < 2**31, axis=1)
     for i in range(c):
         ch = msg.channels.add(name=names[i], flags=int(flags[i]))
-        res = float(resolution[i]) if resolution is not None else 0.0
-        if res > 0:
-            codes = np.rint(data[i] / res)
-            if np.all(np.abs(data[i] - codes * res) <= 1e-6 * res) and \
-                    np.all(np.abs(codes) < 2**31):
-                ch.resolution = res
-                ch.codes.extend(codes.astype(np.int64).tolist())
-                continue
-        ch.values.extend(data[i].astype(np.float64).tolist())
+        if lossless[i]:
+            ch.resolution = float(res[i])
+            ch.codes.extend(codes[i].astype(np.int64).tolist())
+        else:
+            ch.values.extend(data[i].astype(np.float64).tolist())
     return msg.SerializeToString()
 
 

@@ -16,6 +16,7 @@ sum_k A_k cos(k W t + phi_k)``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -129,13 +130,10 @@ def windowed_harmonics(
     if n_harmonics * frequency_hz >= sample_rate_hz / 2:
         raise ValueError("a harmonic lies at or above the Nyquist frequency")
     step = spec.step(n)
-    w = window_weights(spec.kind, n)
+    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
+    w, basis_c, basis_s = _basis(spec.kind, n, n_harmonics, theta)
     gain = w.sum()
     k = np.arange(1, n_harmonics + 1)
-    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
-    arg = np.outer(k, np.arange(n)) * theta  # (H, n)
-    basis_c = (w * np.cos(arg)).T  # (n, H)
-    basis_s = (w * np.sin(arg)).T
     starts = np.arange(0, total - n + 1, step)
     views = np.lib.stride_tricks.sliding_window_view(data, n, axis=1)[:, starts, :]  # (C, W, n)
     re = views @ basis_c
@@ -151,6 +149,18 @@ def windowed_harmonics(
     centre = (i0 + (n - 1) / 2.0) / sample_rate_hz
     return WindowedSpectrum(frequency_hz, sample_rate_hz, n, i0, centre, amp, phase, offset,
                             power)
+
+
+@functools.lru_cache(maxsize=64)
+def _basis(kind: str, n: int, n_harmonics: int, theta: float):
+    """The window and its (n, H) cosine and sine products, read-only: the live response asks
+    for the same ones every window of a segment (they were two thirds of its time)."""
+    w = window_weights(kind, n)
+    arg = np.outer(np.arange(1, n_harmonics + 1), np.arange(n)) * theta  # (H, n)
+    out = (w, (w * np.cos(arg)).T.copy(), (w * np.sin(arg)).T.copy())
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def amplitude_spectrum(x: np.ndarray, sample_rate_hz: float, kind: str = "hann"):

@@ -1,11 +1,11 @@
 """The engine's records as log messages: what both the log file and the live view publish.
 
-One encoder per run turns each record into ``LogMessage`` values (topic, log time, publish time,
-bytes) in the encodings of :mod:`analysis.logformat` (protobuf for the signal topics, JSON with
-JSON schemas for the others, ``foxglove.Log`` for the events). The recorder writes them into the
+One encoder per run turns each record into ``LogMessage`` values (topic, log time, bytes) in
+the encodings of :mod:`analysis.logformat` (protobuf for the signal topics, JSON with JSON
+schemas for the others, ``foxglove.Log`` for the events). The recorder writes them into the
 MCAP file; the live view hands them to Foxglove's WebSocket server. Times follow one rule:
 
-* the publish time is the sample the message refers to;
+* the sample a message refers to is in the message;
 * the log time is how far the run had read (the first sample of the latest raw block), so it
   never decreases although the drive is written ahead and a response window describes the
   past; ``/signals`` messages are logged at their own sample and written just before the next
@@ -17,8 +17,10 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+import orjson
 
 from analysis.log_messages import LogMessages
 from analysis.logformat import (
@@ -56,11 +58,9 @@ from rig.records import (
 )
 
 
-@dataclass(frozen=True)
-class LogMessage:
+class LogMessage(NamedTuple):  # a tuple: a run makes about 19 a block
     topic: str
     log_time: int  # ns
-    publish_time: int  # ns
     data: bytes
 
 
@@ -123,7 +123,7 @@ class LogEncoder:
         self.start_ns = rs.metadata.run.start_unix_ns
         self._resolution = np.array([c.resolution for c in rs.info.channels])
         self._names = [c.name for c in rs.info.channels]
-        self._signals = PlotSignals(self.proto, self.rate, [str(c.role) for c in rs.info.channels])
+        self._signals = PlotSignals(self.rate, [str(c.role) for c in rs.info.channels])
 
     def _end(self, _end: RunEnd) -> None:
         self._flush_signals()
@@ -185,20 +185,21 @@ class LogEncoder:
 
     def _log(self, index: int, kind: str, message: str, level: int) -> None:
         t = self.time_ns(index)
-        self._add(TOPIC_LOG, index, json.dumps({
+        self._add(TOPIC_LOG, index, orjson.dumps({
             "timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000},
             "level": level, "message": message, "name": kind, "file": "", "line": 0,
-        }).encode())
+        }))
 
     def _json(self, topic: str, index: int, record: dict) -> None:
-        rec = {"t": index / self.rate, **record}
-        rec = {k: (None if isinstance(v, float) and v != v else v) for k, v in rec.items()}
-        self._add(topic, index, json.dumps(rec, allow_nan=False, default=_jsonable).encode())
+        # orjson writes a NaN or an infinity as null, as the schemas say of a missing value
+        self._add(topic, index, orjson.dumps({"t": index / self.rate, **record},
+                                             default=_jsonable,
+                                             option=orjson.OPT_SERIALIZE_NUMPY))
 
     def _add(self, topic: str, index: int, data: bytes, *, at_sample: bool = False) -> None:
         log = max(self.time_ns(index if at_sample else self._now), self._last_log)
         self._last_log = log
-        self._out.append(LogMessage(topic, log, self.time_ns(index), data))
+        self._out.append(LogMessage(topic, log, data))
 
 
 def _ignore(_record) -> None:

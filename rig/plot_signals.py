@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from analysis.filters import StreamingLowpass
+from analysis.log_messages import signals_wire
 from analysis.logformat import SIGNALS_DECIMATION
 from drivers.base import STANDARD_GRAVITY, Role
 
@@ -25,8 +26,7 @@ FIELDS = ((Role.BASE_ACCELERATION, "base_acceleration_g", 1.0 / STANDARD_GRAVITY
 class PlotSignals:
     """Turns input and drive blocks into ``(sample index, Signals bytes)`` messages."""
 
-    def __init__(self, messages, sample_rate_hz: float, roles: list[str]):
-        self._messages = messages
+    def __init__(self, sample_rate_hz: float, roles: list[str]):
         self._rate = sample_rate_hz
         self._rows = [(roles.index(role), name, scale) for role, name, scale in FIELDS
                       if role in roles]
@@ -57,10 +57,8 @@ class PlotSignals:
         rows = [data[r] * s for r, _, s in self._rows]
         y = self._filter.filter(np.vstack([*rows, drive]))
         first = (-index) % SIGNALS_DECIMATION
-        out = []
-        for k in range(first, n, SIGNALS_DECIMATION):
-            m = self._messages.signals(t_s=(index + k) / self._rate, drive_v=float(y[-1, k]))
-            for (_, name, _), v in zip(self._rows, y[:-1, k], strict=True):
-                setattr(m, name, float(v))
-            out.append((index + k, m.SerializeToString()))
-        return out
+        pick = slice(first, n, SIGNALS_DECIMATION)
+        at = np.arange(index + first, index + n, SIGNALS_DECIMATION)
+        fields = {name: y[i, pick] for i, (_, name, _) in enumerate(self._rows)}
+        fields["drive_v"] = y[-1, pick]
+        return list(zip(at.tolist(), signals_wire(at / self._rate, fields), strict=True))

@@ -2,10 +2,15 @@
 run goes. The layout (topics, encodings, schemas, metadata) is :mod:`analysis.logformat`'s; the
 messages are :class:`rig.log_encoder.LogEncoder`'s (the live view publishes the same).
 
-The writer closes a chunk (zstd) every ``chunk_seconds`` (0.25 s) of rig time, so a crash loses
-at most about that much; the file is fsynced when the run ends. It is an essential subscriber:
-if the log cannot be written, the run stops (the engine ramps down and the run ends as an
-error).
+The writer is foxglove-sdk's (Rust): about 1.2 us a message against the pure-Python mcap
+writer's 18 us, and a run writes about 19 messages a block (16 of them ``/signals``), so the
+Python writer alone held a simulated run to under 100x real time. It has its own
+``foxglove.Context``: nothing process-wide. Its messages' publish time is their log time.
+
+The writer closes a chunk (zstd, compressed on this thread) every ``chunk_seconds`` (0.25 s) of
+rig time, so a crash loses at most about that much; the file is fsynced when the run ends. It
+is an essential subscriber: if the log cannot be written, the run stops (the engine ramps down
+and the run ends as an error, with the file's own error as the reason).
 """
 
 from __future__ import annotations
@@ -16,10 +21,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-from mcap.writer import CompressionType, Writer
+from foxglove import Channel, Context, Schema, open_mcap
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions, MCAPWriter
 
 from analysis.logformat import (
-    LOG_FORMAT,
     META_CHANNELS,
     META_END,
     META_PLAN,
@@ -59,9 +64,10 @@ class Recorder:
         self.chunk_seconds = chunk_seconds
         self._clock = clock
         self._file = None
-        self._writer: Writer | None = None
+        self._sink: _File | None = None
+        self._writer: MCAPWriter | None = None
         self._encoder = LogEncoder()
-        self._ch: dict[str, int] = {}
+        self._ch: dict[str, Channel] = {}
         self._last_flush_index = 0
         self._finished = False
         self._digest = ""
@@ -75,9 +81,9 @@ class Recorder:
         if isinstance(record, RunStart):
             self._start(record)
         if self.is_open:  # a subscriber's failure after the end is in the run's result only
+            ch = self._ch
             for m in self._encoder.encode(record):
-                self._writer.add_message(self._ch[m.topic], log_time=m.log_time, data=m.data,
-                                         publish_time=m.publish_time)
+                ch[m.topic].log(m.data, log_time=m.log_time)
         if isinstance(record, InputBlock):
             self._after_block(record)
         elif isinstance(record, RunEnd):
@@ -98,27 +104,30 @@ class Recorder:
         meta = rs.metadata
         # exclusive creation: an existing file is never overwritten
         self._file = self._opened or open(self.path, "xb")  # noqa: SIM115 - closed at the end
-        w = Writer(self._file, chunk_size=64 * 1024 * 1024, compression=CompressionType.ZSTD)
-        w.start(profile="", library=f"shaker-rig {LOG_FORMAT}")
+        self._sink = _File(self._file)
+        ctx = self._context = Context()
+        # no chunk size limit: a chunk is written (and a write error seen) only at a flush
+        w = open_mcap(self._sink, context=ctx, writer_options=MCAPWriteOptions(
+            compression=MCAPCompression.Zstd, profile="", chunk_size=None,
+            compression_threads=0))
         self._writer = w
-        schemas: dict[str, int] = {}
         for spec in topic_specs(self._encoder.proto):
-            if spec.schema_name not in schemas:
-                schemas[spec.schema_name] = w.register_schema(spec.schema_name,
-                                                              spec.schema_encoding, spec.schema)
-            self._ch[spec.topic] = w.register_channel(spec.topic, spec.message_encoding,
-                                                      schemas[spec.schema_name])
+            self._ch[spec.topic] = Channel(
+                spec.topic, message_encoding=spec.message_encoding, context=ctx,
+                schema=Schema(name=spec.schema_name, encoding=spec.schema_encoding,
+                              data=spec.schema))
         written = {META_RUN: meta.run.to_record(),
                    META_CHANNELS: channels_record(meta.channels),
                    META_SPECIMEN: meta.specimen.to_record(), META_PLAN: meta.plan.to_record(),
                    **{name: dict(fields) for name, fields in meta.records.items()}}
         for name, fields in written.items():
-            w.add_metadata(name, fields)
+            w.write_metadata(name, fields)
         self._digest = metadata_digest(written)
         start_ns = meta.run.start_unix_ns
         for name, data, media in meta.attachments:
-            w.add_attachment(start_ns, start_ns, name, media, data)
-        self._writer.flush()
+            w.attach(log_time=start_ns, create_time=start_ns, name=name, media_type=media,
+                     data=data)
+        self._flush()
 
     def _after_block(self, rec: InputBlock) -> None:
         block = rec.block
@@ -126,8 +135,16 @@ class Recorder:
         end = block.index + block.n
         if self.is_open and end - self._last_flush_index >= \
                 self.chunk_seconds * self._encoder.rate:
-            self._writer.flush()
+            self._flush()
             self._last_flush_index = end
+
+    def _flush(self) -> None:
+        """Close the chunk and write it out; the file's own error if that fails."""
+        try:
+            self._writer.flush()
+        except RuntimeError:
+            self._sink.raise_error()
+            raise
 
     def _finish(self, end: RunEnd) -> None:
         """Write the end record and the index, and close. Idempotent."""
@@ -139,8 +156,12 @@ class Recorder:
                          steps_planned=end.steps_planned, failures=end.failures,
                          finished_unix_ns=int(self._clock() * 1e9),
                          metadata_digest=self._digest)
-        self._writer.add_metadata(META_END, record.to_record())
-        self._writer.finish()
+        self._writer.write_metadata(META_END, record.to_record())
+        try:
+            self._writer.close()
+        except RuntimeError:
+            self._sink.raise_error()
+            raise
         self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()
@@ -148,6 +169,45 @@ class Recorder:
     def abandon(self) -> None:
         """Close the file without the end record (what a crash leaves), for tests."""
         if self._writer is not None and not self._finished:
-            self._writer.flush()
+            self._flush()
+            self._sink.cut()
             self._file.close()
             self._finished = True
+
+
+class _File:
+    """The log file as the writer sees it: keeps the first error of a write (the writer reports
+    only that a write failed), and after ``cut`` takes writes without storing them, so an
+    abandoned writer's end never reaches the file."""
+
+    def __init__(self, file: BinaryIO) -> None:
+        self._f = file
+        self._error: OSError | None = None
+        self._cut_at: int | None = None
+
+    def write(self, data) -> int:
+        if self._cut_at is not None:
+            self._cut_at += len(data)
+            return len(data)
+        try:
+            return self._f.write(data)
+        except OSError as e:
+            self._error = self._error or e
+            raise
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        if self._cut_at is not None:
+            self._cut_at = offset if whence == 0 else self._cut_at + offset
+            return self._cut_at
+        return self._f.seek(offset, whence)
+
+    def flush(self) -> None:
+        if self._cut_at is None:
+            self._f.flush()
+
+    def cut(self) -> None:
+        self._cut_at = self._f.tell()
+
+    def raise_error(self) -> None:
+        if self._error is not None:
+            raise self._error

@@ -75,16 +75,18 @@ class SafetyMonitor:
         """Limits and flags on the raw samples of one block."""
         lim = self.limits
         # one NaN would pass every peak comparison below: a non-finite sample is a fault
-        finite = np.isfinite(block.data.sum(axis=1))
-        for i, label in enumerate(self.labels):
-            if not finite[i]:
-                return Decision(ABORT, f"sensor fault: {label} delivered a non-finite sample "
-                                "(NaN or inf)", "fault")
-            if block.fault(i):
-                return Decision(ABORT, f"sensor fault: {label} (open cable or lost signal)",
-                                "fault")
-            if block.overrange(i):
-                return Decision(ABORT, f"sensor overrange: {label}", "overrange")
+        sums = block.data.sum(axis=1)
+        if block.flags.any() or not math.isfinite(float(sums.sum())):  # then say which
+            finite = np.isfinite(sums)
+            for i, label in enumerate(self.labels):
+                if not finite[i]:
+                    return Decision(ABORT, f"sensor fault: {label} delivered a non-finite "
+                                    "sample (NaN or inf)", "fault")
+                if block.fault(i):
+                    return Decision(ABORT, f"sensor fault: {label} (open cable or lost "
+                                    "signal)", "fault")
+                if block.overrange(i):
+                    return Decision(ABORT, f"sensor overrange: {label}", "overrange")
         a_peak = float(np.max(np.abs(block.data[self._acc])))
         if a_peak > lim.base_acceleration:
             return Decision(ABORT, f"base acceleration {a_peak / STANDARD_GRAVITY:.3g} g beyond "

@@ -193,9 +193,10 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
             assert msg.log_time >= last, channel.topic  # across the file, in file order
             assert msg.log_time >= per_topic.get(channel.topic, 0)
             last = per_topic[channel.topic] = msg.log_time
-            if channel.topic == "/drive":  # the publish time is the drive's own sample
+            assert msg.publish_time == msg.log_time  # foxglove-sdk's writer: one time
+            if channel.topic == "/drive":  # written ahead: its own sample is past the log time
                 index = decode_drive(LogMessages(), msg.data)[0]
-                assert msg.publish_time == start + round(index * 1e9 / rate)
+                assert start + round(index * 1e9 / rate) >= msg.log_time
             if channel.topic == "/log":
                 assert schema.name == "foxglove.Log" and schema.encoding == "jsonschema"
                 entry = json.loads(msg.data)
@@ -206,3 +207,25 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
     assert "run_end" in names and "segment" in names
     assert dict(levels)["run_end"] == 2  # info: the run completed
     assert len(levels) == len(rec.events)  # every event, once
+
+
+def test_signals_are_protobufs_own_wire_form():
+    """The vectorised /signals encoder against protobuf's encoder and decoder."""
+    from analysis.log_messages import signals_wire
+
+    proto = LogMessages()
+    rng = np.random.default_rng(3)
+    t = np.arange(1, 41) / 266.7
+    fields = {"drive_v": rng.normal(size=40).astype(np.float32),  # not in field order
+              "base_acceleration_g": rng.normal(size=40).astype(np.float32),
+              "beam_velocity_mm_s": rng.normal(size=40).astype(np.float32)}
+    fields["drive_v"][7] = 0.0  # a zero: written, read back as zero
+    out = signals_wire(t, fields)
+    assert len(out) == 40
+    for k, data in enumerate(out):
+        values = {name: float(col[k]) for name, col in fields.items()}
+        own = proto.signals(t_s=float(t[k]), **values)
+        if k != 7:
+            assert data == own.SerializeToString()
+        back = proto.signals.FromString(data)
+        assert back == own and back.beam_displacement_mm == 0.0
