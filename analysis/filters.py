@@ -3,12 +3,18 @@
 Two forms of one design: a streaming filter that carries its state across blocks (the same
 output as filtering the whole record at once) for live use, and a zero-phase forward-backward
 filter for offline reanalysis, where the phase of the response matters.
+
+The streaming filter runs scipy's recurrence (direct form II transposed, scipy's state layout)
+in a compiled loop: ``scipy.signal.sosfilt`` spends about 70 us a call checking and moving
+axes for 2 us of arithmetic on a block of 256 samples, and the log filters every block (the
+plotted ``/signals``). It is tested against ``sosfilt`` of the whole record.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy import signal
 
@@ -46,11 +52,34 @@ class StreamingLowpass:
         x = np.atleast_2d(block)
         if x.shape[0] != self.channels:
             raise ValueError(f"expected {self.channels} channels, got {x.shape[0]}")
-        y, self.state = signal.sosfilt(self.sos, x, axis=-1, zi=self.state)
+        y = np.array(x, dtype=np.float64)  # filtered in place
+        _sosfilt_rows(self.sos, y, self.state)
         return y if np.ndim(block) == 2 else y[0]
 
     def reset(self) -> None:
         self.state[...] = 0.0
+
+
+@numba.njit(cache=True)
+def _sosfilt_rows(sos, y, state):  # pragma: no cover - compiled
+    """Filter each row of ``y`` in place through the sections ``sos`` (S, 6), carrying
+    ``state`` (S, rows, 2) as ``scipy.signal.sosfilt``'s ``zi`` along the last axis. The rows
+    advance together (independent recurrences side by side: a tenth of the time of one row
+    after another)."""
+    rows, n = y.shape
+    z = np.empty((rows, 2))
+    for s in range(sos.shape[0]):
+        b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
+        a1, a2 = sos[s, 4], sos[s, 5]  # a0 is 1
+        z[:, :] = state[s]
+        for k in range(n):
+            for r in range(rows):
+                x = y[r, k]
+                out = b0 * x + z[r, 0]
+                z[r, 0] = b1 * x - a1 * out + z[r, 1]
+                z[r, 1] = b2 * x - a2 * out
+                y[r, k] = out
+        state[s] = z
 
 
 def zero_phase_lowpass(
