@@ -109,8 +109,8 @@ class Engine:
     def run(self) -> RunResult:
         outcome, reason = "completed", "the protocol ran to its end"
         # what exists before the run (libraries, the plan, the metadata) is left out of the
-        # garbage collector's scans: no collection pause of theirs can starve the output
-        gc.collect()
+        # garbage collector's scans: no collection pause of theirs can starve the output (no
+        # full collection first: it took 0.1 s, and any garbage frozen is freed after the run)
         gc.freeze()
         try:
             return self._run(outcome, reason)

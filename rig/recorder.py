@@ -5,7 +5,9 @@ messages are :class:`rig.log_encoder.LogEncoder`'s (the live view publishes the 
 The writer is foxglove-sdk's (Rust): about 1.2 us a message against the pure-Python mcap
 writer's 18 us, and a run writes about 19 messages a block (16 of them ``/signals``), so the
 Python writer alone held a simulated run to under 100x real time. It has its own
-``foxglove.Context``: nothing process-wide. Its messages' publish time is their log time.
+``foxglove.Context``. Its messages' publish time is their log time. (foxglove-sdk keeps every
+``Channel`` ever made in a registry of its own: about 17 KB a run stays in a process that
+records thousands of runs, as a campaign's worker may.)
 
 The writer closes a chunk (zstd, compressed on this thread) every ``chunk_seconds`` (0.25 s) of
 rig time, so a crash loses at most about that much; the file is fsynced when the run ends. It

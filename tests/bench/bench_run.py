@@ -1,7 +1,9 @@
-"""Benchmark (issue 4): the full 333 s sweep protocol on the simulated rig, control and logging
-included. Targets: <= 3 s (100x real time); log <= 1.2x the samples as raw float32; loading it
-<= 0.5 s; the controller's and the recorder's work per block <= 5% of the block's duration.
-Run: ``python tests/bench/bench_run.py``. Not a timed test.
+"""Benchmark (issues 4 and 14): the full 333 s sweep protocol on the simulated rig, control and
+logging included. Targets: >= 1000x real time on one core (issue 14; issue 4's was 100x, 3 s);
+log <= 1.2x the samples as raw float32; loading it <= 0.5 s; the controller's and the
+recorder's work per block <= 5% of the block's duration. Prints the best of three runs, and the
+same run without the log (what the recorder costs). This machine's speed varies by 20-30% from
+run to run. Run: ``python tests/bench/bench_run.py``. Not a timed test.
 """
 
 from __future__ import annotations
@@ -37,14 +39,14 @@ class Timed:
         setattr(obj, name, wrapper)
 
 
-def one_run(folder, *, timed=False):
+def one_run(folder, *, timed=False, logged=True):
     proto = load_protocol()
     pl = plan(proto, predict=False)
     backend = BackendRegistry.from_entry_points().open("sim",
                                                        proto.rig.backend_request(proto.motor()))
     log = os.path.join(folder, f"bench-{time.perf_counter_ns()}.mcap")
     rec = Recorder(log)
-    runner = engine_for(pl, backend, subscribers=[rec], handle_signals=False)
+    runner = engine_for(pl, backend, subscribers=[rec] if logged else [], handle_signals=False)
     timers = {}
     if timed:
         timers["backend read"] = Timed(backend, "read")
@@ -67,10 +69,15 @@ def one_run(folder, *, timed=False):
 def main():
     with tempfile.TemporaryDirectory() as folder:
         one_run(folder)  # warm the caches (numba, imports)
-        result, wall, log, rec, _, runner = one_run(folder)
+        runs = [one_run(folder) for _ in range(3)]
+        result, wall, log, rec, _, runner = min(runs, key=lambda r: r[1])
         rig_s = result.duration_s
         print(f"full protocol ({result.outcome}): {rig_s:.1f} s of rig time in {wall:.2f} s: "
-              f"{rig_s / wall:.0f}x real time (target <= 3 s, >= 100x)")
+              f"{rig_s / wall:.0f}x real time (target >= 1000x, i.e. <= {rig_s / 1000:.2f} s: "
+              f"{rig_s / wall / 1000:.2f} of it)")
+        bare = min(one_run(folder, logged=False)[1] for _ in range(3))
+        print(f"  without the log: {bare:.2f} s, {rig_s / bare:.0f}x real time; the log costs "
+              f"{wall - bare:.2f} s ({100 * (wall - bare) / wall:.0f}% of the run)")
         size = os.path.getsize(log)
         raw = rec.bytes_raw_samples
         print(f"log {size / 1e6:.2f} MB; the samples as raw float32 {raw / 1e6:.2f} MB: "

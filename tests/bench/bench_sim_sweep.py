@@ -104,8 +104,10 @@ def main():
     duration = 1 / MOD_HZ
     wall, sim_s, peak_v = sweep(duration)
     print(f"whole chain: {sim_s:.1f} s of rig time in {wall:.3f} s wall: "
-          f"{sim_s / wall:.0f}x real time (target >= 1000x, i.e. <= 0.33 s)")
+          f"{sim_s / wall:.0f}x real time (target >= 3000x, i.e. <= {sim_s / 3000:.3f} s "
+          f"(issue 14; issue 2's was 1000x): {sim_s / wall / 3000:.2f} of it)")
     print(f"  peak beam velocity seen {peak_v * 1e3:.0f} mm/s")
+    kernel_only(1.0)  # compile (or load) the kernel outside the timing
     kwall, kstate = kernel_only(duration)
     print(f"plant kernel alone: {kwall:.3f} s ({sim_s / kwall:.0f}x real time)")
     # Equal accuracy, measured over the first 60 s of this sweep (velocity, max error over the
