@@ -13,6 +13,7 @@ table is one schema whatever the tasks were; what else a result says is in ``det
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import json
@@ -43,7 +44,7 @@ class Task:
     label: str
     inputs: dict = field(default_factory=dict)
 
-    @property
+    @functools.cached_property  # a task's every row carries it: 1333 for a level sweep
     def key(self) -> str:
         text = json.dumps({"kind": self.kind, "inputs": self.inputs,
                            "software": software_version()}, sort_keys=True)

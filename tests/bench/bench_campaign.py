@@ -1,7 +1,10 @@
 """Benchmark (issue 14): the 24 level sweeps of Figs 5 and 7 as one campaign, on a Dask local
 cluster of 1 and of 2 worker processes, and the same tasks in a plain loop in this process.
 Prints the wall times, the speed-up of 2 workers over 1 (target: at least 1.8x on this 2-core
-machine) and Dask's overhead per task against the loop. ``--sweeps N`` takes the first N only.
+machine) and Dask's overhead per task against the loop. A cluster's start (its processes, and
+one warm-up task on each worker: imports and the compiled kernels' cache, which the loop has
+paid before its timing too) is timed apart from its tasks. ``--sweeps N`` takes the first N
+only.
 Run: ``python tests/bench/bench_campaign.py``. Not a timed test.
 """
 
@@ -19,7 +22,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from rig.campaign.executor import run_tasks  # noqa: E402
+from rig.campaign.executor import client_for, run_tasks  # noqa: E402
 from rig.campaign.store import ResultStore  # noqa: E402
 from rig.campaign.tasks import Task, execute  # noqa: E402
 
@@ -45,22 +48,30 @@ def main() -> None:
         for t in tasks:
             execute(t, "loop", str(Path(tmp) / "loop"))
         loop = time.perf_counter() - t0
-        walls = {}
+        walls, starts = {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
+            client, cluster = client_for(None, workers)
+            client.run(execute, tasks[0], "warm", tmp)  # on every worker
+            starts[workers] = time.perf_counter() - t0
+            t0 = time.perf_counter()
             s = run_tasks(tasks, ResultStore(Path(tmp) / f"w{workers}"), "bench",
-                          workers=workers)
+                          address=cluster.scheduler_address)
             walls[workers] = time.perf_counter() - t0
+            client.close()
+            cluster.close()
             assert s.done == len(tasks) and s.failed == 0
     rig_s = 333.3 * len(tasks)
     print(f"{len(tasks)} sweep runs ({rig_s:.0f} s of rig time), control, safety, logging and "
           "analysis included")
     print(f"  plain loop, this process: {loop:7.1f} s  ({rig_s / loop:.0f}x real time)")
     for w, t in walls.items():
-        print(f"  dask, {w} worker(s):       {t:7.1f} s  ({rig_s / t:.0f}x real time)")
-    print(f"  speed-up 2 workers / 1:   {walls[1] / walls[2]:.2f}x  (target >= 1.8x)")
+        print(f"  dask, {w} worker(s):       {t:7.1f} s  ({rig_s / t:.0f}x real time), and "
+              f"{starts[w]:.1f} s to start the cluster and warm its workers")
+    print(f"  speed-up 2 workers / 1:   {walls[1] / walls[2]:.2f}x  (target >= 1.8x); "
+          f"start included: {(walls[1] + starts[1]) / (walls[2] + starts[2]):.2f}x")
     print(f"  dask overhead per task:   {(walls[1] - loop) / len(tasks) * 1e3:.0f} ms "
-          "(1 worker against the loop: cluster start-up included)")
+          "(1 worker against the loop, start excluded)")
 
 
 if __name__ == "__main__":
