@@ -3,8 +3,8 @@ run goes. The layout (topics, encodings, schemas, metadata) is :mod:`analysis.lo
 messages are :class:`rig.log_encoder.LogEncoder`'s (the live view publishes the same).
 
 The writer is foxglove-sdk's (Rust): about 1.2 us a message against the pure-Python mcap
-writer's 18 us, and a run writes about 19 messages a block (16 of them ``/signals``), so the
-Python writer alone held a simulated run to under 100x real time. It has its own
+writer's 3.4 us, and a run writes about 19 messages a block (16 of them ``/signals``): 0.25 s
+of a simulated 336 s sweep's 3.5 s. It has its own
 ``foxglove.Context``. Its messages' publish time is their log time. (foxglove-sdk keeps every
 ``Channel`` ever made in a registry of its own: about 17 KB a run stays in a process that
 records thousands of runs, as a campaign's worker may.)
@@ -17,6 +17,7 @@ and the run ends as an error, with the file's own error as the reason).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Callable
@@ -67,6 +68,7 @@ class Recorder:
         self._clock = clock
         self._file = None
         self._sink: _File | None = None
+        self._context: Context | None = None
         self._writer: MCAPWriter | None = None
         self._encoder = LogEncoder()
         self._ch: dict[str, Channel] = {}
@@ -122,14 +124,15 @@ class Recorder:
                    META_CHANNELS: channels_record(meta.channels),
                    META_SPECIMEN: meta.specimen.to_record(), META_PLAN: meta.plan.to_record(),
                    **{name: dict(fields) for name, fields in meta.records.items()}}
-        for name, fields in written.items():
-            w.write_metadata(name, fields)
+        with self._file_errors():
+            for name, fields in written.items():
+                w.write_metadata(name, fields)
+            start_ns = meta.run.start_unix_ns
+            for name, data, media in meta.attachments:
+                w.attach(log_time=start_ns, create_time=start_ns, name=name, media_type=media,
+                         data=data)
+            w.flush()
         self._digest = metadata_digest(written)
-        start_ns = meta.run.start_unix_ns
-        for name, data, media in meta.attachments:
-            w.attach(log_time=start_ns, create_time=start_ns, name=name, media_type=media,
-                     data=data)
-        self._flush()
 
     def _after_block(self, rec: InputBlock) -> None:
         block = rec.block
@@ -141,9 +144,16 @@ class Recorder:
             self._last_flush_index = end
 
     def _flush(self) -> None:
-        """Close the chunk and write it out; the file's own error if that fails."""
-        try:
+        """Close the chunk and write it out."""
+        with self._file_errors():
             self._writer.flush()
+
+    @contextlib.contextmanager
+    def _file_errors(self):
+        """The file's own error (disk full, say) where a write fails: the writer says only
+        that a write failed."""
+        try:
+            yield
         except RuntimeError:
             self._sink.raise_error()
             raise
@@ -158,12 +168,9 @@ class Recorder:
                          steps_planned=end.steps_planned, failures=end.failures,
                          finished_unix_ns=int(self._clock() * 1e9),
                          metadata_digest=self._digest)
-        self._writer.write_metadata(META_END, record.to_record())
-        try:
+        with self._file_errors():
+            self._writer.write_metadata(META_END, record.to_record())
             self._writer.close()
-        except RuntimeError:
-            self._sink.raise_error()
-            raise
         self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()

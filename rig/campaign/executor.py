@@ -22,6 +22,20 @@ from dataclasses import dataclass
 from rig.campaign.store import ResultStore
 from rig.campaign.tasks import Task, execute, row
 
+#: A local cluster's workers. These tasks are long and pure Python: whatever wakes a worker's
+#: event loop takes the GIL from the task. The statistical profiler (a stack sample every
+#: 10 ms) cost 7% of a 3-sweep campaign. The event loop's health tick (every 20 ms), the
+#: memory monitor (100 ms) and the system monitor (500 ms) made a level sweep's task take
+#: 4.0-4.6 s in a worker against 3.6-3.8 s in a plain process; with the tick at 1 s and the
+#: monitors at 2 s and 5 s it took 3.4-3.7 s. With the values below (memory still checked
+#: twice a second), 24 sweeps on one worker took 93.8 s against 93.7 s in a plain loop.
+LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
 
 @dataclass
 class Summary:
@@ -49,9 +63,7 @@ def client_for(address: str | None, workers: int | None):
     if address:
         return Client(address), None
     n = workers or os.cpu_count() or 1
-    # the workers' statistical profiler samples the task's stack every 10 ms: on these
-    # pure-Python tasks it cost 7% of a 3-sweep campaign (25.5 s against 27.3 s)
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    with dask.config.set(LOCAL_WORKER_CONFIG):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address="127.0.0.1:0", host="127.0.0.1")
     return Client(cluster), cluster
@@ -81,7 +93,10 @@ def run_tasks(tasks: list[Task], store: ResultStore, campaign: str, *,
         futures = {client.submit(execute, t, campaign, folder, key=f"{t.kind}-{t.key}",
                                  pure=False): t for t in todo}
         for fut in as_completed(futures):
-            task = futures[fut]
+            # let go of the future with its result: else every result stays in its worker's
+            # memory to the campaign's end (about 33,000 objects a level sweep, which the
+            # worker's garbage collector scans again and again)
+            task = futures.pop(fut)
             try:
                 rows = fut.result()
             except Exception as exc:  # noqa: BLE001 - a worker died or the task was lost
