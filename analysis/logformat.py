@@ -387,7 +387,8 @@ def decode_drive(messages, msg: bytes) -> tuple[int, np.ndarray]:
         m = messages.drive_block.FromString(msg)
     except Exception as exc:
         raise ValueError(f"undecodable drive block: {exc}") from None
-    v = np.asarray(m.volts, float)
+    with np.errstate(invalid="ignore"):  # a damaged float may be a signalling NaN: a NaN
+        v = np.asarray(m.volts, float)
     if v.size != m.samples:
         raise ValueError(f"{v.size} volts for {m.samples} samples")
     return m.first_index, v

@@ -229,3 +229,20 @@ def test_signals_are_protobufs_own_wire_form():
             assert data == own.SerializeToString()
         back = proto.signals.FromString(data)
         assert back == own and back.beam_displacement_mm == 0.0
+
+
+def test_a_signalling_nan_in_a_damaged_drive_block_reads_as_nan_without_a_warning():
+    """A bit flip can make a float32 a signalling NaN; numpy warns when it casts one."""
+    import struct
+    import warnings
+
+    from analysis.logformat import encode_drive
+
+    proto = LogMessages()
+    data = bytearray(encode_drive(proto, 0, np.ones(4, np.float32)))
+    at = data.index(struct.pack("<f", 1.0))
+    data[at:at + 4] = struct.pack("<I", 0x7F800001)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        first, volts = decode_drive(proto, bytes(data))
+    assert first == 0 and np.isnan(volts[0]) and np.array_equal(volts[1:], np.ones(3))
