@@ -6,8 +6,8 @@ filter for offline reanalysis, where the phase of the response matters.
 
 The streaming filter runs scipy's recurrence (direct form II transposed, scipy's state layout)
 in a compiled loop: ``scipy.signal.sosfilt`` spends about 70 us a call checking and moving
-axes for 2 us of arithmetic on a block of 256 samples, and the log filters every block (the
-plotted ``/signals``). It is tested against ``sosfilt`` of the whole record.
+axes for about 5 us of arithmetic on a block of 4 x 256 samples, and the log filters every
+block (the plotted ``/signals``). It is tested against ``sosfilt`` of the whole record.
 """
 
 from __future__ import annotations
@@ -64,8 +64,7 @@ class StreamingLowpass:
 def _sosfilt_rows(sos, y, state):  # pragma: no cover - compiled
     """Filter each row of ``y`` in place through the sections ``sos`` (S, 6), carrying
     ``state`` (S, rows, 2) as ``scipy.signal.sosfilt``'s ``zi`` along the last axis. The rows
-    advance together (independent recurrences side by side: a tenth of the time of one row
-    after another)."""
+    advance together: independent recurrences side by side."""
     rows, n = y.shape
     z = np.empty((rows, 2))
     for s in range(sos.shape[0]):

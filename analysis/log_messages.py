@@ -96,7 +96,7 @@ def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
     written too, which decoders read alike), made for all the messages at once.
 
     protobuf has no vectorised encoder, and ``/signals`` is most of a log's messages (16 a
-    block): one by one they cost about 3 us each, this about 0.2. The wire form of a message of
+    block): one by one they cost about 3 us each, this about 0.4. The wire form of a message of
     one double and a few floats is fixed: each field is its tag byte (``number << 3 | wire
     type``: 1 for 64-bit, 5 for 32-bit) and its little-endian value, in field order.
     """

@@ -26,7 +26,7 @@ from rig.campaign.tasks import Task, execute, row
 #: event loop takes the GIL from the task. The statistical profiler (a stack sample every
 #: 10 ms) cost 7% of a 3-sweep campaign. The event loop's health tick (every 20 ms), the
 #: memory monitor (100 ms) and the system monitor (500 ms) made a level sweep's task take
-#: 4.0-4.6 s in a worker against 3.6-3.8 s in a plain process; with the tick at 1 s and the
+#: 3.9-4.6 s in a worker against 3.6-3.8 s in a plain process; with the tick at 1 s and the
 #: monitors at 2 s and 5 s it took 3.4-3.7 s. With the values below (memory still checked
 #: twice a second), 24 sweeps on one worker took 93.8 s against 93.7 s in a plain loop.
 LOCAL_WORKER_CONFIG = {
