@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.plots import ASYM_COLOUR, SYM_COLOUR, _segments, finish_response_axes
+from analysis.plots import ASYM_COLOUR, SYM_COLOUR, finish_response_axes, true_runs
 
 P2_COLOUR = "#2e7d32"
 MARKERS = {"fold": "o", "pitchfork": "s", "period-doubling": "D", "branch-point": "^",
@@ -35,11 +35,11 @@ def diagram_figure(d, *, title: str = "", one_term: bool = True) -> Figure:
     colours = {"symmetric": SYM_COLOUR, "asymmetric": ASYM_COLOUR, "period-2": P2_COLOUR}
     for br in d.branches:
         x, v, c = xs(br), br.velocity_amplitude * 1e3, colours[br.family]
-        for sl in _segments(br.stable):
+        for sl in true_runs(br.stable):
             sl = slice(sl.start, min(sl.stop + 1, x.size))  # join the stretches
             ax.plot(x[sl], v[sl], "-", color=c, lw=1.8)
             drawn.add(("stable", br.family))
-        for sl in _segments(~br.stable):
+        for sl in true_runs(~br.stable):
             sl = slice(max(sl.start - 1, 0), min(sl.stop + 1, x.size))
             ax.plot(x[sl], v[sl], "--", color=c, lw=1.0)
             drawn.add(("unstable", br.family))

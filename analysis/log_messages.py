@@ -53,6 +53,9 @@ MESSAGES = {
                 ("beam_displacement_mm", _T.TYPE_FLOAT, False), ("drive_v", _T.TYPE_FLOAT, False)],
 }
 
+#: ``Signals``' field numbers by name.
+_SIGNALS_FIELDS = {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES["Signals"], start=1)}
+
 
 def _file() -> descriptor_pb2.FileDescriptorProto:
     f = descriptor_pb2.FileDescriptorProto(name="rig_log.proto", package=PACKAGE,
@@ -100,7 +103,7 @@ def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
     one double and a few floats is fixed: each field is its tag byte (``number << 3 | wire
     type``: 1 for 64-bit, 5 for 32-bit) and its little-endian value, in field order.
     """
-    numbers = {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES["Signals"], start=1)}
+    numbers = _SIGNALS_FIELDS
     names = sorted(fields, key=numbers.__getitem__)
     layout = [("t_tag", "u1"), ("t_s", "<f8")]
     for name in names:

@@ -31,7 +31,7 @@ def save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-def _segments(mask: np.ndarray):
+def true_runs(mask: np.ndarray):
     """Runs of consecutive True in a boolean array, as (start, stop) slices."""
     idx = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
     return [slice(a, b) for a, b in zip(idx[::2], idx[1::2], strict=True)]
@@ -52,11 +52,11 @@ def response_figure(
         colour = SYM_COLOUR if br.symmetric else ASYM_COLOUR
         f = br.excitation * 1e3
         v = br.velocity_amplitude * 1e3
-        for sl in _segments(br.stable):
+        for sl in true_runs(br.stable):
             ax.plot(f[sl], v[sl], "-", color=colour, lw=1.8)
             kinds.add("symmetric" if br.symmetric else "asymmetric")
         if show_unstable:
-            for sl in _segments(~br.stable):
+            for sl in true_runs(~br.stable):
                 ax.plot(f[sl], v[sl], "--", color=colour, lw=1.0)
                 kinds.add("unstable")
         bad = br.unreliable & np.isfinite(v)

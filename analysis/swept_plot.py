@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import constants
 
-from analysis.plots import SYM_COLOUR, _segments, finish_stacked
+from analysis.plots import SYM_COLOUR, finish_stacked, true_runs
 
 DIRECTION_COLOUR = {"up": "#2e7d32", "down": "#c62828"}
 
@@ -27,7 +27,7 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
         for br in theory.branches:
             x, v = br.frequency_hz, br.velocity_amplitude * 1e3
             for mask, style in ((br.stable, "-"), (~br.stable, "--")):
-                for sl in _segments(mask):
+                for sl in true_runs(mask):
                     sl = slice(max(sl.start - 1, 0), min(sl.stop + 1, x.size))
                     what = "stable" if style == "-" else "unstable"
                     a1.plot(x[sl], v[sl], style, color=SYM_COLOUR, alpha=0.35,

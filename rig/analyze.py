@@ -75,7 +75,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 first_index=int(rec.index[span.start]), t=rec.index[span] / rate,
                 acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
                 displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
-                drive=_drive_for(rec, rec.index[span] - latency) if sweep else None,
+                drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
                 sweep=sweep))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
@@ -84,7 +84,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     return out
 
 
-def _drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:
+def drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:
     """The logged drive (V) at each of these drive indices (0 where none was logged)."""
     pos = np.searchsorted(rec.drive_index, drive_index)
     pos = np.minimum(pos, max(rec.drive_index.size - 1, 0))

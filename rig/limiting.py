@@ -116,13 +116,13 @@ class ResponseLimiter:
         notch's start or end at this block or None; see :meth:`transition`)."""
         before = self.factor
         hi = self.target(hi, n / self.rate)
-        return lo * before, hi, self.transition(index, frequency_hz, self.rate)
+        return lo * before, hi, self.transition(index, frequency_hz)
 
     @property
     def notch_db(self) -> float:
         return -20 * math.log10(self.factor) if self.factor > 0 else math.inf
 
-    def transition(self, index: int, frequency_hz: float, rate: float):
+    def transition(self, index: int, frequency_hz: float):
         """(kind, message, fields) when notching starts or ends at this block, else None."""
         depth = self.notch_db
         if self._since < 0 and depth > REPORT_DB:
@@ -138,7 +138,7 @@ class ResponseLimiter:
             if depth <= REPORT_DB:
                 deepest, at = self._deepest
                 fields = {"deepest_db": -20 * math.log10(deepest), "deepest_at_hz": at,
-                          "duration_s": (index - self._since) / rate}
+                          "duration_s": (index - self._since) / self.rate}
                 self._since = -1
                 return ("notch_end", f"response limit released after {fields['duration_s']:.2f}"
                         f" s; deepest notch {fields['deepest_db']:.2f} dB at {at:.4g} Hz",

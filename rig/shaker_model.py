@@ -24,6 +24,7 @@ nearest end.
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 from dataclasses import dataclass
 
@@ -64,10 +65,17 @@ class ShakerModel:
             at = self.model_gain(f[end])
             table = mag[end] * cmath.exp(1j * math.radians(ph[end]))
             return self.model_gain(frequency_hz) * (table / at if abs(at) > 0 else 1.0)
-        x = np.log(np.asarray(f))
-        m = float(np.exp(np.interp(math.log(frequency_hz), x, np.log(np.asarray(mag)))))
-        p = float(np.interp(math.log(frequency_hz), x, np.unwrap(np.radians(ph))))
+        x, log_mag, phase = self._table
+        m = float(np.exp(np.interp(math.log(frequency_hz), x, log_mag)))
+        p = float(np.interp(math.log(frequency_hz), x, phase))
         return m * cmath.exp(1j * p)
+
+    @functools.cached_property
+    def _table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The measured table as interpolated (log frequency, log magnitude, unwrapped phase in
+        rad), made once: the controller asks for the gain every block."""
+        f, mag, ph = self.measured
+        return np.log(np.asarray(f)), np.log(np.asarray(mag)), np.unwrap(np.radians(ph))
 
     def model_gain(self, frequency_hz: float) -> complex:
         """The model's gain, m/s^2 per V, with a rigid specimen (no measured table)."""

@@ -39,7 +39,8 @@ def _pct(a, b) -> str:
     return "" if a is None or b is None or not b else f"{(a / b - 1) * 100:+.1f}%"
 
 
-def _exact_orbits(motor, frequency_hz: float, force: float):
+def exact_orbits(motor, frequency_hz: float, force: float):
+    """The stable exact periodic orbits at this drive (continuation a little past it)."""
     from analysis.exact import excitation_diagram
 
     return [o for o in excitation_diagram(motor, frequency_hz, force * 1.05).orbits_at(force)
@@ -84,7 +85,7 @@ def dwell_sections(runs, analysed, motor_of, save) -> list[Section]:
             item, series = _dwell(run, analysed[run.task.key])
             motor = motor_of(run)
             force = item["excitation_mN"] * 1e-3
-            orbits = _exact_orbits(motor, 26.0, force)
+            orbits = exact_orbits(motor, 26.0, force)
             v = item["velocity_amplitude_mm_s"]
             near = min(orbits, key=lambda o: abs(o.velocity_amplitude * 1e3 - v), default=None)
             th = None if near is None else near.velocity_amplitude * 1e3
@@ -213,7 +214,7 @@ def sweep_sections(runs, analysed, motor_of, save) -> list[Section]:
                 up = [x for x in w if x["direction"] == "up" and x["periodic"]]
                 if up and run.preload == 0.95:
                     near = min(up, key=lambda x: abs(x["excitation_mN"] - 30.0))
-                    th = [o.velocity_amplitude * 1e3 for o in _exact_orbits(
+                    th = [o.velocity_amplitude * 1e3 for o in exact_orbits(
                         motor_of(run), freq, 30e-3)]
                     at30[kappa] = (near["velocity_amplitude_mm_s"], max(th, default=np.nan))
             ax.set_title(f"kappa {kappa:g} (k_d {spring} kN/m)", fontsize=8)

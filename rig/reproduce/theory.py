@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from rig.reproduce.sections import COLOURS, Section, _exact_orbits, orbit_curve
+from rig.reproduce.sections import COLOURS, Section, exact_orbits, orbit_curve
 
 
 def fig6_section(motor_at, save) -> Section:
@@ -20,7 +20,7 @@ def fig6_section(motor_at, save) -> Section:
     ax_t, ax_p = f.subplots(1, 2)
     for p in (0.75, 0.95, 1.10):
         motor = motor_at(42.1e3, p)
-        orbits = _exact_orbits(motor, 16.0, 5.82e-3)
+        orbits = exact_orbits(motor, 16.0, 5.82e-3)
         kinds = sorted({o.family for o in orbits})
         sec.rows.append({"what": f"preload {p:g}: stable exact orbits (velocity mm/s, offset "
                                  "mm)", "paper": "", "theory": "; ".join(

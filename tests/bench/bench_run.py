@@ -45,7 +45,7 @@ def one_run(folder, *, timed=False, logged=True):
     backend = BackendRegistry.from_entry_points().open("sim",
                                                        proto.rig.backend_request(proto.motor()))
     log = os.path.join(folder, f"bench-{time.perf_counter_ns()}.mcap")
-    rec = Recorder(log)
+    rec = Recorder(log) if logged else None
     runner = engine_for(pl, backend, subscribers=[rec] if logged else [], handle_signals=False)
     timers = {}
     if timed:
