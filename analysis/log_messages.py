@@ -34,7 +34,6 @@ readers of other languages (``@mcap/core`` with ``protobufjs``, for example) dec
 
 from __future__ import annotations
 
-import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 PACKAGE = "rig"
@@ -54,7 +53,7 @@ MESSAGES = {
 }
 
 #: ``Signals``' field numbers by name.
-_SIGNALS_FIELDS = {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES["Signals"], start=1)}
+SIGNALS_FIELDS = {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES["Signals"], start=1)}
 
 
 def _file() -> descriptor_pb2.FileDescriptorProto:
@@ -92,26 +91,3 @@ class LogMessages:
     def schema_name(message: str) -> str:
         return f"{PACKAGE}.{message}"
 
-
-def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
-    """``Signals`` messages, one per element of ``t_s``, with the float ``fields`` given (by
-    name) in each: the same bytes protobuf's encoder makes for non-zero values (a zero is
-    written too, which decoders read alike), made for all the messages at once.
-
-    protobuf has no vectorised encoder, and ``/signals`` is most of a log's messages (16 a
-    block): one by one they cost about 3 us each, this about 0.4. The wire form of a message of
-    one double and a few floats is fixed: each field is its tag byte (``number << 3 | wire
-    type``: 1 for 64-bit, 5 for 32-bit) and its little-endian value, in field order.
-    """
-    numbers = _SIGNALS_FIELDS
-    names = sorted(fields, key=numbers.__getitem__)
-    layout = [("t_tag", "u1"), ("t_s", "<f8")]
-    for name in names:
-        layout += [(f"{name}_tag", "u1"), (name, "<f4")]
-    rec = np.empty(len(t_s), np.dtype(layout))
-    rec["t_tag"], rec["t_s"] = numbers["t_s"] << 3 | 1, t_s
-    for name in names:
-        rec[f"{name}_tag"], rec[name] = numbers[name] << 3 | 5, fields[name]
-    size = rec.dtype.itemsize
-    raw = rec.tobytes()
-    return [raw[k:k + size] for k in range(0, len(raw), size)]

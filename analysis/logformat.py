@@ -333,34 +333,6 @@ def parse_channels(record: dict[str, str]) -> dict[str, ChannelMeta]:
 # --------------------------------------------------------------------------------------------
 
 
-def encode_block(messages, index: int, data: np.ndarray, flags: np.ndarray,
-                 resolution: np.ndarray | None, names: list[str]) -> bytes:
-    """A ``/raw`` message: integer codes for a channel whose every value is a whole number of
-    its resolution (lossless), float64 values otherwise."""
-    c, n = data.shape
-    msg = messages.raw_block(first_index=int(index), samples=n)
-    res = np.zeros(c) if resolution is None else np.asarray(resolution, dtype=np.float64)
-    step = np.where(res > 0, res, 1.0)[:, None]
-    with np.errstate(invalid="ignore"):  # a NaN or an infinity: that row is stored as floats
-        codes = np.rint(data / step)
-        lossless = (res > 0) & np.all(np.abs(data - codes * step) <= 1e-6 * step, axis=1) & \
-            np.all(np.abs(codes) < 2**31, axis=1)
-    for i in range(c):
-        ch = msg.channels.add(name=names[i], flags=int(flags[i]))
-        if lossless[i]:
-            ch.resolution = float(res[i])
-            ch.codes.extend(codes[i].astype(np.int64).tolist())
-        else:
-            ch.values.extend(data[i].astype(np.float64).tolist())
-    return msg.SerializeToString()
-
-
-def encode_drive(messages, index: int, samples: np.ndarray) -> bytes:
-    msg = messages.drive_block(first_index=int(index), samples=samples.size)
-    msg.volts.extend(samples.astype(np.float32).tolist())
-    return msg.SerializeToString()
-
-
 def decode_block(messages, msg: bytes) -> tuple[int, int, np.ndarray, np.ndarray]:
     """(first index, samples, flags (channels,), SI values (channels, samples)) of a ``/raw``
     message; raises ``ValueError`` on damage."""

@@ -131,20 +131,25 @@ def windowed_harmonics(
         raise ValueError("a harmonic lies at or above the Nyquist frequency")
     step = spec.step(n)
     theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
-    w, basis_c, basis_s = _basis(spec.kind, n, n_harmonics, theta)
+    w, basis = _basis(spec.kind, n, n_harmonics, theta)
     gain = w.sum()
-    k = np.arange(1, n_harmonics + 1)
+    h = n_harmonics
+    k = np.arange(1, h + 1)
     starts = np.arange(0, total - n + 1, step)
-    views = np.lib.stride_tricks.sliding_window_view(data, n, axis=1)[:, starts, :]  # (C, W, n)
-    re = views @ basis_c
-    im = views @ basis_s
+    if starts.size == 1:  # the live response's one window: a plain product (15 us less)
+        views = data[:, None, :n]
+        prod = (data[:, :n] @ basis)[:, None, :]
+    else:
+        views = np.lib.stride_tricks.sliding_window_view(data, n, axis=1)[:, starts, :]
+        prod = views @ basis  # (C, W, 2H + 1): one product for cosines, sines and the mean
+    re, im = prod[..., :h], prod[..., h:2 * h]
     # X_k = sum x_n w_n e^{-j k theta (i0 + n)}: rotate each window to the run's clock
     i0 = first_index + starts
     rot = np.exp(-1j * np.outer(i0, k) * theta)  # (W, H)
     ph = (re - 1j * im) * rot[None, :, :]
     amp = 2.0 * np.abs(ph) / gain
     phase = np.angle(ph)
-    offset = views @ w / gain
+    offset = prod[..., 2 * h] / gain
     power = (views**2) @ w / gain - offset**2
     centre = (i0 + (n - 1) / 2.0) / sample_rate_hz
     return WindowedSpectrum(frequency_hz, sample_rate_hz, n, i0, centre, amp, phase, offset,
@@ -153,14 +158,15 @@ def windowed_harmonics(
 
 @functools.lru_cache(maxsize=64)
 def _basis(kind: str, n: int, n_harmonics: int, theta: float):
-    """The window and its (n, H) cosine and sine products, read-only: the live response asks
-    for the same ones every window of a segment (they were two thirds of its time)."""
+    """The window ``w`` and the (n, 2H + 1) products ``w cos(k theta i)``, ``w sin(k theta
+    i)`` (k = 1..H) and ``w`` itself, read-only: the live response asks for the same ones
+    every window of a segment (they were two thirds of its time)."""
     w = window_weights(kind, n)
     arg = np.outer(np.arange(1, n_harmonics + 1), np.arange(n)) * theta  # (H, n)
-    out = (w, (w * np.cos(arg)).T.copy(), (w * np.sin(arg)).T.copy())
-    for a in out:
+    basis = np.vstack([w * np.cos(arg), w * np.sin(arg), w]).T.copy()
+    for a in (w, basis):
         a.flags.writeable = False
-    return out
+    return w, basis
 
 
 def amplitude_spectrum(x: np.ndarray, sample_rate_hz: float, kind: str = "hann"):

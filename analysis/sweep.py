@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -162,22 +163,8 @@ def sweep_curve(
         data, sample_rate_hz, frequency_hz, spec, n_harmonics=n_harmonics,
         first_index=first_index,
     )
-    ph = spec_w.phasor  # (3, W, H)
-    acc = ph[0]
-    if ac_coupling_hz is not None:
-        k = np.arange(1, n_harmonics + 1)
-        acc = acc / ac_coupling_response(k * frequency_hz, ac_coupling_hz)
-    vel = ph[1]
-    disp = ph[2]
-    if frame == "lab":
-        w = 2.0 * math.pi * frequency_hz * np.arange(1, n_harmonics + 1)
-        vel = vel - acc / (1j * w)
-        disp = disp + acc / w**2
-    base_amp = np.abs(acc[:, 0])
-    excitation = participation * base_amp
-    v_amp = np.abs(vel[:, 0])
-    d_amp = np.abs(disp[:, 0])
-    offset = spec_w.offset[2] + displacement_reference
+    r = _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference)
+    excitation, offset, d_amp = r.excitation, r.offset, r.displacement_amplitude
     symmetric = np.abs(offset) < 0.1 * d_amp
     # the lab-frame velocity is periodic exactly when the beam's is (the base is a sine)
     periodic = spec_w.explained[1] >= 0.95
@@ -186,9 +173,9 @@ def sweep_curve(
         frequency_hz=frequency_hz,
         time_s=spec_w.centre_s,
         excitation=excitation,
-        base_acceleration=base_amp,
-        velocity_amplitude=v_amp,
-        velocity_harmonics=np.abs(vel),
+        base_acceleration=r.base_acceleration,
+        velocity_amplitude=r.velocity_amplitude,
+        velocity_harmonics=r.velocity_harmonics,
         offset=offset,
         displacement_amplitude=d_amp,
         direction=direction,
@@ -198,6 +185,60 @@ def sweep_curve(
         source_frame=frame,
     )
     return _with_jumps(curve, jump_ratio, spec_w.window_samples / sample_rate_hz)
+
+
+class WindowResponse(NamedTuple):
+    """Per window (arrays over windows): the excitation F_m = P A_a (N), the base
+    acceleration amplitude (m/s^2), the beam's velocity amplitude relative to its supports
+    and that of each harmonic 1..H (m/s), its displacement amplitude and its offset (m)."""
+
+    excitation: np.ndarray
+    base_acceleration: np.ndarray
+    velocity_amplitude: np.ndarray
+    velocity_harmonics: np.ndarray
+    displacement_amplitude: np.ndarray
+    offset: np.ndarray
+
+
+def window_response(accel, velocity, displacement, sample_rate_hz: float, frequency_hz: float,
+                    participation: float, *, frame: str = "lab",
+                    ac_coupling_hz: float | None = None, n_harmonics: int = 5,
+                    first_index: int = 0,
+                    displacement_reference: float = 0.0) -> WindowResponse:
+    """The response in the one window of ``DEFAULT_WINDOWS`` that the records fill (their
+    last whole window when longer), unfiltered, as :func:`sweep_curve` measures each of its
+    windows: what the live view shows while a sweep runs (no directions and no jumps, which
+    need the whole sweep)."""
+    if frame not in ("lab", "table"):
+        raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
+    data = np.vstack([accel, velocity, displacement]).astype(np.float64)
+    n = DEFAULT_WINDOWS.samples(sample_rate_hz, frequency_hz)
+    spec_w = windowed_harmonics(data[:, -n:], sample_rate_hz, frequency_hz, DEFAULT_WINDOWS,
+                                n_harmonics=n_harmonics,
+                                first_index=first_index + data.shape[1] - n)
+    return _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference)
+
+
+def _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference):
+    """The response in each window of ``spec_w`` (accelerometer, velocity, displacement):
+    the base motion subtracted harmonic by harmonic where the vibrometer sees the lab."""
+    ph = spec_w.phasor  # (3, W, H)
+    h = ph.shape[2]
+    f = spec_w.frequency_hz
+    acc = ph[0]
+    if ac_coupling_hz is not None:
+        acc = acc / ac_coupling_response(np.arange(1, h + 1) * f, ac_coupling_hz)
+    vel = ph[1]
+    disp = ph[2]
+    if frame == "lab":
+        w = 2.0 * math.pi * f * np.arange(1, h + 1)
+        vel = vel - acc / (1j * w)
+        disp = disp + acc / w**2
+    base_amp = np.abs(acc[:, 0])
+    return WindowResponse(excitation=participation * base_amp, base_acceleration=base_amp,
+                          velocity_amplitude=np.abs(vel[:, 0]), velocity_harmonics=np.abs(vel),
+                          displacement_amplitude=np.abs(disp[:, 0]),
+                          offset=spec_w.offset[2] + displacement_reference)
 
 
 def _directions(spec_w, excitation, target, first_index) -> np.ndarray:

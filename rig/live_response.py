@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from analysis.sweep import sweep_curve
+from analysis.sweep import DEFAULT_WINDOWS, window_response
 from drivers.base import Role
 from rig.records import InputBlock, ResponseWindow, RunStart, SegmentEnd, SegmentStart
 
-#: Drive cycles per response window.
-WINDOW_CYCLES = 8
 _ROLES = (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY, Role.BEAM_DISPLACEMENT)
 
 
@@ -61,17 +59,16 @@ class LiveResponse:
         block, start = rec.block, self._segment
         seg = start.segment
         f = seg.frequency_hz
-        n_win = round(WINDOW_CYCLES * self._rate / f)
+        n_win = DEFAULT_WINDOWS.samples(self._rate, f)
         buf = np.concatenate([self._buf, block.data[self._rows]], axis=1)[:, -n_win:]
         self._buf = buf
         end = block.index + block.n
         if buf.shape[1] < n_win or end < self._next:
             return
         self._next = end + n_win // 2
-        curve = sweep_curve(buf[0], buf[1], buf[2], self._rate, f, self._participation,
+        r = window_response(buf[0], buf[1], buf[2], self._rate, f, self._participation,
                             frame=self._frame, ac_coupling_hz=self._ac,
-                            first_index=end - n_win, lowpass=False,
-                            displacement_reference=self._rest)
+                            first_index=end - n_win, displacement_reference=self._rest)
         env = seg.envelope
         rising = env.rising
         direction = "hold" if rising is None else ("up" if rising else "down")
@@ -82,9 +79,9 @@ class LiveResponse:
             direction = "up" if first_half == (env.b > env.a) else "down"
         self._publish(ResponseWindow(
             index=end - n_win // 2, step=start.step, frequency_hz=f,
-            excitation=float(curve.excitation[-1]),
-            base_acceleration=float(curve.base_acceleration[-1]),
-            velocity_amplitude=float(curve.velocity_amplitude[-1]),
-            offset=float(curve.offset[-1]),
-            harmonics=tuple(float(x) for x in curve.velocity_harmonics[-1]),
+            excitation=float(r.excitation[-1]),
+            base_acceleration=float(r.base_acceleration[-1]),
+            velocity_amplitude=float(r.velocity_amplitude[-1]),
+            offset=float(r.offset[-1]),
+            harmonics=tuple(r.velocity_harmonics[-1].tolist()),
             direction=direction))

@@ -39,9 +39,8 @@ from analysis.logformat import (
     TOPIC_RESPONSE,
     TOPIC_SIGNALS,
     SegmentEvent,
-    encode_block,
-    encode_drive,
 )
+from analysis.wire import RawBlockWire, drive_wire
 from drivers.base import STANDARD_GRAVITY
 from rig.metadata import segment_meta
 from rig.plot_signals import PlotSignals
@@ -90,8 +89,7 @@ class LogEncoder:
         self.proto = messages or LogMessages()
         self.rate = 0.0
         self.start_ns = 0
-        self._resolution: np.ndarray | None = None
-        self._names: list[str] = []
+        self._raw_wire: RawBlockWire | None = None
         self._signals: PlotSignals | None = None
         self._pending: list[tuple[int, bytes]] = []  # the last block's /signals
         self._now = 0  # first sample of the latest raw block
@@ -121,8 +119,8 @@ class LogEncoder:
     def _start(self, rs: RunStart) -> None:
         self.rate = rs.info.sample_rate_hz
         self.start_ns = rs.metadata.run.start_unix_ns
-        self._resolution = np.array([c.resolution for c in rs.info.channels])
-        self._names = [c.name for c in rs.info.channels]
+        self._raw_wire = RawBlockWire([c.name for c in rs.info.channels],
+                                      np.array([c.resolution for c in rs.info.channels]))
         self._signals = PlotSignals(self.rate, [str(c.role) for c in rs.info.channels])
 
     def _end(self, _end: RunEnd) -> None:
@@ -132,12 +130,12 @@ class LogEncoder:
         block = rec.block
         self._flush_signals()  # the last block's, all before this block's first sample
         self._now = block.index
-        self._add(TOPIC_RAW, block.index, encode_block(
-            self.proto, block.index, block.data, block.flags, self._resolution, self._names))
+        self._add(TOPIC_RAW, block.index,
+                  self._raw_wire.encode(block.index, block.data, block.flags))
         self._pending = self._signals.block(block.index, block.data)
 
     def _drive(self, rec: DriveBlock) -> None:
-        self._add(TOPIC_DRIVE, rec.index, encode_drive(self.proto, rec.index, rec.samples))
+        self._add(TOPIC_DRIVE, rec.index, drive_wire(rec.index, rec.samples))
         self._signals.drive(rec.index, rec.samples)
 
     def _flush_signals(self) -> None:

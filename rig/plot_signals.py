@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from analysis.filters import StreamingLowpass
-from analysis.log_messages import signals_wire
 from analysis.logformat import SIGNALS_DECIMATION
+from analysis.wire import signals_wire
 from drivers.base import STANDARD_GRAVITY, Role
 
 #: (role, message field, scale from SI)

@@ -72,6 +72,10 @@ class Recorder:
         self._writer: MCAPWriter | None = None
         self._encoder = LogEncoder()
         self._ch: dict[str, Channel] = {}
+        #: each topic's ``Channel.base.log`` (data, log time, sink): the bytes go straight to
+        #: the Rust channel (``Channel.log`` first checks the message's type: a run logs about
+        #: 19 messages a block, and that check was 1 us of each)
+        self._log: dict[str, Callable[[bytes, int, int | None], None]] = {}
         self._last_flush_index = 0
         self._finished = False
         self._digest = ""
@@ -85,9 +89,9 @@ class Recorder:
         if isinstance(record, RunStart):
             self._start(record)
         if self.is_open:  # a subscriber's failure after the end is in the run's result only
-            ch = self._ch
+            log = self._log
             for m in self._encoder.encode(record):
-                ch[m.topic].log(m.data, log_time=m.log_time)
+                log[m.topic](m.data, m.log_time, None)
         if isinstance(record, InputBlock):
             self._after_block(record)
         elif isinstance(record, RunEnd):
@@ -120,6 +124,7 @@ class Recorder:
                 spec.topic, message_encoding=spec.message_encoding, context=ctx,
                 schema=Schema(name=spec.schema_name, encoding=spec.schema_encoding,
                               data=spec.schema))
+            self._log[spec.topic] = self._ch[spec.topic].base.log
         written = {META_RUN: meta.run.to_record(),
                    META_CHANNELS: channels_record(meta.channels),
                    META_SPECIMEN: meta.specimen.to_record(), META_PLAN: meta.plan.to_record(),
@@ -187,35 +192,45 @@ class Recorder:
 class _File:
     """The log file as the writer sees it: keeps the first error of a write (the writer reports
     only that a write failed), and after ``cut`` takes writes without storing them, so an
-    abandoned writer's end never reaches the file."""
+    abandoned writer's end never reaches the file. It keeps the position itself: the writer
+    asks for it (``seek(0, 1)``) more often than it writes."""
 
     def __init__(self, file: BinaryIO) -> None:
         self._f = file
         self._error: OSError | None = None
-        self._cut_at: int | None = None
+        self._cut = False
+        self._pos = self._end = file.tell()
 
     def write(self, data) -> int:
-        if self._cut_at is not None:
-            self._cut_at += len(data)
-            return len(data)
-        try:
-            return self._f.write(data)
-        except OSError as e:
-            self._error = self._error or e
-            raise
+        if not self._cut:
+            try:
+                self._f.write(data)
+            except OSError as e:
+                self._error = self._error or e
+                self._pos = self._f.tell()
+                raise
+        self._pos += len(data)
+        self._end = max(self._end, self._pos)
+        return len(data)
 
     def seek(self, offset: int, whence: int = 0) -> int:
-        if self._cut_at is not None:
-            self._cut_at = offset if whence == 0 else self._cut_at + offset
-            return self._cut_at
-        return self._f.seek(offset, whence)
+        if whence == os.SEEK_CUR and offset == 0:
+            return self._pos
+        if self._cut:  # the end is where the furthest write reached
+            base = {os.SEEK_SET: 0, os.SEEK_CUR: self._pos, os.SEEK_END: self._end}[whence]
+            self._pos = base + offset
+        else:
+            self._pos = self._f.seek(offset, whence)
+        return self._pos
 
     def flush(self) -> None:
-        if self._cut_at is None:
+        if not self._cut:
             self._f.flush()
 
     def cut(self) -> None:
-        self._cut_at = self._f.tell()
+        self._cut = True
+        self._end = self._f.seek(0, os.SEEK_END)
+        self._pos = self._f.seek(self._pos)
 
     def raise_error(self) -> None:
         if self._error is not None:

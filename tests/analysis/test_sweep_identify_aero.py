@@ -12,7 +12,7 @@ from analysis.identify import fit_eta_a, ring_down
 from analysis.plots import aero_figure, response_figure, save
 from analysis.prediction import predict_curve
 from analysis.step_figures import dwell_figure
-from analysis.sweep import sweep_curve
+from analysis.sweep import DEFAULT_WINDOWS, sweep_curve, window_response
 from analysis.theory import Model, folds_against_excitation
 from drivers.base import BackendRequest
 from rig.cli import main as rig_main
@@ -98,6 +98,27 @@ def test_sweep_points_agree_with_time_integration(paper_sweep):
         if force > 10e-3:  # past the jump the up sweep is on the high branch
             ref = reference(MOTOR, 16.0, float(up.excitation[i]), (0.03, 0.0), t_end_s=8.0)
         assert up.velocity_amplitude[i] == pytest.approx(ref.velocity, rel=0.03)
+
+
+def test_the_live_window_is_the_sweep_curves_last_window():
+    """The live view's one-window response (what /response logs) against the whole-record
+    analysis with its sliding windows, unfiltered as live: the same window, the same numbers."""
+    data, rate, _target, _cfg = simulated_sweep(MOTOR, 26.0, 20e-3, 0.05)
+    n = DEFAULT_WINDOWS.samples(rate, 26.0)
+    end = n + 9 * DEFAULT_WINDOWS.step(n)  # the tenth window's end
+    rec = data[:, 1000:1000 + end]
+    curve = sweep_curve(*rec, rate, 26.0, MOTOR.participation, ac_coupling_hz=0.5,
+                        first_index=1000, lowpass=False, displacement_reference=1e-4)
+    live = window_response(*rec, rate, 26.0, MOTOR.participation, ac_coupling_hz=0.5,
+                           first_index=1000, displacement_reference=1e-4)
+    assert curve.excitation.size == 10 and live.excitation.size == 1
+    for got, want in ((live.excitation, curve.excitation), (live.offset, curve.offset),
+                      (live.velocity_amplitude, curve.velocity_amplitude),
+                      (live.velocity_harmonics, curve.velocity_harmonics)):
+        np.testing.assert_allclose(got[-1], want[-1], rtol=1e-9)
+    assert live.velocity_amplitude[-1] > 1e-3  # a real response, not two zeros
+    with pytest.raises(ValueError, match="frame"):
+        window_response(*rec, rate, 26.0, MOTOR.participation, frame="moon")
 
 
 def test_table_frame_needs_no_base_removal():

@@ -211,7 +211,7 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
 
 def test_signals_are_protobufs_own_wire_form():
     """The vectorised /signals encoder against protobuf's encoder and decoder."""
-    from analysis.log_messages import signals_wire
+    from analysis.wire import signals_wire
 
     proto = LogMessages()
     rng = np.random.default_rng(3)
@@ -236,10 +236,10 @@ def test_a_signalling_nan_in_a_damaged_drive_block_reads_as_nan_without_a_warnin
     import struct
     import warnings
 
-    from analysis.logformat import encode_drive
+    from analysis.wire import drive_wire
 
     proto = LogMessages()
-    data = bytearray(encode_drive(proto, 0, np.ones(4, np.float32)))
+    data = bytearray(drive_wire(0, np.ones(4, np.float32)))
     at = data.index(struct.pack("<f", 1.0))
     data[at:at + 4] = struct.pack("<I", 0x7F800001)
     with warnings.catch_warnings():

@@ -1,0 +1,200 @@
+"""The log's protobuf messages written straight in protobuf's wire form, a block at a time.
+
+protobuf's Python API builds a message field by field: a ``/raw`` block (3 channels of 256
+integer codes) cost about 120 us that way, a ``/drive`` block 15 us and a ``/signals`` message
+3 us, most of the recorder's time. The wire form of these messages is simple and fixed
+(https://protobuf.dev/programming-guides/encoding/): a field is its tag (``number << 3 | wire
+type``: 0 varint, 1 64-bit, 2 length-delimited, 5 32-bit) and its value; a packed repeated
+field is one length-delimited run of its values; ``sint32`` is zigzag-coded
+(``(n << 1) ^ (n >> 31)``) so that small negative codes stay short. The functions here write
+the bytes protobuf's own encoder writes (fields in number order, proto3's zero scalars and
+empty repeated fields left out), for whole arrays at once; the tests compare them with
+protobuf's encoder and decoder. Decoding stays with protobuf (``analysis.logformat``): it has
+to survive damaged input, and the reader's time is elsewhere.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from analysis.log_messages import MESSAGES, SIGNALS_FIELDS
+
+VARINT, FIXED64, LENGTH, FIXED32 = 0, 1, 2, 5
+
+
+def _numbers(message: str) -> dict[str, int]:
+    return {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES[message], start=1)}
+
+
+_RAW, _CHANNEL, _DRIVE = _numbers("RawBlock"), _numbers("RawChannel"), _numbers("DriveBlock")
+
+
+def tag(number: int, wire_type: int) -> bytes:
+    return varint(number << 3 | wire_type)
+
+
+def varint(n: int) -> bytes:
+    """Base-128 varint of an unsigned integer, least significant group first."""
+    out = bytearray()
+    while n >= 0x80:
+        out.append(n & 0x7F | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def _scalar(number: int, n: int) -> bytes:
+    """A varint field, left out when zero (proto3)."""
+    return tag(number, VARINT) + varint(n) if n else b""
+
+
+def _length_delimited(number: int, payload: bytes) -> bytes:
+    return tag(number, LENGTH) + varint(len(payload)) + payload
+
+
+class RawBlockWire:
+    """``RawBlock`` messages for one run's channels (their names are written once, here)."""
+
+    def __init__(self, names: list[str], resolution: np.ndarray | None) -> None:
+        c = len(names)
+        res = np.zeros(c) if resolution is None else np.asarray(resolution, dtype=np.float64)
+        if res.shape != (c,):
+            raise ValueError(f"{res.size} resolutions for {c} channels")
+        self._res = res
+        fields = [_length_delimited(_CHANNEL["name"], n.encode()) if n else b"" for n in names]
+        self._names = np.frombuffer(b"".join(fields) or b"\0", np.uint8)
+        self._name_at = np.cumsum([0] + [len(f) for f in fields]).astype(np.int64)
+        self._codes = np.empty((c, 0), np.uint8)
+        self._buf = np.empty(0, np.uint8)
+
+    def encode(self, index: int, data: np.ndarray, flags: np.ndarray) -> bytes:
+        """One block: integer codes for a channel whose every value is a whole number of its
+        resolution (lossless, within 1e-6 of a code), float64 values otherwise."""
+        c, n = data.shape
+        if c != self._res.size:
+            raise ValueError(f"{c} channels in the block, {self._res.size} named")
+        # per channel at most: its tag and size, name, flags, resolution, and the larger of
+        # the codes (a sint32 varint takes at most 5 bytes) and the values
+        need = 24 + self._names.size + c * (32 + 8 * n)
+        if self._buf.size < need:
+            self._codes = np.empty((c, 5 * n), np.uint8)
+            self._buf = np.empty(need, np.uint8)
+        size = _raw_message(int(index), np.ascontiguousarray(data, dtype=np.float64),
+                            np.asarray(flags, dtype=np.int64), self._res, self._names,
+                            self._name_at, self._codes, self._buf)
+        return self._buf[:size].tobytes()
+
+
+def drive_wire(index: int, samples: np.ndarray) -> bytes:
+    """A ``DriveBlock``: the volts as packed float32."""
+    volts = np.asarray(samples).astype("<f4").tobytes()
+    return b"".join((_scalar(_DRIVE["first_index"], int(index)),
+                     _scalar(_DRIVE["samples"], len(samples)),
+                     _length_delimited(_DRIVE["volts"], volts) if volts else b""))
+
+
+def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
+    """``Signals`` messages, one per element of ``t_s``, with the float ``fields`` given (by
+    name) in each: the same bytes protobuf's encoder makes for non-zero values (a zero is
+    written too, which decoders read alike), made for all the messages at once. The wire form
+    of a message of one double and a few floats is a fixed record: each field's tag byte and
+    its little-endian value, in field order."""
+    numbers = SIGNALS_FIELDS
+    names = sorted(fields, key=numbers.__getitem__)
+    layout = [("t_tag", "u1"), ("t_s", "<f8")]
+    for name in names:
+        layout += [(f"{name}_tag", "u1"), (name, "<f4")]
+    rec = np.empty(len(t_s), np.dtype(layout))
+    rec["t_tag"], rec["t_s"] = numbers["t_s"] << 3 | FIXED64, t_s
+    for name in names:
+        rec[f"{name}_tag"], rec[name] = numbers[name] << 3 | FIXED32, fields[name]
+    size = rec.dtype.itemsize
+    raw = rec.tobytes()
+    return [raw[k:k + size] for k in range(0, len(raw), size)]
+
+
+@numba.njit(cache=True, inline="always")
+def _put_varint(buf, pos, n):  # pragma: no cover - compiled
+    while n >= 0x80:
+        buf[pos] = (n & 0x7F) | 0x80
+        n >>= 7
+        pos += 1
+    buf[pos] = n
+    return pos + 1
+
+
+@numba.njit(cache=True, inline="always")
+def _varint_size(n):  # pragma: no cover - compiled
+    k = 1
+    while n >= 0x80:
+        n >>= 7
+        k += 1
+    return k
+
+
+@numba.njit(cache=True)
+def _pack_codes(row, step, out):  # pragma: no cover - compiled
+    """The codes ``rint(value / step)`` of ``row`` as zigzag varints into ``out``; returns
+    their byte count, or -1 where the row is not lossless (no resolution, a value off its code
+    by more than 1e-6 of a step, not finite, or beyond int32): ``np.rint`` and the tolerance
+    of the numpy form."""
+    if not step > 0:
+        return -1
+    pos = 0
+    for k in range(row.shape[0]):
+        v = row[k]
+        code = np.rint(v / step)
+        if not (abs(v - code * step) <= 1e-6 * step and abs(code) < 2.0**31):
+            return -1
+        m = np.int64(code)
+        pos = _put_varint(out, pos, (m << 1) ^ (m >> 63))  # zigzag (m fits in 32 bits)
+    return pos
+
+
+@numba.njit(cache=True)
+def _raw_message(index, data, flags, res, names, name_at, codes, buf):  # pragma: no cover
+    """A whole ``RawBlock`` into ``buf``; returns its size. ``names``: the channels' name
+    fields one after another, channel i's from ``name_at[i]`` to ``name_at[i + 1]``."""
+    c, n = data.shape
+    pos = 0
+    if index:
+        buf[pos] = 1 << 3 | 0  # first_index
+        pos = _put_varint(buf, pos + 1, index)
+    if n:
+        buf[pos] = 2 << 3 | 0  # samples
+        pos = _put_varint(buf, pos + 1, n)
+    for i in range(c):
+        k = _pack_codes(data[i], res[i], codes[i])
+        name_size = name_at[i + 1] - name_at[i]
+        size = name_size
+        if flags[i]:
+            size += 1 + _varint_size(flags[i])
+        if k >= 0:
+            size += 9
+            if n:
+                size += 1 + _varint_size(k) + k
+        elif n:
+            size += 1 + _varint_size(8 * n) + 8 * n
+        buf[pos] = 3 << 3 | 2  # channels
+        pos = _put_varint(buf, pos + 1, size)
+        buf[pos:pos + name_size] = names[name_at[i]:name_at[i + 1]]
+        pos += name_size
+        if flags[i]:
+            buf[pos] = 2 << 3 | 0  # flags
+            pos = _put_varint(buf, pos + 1, flags[i])
+        if k >= 0:
+            buf[pos] = 3 << 3 | 1  # resolution, a little-endian double
+            buf[pos + 1:pos + 9] = res[i:i + 1].view(np.uint8)
+            pos += 9
+            if n:
+                buf[pos] = 4 << 3 | 2  # codes
+                pos = _put_varint(buf, pos + 1, k)
+                buf[pos:pos + k] = codes[i, :k]
+                pos += k
+        elif n:
+            buf[pos] = 5 << 3 | 2  # values, little-endian doubles
+            pos = _put_varint(buf, pos + 1, 8 * n)
+            buf[pos:pos + 8 * n] = data[i].view(np.uint8)
+            pos += 8 * n
+    return pos
