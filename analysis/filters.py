@@ -47,6 +47,9 @@ class StreamingLowpass:
     def __post_init__(self) -> None:
         self.sos = lowpass_sos(self.sample_rate_hz, order=self.order, cutoff_hz=self.cutoff_hz)
         self.state = np.zeros((self.sos.shape[0], self.channels, 2))
+        # the compiled loop is loaded (or compiled) now: a live run's first block must not
+        # wait for it
+        _sosfilt_rows(self.sos, np.zeros((self.channels, 1)), self.state.copy())
 
     def filter(self, block: np.ndarray) -> np.ndarray:
         x = np.atleast_2d(block)

@@ -15,6 +15,8 @@ to survive damaged input, and the reader's time is elsewhere.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 
@@ -67,6 +69,9 @@ class RawBlockWire:
         self._name_at = np.cumsum([0] + [len(f) for f in fields]).astype(np.int64)
         self._codes = np.empty((c, 0), np.uint8)
         self._buf = np.empty(0, np.uint8)
+        # the compiled packer is loaded (or compiled) now, before a run's output starts, not
+        # on its first block
+        self.encode(0, np.zeros((c, 1)), np.zeros(c, np.uint8))
 
     def encode(self, index: int, data: np.ndarray, flags: np.ndarray) -> bytes:
         """One block: integer codes for a channel whose every value is a whole number of its
@@ -100,18 +105,23 @@ def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
     written too, which decoders read alike), made for all the messages at once. The wire form
     of a message of one double and a few floats is a fixed record: each field's tag byte and
     its little-endian value, in field order."""
-    numbers = SIGNALS_FIELDS
-    names = sorted(fields, key=numbers.__getitem__)
-    layout = [("t_tag", "u1"), ("t_s", "<f8")]
+    names = tuple(sorted(fields, key=SIGNALS_FIELDS.__getitem__))
+    rec = np.empty(len(t_s), _signals_record(names))
+    rec["t_tag"], rec["t_s"] = SIGNALS_FIELDS["t_s"] << 3 | FIXED64, t_s
     for name in names:
-        layout += [(f"{name}_tag", "u1"), (name, "<f4")]
-    rec = np.empty(len(t_s), np.dtype(layout))
-    rec["t_tag"], rec["t_s"] = numbers["t_s"] << 3 | FIXED64, t_s
-    for name in names:
-        rec[f"{name}_tag"], rec[name] = numbers[name] << 3 | FIXED32, fields[name]
+        rec[f"{name}_tag"], rec[name] = SIGNALS_FIELDS[name] << 3 | FIXED32, fields[name]
     size = rec.dtype.itemsize
     raw = rec.tobytes()
     return [raw[k:k + size] for k in range(0, len(raw), size)]
+
+
+@functools.lru_cache(maxsize=16)
+def _signals_record(names: tuple[str, ...]) -> np.dtype:
+    """The packed record of a ``Signals`` message with these float fields (in field order)."""
+    layout = [("t_tag", "u1"), ("t_s", "<f8")]
+    for name in names:
+        layout += [(f"{name}_tag", "u1"), (name, "<f4")]
+    return np.dtype(layout)
 
 
 @numba.njit(cache=True, inline="always")

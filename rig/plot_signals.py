@@ -30,6 +30,10 @@ class PlotSignals:
         self._rate = sample_rate_hz
         self._rows = [(roles.index(role), name, scale) for role, name, scale in FIELDS
                       if role in roles]
+        self._row_index = [r for r, _, _ in self._rows]
+        self._scale = np.array([[s] for _, _, s in self._rows])
+        self._names = [name for _, name, _ in self._rows] + ["drive_v"]
+        self._scratch = np.empty((len(self._rows) + 1, 0))
         self._filter = StreamingLowpass(sample_rate_hz, channels=len(self._rows) + 1)
         self._drive = np.zeros(0, np.float32)
         self._drive_first = 0
@@ -47,18 +51,20 @@ class PlotSignals:
 
     def block(self, index: int, data: np.ndarray) -> list[tuple[int, bytes]]:
         n = data.shape[1]
+        x = self._scratch
+        if x.shape[1] != n:
+            x = self._scratch = np.empty((len(self._rows) + 1, n))
+        np.multiply(data[self._row_index], self._scale, out=x[:-1])
         lo = index - self._drive_first
-        drive = np.zeros(n)
+        x[-1] = 0.0
         if 0 <= lo < self._drive.size:
             part = self._drive[lo:lo + n]
-            drive[:part.size] = part
+            x[-1, :part.size] = part
         self._drive = self._drive[max(lo + n, 0):]  # what later blocks still need
         self._drive_first = index + n if lo + n >= 0 else self._drive_first
-        rows = [data[r] * s for r, _, s in self._rows]
-        y = self._filter.filter(np.vstack([*rows, drive]))
+        y = self._filter.filter(x)
         first = (-index) % SIGNALS_DECIMATION
-        pick = slice(first, n, SIGNALS_DECIMATION)
-        at = np.arange(index + first, index + n, SIGNALS_DECIMATION)
-        fields = {name: y[i, pick] for i, (_, name, _) in enumerate(self._rows)}
-        fields["drive_v"] = y[-1, pick]
-        return list(zip(at.tolist(), signals_wire(at / self._rate, fields), strict=True))
+        y = y[:, first::SIGNALS_DECIMATION]
+        at = range(index + first, index + n, SIGNALS_DECIMATION)
+        fields = dict(zip(self._names, y, strict=True))
+        return list(zip(at, signals_wire(np.asarray(at) / self._rate, fields), strict=True))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from drivers.base import STANDARD_GRAVITY, Block, ChannelInfo, Role
@@ -65,6 +66,9 @@ class SafetyMonitor:
         self._beyond_abort = 0.0
         self._beyond_alarm = False
         self._open = 0.0
+        # the compiled check is loaded (or compiled) now, not on the run's first block
+        _peaks(np.zeros((len(channels), 1)), np.zeros(len(channels), np.uint8), self._acc,
+               self._vel)
 
     def reset_bands(self) -> None:
         self._beyond_abort = 0.0
@@ -75,9 +79,10 @@ class SafetyMonitor:
         """Limits and flags on the raw samples of one block."""
         lim = self.limits
         # one NaN would pass every peak comparison below: a non-finite sample is a fault
-        sums = block.data.sum(axis=1)
-        if block.flags.any() or not math.isfinite(float(sums.sum())):  # then say which
-            finite = np.isfinite(sums)
+        clean, a_peak, v_peak = _peaks(np.ascontiguousarray(block.data, np.float64),
+                                        np.asarray(block.flags, np.uint8), self._acc, self._vel)
+        if not clean:  # then say which
+            finite = np.all(np.isfinite(block.data), axis=1)
             for i, label in enumerate(self.labels):
                 if not finite[i]:
                     return Decision(ABORT, f"sensor fault: {label} delivered a non-finite "
@@ -87,12 +92,10 @@ class SafetyMonitor:
                                     "signal)", "fault")
                 if block.overrange(i):
                     return Decision(ABORT, f"sensor overrange: {label}", "overrange")
-        a_peak = float(np.max(np.abs(block.data[self._acc])))
         if a_peak > lim.base_acceleration:
             return Decision(ABORT, f"base acceleration {a_peak / STANDARD_GRAVITY:.3g} g beyond "
                             f"the limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g",
                             "limit_acceleration")
-        v_peak = float(np.max(np.abs(block.data[self._vel])))
         if v_peak > lim.response_velocity:
             return Decision(ABORT, f"response velocity {v_peak * 1e3:.0f} mm/s beyond the limit"
                             f" of {lim.response_velocity * 1e3:.0f} mm/s", "limit_velocity")
@@ -134,3 +137,24 @@ class SafetyMonitor:
         else:
             self._beyond_alarm = False
         return Decision(OK)
+
+
+@numba.njit(cache=True)
+def _peaks(data, flags, a_row, v_row):  # pragma: no cover - compiled
+    """(no flag set and every sample finite, peak |sample| of row ``a_row``, of ``v_row``):
+    one pass instead of numpy's five (the monitor checks every block)."""
+    clean = True
+    for i in range(flags.shape[0]):
+        if flags[i]:
+            clean = False
+    for r in range(data.shape[0]):
+        for k in range(data.shape[1]):
+            if not math.isfinite(data[r, k]):
+                clean = False
+    a_peak = 0.0
+    for k in range(data.shape[1]):
+        a_peak = max(a_peak, abs(data[a_row, k]))
+    v_peak = 0.0
+    for k in range(data.shape[1]):
+        v_peak = max(v_peak, abs(data[v_row, k]))
+    return clean, a_peak, v_peak
