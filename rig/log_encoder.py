@@ -14,6 +14,7 @@ MCAP file; the live view hands them to Foxglove's WebSocket server. Times follow
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import dataclass
@@ -91,7 +92,8 @@ class LogEncoder:
         self.start_ns = 0
         self._raw_wire: RawBlockWire | None = None
         self._signals: PlotSignals | None = None
-        self._pending: list[tuple[int, bytes]] = []  # the last block's /signals
+        self._pending: tuple[np.ndarray, list[bytes]] = (np.zeros(0, np.int64), [])  # the
+        # last block's /signals: their sample indices and messages
         self._now = 0  # first sample of the latest raw block
         self._last_log = 0
         self._out: list[LogMessage] = []
@@ -130,18 +132,24 @@ class LogEncoder:
         block = rec.block
         self._flush_signals()  # the last block's, all before this block's first sample
         self._now = block.index
-        self._add(TOPIC_RAW, block.index,
-                  self._raw_wire.encode(block.index, block.data, block.flags))
+        self._add(TOPIC_RAW, self._raw_wire.encode(block.index, block.data, block.flags))
         self._pending = self._signals.block(block.index, block.data)
 
     def _drive(self, rec: DriveBlock) -> None:
-        self._add(TOPIC_DRIVE, rec.index, drive_wire(rec.index, rec.samples))
+        self._add(TOPIC_DRIVE, drive_wire(rec.index, rec.samples))
         self._signals.drive(rec.index, rec.samples)
 
     def _flush_signals(self) -> None:
-        for index, data in self._pending:
-            self._add(TOPIC_SIGNALS, index, data, at_sample=True)
-        self._pending = []
+        """Log the last block's ``/signals``, each at its own sample: ``_add``'s times (the
+        same integer arithmetic, never before the last message), for all of them at once."""
+        index, data = self._pending
+        if not data:
+            return
+        own = self.start_ns + np.rint(index * 1e9 / self.rate).astype(np.int64)
+        times = np.maximum.accumulate(np.maximum(own, self._last_log)).tolist()
+        self._last_log = times[-1]
+        self._out.extend(map(LogMessage, itertools.repeat(TOPIC_SIGNALS), times, data))
+        self._pending = (index[:0], [])
 
     def _control(self, rec: ControlUpdate) -> None:
         st = rec.state
@@ -183,19 +191,20 @@ class LogEncoder:
 
     def _log(self, index: int, kind: str, message: str, level: int) -> None:
         t = self.time_ns(index)
-        self._add(TOPIC_LOG, index, orjson.dumps({
+        self._add(TOPIC_LOG, orjson.dumps({
             "timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000},
             "level": level, "message": message, "name": kind, "file": "", "line": 0,
         }))
 
     def _json(self, topic: str, index: int, record: dict) -> None:
         # orjson writes a NaN or an infinity as null, as the schemas say of a missing value
-        self._add(topic, index, orjson.dumps({"t": index / self.rate, **record},
+        self._add(topic, orjson.dumps({"t": index / self.rate, **record},
                                              default=_jsonable,
                                              option=orjson.OPT_SERIALIZE_NUMPY))
 
-    def _add(self, topic: str, index: int, data: bytes, *, at_sample: bool = False) -> None:
-        log = max(self.time_ns(index if at_sample else self._now), self._last_log)
+    def _add(self, topic: str, data: bytes) -> None:
+        """A message logged at how far the run had read (the latest raw block's start)."""
+        log = max(self.time_ns(self._now), self._last_log)
         self._last_log = log
         self._out.append(LogMessage(topic, log, data))
 

@@ -24,7 +24,7 @@ FIELDS = ((Role.BASE_ACCELERATION, "base_acceleration_g", 1.0 / STANDARD_GRAVITY
 
 
 class PlotSignals:
-    """Turns input and drive blocks into ``(sample index, Signals bytes)`` messages."""
+    """Turns input and drive blocks into ``Signals`` messages and their sample indices."""
 
     def __init__(self, sample_rate_hz: float, roles: list[str]):
         self._rate = sample_rate_hz
@@ -49,7 +49,8 @@ class PlotSignals:
             samples = samples[end - index:]
         self._drive = np.concatenate([self._drive, samples.astype(np.float32)])
 
-    def block(self, index: int, data: np.ndarray) -> list[tuple[int, bytes]]:
+    def block(self, index: int, data: np.ndarray) -> tuple[np.ndarray, list[bytes]]:
+        """The block's plotted samples: their sample indices and their messages."""
         n = data.shape[1]
         x = self._scratch
         if x.shape[1] != n:
@@ -65,6 +66,5 @@ class PlotSignals:
         y = self._filter.filter(x)
         first = (-index) % SIGNALS_DECIMATION
         y = y[:, first::SIGNALS_DECIMATION]
-        at = range(index + first, index + n, SIGNALS_DECIMATION)
-        fields = dict(zip(self._names, y, strict=True))
-        return list(zip(at, signals_wire(np.asarray(at) / self._rate, fields), strict=True))
+        at = np.arange(index + first, index + n, SIGNALS_DECIMATION)
+        return at, signals_wire(at / self._rate, dict(zip(self._names, y, strict=True)))

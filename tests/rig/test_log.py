@@ -186,7 +186,7 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
     runner.run()
     rec = read(log)
     rate, start = rec.sample_rate_hz, rec.run.start_unix_ns
-    last, per_topic, levels = 0, {}, []
+    last, per_topic, levels, signals = 0, {}, [], 0
     with open(log, "rb") as fh:
         reader = make_reader(fh)
         for schema, channel, msg in reader.iter_messages(log_time_order=False):
@@ -197,6 +197,10 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
             if channel.topic == "/drive":  # written ahead: its own sample is past the log time
                 index = decode_drive(LogMessages(), msg.data)[0]
                 assert start + round(index * 1e9 / rate) >= msg.log_time
+            if channel.topic == "/signals":  # logged at its own sample (16th of each block)
+                index = round(LogMessages().signals.FromString(msg.data).t_s * rate)
+                assert index % 16 == 0 and msg.log_time == start + round(index * 1e9 / rate)
+                signals += 1
             if channel.topic == "/log":
                 assert schema.name == "foxglove.Log" and schema.encoding == "jsonschema"
                 entry = json.loads(msg.data)
@@ -207,6 +211,7 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
     assert "run_end" in names and "segment" in names
     assert dict(levels)["run_end"] == 2  # info: the run completed
     assert len(levels) == len(rec.events)  # every event, once
+    assert signals == rec.data.shape[1] // 16  # every 16th sample of the inputs, once
 
 
 def test_signals_are_protobufs_own_wire_form():
