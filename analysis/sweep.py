@@ -200,18 +200,18 @@ class WindowResponse(NamedTuple):
     offset: np.ndarray
 
 
-def window_response(accel, velocity, displacement, sample_rate_hz: float, frequency_hz: float,
+def window_response(data: np.ndarray, sample_rate_hz: float, frequency_hz: float,
                     participation: float, *, frame: str = "lab",
                     ac_coupling_hz: float | None = None, n_harmonics: int = 5,
                     first_index: int = 0,
                     displacement_reference: float = 0.0) -> WindowResponse:
-    """The response in the one window of ``DEFAULT_WINDOWS`` that the records fill (their
-    last whole window when longer), unfiltered, as :func:`sweep_curve` measures each of its
-    windows: what the live view shows while a sweep runs (no directions and no jumps, which
-    need the whole sweep)."""
+    """The response in the one window of ``DEFAULT_WINDOWS`` that the records ``data`` (rows:
+    base acceleration, velocity, displacement) fill (their last whole window when longer),
+    unfiltered, as :func:`sweep_curve` measures each of its windows: what the live view shows
+    while a sweep runs (no directions and no jumps, which need the whole sweep)."""
     if frame not in ("lab", "table"):
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
-    data = np.vstack([accel, velocity, displacement]).astype(np.float64)
+    data = np.asarray(data, dtype=np.float64)
     n = DEFAULT_WINDOWS.samples(sample_rate_hz, frequency_hz)
     spec_w = windowed_harmonics(data[:, -n:], sample_rate_hz, frequency_hz, DEFAULT_WINDOWS,
                                 n_harmonics=n_harmonics,

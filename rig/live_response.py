@@ -25,7 +25,7 @@ class LiveResponse:
     def __init__(self) -> None:
         self._publish = None
         self._segment: SegmentStart | None = None
-        self._buf = np.zeros((3, 0))
+        self._latest: Latest | None = None
         self._next = 0
 
     def attach(self, publish) -> None:
@@ -38,7 +38,7 @@ class LiveResponse:
         elif isinstance(record, SegmentStart):
             seg = record.segment
             self._segment = record if seg.record and seg.frequency_hz > 0 else None
-            self._buf = np.zeros((3, 0))
+            self._latest = None
             self._next = record.index
         elif isinstance(record, SegmentEnd):
             self._segment = None
@@ -60,13 +60,15 @@ class LiveResponse:
         seg = start.segment
         f = seg.frequency_hz
         n_win = DEFAULT_WINDOWS.samples(self._rate, f)
-        buf = np.concatenate([self._buf, block.data[self._rows]], axis=1)[:, -n_win:]
-        self._buf = buf
+        if self._latest is None:
+            self._latest = Latest(len(self._rows), n_win)
+        latest = self._latest
+        latest.append(block.data[self._rows])
         end = block.index + block.n
-        if buf.shape[1] < n_win or end < self._next:
+        if not latest.full or end < self._next:
             return
         self._next = end + n_win // 2
-        r = window_response(buf[0], buf[1], buf[2], self._rate, f, self._participation,
+        r = window_response(latest.view(), self._rate, f, self._participation,
                             frame=self._frame, ac_coupling_hz=self._ac,
                             first_index=end - n_win, displacement_reference=self._rest)
         env = seg.envelope
@@ -85,3 +87,34 @@ class LiveResponse:
             offset=float(r.offset[-1]),
             harmonics=tuple(r.velocity_harmonics[-1].tolist()),
             direction=direction))
+
+
+class Latest:
+    """The latest ``size`` samples of a few rows, appended block by block. The samples are
+    moved only when the room behind them is used up (every ``size`` samples or so), not at
+    every block as a concatenation would."""
+
+    def __init__(self, rows: int, size: int) -> None:
+        self.size = size
+        self._buf = np.empty((rows, 2 * size))
+        self._end = 0
+
+    def append(self, block: np.ndarray) -> None:
+        n = block.shape[1]
+        if self._end + n > self._buf.shape[1]:
+            keep = min(self._end, self.size)
+            old = self._buf[:, self._end - keep:self._end]
+            if keep + n > self._buf.shape[1]:  # a block longer than the room: a larger one
+                self._buf = np.empty((self._buf.shape[0], keep + n + self.size))
+            self._buf[:, :keep] = old  # numpy copies overlapping memory correctly
+            self._end = keep
+        self._buf[:, self._end:self._end + n] = block
+        self._end += n
+
+    @property
+    def full(self) -> bool:
+        return self._end >= self.size
+
+    def view(self) -> np.ndarray:
+        """The latest ``size`` samples (a view: valid until the next ``append``)."""
+        return self._buf[:, max(self._end - self.size, 0):self._end]

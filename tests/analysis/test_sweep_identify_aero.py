@@ -109,7 +109,7 @@ def test_the_live_window_is_the_sweep_curves_last_window():
     rec = data[:, 1000:1000 + end]
     curve = sweep_curve(*rec, rate, 26.0, MOTOR.participation, ac_coupling_hz=0.5,
                         first_index=1000, lowpass=False, displacement_reference=1e-4)
-    live = window_response(*rec, rate, 26.0, MOTOR.participation, ac_coupling_hz=0.5,
+    live = window_response(rec, rate, 26.0, MOTOR.participation, ac_coupling_hz=0.5,
                            first_index=1000, displacement_reference=1e-4)
     assert curve.excitation.size == 10 and live.excitation.size == 1
     for got, want in ((live.excitation, curve.excitation), (live.offset, curve.offset),
@@ -118,7 +118,7 @@ def test_the_live_window_is_the_sweep_curves_last_window():
         np.testing.assert_allclose(got[-1], want[-1], rtol=1e-9)
     assert live.velocity_amplitude[-1] > 1e-3  # a real response, not two zeros
     with pytest.raises(ValueError, match="frame"):
-        window_response(*rec, rate, 26.0, MOTOR.participation, frame="moon")
+        window_response(rec, rate, 26.0, MOTOR.participation, frame="moon")
 
 
 def test_table_frame_needs_no_base_removal():

@@ -262,3 +262,19 @@ def test_info_fields_are_typed():
     fields = BackendInfo.__dataclass_fields__
     for name in ("simulated", "virtual_clock", "vibrometer_frame", "rest_displacement_m"):
         assert name in fields
+
+
+def test_the_live_responses_window_is_the_latest_samples_whatever_the_blocks():
+    """rig.live_response.Latest against the concatenation it replaces, with blocks of every
+    size (one longer than the window) and a reset."""
+    from rig.live_response import Latest
+
+    rng = np.random.default_rng(5)
+    for size in (7, 100):
+        latest, ref = Latest(3, size), np.zeros((3, 0))
+        for n in [*rng.integers(1, 40, 60), 3 * size, 1, 2 * size, *rng.integers(1, 9, 30)]:
+            block = rng.normal(size=(3, int(n)))
+            latest.append(block)
+            ref = np.concatenate([ref, block], axis=1)[:, -size:]
+            assert latest.full == (ref.shape[1] == size)
+            assert np.array_equal(latest.view(), ref)
