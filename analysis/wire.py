@@ -15,8 +15,6 @@ to survive damaged input, and the reader's time is elsewhere.
 
 from __future__ import annotations
 
-import functools
-
 import numba
 import numpy as np
 
@@ -99,29 +97,51 @@ def drive_wire(index: int, samples: np.ndarray) -> bytes:
                      _length_delimited(_DRIVE["volts"], volts) if volts else b""))
 
 
-def signals_wire(t_s: np.ndarray, fields: dict[str, np.ndarray]) -> list[bytes]:
-    """``Signals`` messages, one per element of ``t_s``, with the float ``fields`` given (by
-    name) in each: the same bytes protobuf's encoder makes for non-zero values (a zero is
-    written too, which decoders read alike), made for all the messages at once. The wire form
-    of a message of one double and a few floats is a fixed record: each field's tag byte and
-    its little-endian value, in field order."""
-    names = tuple(sorted(fields, key=SIGNALS_FIELDS.__getitem__))
-    rec = np.empty(len(t_s), _signals_record(names))
-    rec["t_tag"], rec["t_s"] = SIGNALS_FIELDS["t_s"] << 3 | FIXED64, t_s
-    for name in names:
-        rec[f"{name}_tag"], rec[name] = SIGNALS_FIELDS[name] << 3 | FIXED32, fields[name]
-    size = rec.dtype.itemsize
-    raw = rec.tobytes()
-    return [raw[k:k + size] for k in range(0, len(raw), size)]
+class SignalsWire:
+    """``Signals`` messages with the given float fields, many at once. The wire form of a
+    message of one double and a few floats is a fixed record: each field's tag byte and its
+    little-endian value, in field order; a zero is written too (protobuf leaves it out;
+    decoders read both alike)."""
+
+    def __init__(self, names: list[str]) -> None:
+        unknown = set(names) - set(SIGNALS_FIELDS) | ({"t_s"} & set(names))
+        if unknown:
+            raise ValueError(f"not float fields of Signals: {sorted(unknown)}")
+        self.names = sorted(names, key=SIGNALS_FIELDS.__getitem__)
+        self._numbers = np.array([SIGNALS_FIELDS[n] for n in self.names], np.int64)
+        self._size = 9 + 5 * len(names)
+        self._out = np.empty((0, self._size), np.uint8)
+        self.encode(np.zeros(1), np.zeros((len(names), 1)))  # compiled now, not in a run
+
+    def encode(self, t_s: np.ndarray, values: np.ndarray) -> list[bytes]:
+        """One message per element of ``t_s`` (s from the run's start); ``values``: one row
+        per field, in the order of ``names``."""
+        m = len(t_s)
+        if self._out.shape[0] != m:
+            self._out = np.empty((m, self._size), np.uint8)
+        _signals_records(np.ascontiguousarray(t_s, np.float64),
+                         np.ascontiguousarray(values, np.float64), self._numbers, self._out)
+        raw, size = self._out.tobytes(), self._size
+        return [raw[k:k + size] for k in range(0, len(raw), size)]
 
 
-@functools.lru_cache(maxsize=16)
-def _signals_record(names: tuple[str, ...]) -> np.dtype:
-    """The packed record of a ``Signals`` message with these float fields (in field order)."""
-    layout = [("t_tag", "u1"), ("t_s", "<f8")]
-    for name in names:
-        layout += [(f"{name}_tag", "u1"), (name, "<f4")]
-    return np.dtype(layout)
+@numba.njit(cache=True)
+def _signals_records(t_s, values, numbers, out):  # pragma: no cover - compiled
+    """Row j of ``out``: the ``t_s`` field (a double) and one float field per row of
+    ``values`` (field ``numbers[i]``), tag byte then little-endian value each."""
+    t = np.empty(1, np.float64)
+    t_bytes = t.view(np.uint8)
+    v = np.empty(1, np.float32)
+    v_bytes = v.view(np.uint8)
+    for j in range(t_s.shape[0]):
+        out[j, 0] = 1 << 3 | 1  # t_s: field 1, 64-bit
+        t[0] = t_s[j]
+        out[j, 1:9] = t_bytes
+        for i in range(values.shape[0]):
+            at = 9 + 5 * i
+            out[j, at] = numbers[i] << 3 | 5  # 32-bit
+            v[0] = values[i, j]
+            out[j, at + 1:at + 5] = v_bytes
 
 
 @numba.njit(cache=True, inline="always")

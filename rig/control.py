@@ -101,6 +101,7 @@ class SineController:
         self.settings = settings
         self.latency = latency_samples
         self._nominal = nominal_gain  # callable frequency -> m/s^2 per V
+        self._nominal_last = (math.nan, 0.0)  # (frequency, gain) of the last call
         self.frequency_hz = 0.0
         self.gain = 0.0
         self.amplitude = 0.0  # V at the end of the last synthesised block
@@ -183,7 +184,13 @@ class SineController:
         return tracker.update(np.asarray(x, dtype=np.float64), self.phase_at(idx), window)
 
     def nominal_gain(self, frequency_hz: float) -> float:
-        return float(self._nominal(frequency_hz))
+        """The prior gain at a frequency, m/s^2 per V (a pure function of it: the last one
+        asked is kept, since at a fixed frequency every block asks for it twice)."""
+        f, g = self._nominal_last
+        if frequency_hz != f:
+            g = float(self._nominal(frequency_hz))
+            self._nominal_last = (frequency_hz, g)
+        return g
 
     @property
     def window(self) -> int:

@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from analysis.filters import StreamingLowpass
+from analysis.log_messages import SIGNALS_FIELDS
 from analysis.logformat import SIGNALS_DECIMATION
-from analysis.wire import signals_wire
+from analysis.wire import SignalsWire
 from drivers.base import STANDARD_GRAVITY, Role
 
 #: (role, message field, scale from SI)
@@ -28,11 +29,12 @@ class PlotSignals:
 
     def __init__(self, sample_rate_hz: float, roles: list[str]):
         self._rate = sample_rate_hz
-        self._rows = [(roles.index(role), name, scale) for role, name, scale in FIELDS
-                      if role in roles]
+        self._rows = sorted(((roles.index(role), name, scale) for role, name, scale in FIELDS
+                             if role in roles), key=lambda row: SIGNALS_FIELDS[row[1]])
         self._row_index = [r for r, _, _ in self._rows]
         self._scale = np.array([[s] for _, _, s in self._rows])
-        self._names = [name for _, name, _ in self._rows] + ["drive_v"]
+        self._wire = SignalsWire([name for _, name, _ in self._rows] + ["drive_v"])  # the
+        # rows in its order: drive_v is the last field
         self._scratch = np.empty((len(self._rows) + 1, 0))
         self._filter = StreamingLowpass(sample_rate_hz, channels=len(self._rows) + 1)
         self._drive = np.zeros(0, np.float32)
@@ -67,4 +69,4 @@ class PlotSignals:
         first = (-index) % SIGNALS_DECIMATION
         y = y[:, first::SIGNALS_DECIMATION]
         at = np.arange(index + first, index + n, SIGNALS_DECIMATION)
-        return at, signals_wire(at / self._rate, dict(zip(self._names, y, strict=True)))
+        return at, self._wire.encode(at / self._rate, y)

@@ -216,24 +216,27 @@ def test_log_times_never_decrease_and_events_reach_foxglove_log_panel(tmp_path):
 
 def test_signals_are_protobufs_own_wire_form():
     """The vectorised /signals encoder against protobuf's encoder and decoder."""
-    from analysis.wire import signals_wire
+    from analysis.wire import SignalsWire
 
     proto = LogMessages()
     rng = np.random.default_rng(3)
     t = np.arange(1, 41) / 266.7
-    fields = {"drive_v": rng.normal(size=40).astype(np.float32),  # not in field order
-              "base_acceleration_g": rng.normal(size=40).astype(np.float32),
-              "beam_velocity_mm_s": rng.normal(size=40).astype(np.float32)}
-    fields["drive_v"][7] = 0.0  # a zero: written, read back as zero
-    out = signals_wire(t, fields)
+    names = ["drive_v", "base_acceleration_g", "beam_velocity_mm_s"]  # not in field order
+    wire = SignalsWire(names)
+    assert wire.names == ["base_acceleration_g", "beam_velocity_mm_s", "drive_v"]
+    values = rng.normal(size=(3, 40)).astype(np.float32)
+    values[2, 7] = 0.0  # a zero: written, read back as zero
+    out = wire.encode(t, values)
     assert len(out) == 40
     for k, data in enumerate(out):
-        values = {name: float(col[k]) for name, col in fields.items()}
-        own = proto.signals(t_s=float(t[k]), **values)
+        own = proto.signals(t_s=float(t[k]), **{n: float(values[i, k])
+                                                for i, n in enumerate(wire.names)})
         if k != 7:
             assert data == own.SerializeToString()
         back = proto.signals.FromString(data)
         assert back == own and back.beam_displacement_mm == 0.0
+    with pytest.raises(ValueError, match="t_s"):
+        SignalsWire(["t_s"])
 
 
 def test_a_signalling_nan_in_a_damaged_drive_block_reads_as_nan_without_a_warning():

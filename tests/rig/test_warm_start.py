@@ -19,8 +19,8 @@ from rig.protocol import load_protocol
 from rig.recorder import Recorder
 from rig.session import engine_for
 
-kernels = {"log": wire._raw_message, "low-pass": filters._sosfilt_rows,
-           "safety": safety._peaks}
+kernels = {"log": wire._raw_message, "signals": wire._signals_records,
+           "low-pass": filters._sosfilt_rows, "safety": safety._peaks}
 proto = load_protocol()
 backend = BackendRegistry.from_entry_points().open("sim", proto.rig.backend_request(
     proto.motor()))
@@ -39,7 +39,9 @@ with tempfile.TemporaryDirectory() as folder:
                         handle_signals=False)
     before = {k: len(f.signatures) for k, f in kernels.items()}
     result = runner.run()
-print(json.dumps({"before": before, "at_start": at_start, "outcome": result.outcome}))
+after = {k: len(f.signatures) for k, f in kernels.items()}
+print(json.dumps({"before": before, "at_start": at_start, "after": after,
+                  "outcome": result.outcome}))
 """
 
 
@@ -48,4 +50,5 @@ def test_the_compiled_kernels_are_loaded_before_the_output_starts():
                          timeout=120, check=True)
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["outcome"] == "interrupted"
-    assert got["at_start"] == {"log": 1, "low-pass": 1, "safety": 1}, got
+    assert got["at_start"] == {"log": 1, "signals": 1, "low-pass": 1, "safety": 1}, got
+    assert got["after"] == got["at_start"]  # the blocks' own types: nothing compiled again
