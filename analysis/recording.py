@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Message, Metadata
 
@@ -281,10 +282,13 @@ def _drive(proto, drive: list[bytes], problems: list[str]):
 def _jsonl(msgs: list[bytes], topic: str, problems: list[str]) -> list[dict]:
     out = []
     for i, m in enumerate(msgs):
-        try:
-            value = json.loads(m)
-        except (ValueError, RecursionError):
-            value = None
+        try:  # orjson: a third of json's time; json reads the NaN an older writer wrote
+            value = orjson.loads(m)
+        except orjson.JSONDecodeError:
+            try:
+                value = json.loads(m)
+            except (ValueError, RecursionError):
+                value = None
         if isinstance(value, dict):
             out.append(value)
         else:

@@ -1,16 +1,17 @@
 """The log's protobuf messages written straight in protobuf's wire form, a block at a time.
 
 protobuf's Python API builds a message field by field: a ``/raw`` block (3 channels of 256
-integer codes) cost about 120 us that way, a ``/drive`` block 15 us and a ``/signals`` message
-3 us, most of the recorder's time. The wire form of these messages is simple and fixed
-(https://protobuf.dev/programming-guides/encoding/): a field is its tag (``number << 3 | wire
-type``: 0 varint, 1 64-bit, 2 length-delimited, 5 32-bit) and its value; a packed repeated
-field is one length-delimited run of its values; ``sint32`` is zigzag-coded
+integer codes) cost about 56 us that way (4.6 us here), a ``/drive`` block 7.5 us (2.4 here)
+and a ``/signals`` message 3 us, most of the recorder's time. The wire form of these messages
+is simple and fixed (https://protobuf.dev/programming-guides/encoding/): a field is its tag
+(``number << 3 | wire type``: 0 varint, 1 64-bit, 2 length-delimited, 5 32-bit) and its value;
+a packed repeated field is one length-delimited run of its values; ``sint32`` is zigzag-coded
 (``(n << 1) ^ (n >> 31)``) so that small negative codes stay short. The functions here write
 the bytes protobuf's own encoder writes (fields in number order, proto3's zero scalars and
-empty repeated fields left out), for whole arrays at once; the tests compare them with
-protobuf's encoder and decoder. Decoding stays with protobuf (``analysis.logformat``): it has
-to survive damaged input, and the reader's time is elsewhere.
+empty repeated fields left out; ``Signals`` writes its zeros too), for whole arrays at once;
+the tests compare them with protobuf's encoder and decoder. Decoding stays with protobuf
+(``analysis.logformat``): it has to survive damaged input, and the reader's time is elsewhere.
+The compiled loops are loaded when an encoder is made, before a run's output starts.
 """
 
 from __future__ import annotations

@@ -5,11 +5,11 @@ messages are :class:`rig.log_encoder.LogEncoder`'s (the live view publishes the 
 The writer is foxglove-sdk's (Rust): about 1.2 us a message against the pure-Python mcap
 writer's 3.4 us, and a run writes about 19 messages a block (16 of them ``/signals``). The
 messages themselves are made by :mod:`analysis.wire`, straight in protobuf's wire form. The
-log is still about 60% of a simulated run's time (1.0 s of a 336 s sweep's 1.6 s; the zstd
-chunks alone 0.25 s). The writer has its own ``foxglove.Context``. Its messages' publish time
-is their log time. (foxglove-sdk keeps every ``Channel`` ever made in a registry of its own:
-about 17 KB a run stays in a process that records thousands of runs, as a campaign's worker
-may.)
+log is still about 60% of a simulated run's time (0.82 s of a 336 s sweep's 1.36 s; closing
+the zstd chunks alone about 0.2 s). The writer has its own ``foxglove.Context``. Its
+messages' publish time is their log time. (foxglove-sdk keeps every ``Channel`` ever made in a
+registry of its own: about 17 KB a run stays in a process that records thousands of runs, as
+a campaign's worker may.)
 
 The writer closes a chunk (zstd, compressed on this thread) every ``chunk_seconds`` (0.25 s) of
 rig time, so a crash loses at most about that much; the file is fsynced when the run ends. It

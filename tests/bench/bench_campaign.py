@@ -1,10 +1,12 @@
 """Benchmark (issue 14): the 24 level sweeps of Figs 5 and 7 as one campaign, on a Dask local
 cluster of 1 and of 2 worker processes, and the same tasks in a plain loop in this process.
 Prints the wall times, the speed-up of 2 workers over 1 (target: at least 1.8x on this 2-core
-machine) and Dask's overhead per task against the loop. A cluster's start (its processes, and
-one warm-up task on each worker: imports and the compiled kernels' cache, which the loop has
-paid before its timing too) is timed apart from its tasks. ``--sweeps N`` takes the first N
-only.
+machine) and Dask's overhead per task: the 1-worker run's wall time less the time its tasks
+computed in the worker (the scheduler's task stream), which the machine's drifting speed does
+not blur as a difference from the loop, timed minutes earlier, does. A cluster's start (its
+processes, and one warm-up task on each worker: imports and the compiled kernels' cache, which
+the loop has paid before its timing too) is timed apart from its tasks. ``--sweeps N`` takes
+the first N only.
 Run: ``python tests/bench/bench_campaign.py``. Not a timed test.
 """
 
@@ -21,6 +23,8 @@ import argparse  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+from distributed import get_task_stream  # noqa: E402
 
 from rig.campaign.executor import client_for, run_tasks  # noqa: E402
 from rig.campaign.store import ResultStore  # noqa: E402
@@ -48,16 +52,19 @@ def main() -> None:
         for t in tasks:
             execute(t, "loop", str(Path(tmp) / "loop"))
         loop = time.perf_counter() - t0
-        walls, starts = {}, {}
+        walls, starts, computes = {}, {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
             client, cluster = client_for(None, workers)
             client.run(execute, tasks[0], "warm", tmp)  # on every worker
             starts[workers] = time.perf_counter() - t0
             t0 = time.perf_counter()
-            s = run_tasks(tasks, ResultStore(Path(tmp) / f"w{workers}"), "bench",
-                          address=cluster.scheduler_address)
+            with get_task_stream(client) as stream:  # the scheduler's record of every task
+                s = run_tasks(tasks, ResultStore(Path(tmp) / f"w{workers}"), "bench",
+                              address=cluster.scheduler_address)
             walls[workers] = time.perf_counter() - t0
+            computes[workers] = sum(ss["stop"] - ss["start"] for t in stream.data
+                                    for ss in t["startstops"] if ss["action"] == "compute")
             client.close()
             cluster.close()
             assert s.done == len(tasks) and s.failed == 0
@@ -70,8 +77,11 @@ def main() -> None:
               f"{starts[w]:.1f} s to start the cluster and warm its workers")
     print(f"  speed-up 2 workers / 1:   {walls[1] / walls[2]:.2f}x  (target >= 1.8x); "
           f"start included: {(walls[1] + starts[1]) / (walls[2] + starts[2]):.2f}x")
-    print(f"  dask overhead per task:   {(walls[1] - loop) / len(tasks) * 1e3:.0f} ms "
-          "(1 worker against the loop, start excluded)")
+    print(f"  dask overhead per task:   {(walls[1] - computes[1]) / len(tasks) * 1e3:.0f} ms "
+          "(1 worker: its wall time less the tasks' compute time in the worker, as the "
+          "scheduler recorded it)")
+    print(f"  the same tasks in the worker against the loop: {computes[1]:.1f} s / {loop:.1f} s "
+          "(the machine's speed drifts by 20-30% between runs)")
 
 
 if __name__ == "__main__":

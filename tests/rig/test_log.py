@@ -254,3 +254,18 @@ def test_a_signalling_nan_in_a_damaged_drive_block_reads_as_nan_without_a_warnin
         warnings.simplefilter("error")
         first, volts = decode_drive(proto, bytes(data))
     assert first == 0 and np.isnan(volts[0]) and np.array_equal(volts[1:], np.ones(3))
+
+
+def test_json_topics_read_nan_as_an_older_writer_wrote_it_and_damage_as_problems():
+    import math
+
+    from analysis.recording import _jsonl
+
+    problems = []
+    out = _jsonl([b'{"a": NaN, "b": null}', b"[1]", b'{"c": 1}', b"\xff{", b"{" * 5000],
+                 "/control", problems)
+    assert len(out) == 2 and math.isnan(out[0]["a"]) and out[0]["b"] is None
+    assert out[1] == {"c": 1}
+    assert [p.split(" message ")[1] for p in problems] == [
+        "1 is not a JSON object; left out", "3 is not a JSON object; left out",
+        "4 is not a JSON object; left out"]
