@@ -28,7 +28,7 @@ def _numbers(message: str) -> dict[str, int]:
     return {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES[message], start=1)}
 
 
-_RAW, _CHANNEL, _DRIVE = _numbers("RawBlock"), _numbers("RawChannel"), _numbers("DriveBlock")
+_CHANNEL, _DRIVE = _numbers("RawChannel"), _numbers("DriveBlock")
 
 
 def tag(number: int, wire_type: int) -> bytes:
@@ -76,8 +76,11 @@ class RawBlockWire:
         """One block: integer codes for a channel whose every value is a whole number of its
         resolution (lossless, within 1e-6 of a code), float64 values otherwise."""
         c, n = data.shape
-        if c != self._res.size:
-            raise ValueError(f"{c} channels in the block, {self._res.size} named")
+        if c != self._res.size or len(flags) != c:
+            raise ValueError(f"{c} channels and {len(flags)} flags in the block, "
+                             f"{self._res.size} named")
+        if index < 0:
+            raise ValueError(f"a block's first index is >= 0, got {index}")
         # per channel at most: its tag and size, name, flags, resolution, and the larger of
         # the codes (a sint32 varint takes at most 5 bytes) and the values
         need = 24 + self._names.size + c * (32 + 8 * n)
@@ -110,6 +113,8 @@ class SignalsWire:
             raise ValueError(f"not float fields of Signals: {sorted(unknown)}")
         self.names = sorted(names, key=SIGNALS_FIELDS.__getitem__)
         self._numbers = np.array([SIGNALS_FIELDS[n] for n in self.names], np.int64)
+        if self._numbers.size and self._numbers.max() > 15:  # a tag of one byte each
+            raise ValueError("Signals' fields must have numbers up to 15")
         self._size = 9 + 5 * len(names)
         self._out = np.empty((0, self._size), np.uint8)
         self.encode(np.zeros(1), np.zeros((len(names), 1)))  # compiled now, not in a run
@@ -118,6 +123,9 @@ class SignalsWire:
         """One message per element of ``t_s`` (s from the run's start); ``values``: one row
         per field, in the order of ``names``."""
         m = len(t_s)
+        if np.shape(values) != (len(self.names), m):
+            raise ValueError(f"values of shape {np.shape(values)} for {len(self.names)} fields "
+                             f"and {m} messages")
         if self._out.shape[0] != m:
             self._out = np.empty((m, self._size), np.uint8)
         _signals_records(np.ascontiguousarray(t_s, np.float64),
@@ -186,7 +194,8 @@ def _pack_codes(row, step, out):  # pragma: no cover - compiled
 @numba.njit(cache=True)
 def _raw_message(index, data, flags, res, names, name_at, codes, buf):  # pragma: no cover
     """A whole ``RawBlock`` into ``buf``; returns its size. ``names``: the channels' name
-    fields one after another, channel i's from ``name_at[i]`` to ``name_at[i + 1]``."""
+    fields one after another, channel i's from ``name_at[i]`` to ``name_at[i + 1]``. The field
+    numbers are those of ``MESSAGES`` (written out here; the tests compare with protobuf)."""
     c, n = data.shape
     pos = 0
     if index:

@@ -89,3 +89,20 @@ def test_varints_against_protobufs_uint64():
     for n in (0, 1, 127, 128, 300, 2**32 - 1, 2**63 + 5):
         ref = PROTO.raw_block(first_index=n).SerializeToString()
         assert (b"\x08" + varint(n) if n else b"") == ref
+
+
+def test_shapes_that_do_not_fit_are_refused_before_the_compiled_loops_see_them():
+    from analysis.wire import SignalsWire
+
+    wire = RawBlockWire(["a", "b"], np.array([1e-3, 1e-3]))
+    with pytest.raises(ValueError, match="flags"):
+        wire.encode(0, np.zeros((2, 4)), np.zeros(1, np.uint8))
+    with pytest.raises(ValueError, match="channels"):
+        wire.encode(0, np.zeros((3, 4)), np.zeros(3, np.uint8))
+    with pytest.raises(ValueError, match=">= 0"):
+        wire.encode(-1, np.zeros((2, 4)), np.zeros(2, np.uint8))
+    signals = SignalsWire(["drive_v"])
+    with pytest.raises(ValueError, match="shape"):
+        signals.encode(np.zeros(3), np.zeros((1, 4)))
+    with pytest.raises(ValueError, match="shape"):
+        signals.encode(np.zeros(3), np.zeros((2, 3)))
