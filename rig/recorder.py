@@ -204,16 +204,19 @@ class _File:
         self._pos = self._end = file.tell()
 
     def write(self, data) -> int:
+        n = len(data)
         if not self._cut:
             try:
-                self._f.write(data)
+                written = self._f.write(data)
             except OSError as e:
                 self._error = self._error or e
                 self._pos = self._f.tell()
                 raise
-        self._pos += len(data)
+            if written is not None:  # a short write: the writer writes the rest
+                n = written
+        self._pos += n
         self._end = max(self._end, self._pos)
-        return len(data)
+        return n
 
     def seek(self, offset: int, whence: int = 0) -> int:
         if whence == os.SEEK_CUR and offset == 0:
