@@ -140,8 +140,8 @@ class LogEncoder:
         self._signals.drive(rec.index, rec.samples)
 
     def _flush_signals(self) -> None:
-        """Log the last block's ``/signals``, each at its own sample: ``_add``'s times (the
-        same integer arithmetic, never before the last message), for all of them at once."""
+        """Log the last block's ``/signals``, each at its own sample (``time_ns``'s integer
+        arithmetic, never before the last message), all of them in one pass."""
         index, data = self._pending
         if not data:
             return
