@@ -3,8 +3,10 @@
 The mcap library's stream reader would decompress a chunk into whatever size the chunk (or its
 zstd frame) declares: a 99 KB file can ask for gigabytes. Here chunks are taken whole from the
 stream reader and decompressed by us into at most :data:`MAX_CHUNK_BYTES` (and never more than
-the chunk record declares), then split into records by the library. A folder, a pipe or a
-device is refused before it is opened (opening a FIFO would wait for a writer forever).
+the chunk record declares), then split into records by the library, or, where only some
+channels' messages are wanted (the analysis's reader), by :mod:`analysis.chunk_records`. A
+folder, a pipe or a device is refused before it is opened (opening a FIFO would wait for a
+writer forever).
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ from __future__ import annotations
 import io
 import os
 import stat
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 import zstandard
 from mcap.records import Chunk, DataEnd, Footer
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from analysis.chunk_records import chunk_records
 from analysis.logformat import LogError
 
 #: The largest record read from the file, bytes.
@@ -53,13 +56,19 @@ class Ends:
         self.footer = False
 
 
-def records(fh, ends: Ends | None = None) -> Iterator:
-    """The records of an MCAP stream, chunks opened (boundedly). Raises the library's errors,
-    ``EOFError`` or :class:`LogError` where the file is damaged."""
+def records(fh, ends: Ends | None = None,
+            wanted: Callable[[int], bool] | None = None) -> Iterator:
+    """The records of an MCAP stream, chunks opened (boundedly). With ``wanted``, a chunk's
+    Message records whose channel id it refuses are skipped unread
+    (:mod:`analysis.chunk_records`). Raises the library's errors, ``EOFError`` or
+    :class:`LogError` where the file is damaged."""
     ends = ends or Ends()
     for rec in StreamReader(fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records:
         if isinstance(rec, Chunk):
-            yield from breakup_chunk(_opened(rec))
+            if wanted is None:
+                yield from breakup_chunk(_opened(rec))
+            else:
+                yield from chunk_records(_opened(rec).data, wanted)
         else:
             if isinstance(rec, DataEnd):
                 ends.data_end = True

@@ -152,7 +152,9 @@ def read(path: str | Path) -> Recording:
                                                             *JSON_TOPICS)}
         problems: list[str] = []
         try:
-            for rec in records(fh, ends):
+            # the channels of /signals (most of the records, plotted and never read) are
+            # skipped unread
+            for rec in records(fh, ends, lambda cid: channels.get(cid, "") in messages):
                 if isinstance(rec, Message):
                     box = messages.get(channels.get(rec.channel_id, ""))
                     if box is not None:
