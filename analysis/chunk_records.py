@@ -33,9 +33,7 @@ def chunk_records(data: bytes, wanted: Callable[[int], bool]) -> Iterator:
     """The Schema and Channel records of the chunk's ``data``, and its Message records whose
     channel id ``wanted`` accepts (asked as each message comes, so a Channel record given
     earlier counts), in the chunk's order."""
-    buf = np.frombuffer(data, np.uint8)
-    table = np.empty((buf.size // 9 + 1, 4), np.int64)
-    count, damaged = _scan(buf, table)
+    table, count, damaged = _scan(np.frombuffer(data, np.uint8))
     for op, start, length, channel in table[:count].tolist():
         if op == Opcode.MESSAGE:
             if wanted(channel):
@@ -51,28 +49,47 @@ def chunk_records(data: bytes, wanted: Callable[[int], bool]) -> Iterator:
 
 
 @numba.njit(cache=True)
-def _scan(buf, table):  # pragma: no cover - compiled
-    """Fill ``table`` with one row per record (opcode, first byte of its content, its length,
-    a Message's channel id or -1); return (rows, 1 if the last record was cut off or too short
-    for a Message, else 0). The damaged record's start is left in the row after the last."""
+def _scan(buf):  # pragma: no cover - compiled
+    """One row per record (opcode, first byte of its content, its length, a Message's channel
+    id or -1), the number of whole records, and 1 if the record after them is cut off or too
+    short for a Message (its start in the row after the last), else 0. Two walks: the table
+    is sized to the records found, not to the most a chunk could hold."""
     size = buf.shape[0]
+    count = 0
+    damaged = 0
     pos = 0
-    k = 0
-    while pos < size:
-        table[k, 1] = pos
-        if pos + 9 > size:
-            return k, 1
-        length = np.int64(0)
-        for b in range(8):
-            length |= np.int64(buf[pos + 1 + b]) << (8 * b)
+    while pos < size:  # count
+        length = _length(buf, pos)
+        if length < 0 or (buf[pos] == 5 and length < 22):
+            damaged = 1
+            break
+        count += 1
+        pos += 9 + length
+    table = np.empty((count + 1, 4), np.int64)
+    table[count, 1] = pos
+    pos = 0
+    for k in range(count):  # fill
+        length = _length(buf, pos)
         start = pos + 9
         op = buf[pos]
-        if length < 0 or length > size - start or (op == 5 and length < 22):
-            return k, 1
         table[k, 0] = op
         table[k, 1] = start
         table[k, 2] = length
         table[k, 3] = np.int64(buf[start]) | (np.int64(buf[start + 1]) << 8) if op == 5 else -1
-        k += 1
         pos = start + length
-    return k, 0
+    return table, count, damaged
+
+
+@numba.njit(cache=True, inline="always")
+def _length(buf, pos):  # pragma: no cover - compiled
+    """The length of the record at ``pos`` (little-endian u64 after its opcode), or -1 where
+    its header or its content would run past the end."""
+    size = buf.shape[0]
+    if pos + 9 > size:
+        return np.int64(-1)
+    length = np.int64(0)
+    for b in range(8):
+        length |= np.int64(buf[pos + 1 + b]) << (8 * b)
+    if length < 0 or length > size - pos - 9:
+        return np.int64(-1)
+    return length
