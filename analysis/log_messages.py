@@ -52,8 +52,14 @@ MESSAGES = {
                 ("beam_displacement_mm", _T.TYPE_FLOAT, False), ("drive_v", _T.TYPE_FLOAT, False)],
 }
 
+def field_numbers(message: str) -> dict[str, int]:
+    """A message's field numbers by name: its fields are numbered 1, 2, ... in ``MESSAGES``'
+    order (as the descriptors below are built)."""
+    return {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES[message], start=1)}
+
+
 #: ``Signals``' field numbers by name.
-SIGNALS_FIELDS = {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES["Signals"], start=1)}
+SIGNALS_FIELDS = field_numbers("Signals")
 
 
 def _file() -> descriptor_pb2.FileDescriptorProto:

@@ -19,19 +19,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from analysis.log_messages import MESSAGES, SIGNALS_FIELDS
+from analysis.log_messages import SIGNALS_FIELDS, field_numbers
 
 VARINT, FIXED64, LENGTH, FIXED32 = 0, 1, 2, 5
 
 
-def _numbers(message: str) -> dict[str, int]:
-    return {name: k for k, (name, _kind, _rep) in enumerate(MESSAGES[message], start=1)}
+_CHANNEL, _DRIVE = field_numbers("RawChannel"), field_numbers("DriveBlock")
 
 
-_CHANNEL, _DRIVE = _numbers("RawChannel"), _numbers("DriveBlock")
-
-
-def tag(number: int, wire_type: int) -> bytes:
+def _tag(number: int, wire_type: int) -> bytes:
     return varint(number << 3 | wire_type)
 
 
@@ -47,11 +43,11 @@ def varint(n: int) -> bytes:
 
 def _scalar(number: int, n: int) -> bytes:
     """A varint field, left out when zero (proto3)."""
-    return tag(number, VARINT) + varint(n) if n else b""
+    return _tag(number, VARINT) + varint(n) if n else b""
 
 
 def _length_delimited(number: int, payload: bytes) -> bytes:
-    return tag(number, LENGTH) + varint(len(payload)) + payload
+    return _tag(number, LENGTH) + varint(len(payload)) + payload
 
 
 class RawBlockWire:
