@@ -112,6 +112,10 @@ class SignalsWire:
         if self._numbers.size and self._numbers.max() > 15:  # a tag of one byte each
             raise ValueError("Signals' fields must have numbers up to 15")
         self._size = 9 + 5 * len(names)
+        #: the bytes of each message, and the field numbers of ``names`` (for compiled callers
+        #: of ``_signals_records``)
+        self.record_size = self._size
+        self.numbers = self._numbers
         self._out = np.empty((0, self._size), np.uint8)
         self.encode(np.zeros(1), np.zeros((len(names), 1)))  # compiled now, not in a run
 

@@ -92,8 +92,8 @@ class LogEncoder:
         self.start_ns = 0
         self._raw_wire: RawBlockWire | None = None
         self._signals: PlotSignals | None = None
-        self._pending: tuple[np.ndarray, list[bytes]] = (np.zeros(0, np.int64), [])  # the
-        # last block's /signals: their sample indices and messages
+        self._pending: tuple[list[int], list[bytes]] = ([], [])  # the last block's
+        # /signals: their own log times and messages
         self._now = 0  # first sample of the latest raw block
         self._last_log = 0
         self._out: list[LogMessage] = []
@@ -123,7 +123,8 @@ class LogEncoder:
         self.start_ns = rs.metadata.run.start_unix_ns
         self._raw_wire = RawBlockWire([c.name for c in rs.info.channels],
                                       np.array([c.resolution for c in rs.info.channels]))
-        self._signals = PlotSignals(self.rate, [str(c.role) for c in rs.info.channels])
+        self._signals = PlotSignals(self.rate, [str(c.role) for c in rs.info.channels],
+                                    self.start_ns)
 
     def _end(self, _end: RunEnd) -> None:
         self._flush_signals()
@@ -141,15 +142,16 @@ class LogEncoder:
 
     def _flush_signals(self) -> None:
         """Log the last block's ``/signals``, each at its own sample (``time_ns``'s integer
-        arithmetic, never before the last message), all of them in one pass."""
-        index, data = self._pending
+        arithmetic, made with the messages), never before the last message."""
+        times, data = self._pending
         if not data:
             return
-        own = self.start_ns + np.rint(index * 1e9 / self.rate).astype(np.int64)
-        times = np.maximum.accumulate(np.maximum(own, self._last_log)).tolist()
+        last = self._last_log
+        if times[0] < last:  # the own times increase: only the first ones can be earlier
+            times = [max(t, last) for t in times]
         self._last_log = times[-1]
         self._out.extend(map(LogMessage, itertools.repeat(TOPIC_SIGNALS), times, data))
-        self._pending = (index[:0], [])
+        self._pending = ([], [])
 
     def _control(self, rec: ControlUpdate) -> None:
         st = rec.state

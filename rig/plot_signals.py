@@ -6,16 +6,23 @@ sample, the base acceleration (g), the beam velocity (mm/s) and displacement (mm
 vibrometer measures them, and the drive (V) at that sample, all four through the same causal
 100 Hz low-pass (so they share its delay, about 3 ms at 16 Hz). It is for looking at; the
 analysis reads ``/raw``.
+
+A block's scaling, filtering, decimation, wire records and log times are one compiled call
+(:func:`_block_records`): as a dozen numpy calls they were about 50 us of every block, a
+fifth of a simulated run's time. The tests compare it with the two parts it is made of,
+:class:`~analysis.filters.StreamingLowpass` and :class:`~analysis.wire.SignalsWire`, each
+tested against scipy and protobuf.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from analysis.filters import StreamingLowpass
+from analysis.filters import StreamingLowpass, _sosfilt_rows
 from analysis.log_messages import SIGNALS_FIELDS
 from analysis.logformat import SIGNALS_DECIMATION
-from analysis.wire import SignalsWire
+from analysis.wire import SignalsWire, _signals_records
 from drivers.base import STANDARD_GRAVITY, Role
 
 #: (role, message field, scale from SI)
@@ -25,20 +32,32 @@ FIELDS = ((Role.BASE_ACCELERATION, "base_acceleration_g", 1.0 / STANDARD_GRAVITY
 
 
 class PlotSignals:
-    """Turns input and drive blocks into ``Signals`` messages and their sample indices."""
+    """Turns input and drive blocks into ``Signals`` messages and their log times.
 
-    def __init__(self, sample_rate_hz: float, roles: list[str]):
-        self._rate = sample_rate_hz
+    Parameters
+    ----------
+    sample_rate_hz : the inputs' rate
+    roles : the role of each input row
+    start_ns : the log time of sample 0 (a message's log time is its own sample's)
+    """
+
+    def __init__(self, sample_rate_hz: float, roles: list[str], start_ns: int = 0):
+        self._rate = float(sample_rate_hz)
+        self._start_ns = int(start_ns)
         self._rows = sorted(((roles.index(role), name, scale) for role, name, scale in FIELDS
                              if role in roles), key=lambda row: SIGNALS_FIELDS[row[1]])
-        self._row_index = [r for r, _, _ in self._rows]
-        self._scale = np.array([[s] for _, _, s in self._rows])
+        self._row_index = np.array([r for r, _, _ in self._rows], np.int64)
+        self._scale = np.array([s for _, _, s in self._rows], np.float64)
         self._wire = SignalsWire([name for _, name, _ in self._rows] + ["drive_v"])  # the
         # rows in its order: drive_v is the last field
-        self._scratch = np.empty((len(self._rows) + 1, 0))
         self._filter = StreamingLowpass(sample_rate_hz, channels=len(self._rows) + 1)
         self._drive = np.zeros(0, np.float32)
         self._drive_first = 0
+        self._x = np.empty((len(self._rows) + 1, 0))
+        self._out = np.empty((0, self._wire.record_size), np.uint8)
+        self._times = np.empty(0, np.int64)
+        # the compiled call is loaded (or compiled) now, not on a run's first block
+        self._call(0, np.zeros((len(roles), 1)), self._filter.state.copy())
 
     def drive(self, index: int, samples: np.ndarray) -> None:
         """Keep the drive written ahead, from the oldest sample an input block can still ask."""
@@ -51,22 +70,60 @@ class PlotSignals:
             samples = samples[end - index:]
         self._drive = np.concatenate([self._drive, samples.astype(np.float32)])
 
-    def block(self, index: int, data: np.ndarray) -> tuple[np.ndarray, list[bytes]]:
-        """The block's plotted samples: their sample indices and their messages."""
+    def block(self, index: int, data: np.ndarray) -> tuple[list[int], list[bytes]]:
+        """The block's plotted samples: their log times (ns) and their messages."""
         n = data.shape[1]
-        x = self._scratch
-        if x.shape[1] != n:
-            x = self._scratch = np.empty((len(self._rows) + 1, n))
-        np.multiply(data[self._row_index], self._scale, out=x[:-1])
         lo = index - self._drive_first
-        x[-1] = 0.0
-        if 0 <= lo < self._drive.size:
-            part = self._drive[lo:lo + n]
-            x[-1, :part.size] = part
+        m = self._call(index, data, self._filter.state)
         self._drive = self._drive[max(lo + n, 0):]  # what later blocks still need
         self._drive_first = index + n if lo + n >= 0 else self._drive_first
-        y = self._filter.filter(x)
-        first = (-index) % SIGNALS_DECIMATION
-        y = y[:, first::SIGNALS_DECIMATION]
-        at = np.arange(index + first, index + n, SIGNALS_DECIMATION)
-        return at, self._wire.encode(at / self._rate, y)
+        raw, size = self._out[:m].tobytes(), self._wire.record_size
+        return self._times[:m].tolist(), [raw[k:k + size] for k in range(0, len(raw), size)]
+
+    def _call(self, index: int, data: np.ndarray, state: np.ndarray) -> int:
+        n = data.shape[1]
+        if self._x.shape[1] != n:
+            m = n // SIGNALS_DECIMATION + 1
+            self._x = np.empty((len(self._rows) + 1, n))
+            self._out = np.empty((m, self._wire.record_size), np.uint8)
+            self._times = np.empty(m, np.int64)
+        if data.dtype != np.float64 or not data.flags.c_contiguous:
+            data = np.ascontiguousarray(data, dtype=np.float64)
+        return _block_records(data, self._row_index, self._scale, self._drive,
+                              index - self._drive_first, self._filter.sos, state, index,
+                              SIGNALS_DECIMATION, self._rate, self._start_ns,
+                              self._wire.numbers, self._x, self._out, self._times)
+
+
+@numba.njit(cache=True)
+def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, rate, start_ns,
+                   numbers, x, out, times):  # pragma: no cover - compiled
+    """Scale the ``rows`` of ``data`` (c, n) and add the drive from ``drive[lo]`` (zeros
+    where it has none) as the last row of ``x``; low-pass all of them (``state`` carried);
+    write the records of every ``decimation``-th sample into ``out`` and their log times
+    (``start_ns + rint(i * 1e9 / rate)``, the encoder's integer rule) into ``times``; return
+    the count. The same arithmetic, in the same order, as the numpy form it replaces."""
+    c = rows.shape[0]
+    n = data.shape[1]
+    y = x  # (c + 1, n)
+    for i in range(c):
+        s = scale[i]
+        for k in range(n):
+            y[i, k] = data[rows[i], k] * s
+    for k in range(n):
+        j = lo + k
+        y[c, k] = drive[j] if 0 <= j < drive.shape[0] else 0.0
+    _sosfilt_rows(sos, y, state)
+    first = (-index) % decimation
+    m = (n - first + decimation - 1) // decimation if n > first else 0
+    t_s = np.empty(m)
+    values = np.empty((c + 1, m))
+    for q in range(m):
+        k = first + q * decimation
+        at = index + k
+        t_s[q] = at / rate
+        times[q] = start_ns + np.int64(np.rint(at * 1e9 / rate))
+        for i in range(c + 1):
+            values[i, q] = y[i, k]
+    _signals_records(t_s, values, numbers, out[:m])
+    return m

@@ -13,13 +13,13 @@ SCRIPT = """
 import json, os, sys, tempfile
 from analysis import filters, wire
 from drivers.base import BackendRegistry
-from rig import safety
+from rig import plot_signals, safety
 from rig.plan import plan
 from rig.protocol import load_protocol
 from rig.recorder import Recorder
 from rig.session import engine_for
 
-kernels = {"log": wire._raw_message, "signals": wire._signals_records,
+kernels = {"log": wire._raw_message, "signals": plot_signals._block_records,
            "low-pass": filters._sosfilt_rows, "safety": safety._peaks}
 proto = load_protocol()
 backend = BackendRegistry.from_entry_points().open("sim", proto.rig.backend_request(
