@@ -248,13 +248,13 @@ class Engine:
             t1 = (self.w + self.n - seg_start) / self.rate
             if seg.kind == "free":
                 # uncontrolled: the drive-off ramp scales the amplitude the segment began with
-                frac = float(env(t1)) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
+                frac = env.at(t1) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
                 drive = ctl.ramp_block(self.w, self.n, u0 * frac)
             elif seg.kind == "open":
                 # open loop at a fixed drive amplitude (volts), e.g. `rig simulate`
                 drive = ctl.fixed_block(self.w, self.n, env.a)
             else:
-                lo, hi = float(env(t0)), float(env(t1))
+                lo, hi = env.at(t0), env.at(t1)
                 if self.limiter is not None and seg.kind == "control":
                     lo, hi, change = self.limiter.notched(lo, hi, self.n, self.r,
                                                           ctl.frequency_hz)

@@ -47,7 +47,9 @@ class LiveResponse:
 
     def _start(self, rs: RunStart) -> None:
         info, run = rs.info, rs.metadata.run
-        self._rows = [info.row(r) for r in _ROLES]
+        rows = [info.row(r) for r in _ROLES]
+        # the rows as a slice where they are the first ones in order (no copy a block)
+        self._rows = slice(0, 3) if rows == [0, 1, 2] else rows
         self._rate = info.sample_rate_hz
         self._latency = info.ai_latency_samples
         self._frame = info.vibrometer_frame
@@ -59,10 +61,10 @@ class LiveResponse:
         block, start = rec.block, self._segment
         seg = start.segment
         f = seg.frequency_hz
-        n_win = DEFAULT_WINDOWS.samples(self._rate, f)
-        if self._latest is None:
-            self._latest = Latest(len(self._rows), n_win)
         latest = self._latest
+        if latest is None:
+            latest = self._latest = Latest(len(_ROLES), DEFAULT_WINDOWS.samples(self._rate, f))
+        n_win = latest.size
         latest.append(block.data[self._rows])
         end = block.index + block.n
         if not latest.full or end < self._next:

@@ -58,6 +58,17 @@ class Envelope:
         ph = np.mod(t * self.frequency_hz, 1.0)
         return self.a + (self.b - self.a) * (1.0 - np.abs(2.0 * ph - 1.0))
 
+    def at(self, t: float) -> float:
+        """The target at one time: the arithmetic of ``__call__`` in Python floats (the same
+        value to the bit; the engine asks twice a block, and numpy's call costs 2 us)."""
+        if self.shape == "hold":
+            return float(self.a)
+        if self.shape == "ramp":
+            x = min(max(t / self.duration_s, 0.0), 1.0) if self.duration_s > 0 else 1.0
+            return self.a + (self.b - self.a) * x
+        ph = (t * self.frequency_hz) % 1.0  # Python's float modulo is numpy's
+        return self.a + (self.b - self.a) * (1.0 - abs(2.0 * ph - 1.0))
+
     @property
     def peak(self) -> float:
         return max(self.a, self.b) if self.shape != "hold" else self.a

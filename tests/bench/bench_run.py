@@ -96,6 +96,48 @@ def main():
               f"{100 * own / blocks / block_s:.2f}% of the block (target <= 5%)")
         print(f"  the runner's whole loop outside the backend: {loop * 1e6:.0f} us = "
               f"{100 * loop / block_s:.2f}% of the block")
+        sim = (timers["backend read"].total + timers["backend write"].total) / blocks
+        writer = min(_rewrite(log, folder, rec.chunk_seconds) for _ in range(3)) / blocks
+        floor = sim + writer
+        print(f"the floor of this log format with nothing else (no engine, controller, safety "
+              f"or encoders): the simulated rig {sim * 1e6:.0f} us + the MCAP writer alone "
+              f"(the run's messages written again, zstd chunks every {rec.chunk_seconds:g} s) "
+              f"{writer * 1e6:.0f} us = {floor * 1e6:.0f} us a block: at most "
+              f"{block_s / floor:.0f}x real time")
+
+
+def _rewrite(log, folder, chunk_seconds):
+    """Wall time of writing a log's messages again with the recorder's writer and options
+    (one foxglove ``Channel`` per topic, a chunk closed every ``chunk_seconds`` of log
+    time): what the log costs when encoding and everything else is free."""
+    from foxglove import Channel, Context, Schema, open_mcap
+    from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+    from mcap.reader import make_reader
+
+    with open(log, "rb") as fh:
+        messages = [(channel.topic, m.log_time, m.data)
+                    for _, channel, m in make_reader(fh).iter_messages(log_time_order=False)]
+    path = os.path.join(folder, f"rewrite-{time.perf_counter_ns()}.mcap")
+    with open(path, "xb") as out:
+        ctx = Context()
+        w = open_mcap(out, context=ctx, writer_options=MCAPWriteOptions(
+            compression=MCAPCompression.Zstd, profile="", chunk_size=None,
+            compression_threads=0))
+        logs = {t: Channel(t, message_encoding="protobuf", context=ctx,
+                           schema=Schema(name="x", encoding="protobuf", data=b"")).base.log
+                for t in {t for t, _, _ in messages}}
+        step = int(chunk_seconds * 1e9)
+        next_flush = messages[0][1] + step
+        t0 = time.perf_counter()
+        for topic, t, data in messages:
+            if t >= next_flush:
+                w.flush()
+                next_flush = t + step
+            logs[topic](data, t, None)
+        w.close()
+        wall = time.perf_counter() - t0
+    os.remove(path)
+    return wall
 
 
 def _load(log):

@@ -278,3 +278,16 @@ def test_the_live_responses_window_is_the_latest_samples_whatever_the_blocks():
             ref = np.concatenate([ref, block], axis=1)[:, -size:]
             assert latest.full == (ref.shape[1] == size)
             assert np.array_equal(latest.view(), ref)
+
+
+@pytest.mark.parametrize("env", [Envelope("hold", 3.0), Envelope("ramp", 1.0, 5.0, 12.5),
+                                 Envelope("ramp", 2.0, 0.0, 0.0),
+                                 Envelope("triangle", 0.5, 4.0, 333.3, 0.003)])
+def test_an_envelope_at_one_time_is_its_array_form_to_the_bit(env):
+    t = np.concatenate([np.random.default_rng(3).uniform(-50, 700, 2000), [0.0, 12.5, 1e-12]])
+    want = env(t)
+    assert [env.at(float(x)) for x in t] == want.tolist()
+    if env.shape == "triangle":  # a -> b over half a period, back to a
+        f = env.frequency_hz
+        assert [env.at(x / f) for x in (0.0, 0.25, 0.5, 1.0)] == pytest.approx(
+            [0.5, 2.25, 4.0, 0.5], rel=1e-12)
