@@ -108,15 +108,13 @@ class SignalsWire:
         if unknown:
             raise ValueError(f"not float fields of Signals: {sorted(unknown)}")
         self.names = sorted(names, key=SIGNALS_FIELDS.__getitem__)
-        self._numbers = np.array([SIGNALS_FIELDS[n] for n in self.names], np.int64)
-        if self._numbers.size and self._numbers.max() > 15:  # a tag of one byte each
+        #: the field numbers of ``names`` and the bytes of each message (compiled callers of
+        #: ``_signals_records`` need them too)
+        self.numbers = np.array([SIGNALS_FIELDS[n] for n in self.names], np.int64)
+        if self.numbers.size and self.numbers.max() > 15:  # a tag of one byte each
             raise ValueError("Signals' fields must have numbers up to 15")
-        self._size = 9 + 5 * len(names)
-        #: the bytes of each message, and the field numbers of ``names`` (for compiled callers
-        #: of ``_signals_records``)
-        self.record_size = self._size
-        self.numbers = self._numbers
-        self._out = np.empty((0, self._size), np.uint8)
+        self.record_size = 9 + 5 * len(names)
+        self._out = np.empty((0, self.record_size), np.uint8)
         self.encode(np.zeros(1), np.zeros((len(names), 1)))  # compiled now, not in a run
 
     def encode(self, t_s: np.ndarray, values: np.ndarray) -> list[bytes]:
@@ -127,10 +125,10 @@ class SignalsWire:
             raise ValueError(f"values of shape {np.shape(values)} for {len(self.names)} fields "
                              f"and {m} messages")
         if self._out.shape[0] != m:
-            self._out = np.empty((m, self._size), np.uint8)
+            self._out = np.empty((m, self.record_size), np.uint8)
         _signals_records(np.ascontiguousarray(t_s, np.float64),
-                         np.ascontiguousarray(values, np.float64), self._numbers, self._out)
-        raw, size = self._out.tobytes(), self._size
+                         np.ascontiguousarray(values, np.float64), self.numbers, self._out)
+        raw, size = self._out.tobytes(), self.record_size
         return [raw[k:k + size] for k in range(0, len(raw), size)]
 
 

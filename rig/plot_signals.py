@@ -102,18 +102,18 @@ def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, 
     where it has none) as the last row of ``x``; low-pass all of them (``state`` carried);
     write the records of every ``decimation``-th sample into ``out`` and their log times
     (``start_ns + rint(i * 1e9 / rate)``, the encoder's integer rule) into ``times``; return
-    the count. The same arithmetic, in the same order, as the numpy form it replaces."""
+    the count. ``x``: (c + 1, n) scratch. The arithmetic of the streaming low-pass and the
+    wire records, in their order (the tests compare them)."""
     c = rows.shape[0]
     n = data.shape[1]
-    y = x  # (c + 1, n)
     for i in range(c):
         s = scale[i]
         for k in range(n):
-            y[i, k] = data[rows[i], k] * s
+            x[i, k] = data[rows[i], k] * s
     for k in range(n):
         j = lo + k
-        y[c, k] = drive[j] if 0 <= j < drive.shape[0] else 0.0
-    _sosfilt_rows(sos, y, state)
+        x[c, k] = drive[j] if 0 <= j < drive.shape[0] else 0.0
+    _sosfilt_rows(sos, x, state)
     first = (-index) % decimation
     m = (n - first + decimation - 1) // decimation if n > first else 0
     t_s = np.empty(m)
@@ -124,6 +124,6 @@ def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, 
         t_s[q] = at / rate
         times[q] = start_ns + np.int64(np.rint(at * 1e9 / rate))
         for i in range(c + 1):
-            values[i, q] = y[i, k]
+            values[i, q] = x[i, k]
     _signals_records(t_s, values, numbers, out[:m])
     return m

@@ -47,6 +47,13 @@ from rig.records import InputBlock, RunEnd, RunStart
 CHUNK_SECONDS = 0.25
 
 
+def writer_options() -> MCAPWriteOptions:
+    """The writer's options: zstd chunks compressed on the writing thread, closed by the
+    recorder (no size limit: a chunk is written, and a write error seen, only at a flush)."""
+    return MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="", chunk_size=None,
+                            compression_threads=0)
+
+
 class Recorder:
     """Writes one run's MCAP log.
 
@@ -116,10 +123,7 @@ class Recorder:
         self._file = self._opened or open(self.path, "xb")  # noqa: SIM115 - closed at the end
         self._sink = _File(self._file)
         ctx = self._context = Context()
-        # no chunk size limit: a chunk is written (and a write error seen) only at a flush
-        w = open_mcap(self._sink, context=ctx, writer_options=MCAPWriteOptions(
-            compression=MCAPCompression.Zstd, profile="", chunk_size=None,
-            compression_threads=0))
+        w = open_mcap(self._sink, context=ctx, writer_options=writer_options())
         self._writer = w
         for spec in topic_specs(self._encoder.proto):
             self._ch[spec.topic] = Channel(

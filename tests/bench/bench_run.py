@@ -111,8 +111,9 @@ def _rewrite(log, folder, chunk_seconds):
     (one foxglove ``Channel`` per topic, a chunk closed every ``chunk_seconds`` of log
     time): what the log costs when encoding and everything else is free."""
     from foxglove import Channel, Context, Schema, open_mcap
-    from foxglove.mcap import MCAPCompression, MCAPWriteOptions
     from mcap.reader import make_reader
+
+    from rig.recorder import writer_options
 
     with open(log, "rb") as fh:
         messages = [(channel.topic, m.log_time, m.data)
@@ -120,9 +121,7 @@ def _rewrite(log, folder, chunk_seconds):
     path = os.path.join(folder, f"rewrite-{time.perf_counter_ns()}.mcap")
     with open(path, "xb") as out:
         ctx = Context()
-        w = open_mcap(out, context=ctx, writer_options=MCAPWriteOptions(
-            compression=MCAPCompression.Zstd, profile="", chunk_size=None,
-            compression_threads=0))
+        w = open_mcap(out, context=ctx, writer_options=writer_options())
         logs = {t: Channel(t, message_encoding="protobuf", context=ctx,
                            schema=Schema(name="x", encoding="protobuf", data=b"")).base.log
                 for t in {t for t, _, _ in messages}}
