@@ -136,12 +136,8 @@ def windowed_harmonics(
     h = n_harmonics
     k = np.arange(1, h + 1)
     starts = np.arange(0, total - n + 1, step)
-    if starts.size == 1:  # the live response's one window: a plain product (15 us less)
-        views = data[:, None, :n]
-        prod = (data[:, :n] @ basis)[:, None, :]
-    else:
-        views = np.lib.stride_tricks.sliding_window_view(data, n, axis=1)[:, starts, :]
-        prod = views @ basis  # (C, W, 2H + 1): one product for cosines, sines and the mean
+    views = np.lib.stride_tricks.sliding_window_view(data, n, axis=1)[:, starts, :]
+    prod = views @ basis  # (C, W, 2H + 1): one product for cosines, sines and the mean
     re, im = prod[..., :h], prod[..., h:2 * h]
     # X_k = sum x_n w_n e^{-j k theta (i0 + n)}: rotate each window to the run's clock
     i0 = first_index + starts
@@ -156,6 +152,34 @@ def windowed_harmonics(
                             power)
 
 
+def window_phasors(
+    x: np.ndarray,
+    sample_rate_hz: float,
+    frequency_hz: float,
+    spec: WindowSpec = WindowSpec(),
+    *,
+    n_harmonics: int = 3,
+    first_index: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The first window of ``x`` (shape (C, n)) alone: its harmonics as complex amplitudes
+    ``A_k e^{j phi_k}`` (C, H) and its offsets (C,), what :func:`windowed_harmonics` gives as
+    its first window's ``phasor`` and ``offset`` (to rounding), without the polar form and
+    the power that the live response does not use."""
+    data = np.asarray(x, dtype=np.float64)
+    n = spec.samples(sample_rate_hz, frequency_hz)
+    if data.ndim != 2 or data.shape[1] < n:
+        raise ValueError(f"records of shape {data.shape}: one window needs (C, {n})")
+    if n_harmonics * frequency_hz >= sample_rate_hz / 2:
+        raise ValueError("a harmonic lies at or above the Nyquist frequency")
+    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
+    w, basis = _basis(spec.kind, n, n_harmonics, theta)
+    h = n_harmonics
+    prod = data[:, :n] @ basis  # (C, 2H + 1)
+    rot = np.exp(-1j * (first_index * np.arange(1, h + 1)) * theta)  # to the run's clock
+    gain = w.sum()
+    return (prod[:, :h] - 1j * prod[:, h:2 * h]) * (rot * (2.0 / gain)), prod[:, 2 * h] / gain
+
+
 @functools.lru_cache(maxsize=64)
 def _basis(kind: str, n: int, n_harmonics: int, theta: float):
     """The window ``w`` and the (n, 2H + 1) products ``w cos(k theta i)``, ``w sin(k theta
@@ -163,10 +187,12 @@ def _basis(kind: str, n: int, n_harmonics: int, theta: float):
     every window of a segment (they were two thirds of its time)."""
     w = window_weights(kind, n)
     arg = np.outer(np.arange(1, n_harmonics + 1), np.arange(n)) * theta  # (H, n)
-    basis = np.vstack([w * np.cos(arg), w * np.sin(arg), w]).T.copy()
-    for a in (w, basis):
+    rows = np.vstack([w * np.cos(arg), w * np.sin(arg), w])  # (2H + 1, n), contiguous
+    for a in (w, rows):
         a.flags.writeable = False
-    return w, basis
+    # its transpose: BLAS multiplies one record by it in half the time of a contiguous
+    # (n, 2H + 1) copy, and many windows in the same time, to the same bits
+    return w, rows.T
 
 
 def amplitude_spectrum(x: np.ndarray, sample_rate_hz: float, kind: str = "hann"):

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from analysis.filters import zero_phase_lowpass
-from analysis.spectral import WindowSpec, windowed_harmonics
+from analysis.spectral import WindowSpec, window_phasors, windowed_harmonics
 from analysis.steady import ac_coupling_response
 
 #: Eight whole drive cycles per window, half overlapping: 0.5 s at 16 Hz, 0.31 s at 26 Hz.
@@ -163,7 +163,8 @@ def sweep_curve(
         data, sample_rate_hz, frequency_hz, spec, n_harmonics=n_harmonics,
         first_index=first_index,
     )
-    r = _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference)
+    r = _responses(spec_w.phasor, spec_w.offset, spec_w.frequency_hz, participation, frame,
+                   ac_coupling_hz, displacement_reference)
     excitation, offset, d_amp = r.excitation, r.offset, r.displacement_amplitude
     symmetric = np.abs(offset) < 0.1 * d_amp
     # the lab-frame velocity is periodic exactly when the beam's is (the base is a sine)
@@ -213,18 +214,18 @@ def window_response(data: np.ndarray, sample_rate_hz: float, frequency_hz: float
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
     data = np.asarray(data, dtype=np.float64)
     n = DEFAULT_WINDOWS.samples(sample_rate_hz, frequency_hz)
-    spec_w = windowed_harmonics(data[:, -n:], sample_rate_hz, frequency_hz, DEFAULT_WINDOWS,
-                                n_harmonics=n_harmonics,
-                                first_index=first_index + data.shape[1] - n)
-    return _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference)
+    phasor, offset = window_phasors(data[:, -n:], sample_rate_hz, frequency_hz,
+                                    DEFAULT_WINDOWS, n_harmonics=n_harmonics,
+                                    first_index=first_index + data.shape[1] - n)
+    return _responses(phasor[:, None, :], offset[:, None], frequency_hz, participation, frame,
+                      ac_coupling_hz, displacement_reference)
 
 
-def _responses(spec_w, participation, frame, ac_coupling_hz, displacement_reference):
-    """The response in each window of ``spec_w`` (accelerometer, velocity, displacement):
+def _responses(ph, offset, f, participation, frame, ac_coupling_hz, displacement_reference):
+    """The response in each window (accelerometer, velocity, displacement: their harmonics'
+    complex amplitudes ``ph`` (3, W, H) and offsets (3, W) at the drive frequency ``f``):
     the base motion subtracted harmonic by harmonic where the vibrometer sees the lab."""
-    ph = spec_w.phasor  # (3, W, H)
     h = ph.shape[2]
-    f = spec_w.frequency_hz
     acc = ph[0]
     if ac_coupling_hz is not None:
         acc = acc / ac_coupling_response(np.arange(1, h + 1) * f, ac_coupling_hz)
@@ -238,7 +239,7 @@ def _responses(spec_w, participation, frame, ac_coupling_hz, displacement_refere
     return WindowResponse(excitation=participation * base_amp, base_acceleration=base_amp,
                           velocity_amplitude=np.abs(vel[:, 0]), velocity_harmonics=np.abs(vel),
                           displacement_amplitude=np.abs(disp[:, 0]),
-                          offset=spec_w.offset[2] + displacement_reference)
+                          offset=offset[2] + displacement_reference)
 
 
 def _directions(spec_w, excitation, target, first_index) -> np.ndarray:

@@ -105,3 +105,28 @@ def test_amplitude_spectrum_peak():
     freqs, amp = amplitude_spectrum(np.cos(2 * math.pi * 64 * t), rate)
     assert freqs[np.argmax(amp)] == pytest.approx(64.0)
     assert amp.max() == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("spec", [WindowSpec("rect", cycles=8), WindowSpec("hann", cycles=8),
+                                  WindowSpec("flattop", cycles=16)], ids=["rect", "hann",
+                                                                            "flattop"])
+def test_one_windows_phasors_are_the_sliding_windows_first(spec):
+    """The live response's one window against the whole-record analysis's first window:
+    the same complex amplitudes and offsets, and the amplitude and phase of a known sine."""
+    from analysis.spectral import window_phasors
+
+    rate, f, i0 = 51200 / 12, 16.0, 987_654
+    n = spec.samples(rate, f)
+    idx = np.arange(i0, i0 + n + 300)
+    x = np.vstack([0.2 + 0.7 * np.cos(2 * math.pi * f * idx / rate - 0.8),
+                   np.cos(2 * math.pi * 3 * f * idx / rate + 1.0)])
+    ph, offset = window_phasors(x, rate, f, spec, n_harmonics=5, first_index=i0)
+    whole = windowed_harmonics(x[:, :n], rate, f, spec, n_harmonics=5, first_index=i0)
+    np.testing.assert_allclose(ph, whole.phasor[:, 0, :], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(offset, whole.offset[:, 0], rtol=0, atol=1e-12)
+    assert abs(ph[0, 0]) == pytest.approx(0.7, rel=1e-3)
+    assert np.angle(ph[0, 0]) == pytest.approx(-0.8, abs=1e-3)
+    assert abs(ph[1, 2]) == pytest.approx(1.0, rel=1e-3)
+    assert offset[0] == pytest.approx(0.2, abs=1e-3)
+    with pytest.raises(ValueError, match="one window"):
+        window_phasors(x[:, :n - 1], rate, f, spec)
