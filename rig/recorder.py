@@ -2,11 +2,12 @@
 run goes. The layout (topics, encodings, schemas, metadata) is :mod:`analysis.logformat`'s; the
 messages are :class:`rig.log_encoder.LogEncoder`'s (the live view publishes the same).
 
-The writer is foxglove-sdk's (Rust): about 1.2 us a message against the pure-Python mcap
-writer's 3.4 us, and a run writes about 19 messages a block (16 of them ``/signals``). The
-messages themselves are made by :mod:`analysis.wire`, straight in protobuf's wire form. The
-log is still about 60% of a simulated run's time (0.82 s of a 336 s sweep's 1.36 s; closing
-the zstd chunks alone about 0.2 s). The writer has its own ``foxglove.Context``. Its
+The writer is foxglove-sdk's (Rust): about 0.8 us a message in a run against the pure-Python
+mcap writer's 3.4 us, and a run writes about 19 messages a block (16 of them ``/signals``).
+The messages themselves are made by :mod:`analysis.wire` and :mod:`rig.plot_signals`,
+straight in protobuf's wire form. The log is still about 60% of a simulated run's time (0.67
+s of a 336 s sweep's 1.1 s; writing the run's messages again with this writer alone, zstd
+chunks included, takes 0.18 s). The writer has its own ``foxglove.Context``. Its
 messages' publish time is their log time. (foxglove-sdk keeps every ``Channel`` ever made in a
 registry of its own: about 17 KB a run stays in a process that records thousands of runs, as
 a campaign's worker may.)
@@ -99,8 +100,8 @@ class Recorder:
             self._start(record)
         if self.is_open:  # a subscriber's failure after the end is in the run's result only
             log = self._log
-            for m in self._encoder.encode(record):
-                log[m.topic](m.data, m.log_time, None)
+            for topic, log_time, data in self._encoder.encode(record):
+                log[topic](data, log_time, None)
         if isinstance(record, InputBlock):
             self._after_block(record)
         elif isinstance(record, RunEnd):
