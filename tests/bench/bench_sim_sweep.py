@@ -72,6 +72,27 @@ def kernel_only(duration_s, rate=51200 / 12):
     return time.perf_counter() - t0, st
 
 
+def noise_only(duration_s, rate=51200 / 12):
+    """The sensors' standard normal draws of a sweep (two rows a sample, numpy's PCG64 as the
+    simulated rig seeds it), drawn as it draws them: in chunks of 65536 a row."""
+    rng = np.random.default_rng(0)
+    total = int(duration_s * rate) // BLOCK * BLOCK
+    out = np.empty(1 << 16)
+    t0 = time.perf_counter()
+    for _ in range(2 * math.ceil(total / out.size)):
+        rng.standard_normal(out=out)
+    return time.perf_counter() - t0
+
+
+def synthesis_only(duration_s, rate=51200 / 12):
+    vpn = 1.0 / (MOTOR.participation * 9.80665)
+    total = int(duration_s * rate) // BLOCK * BLOCK
+    t0 = time.perf_counter()
+    for k in range(total // BLOCK):
+        drive_block(k * BLOCK, BLOCK, rate, vpn)
+    return time.perf_counter() - t0
+
+
 def scipy_sweep(duration_s, rtol):
     c = MOTOR.coefficients()
     w = MOTOR.omega_from_hz(F_HZ)
@@ -110,6 +131,11 @@ def main():
     kernel_only(1.0)  # compile (or load) the kernel outside the timing
     kwall, kstate = kernel_only(duration)
     print(f"plant kernel alone: {kwall:.3f} s ({sim_s / kwall:.0f}x real time)")
+    noise, synth = noise_only(duration), synthesis_only(duration)
+    floor = kwall + noise + synth
+    print(f"the floor with no Python around them: the kernel {kwall:.3f} s + the sensors' "
+          f"noise draws {noise:.3f} s + the drive's synthesis {synth:.3f} s = {floor:.3f} s: "
+          f"at most {sim_s / floor:.0f}x real time")
     # Equal accuracy, measured over the first 60 s of this sweep (velocity, max error over the
     # last second relative to its peak): the kernel at 1 RK4 step per sample is within 3.5e-5
     # of itself at 16 steps; DOP853 at rtol 1e-5 is within 2.0e-4 of itself at rtol 1e-12 and
