@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 import zstandard
+from mcap.opcode import Opcode
 from mcap.records import Chunk, DataEnd, Footer
 from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -56,14 +57,33 @@ class Ends:
         self.footer = False
 
 
+class _IndexSkippingReader(StreamReader):
+    """The library's stream reader with the index records skipped unread, as it skips the
+    record types it does not know: a Message Index for each chunk and channel (16 bytes a
+    message) and a Chunk Index for each chunk. Nothing here reads them (they serve readers
+    that seek), and parsing them was a fifth of loading a log. It overrides the reader's
+    per-record method (the same from mcap 1.5 on); were that renamed, they would only be
+    parsed again (a test sees it)."""
+
+    def _read_record(self, opcode: int, length: int):
+        if opcode in _INDEXES:
+            self._stream.read(length)
+            return None
+        return super()._read_record(opcode, length)
+
+
+_INDEXES = (Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX)
+
+
 def records(fh, ends: Ends | None = None,
             wanted: Callable[[int], bool] | None = None) -> Iterator:
-    """The records of an MCAP stream, chunks opened (boundedly). With ``wanted``, a chunk's
-    Message records whose channel id it refuses are skipped unread
-    (:mod:`analysis.chunk_records`). Raises the library's errors, ``EOFError`` or
+    """The records of an MCAP stream, chunks opened (boundedly), index records left out.
+    With ``wanted``, a chunk's Message records whose channel id it refuses are skipped
+    unread (:mod:`analysis.chunk_records`). Raises the library's errors, ``EOFError`` or
     :class:`LogError` where the file is damaged."""
     ends = ends or Ends()
-    for rec in StreamReader(fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records:
+    reader = _IndexSkippingReader(fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES)
+    for rec in reader.records:
         if isinstance(rec, Chunk):
             if wanted is None:
                 yield from breakup_chunk(_opened(rec))

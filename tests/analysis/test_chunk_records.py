@@ -76,3 +76,25 @@ def test_a_damaged_chunk_gives_its_records_up_to_the_damage_then_an_error(damage
         for rec in chunk_records(bytes(data), lambda cid: True):
             got.append(rec)
     assert got == whole[:len(starts) - 1]
+
+
+def test_the_log_reader_leaves_the_index_records_out_and_every_other_in():
+    """analysis.logstream.records against the library's own stream reader on a file of its
+    writer: the same records, in order, less the Message and Chunk Index records."""
+    from mcap.records import ChunkIndex, MessageIndex
+
+    from analysis.logstream import records
+
+    out = io.BytesIO()
+    w = Writer(out, chunk_size=2000, compression=CompressionType.ZSTD)
+    w.start()
+    ids = [w.register_channel(t, "json", 0) for t in ("/a", "/b")]
+    for k in range(200):
+        w.add_message(ids[k % 2], log_time=k, publish_time=k, sequence=k, data=b"x" * (k % 9))
+    w.add_metadata("run", {"k": "v"})
+    w.finish()
+    every = list(StreamReader(io.BytesIO(out.getvalue())).records)
+    indexes = [r for r in every if isinstance(r, (MessageIndex, ChunkIndex))]
+    assert len(indexes) > 10
+    assert list(records(io.BytesIO(out.getvalue()))) == [
+        r for r in every if not isinstance(r, (MessageIndex, ChunkIndex))]
