@@ -52,7 +52,7 @@ def main() -> None:
         for t in tasks:
             execute(t, "loop", str(Path(tmp) / "loop"))
         loop = time.perf_counter() - t0
-        walls, starts, computes = {}, {}, {}
+        walls, starts, computes, busy = {}, {}, {}, {}
         for workers in (1, 2):
             t0 = time.perf_counter()
             client, cluster = client_for(None, workers)
@@ -63,8 +63,11 @@ def main() -> None:
                 s = run_tasks(tasks, ResultStore(Path(tmp) / f"w{workers}"), "bench",
                               address=cluster.scheduler_address)
             walls[workers] = time.perf_counter() - t0
-            computes[workers] = sum(ss["stop"] - ss["start"] for t in stream.data
-                                    for ss in t["startstops"] if ss["action"] == "compute")
+            spans = [(t["worker"], ss["stop"] - ss["start"]) for t in stream.data
+                     for ss in t["startstops"] if ss["action"] == "compute"]
+            computes[workers] = sum(d for _, d in spans)
+            busy[workers] = sorted(sum(d for w, d in spans if w == k)
+                                   for k in {w for w, _ in spans})
             client.close()
             cluster.close()
             assert s.done == len(tasks) and s.failed == 0
@@ -82,6 +85,10 @@ def main() -> None:
           "scheduler recorded it)")
     print(f"  the same tasks in the worker against the loop: {computes[1]:.1f} s / {loop:.1f} s "
           "(the machine's speed drifts by 20-30% between runs)")
+    print(f"  the tasks' compute time on 2 workers against 1: {computes[2]:.1f} s / "
+          f"{computes[1]:.1f} s (above 1: each task slower when both cores work); each of the "
+          f"2 workers busy "
+          f"{', '.join(f'{b:.1f} s' for b in busy[2])} of the {walls[2]:.1f} s")
 
 
 if __name__ == "__main__":
