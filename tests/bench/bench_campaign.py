@@ -86,8 +86,8 @@ def main() -> None:
     print(f"  the same tasks in the worker against the loop: {computes[1]:.1f} s / {loop:.1f} s "
           "(the machine's speed drifts by 20-30% between runs)")
     print(f"  the tasks' compute time on 2 workers against 1: {computes[2]:.1f} s / "
-          f"{computes[1]:.1f} s (above 1: each task slower when both cores work); each of the "
-          f"2 workers busy "
+          f"{computes[1]:.1f} s = {computes[2] / computes[1]:.2f} (above 1: each task slower "
+          f"when both cores work); each of the 2 workers busy "
           f"{', '.join(f'{b:.1f} s' for b in busy[2])} of the {walls[2]:.1f} s")
 
 
