@@ -150,7 +150,9 @@ class LogEncoder:
         if times[0] < last:  # the own times increase: only the first ones can be earlier
             times = [max(t, last) for t in times]
         self._last_log = times[-1]
-        self._out.extend(map(LogMessage, itertools.repeat(TOPIC_SIGNALS), times, data))
+        # made by tuple.__new__ from (topic, time, data) tuples: no Python call a message
+        self._out.extend(map(tuple.__new__, itertools.repeat(LogMessage),
+                             zip(itertools.repeat(TOPIC_SIGNALS), times, data)))
         self._pending = ([], [])
 
     def _control(self, rec: ControlUpdate) -> None:
