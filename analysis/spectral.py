@@ -124,14 +124,8 @@ def windowed_harmonics(
     """Amplitude, phase and offset of every short window of ``x`` (shape (n,) or (C, n))."""
     data = np.atleast_2d(np.asarray(x, dtype=np.float64))
     total = data.shape[1]
-    n = spec.samples(sample_rate_hz, frequency_hz)
-    if total < n:
-        raise ValueError(f"record of {total} samples is shorter than one window ({n})")
-    if n_harmonics * frequency_hz >= sample_rate_hz / 2:
-        raise ValueError("a harmonic lies at or above the Nyquist frequency")
+    n, theta, w, basis = _window(data, sample_rate_hz, frequency_hz, spec, n_harmonics)
     step = spec.step(n)
-    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
-    w, basis = _basis(spec.kind, n, n_harmonics, theta)
     gain = w.sum()
     h = n_harmonics
     k = np.arange(1, h + 1)
@@ -166,18 +160,26 @@ def window_phasors(
     its first window's ``phasor`` and ``offset`` (to rounding), without the polar form and
     the power that the live response does not use."""
     data = np.asarray(x, dtype=np.float64)
-    n = spec.samples(sample_rate_hz, frequency_hz)
-    if data.ndim != 2 or data.shape[1] < n:
-        raise ValueError(f"records of shape {data.shape}: one window needs (C, {n})")
-    if n_harmonics * frequency_hz >= sample_rate_hz / 2:
-        raise ValueError("a harmonic lies at or above the Nyquist frequency")
-    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
-    w, basis = _basis(spec.kind, n, n_harmonics, theta)
+    if data.ndim != 2:
+        raise ValueError(f"records of shape {data.shape}: one window needs (C, n)")
+    n, theta, w, basis = _window(data, sample_rate_hz, frequency_hz, spec, n_harmonics)
     h = n_harmonics
     prod = data[:, :n] @ basis  # (C, 2H + 1)
     rot = np.exp(-1j * (first_index * np.arange(1, h + 1)) * theta)  # to the run's clock
     gain = w.sum()
     return (prod[:, :h] - 1j * prod[:, h:2 * h]) * (rot * (2.0 / gain)), prod[:, 2 * h] / gain
+
+
+def _window(data, sample_rate_hz, frequency_hz, spec, n_harmonics):
+    """A window's length ``n`` (checked against the records ``data``), the drive's angle a
+    sample, the weights and the harmonic basis."""
+    n = spec.samples(sample_rate_hz, frequency_hz)
+    if data.shape[1] < n:
+        raise ValueError(f"record of {data.shape[1]} samples is shorter than one window ({n})")
+    if n_harmonics * frequency_hz >= sample_rate_hz / 2:
+        raise ValueError("a harmonic lies at or above the Nyquist frequency")
+    theta = 2.0 * math.pi * frequency_hz / sample_rate_hz
+    return n, theta, *_basis(spec.kind, n, n_harmonics, theta)
 
 
 @functools.lru_cache(maxsize=64)

@@ -128,5 +128,5 @@ def test_one_windows_phasors_are_the_sliding_windows_first(spec):
     assert np.angle(ph[0, 0]) == pytest.approx(-0.8, abs=1e-3)
     assert abs(ph[1, 2]) == pytest.approx(1.0, rel=1e-3)
     assert offset[0] == pytest.approx(0.2, abs=1e-3)
-    with pytest.raises(ValueError, match="one window"):
+    with pytest.raises(ValueError, match="shorter than one window"):
         window_phasors(x[:, :n - 1], rate, f, spec)
