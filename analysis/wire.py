@@ -11,7 +11,7 @@ the bytes protobuf's own encoder writes (fields in number order, proto3's zero s
 empty repeated fields left out; ``Signals`` writes its zeros too), for whole arrays at once;
 the tests compare them with protobuf's encoder and decoder. Decoding stays with protobuf
 (``analysis.logformat``): it has to survive damaged input, and the reader's time is elsewhere.
-The compiled loops are loaded when an encoder is made, before a run's output starts.
+The compiled loops a run uses are loaded when its encoders are made, before its output starts.
 """
 
 from __future__ import annotations
@@ -101,7 +101,10 @@ class SignalsWire:
     """``Signals`` messages with the given float fields, many at once. The wire form of a
     message of one double and a few floats is a fixed record: each field's tag byte and its
     little-endian value, in field order; a zero is written too (protobuf leaves it out;
-    decoders read both alike)."""
+    decoders read both alike). A run's ``/signals`` are written by :mod:`rig.plot_signals`,
+    whose compiled call writes these records itself (with ``numbers`` and ``record_size``);
+    ``encode`` is the records' Python form, which the tests hold against protobuf and
+    against that call. It compiles on its first use: no run calls it."""
 
     def __init__(self, names: list[str]) -> None:
         unknown = set(names) - set(SIGNALS_FIELDS) | ({"t_s"} & set(names))
@@ -115,7 +118,6 @@ class SignalsWire:
             raise ValueError("Signals' fields must have numbers up to 15")
         self.record_size = 9 + 5 * len(names)
         self._out = np.empty((0, self.record_size), np.uint8)
-        self.encode(np.zeros(1), np.zeros((len(names), 1)))  # compiled now, not in a run
 
     def encode(self, t_s: np.ndarray, values: np.ndarray) -> list[bytes]:
         """One message per element of ``t_s`` (s from the run's start); ``values``: one row
