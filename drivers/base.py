@@ -83,7 +83,8 @@ class BackendSpecError(ValueError):
 class DriveRejectedError(ValueError):
     """A drive block was refused before anything of it reached the output (NaN, inf, beyond
     the AO range, wrong shape). The output goes on with what was queued before: a caller can
-    still ramp down. Raised by :func:`check_drive`, the one check every backend applies."""
+    still ramp down. Raised by :func:`drivers.drive_check.check_drive`, the one check every
+    backend applies."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -271,25 +272,6 @@ class Backend(Protocol):
     @property
     def drive_queued(self) -> int:
         """Drive samples written but not yet output."""
-
-
-def check_drive(drive: np.ndarray, ao_range_v: float) -> np.ndarray:
-    """The drive check every backend applies before a sample reaches its output.
-
-    Returns the block as a contiguous float64 copy (the caller may reuse its buffer); raises
-    :class:`DriveRejectedError` for a wrong shape, NaN, inf or a sample beyond +- ``ao_range_v``.
-    """
-    arr = np.array(drive, dtype=np.float64)
-    if arr.ndim != 1 or arr.size == 0:
-        raise DriveRejectedError(f"drive must be a non-empty 1-D array, got shape {arr.shape}")
-    lim = ao_range_v * (1 + 1e-9)
-    # two reductions, no temporary; a NaN fails both comparisons
-    if not (arr.max() <= lim and arr.min() >= -lim):
-        if not np.all(np.isfinite(arr)):
-            raise DriveRejectedError("drive contains NaN or inf (not written)")
-        raise DriveRejectedError(f"drive sample beyond the AO range of +-{ao_range_v:g} V "
-                                 "(not written)")
-    return arr
 
 
 # --------------------------------------------------------------------------------------------

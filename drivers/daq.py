@@ -36,9 +36,9 @@ from drivers.base import (
     DeviceError,
     DeviceNotFoundError,
     Role,
-    check_drive,
 )
 from drivers.daq_errors import translate
+from drivers.drive_check import check_drive
 from drivers.watchdog import HardwareWatchdog, WatchdogUnsupportedError
 
 

@@ -32,8 +32,8 @@ from drivers.base import (
     DeviceError,
     DriveUnderflowError,
     Role,
-    check_drive,
 )
+from drivers.drive_check import check_drive
 from sim.acquisition import acquire
 from sim.config import SimConfig
 from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
@@ -154,6 +154,11 @@ class SimBackend:
         self._drive_before = 0.0  # the last drive sample, for the fractional latency
         self._faults = cfg.faults
         self._fired: set[int] = set()
+        # read at every block: kept out of the frozen configuration's attribute chains
+        self._paced_run = cfg.pace > 0
+        self._latency_fraction = cfg.adc.latency_fraction
+        self._substeps = cfg.substeps
+        self._stroke_limit = cfg.shaker.stroke_limit
 
     # ---- construction from a spec string --------------------------------------------------
 
@@ -213,11 +218,27 @@ class SimBackend:
         self._check_running()
         if n < 1:
             raise ValueError(f"read needs n >= 1, got {n}")
-        rate = self._rate
         start = self._delivered
-        if self.config.pace > 0:
+        if self._paced_run:
             self._pace(start + n, timeout)
-        t_end = (start + n) / rate
+        if self._faults:
+            self._fire_faults((start + n) / self._rate)
+        if self._queued < n:
+            self._fail(DriveUnderflowError(
+                f"drive underflow at sample {self._plant_index}: {self._queued} samples queued, "
+                f"{n} needed (regeneration is not allowed)",
+                code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
+            ))
+        drive = self._take(n)
+        data, block_flags = self._acquire(drive)
+        self._last_drive_v = float(drive[-1])
+        self._delivered = start + n
+        if self._rows is not None:
+            data, block_flags = data[self._rows], block_flags[self._rows]
+        return Block(index=start + self._lost, data=data, flags=block_flags)
+
+    def _fire_faults(self, t_end: float) -> None:
+        """The one-time faults due before ``t_end`` (s): kill, device error, underflow, loss."""
         for i, f in enumerate(self._faults):
             if i in self._fired or f.kind not in ONCE:
                 continue
@@ -236,19 +257,6 @@ class SimBackend:
                         code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
                     ))
                 self._skip(int(f.effective_value))
-        if self._queued < n:
-            self._fail(DriveUnderflowError(
-                f"drive underflow at sample {self._plant_index}: {self._queued} samples queued, "
-                f"{n} needed (regeneration is not allowed)",
-                code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
-            ))
-        drive = self._take(n)
-        data, block_flags = self._acquire(drive)
-        self._last_drive_v = float(drive[-1])
-        self._delivered = start + n
-        if self._rows is not None:
-            data, block_flags = data[self._rows], block_flags[self._rows]
-        return Block(index=start + self._lost, data=data, flags=block_flags)
 
     def stop(self) -> None:
         """Output to 0 V and stop. Idempotent; the simulated rig cannot fail to stop."""
@@ -322,7 +330,7 @@ class SimBackend:
     def _acquire(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run plant, sensors and latency line over ``drive``; return readings and flags."""
         n = drive.size
-        mu = self.config.adc.latency_fraction
+        mu = self._latency_fraction
         if mu > 0 and n:  # a fraction of a sample more skew: interpolate the drive
             before, self._drive_before = self._drive_before, float(drive[-1])
             drive = (1.0 - mu) * drive + mu * np.concatenate(([before], drive[:-1]))
@@ -341,12 +349,12 @@ class SimBackend:
         flags = self._flags
         block_flags = np.zeros(3, dtype=np.uint8)
         acquire(
-            self._state, drive, self._plant, self.config.substeps, self._phys, self._sensors,
+            self._state, drive, self._plant, self._substeps, self._phys, self._sensors,
             self._sstate, self._noise_block(n), mask, self._ring, self._ring_flags,
             self._ring_pos, out, flags, block_flags,
         )
         self._plant_index += n
-        stroke = self.config.shaker.stroke_limit
+        stroke = self._stroke_limit
         if abs(self._state[0]) > stroke:
             self._fail(DeviceError(
                 f"shaker over-travel: the armature passed +-{stroke * 1e3:.0f} mm and the "

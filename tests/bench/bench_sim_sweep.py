@@ -18,6 +18,7 @@ from scipy.integrate import solve_ivp
 from drivers.base import BackendRequest
 from rig.simulate import simulated_shaker_model
 from rig.synthesis import sine
+from sim.acquisition import acquire
 from sim.backend import SimBackend
 from sim.config import SimConfig
 from sim.motor import paper_motor
@@ -70,6 +71,29 @@ def kernel_only(duration_s, rate=51200 / 12):
     for k in range(total // BLOCK):
         advance(st, drive_block(k * BLOCK, BLOCK, rate, vpn), p, 1, out)
     return time.perf_counter() - t0, st
+
+
+def rig_call_only(duration_s):
+    """The simulated rig's one compiled call a block (plant, sensors, ADC, latency line) on
+    drive blocks synthesised and noise drawn beforehand: its time with no Python around it."""
+    cfg = SimConfig(motor=MOTOR)
+    b = SimBackend(cfg, BackendRequest(sample_rate_hz=4096.0, block_size=BLOCK))
+    rate = b.info.sample_rate_hz
+    vpn = 1.0 / (MOTOR.participation * simulated_shaker_model(cfg).gain_magnitude(F_HZ))
+    blocks = int(duration_s * rate) // BLOCK
+    drives = [drive_block(k * BLOCK, BLOCK, rate, vpn) for k in range(blocks)]
+    noise = np.random.default_rng(0).standard_normal((2, blocks * BLOCK))
+    b.start(drives[0])
+    state, sstate = b._state, b._sstate
+    ring, ring_flags, ring_pos = b._ring, b._ring_flags, b._ring_pos
+    phys, out = np.empty((5, BLOCK)), np.empty((3, BLOCK))
+    flags, block_flags = np.empty((3, BLOCK), dtype=np.uint8), np.zeros(3, dtype=np.uint8)
+    t0 = time.perf_counter()
+    for k, d in enumerate(drives):
+        acquire(state, d, b._plant, 1, phys, b._sensors, sstate,
+                noise[:, k * BLOCK:(k + 1) * BLOCK], 0, ring, ring_flags, ring_pos, out, flags,
+                block_flags)
+    return time.perf_counter() - t0
 
 
 def noise_only(duration_s, rate=51200 / 12):
@@ -130,12 +154,18 @@ def main():
     print(f"  peak beam velocity seen {peak_v * 1e3:.0f} mm/s")
     kernel_only(1.0)  # compile (or load) the kernel outside the timing
     kwall, kstate = kernel_only(duration)
-    print(f"plant kernel alone: {kwall:.3f} s ({sim_s / kwall:.0f}x real time)")
-    noise, synth = noise_only(duration), synthesis_only(duration)
-    floor = kwall + noise + synth
-    print(f"the floor with no Python around them: the kernel {kwall:.3f} s + the sensors' "
-          f"noise draws {noise:.3f} s + the drive's synthesis {synth:.3f} s = {floor:.3f} s: "
-          f"at most {sim_s / floor:.0f}x real time")
+    print(f"plant kernel alone, the drive's synthesis included: {kwall:.3f} s "
+          f"({sim_s / kwall:.0f}x real time)")
+    rig_call_only(1.0)  # compile (or load) the rig's call outside the timing
+    call = min(rig_call_only(duration) for _ in range(3))
+    noise = min(noise_only(duration) for _ in range(3))
+    synth = min(synthesis_only(duration) for _ in range(3))
+    floor = call + noise + synth
+    print(f"the floor with no Python around them, each part timed alone: the rig's compiled "
+          f"call (plant, sensors, ADC, latency line) {call:.3f} s + the sensors' noise draws "
+          f"{noise:.3f} s + the drive's synthesis {synth:.3f} s = {floor:.3f} s: at most "
+          f"{sim_s / floor:.0f}x real time; the Python around them "
+          f"{(wall - floor) / round(sim_s * 51200 / 12 / BLOCK) * 1e6:.1f} us a block")
     # Equal accuracy, measured over the first 60 s of this sweep (velocity, max error over the
     # last second relative to its peak): the kernel at 1 RK4 step per sample is within 3.5e-5
     # of itself at 16 steps; DOP853 at rtol 1e-5 is within 2.0e-4 of itself at rtol 1e-12 and

@@ -167,8 +167,9 @@ def test_stop_before_start_is_safe(rig):
         assert output() == 0.0
 
 
-# One shared drive check (drivers.base.check_drive): the same exception from every backend, raised
-# before a sample is output; the output goes on with what was queued, so a ramp-down can follow.
+# One shared drive check (drivers.drive_check.check_drive): the same exception from every
+# backend, raised before a sample is output; the output goes on with what was queued, so a
+# ramp-down can follow.
 BAD_DRIVES = {
     "beyond-range": (lambda r: np.full(N, r * 1.5), "AO range"),
     "nan": (lambda r: np.concatenate([np.zeros(N - 1), [np.nan]]), "NaN"),

@@ -12,6 +12,7 @@ import sys
 SCRIPT = """
 import json, os, sys, tempfile
 from analysis import filters, wire
+from drivers import drive_check
 from drivers.base import BackendRegistry
 from rig import plot_signals, safety
 from rig.plan import plan
@@ -29,7 +30,8 @@ start = backend.start
 
 def started(first_block):
     at_start.update({k: len(f.signatures) for k, f in kernels.items()})
-    start(first_block)
+    start(first_block)  # checks the first block before its output starts
+    at_start["drive check"] = len(drive_check._verdict.signatures)
     runner.request_stop("the test")  # the rest of the run is not needed
 
 backend.start = started
@@ -40,6 +42,7 @@ with tempfile.TemporaryDirectory() as folder:
     before = {k: len(f.signatures) for k, f in kernels.items()}
     result = runner.run()
 after = {k: len(f.signatures) for k, f in kernels.items()}
+after["drive check"] = len(drive_check._verdict.signatures)
 print(json.dumps({"before": before, "at_start": at_start, "after": after,
                   "outcome": result.outcome}))
 """
@@ -50,5 +53,6 @@ def test_the_compiled_kernels_are_loaded_before_the_output_starts():
                          timeout=120, check=True)
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["outcome"] == "interrupted"
-    assert got["at_start"] == {"log": 1, "signals": 1, "low-pass": 1, "safety": 1}, got
+    assert got["at_start"] == {"log": 1, "signals": 1, "low-pass": 1, "safety": 1,
+                               "drive check": 1}, got
     assert got["after"] == got["at_start"]  # the blocks' own types: nothing compiled again
