@@ -27,7 +27,7 @@ from rig.live_response import LiveResponse
 from rig.metadata import build_metadata
 from rig.plan import Plan
 from rig.prompts import AutoConfirm, Prompter
-from rig.recorder import Recorder
+from rig.recorder import CHUNK_SECONDS, Recorder
 from rig.safety import SafetyLimits
 from rig.supervisor import announce
 
@@ -151,25 +151,29 @@ def silence(stream) -> None:
 
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
                  prompter: Prompter | None = None, display=None,
-                 vibrometer: bool = True, live=None, setup=None) -> tuple[RunResult, Path]:
+                 vibrometer: bool = True, live=None, setup=None,
+                 chunk_seconds: float = CHUNK_SECONDS) -> tuple[RunResult, Path]:
     """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
     ``live`` is a started :class:`rig.live_view.LiveView`, closed when the run ends; ``setup``
-    as :func:`open_backend`'s."""
+    as :func:`open_backend`'s; ``chunk_seconds``: rig time between the log's chunk closes (a
+    crash loses about this much)."""
     try:
-        return _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup)
+        return _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup,
+                    chunk_seconds)
     finally:
         if live is not None:
             live.close()
 
 
-def _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup):
+def _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup, chunk_seconds):
     backend = open_backend(backend_spec, plan, setup)
     extra, watch = {}, None
     if not backend.info.simulated and vibrometer:
         extra = prepare_instruments(plan, backend)
         watch = watch_vibrometer(plan, backend)
     try:
-        return _run_on(plan, backend, backend_spec, out, prompter, display, live, extra)
+        return _run_on(plan, backend, backend_spec, out, prompter, display, live, extra,
+                       chunk_seconds)
     finally:
         if watch is not None:
             watch.close()
@@ -189,14 +193,15 @@ def watch_vibrometer(plan: Plan, backend: Backend):
     return watch
 
 
-def _run_on(plan, backend, backend_spec, out, prompter, display, live, extra):
+def _run_on(plan, backend, backend_spec, out, prompter, display, live, extra, chunk_seconds):
     path, file = create_log(out, plan.protocol.name)
     announce(path)  # to the supervisor, if this is a supervised worker
     info = backend.info
     say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
         f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
                   else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
-    subscribers = [Recorder(path, file=file), *([display] if display is not None else []),
+    subscribers = [Recorder(path, file=file, chunk_seconds=chunk_seconds),
+                   *([display] if display is not None else []),
                    *([live] if live is not None else [])]
     engine = engine_for(plan, backend, subscribers=subscribers, prompter=prompter,
                         backend_spec=backend_spec, extra_metadata=extra)

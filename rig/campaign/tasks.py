@@ -26,6 +26,12 @@ from typing import Any
 
 from rig.metadata import software_version
 
+#: Rig time between the chunk closes of a run task's log, s. A task killed halfway runs again
+#: from the start (its partial log is deleted), so the short chunks of ``rig run`` (0.25 s:
+#: what a crash can lose) buy a campaign nothing; chunks of 1 s make a level sweep's run about
+#: 10% faster and its log 8% smaller.
+TASK_CHUNK_SECONDS = 1.0
+
 #: The result table's columns and their types (the names of pyarrow's type functions).
 COLUMNS: dict[str, str] = {
     "task": "string", "task_kind": "string", "campaign": "string", "label": "string",
@@ -97,7 +103,8 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
                 v for s in pl.steps for v in s.violations))
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             res, path = run_protocol(pl, backend_spec=i["backend"], out=str(log),
-                                     prompter=AutoConfirm())  # its lines are the run's: quiet
+                                     prompter=AutoConfirm(),  # its lines are the run's: quiet
+                                     chunk_seconds=TASK_CHUNK_SECONDS)
     motor = proto.motor()
     rows = log_rows(task, campaign, path, relative_to=folder)
     for r in rows:

@@ -14,9 +14,10 @@ import time
 
 from analysis.recording import read
 from drivers.base import BackendRegistry
+from rig.campaign.tasks import TASK_CHUNK_SECONDS
 from rig.plan import plan
 from rig.protocol import load_protocol
-from rig.recorder import Recorder
+from rig.recorder import CHUNK_SECONDS, Recorder
 from rig.session import engine_for
 
 
@@ -39,13 +40,13 @@ class Timed:
         setattr(obj, name, wrapper)
 
 
-def one_run(folder, *, timed=False, logged=True):
+def one_run(folder, *, timed=False, logged=True, chunk_seconds=CHUNK_SECONDS):
     proto = load_protocol()
     pl = plan(proto, predict=False)
     backend = BackendRegistry.from_entry_points().open("sim",
                                                        proto.rig.backend_request(proto.motor()))
     log = os.path.join(folder, f"bench-{time.perf_counter_ns()}.mcap")
-    rec = Recorder(log) if logged else None
+    rec = Recorder(log, chunk_seconds=chunk_seconds) if logged else None
     runner = engine_for(pl, backend, subscribers=[rec] if logged else [], handle_signals=False)
     timers = {}
     if timed:
@@ -82,6 +83,12 @@ def main():
         raw = rec.bytes_raw_samples
         print(f"log {size / 1e6:.2f} MB; the samples as raw float32 {raw / 1e6:.2f} MB: "
               f"ratio {size / raw:.2f} (target <= 1.2)")
+        tasks = [one_run(folder, chunk_seconds=TASK_CHUNK_SECONDS) for _ in range(3)]
+        _, task_wall, task_log, _, _, _ = min(tasks, key=lambda r: r[1])
+        print(f"  as a campaign's run task logs it (chunks of {TASK_CHUNK_SECONDS:g} s, not "
+              f"{CHUNK_SECONDS:g}): {task_wall:.2f} s, {rig_s / task_wall:.0f}x real time; log "
+              f"{os.path.getsize(task_log) / 1e6:.2f} MB, ratio "
+              f"{os.path.getsize(task_log) / raw:.2f}")
         best = min(_load(log) for _ in range(3))
         print(f"loading it for analysis: {best:.3f} s (target <= 0.5 s)")
         result, wall, log, rec, timers, runner = one_run(folder, timed=True)

@@ -225,3 +225,37 @@ def test_campaign_file_errors_name_file_line_and_key(tmp_path):
     c, doc = campaign(tmp_path, "spec: 1\nname: x\nprotocols: [nothing-*.yaml]\n")
     with pytest.raises(FileError, match="matches no file"):
         tasks_of(c, doc)
+
+
+def _chunk_spans(log: Path) -> list[float]:
+    """Seconds of log time each chunk of a finished log holds, from its chunk index."""
+    from mcap.reader import make_reader
+
+    with open(log, "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    return [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks]
+
+
+def test_a_run_task_logs_in_one_second_chunks_and_rig_run_in_quarter_seconds(tmp_path):
+    """A killed task runs again from the start, so its log's chunks can be longer than
+    ``rig run``'s (whose chunks bound what a crash loses)."""
+    from rig.campaign.build import run_task
+    from rig.campaign.tasks import TASK_CHUNK_SECONDS, execute
+    from rig.plan import plan
+    from rig.protocol import load_protocol
+    from rig.session import run_protocol
+
+    (tmp_path / "dwell.yaml").write_text(DWELL)
+    task = run_task(tmp_path / "dwell.yaml", DWELL, "sim", "dwell")
+    rows = execute(task, "c", str(tmp_path / "c"))
+    [log] = {r["log"] for r in rows}
+    assert {r["outcome"] for r in rows} == {"completed"}
+    spans = _chunk_spans(tmp_path / "c" / log)
+    block = 256 / 4266.67
+    assert TASK_CHUNK_SECONDS == 1.0 and len(spans) >= 3
+    assert all(1.0 - 2 * block <= s <= 1.0 + block for s in spans[:-1]), spans
+    _, path = run_protocol(plan(load_protocol(tmp_path / "dwell.yaml")), backend_spec="sim",
+                           out=str(tmp_path / "run.mcap"))
+    quarter = _chunk_spans(path)
+    assert len(quarter) >= 3 * len(spans)
+    assert all(0.25 - 2 * block <= s <= 0.25 + block for s in quarter[1:-1]), quarter
