@@ -154,11 +154,6 @@ class SimBackend:
         self._drive_before = 0.0  # the last drive sample, for the fractional latency
         self._faults = cfg.faults
         self._fired: set[int] = set()
-        # read at every block: kept out of the frozen configuration's attribute chains
-        self._paced_run = cfg.pace > 0
-        self._latency_fraction = cfg.adc.latency_fraction
-        self._substeps = cfg.substeps
-        self._stroke_limit = cfg.shaker.stroke_limit
 
     # ---- construction from a spec string --------------------------------------------------
 
@@ -219,7 +214,7 @@ class SimBackend:
         if n < 1:
             raise ValueError(f"read needs n >= 1, got {n}")
         start = self._delivered
-        if self._paced_run:
+        if self.config.pace > 0:
             self._pace(start + n, timeout)
         if self._faults:
             self._fire_faults((start + n) / self._rate)
@@ -330,7 +325,7 @@ class SimBackend:
     def _acquire(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run plant, sensors and latency line over ``drive``; return readings and flags."""
         n = drive.size
-        mu = self._latency_fraction
+        mu = self.config.adc.latency_fraction
         if mu > 0 and n:  # a fraction of a sample more skew: interpolate the drive
             before, self._drive_before = self._drive_before, float(drive[-1])
             drive = (1.0 - mu) * drive + mu * np.concatenate(([before], drive[:-1]))
@@ -349,12 +344,12 @@ class SimBackend:
         flags = self._flags
         block_flags = np.zeros(3, dtype=np.uint8)
         acquire(
-            self._state, drive, self._plant, self._substeps, self._phys, self._sensors,
+            self._state, drive, self._plant, self.config.substeps, self._phys, self._sensors,
             self._sstate, self._noise_block(n), mask, self._ring, self._ring_flags,
             self._ring_pos, out, flags, block_flags,
         )
         self._plant_index += n
-        stroke = self._stroke_limit
+        stroke = self.config.shaker.stroke_limit
         if abs(self._state[0]) > stroke:
             self._fail(DeviceError(
                 f"shaker over-travel: the armature passed +-{stroke * 1e3:.0f} mm and the "
