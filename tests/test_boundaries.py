@@ -8,7 +8,7 @@ PROJECT = {"rig", "drivers", "sim", "analysis"}
 # what each package may import of the project (besides itself)
 ALLOWED = {
     "drivers": {"drivers"},
-    "sim": {"sim", "drivers.base"},
+    "sim": {"sim", "drivers.base", "drivers.drive_check"},  # the contract and its one check
     "analysis": {"analysis", "sim.motor"},
     "rig": PROJECT,
 }
