@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 LAWS = ("log", "linear")
 #: Order of the tracking filter's Butterworth low-pass (applied forwards and backwards).
@@ -99,6 +98,8 @@ def tracking_filter(x: np.ndarray, phase: np.ndarray, sample_rate_hz: float,
         raise ValueError(f"tracking bandwidth {bandwidth_hz!r} Hz out of range")
     base = data - data.mean(axis=1, keepdims=True)
     mixed = base * np.exp(-1j * np.asarray(phase, dtype=np.float64))[None, :]
+    from scipy import signal  # here, not at import: planning and `rig check` need the law only
+
     sos = signal.butter(TRACKING_ORDER, bandwidth_hz, fs=sample_rate_hz, output="sos")
     pad = min(mixed.shape[1] - 1, int(3 * sample_rate_hz / bandwidth_hz))
     est = 2.0 * (signal.sosfiltfilt(sos, mixed.real, axis=1, padlen=pad) +

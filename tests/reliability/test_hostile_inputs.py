@@ -2,7 +2,10 @@
 ``file:line: key: message`` and exit status 2, with bounded memory (the benchmark
 tests/bench/bench_hostile.py prints the time and memory of each)."""
 
+import json
 import re
+import subprocess
+import sys
 import tracemalloc
 
 import pytest
@@ -34,6 +37,22 @@ def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
     # file:line: key: message (the key may be empty for a whole-file problem)
     first = out.splitlines()[0]
     assert re.match(r"rig check: error: [^:]+\.yaml(:\d+)?: ", first), first
+
+
+#: What `rig check` must not import to refuse a bad file: each takes from a tenth of a second to
+#: a second to import here (scipy.signal alone 0.96 s, through the sweep law of rig.plan), and
+#: the answer is due in under 1 s (bench_hostile.py prints the time).
+HEAVY = ("scipy.signal", "scipy.integrate", "scipy.optimize", "numba", "sim.backend",
+         "foxglove", "mcap", "distributed", "pyarrow", "matplotlib", "pandas")
+
+
+def test_refusing_a_bad_file_loads_no_heavy_library(tmp_path):
+    path = write_case(tmp_path, "spec 1.0")
+    script = (f"import json, sys\nfrom rig.cli import main\ncode = main(['check', {str(path)!r}])\n"
+              f"print(json.dumps([code, [m for m in {HEAVY!r} if m in sys.modules]]))")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [2, []], out.stdout
 
 
 @pytest.mark.parametrize("spec, words", [
