@@ -12,9 +12,27 @@ from __future__ import annotations
 import functools
 import math
 import re
+import sys
 from dataclasses import dataclass
 
-import pint
+
+def _import_pint():
+    """pint, without the dask it imports whenever dask is installed (campaigns need it): about
+    0.1 s of every command's start, for dask arrays in quantities, which this project never
+    makes. pint asks ``importlib.util.find_spec("dask")``, which answers None while
+    ``sys.modules["dask"]`` is None; dask itself is left importable afterwards."""
+    if "dask" in sys.modules:  # already imported (a campaign's worker): nothing to save
+        import pint
+        return pint
+    sys.modules["dask"] = None
+    try:
+        import pint
+    finally:
+        del sys.modules["dask"]
+    return pint
+
+
+pint = _import_pint()
 
 #: The dimensions the product uses, each with its SI unit.
 DIMENSIONS = {

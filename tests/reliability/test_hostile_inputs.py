@@ -40,10 +40,10 @@ def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
 
 
 #: What `rig check` must not import to refuse a bad file: each takes from a tenth of a second to
-#: a second to import here (scipy.signal alone 0.96 s, through the sweep law of rig.plan), and
-#: the answer is due in under 1 s (bench_hostile.py prints the time).
+#: a second to import here (scipy.signal alone 0.96 s, through the sweep law of rig.plan; dask
+#: 0.09 s, through pint), and the answer is due in under 1 s (bench_hostile.py prints the time).
 HEAVY = ("scipy.signal", "scipy.integrate", "scipy.optimize", "numba", "sim.backend",
-         "foxglove", "mcap", "distributed", "pyarrow", "matplotlib", "pandas")
+         "foxglove", "mcap", "dask", "distributed", "pyarrow", "matplotlib", "pandas")
 
 
 def test_refusing_a_bad_file_loads_no_heavy_library(tmp_path):

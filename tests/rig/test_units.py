@@ -1,5 +1,8 @@
 """Quantities as people write them."""
 
+import subprocess
+import sys
+
 import pytest
 
 from rig.units import QuantityError, parse_quantity, parse_range
@@ -64,3 +67,14 @@ def test_milli_g_can_be_written_and_grams_stay_grams():
     assert parse_quantity("2 mg_n", "acceleration").value == pytest.approx(2e-3 * 9.80665)
     assert parse_quantity("32.5 g", "mass").value == pytest.approx(0.0325)
     assert parse_quantity("50 mg", "mass").value == pytest.approx(50e-6)
+
+
+def test_pint_is_loaded_without_dask_and_dask_still_loads_after_it():
+    """rig.units keeps pint from importing dask (0.1 s of every command's start); a campaign
+    imports dask afterwards, in the same process, and pint still reads units."""
+    script = ("import sys\nimport rig.units as u\nbefore = 'dask' in sys.modules\n"
+              "import dask, distributed\nimport pint.compat\n"
+              "print(before, pint.compat.HAS_DASK, u.registry()('16 Hz').to('1/s').magnitude)")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert out.stdout.split() == ["False", "False", "16.0"], out.stdout + out.stderr
