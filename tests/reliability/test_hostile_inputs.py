@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 import tracemalloc
+from pathlib import Path
 
 import pytest
 
@@ -42,17 +43,20 @@ def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
 #: What `rig check` must not import to refuse a bad file: each takes from a tenth of a second to
 #: a second to import here (scipy.signal alone 0.96 s, through the sweep law of rig.plan; dask
 #: 0.09 s, through pint), and the answer is due in under 1 s (bench_hostile.py prints the time).
+SHIPPED = "dwell-fig3-26hz-k2370kN-p0.95.yaml"
+ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("scipy.signal", "scipy.integrate", "scipy.optimize", "numba", "sim.backend",
          "foxglove", "mcap", "dask", "distributed", "pyarrow", "matplotlib", "pandas")
 
 
-def test_refusing_a_bad_file_loads_no_heavy_library(tmp_path):
-    path = write_case(tmp_path, "spec 1.0")
+@pytest.mark.parametrize("bad", [True, False], ids=["bad file", "shipped protocol"])
+def test_checking_a_file_loads_no_heavy_library(tmp_path, bad):
+    path = write_case(tmp_path, "spec 1.0") if bad else ROOT / "protocols" / SHIPPED
     script = (f"import json, sys\nfrom rig.cli import main\ncode = main(['check', {str(path)!r}])\n"
               f"print(json.dumps([code, [m for m in {HEAVY!r} if m in sys.modules]]))")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=60, check=True)
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == [2, []], out.stdout
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [2 if bad else 0, []], out.stdout
 
 
 @pytest.mark.parametrize("spec, words", [
