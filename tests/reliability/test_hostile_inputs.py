@@ -40,11 +40,12 @@ def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
     assert re.match(r"rig check: error: [^:]+\.yaml(:\d+)?: ", first), first
 
 
-#: What `rig check` must not import to refuse a bad file: each takes from a tenth of a second to
-#: a second to import here (scipy.signal alone 0.96 s, through the sweep law of rig.plan; dask
-#: 0.09 s, through pint), and the answer is due in under 1 s (bench_hostile.py prints the time).
-SHIPPED = "dwell-fig3-26hz-k2370kN-p0.95.yaml"
 ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = "dwell-fig3-26hz-k2370kN-p0.95.yaml"
+#: What `rig check` must not import, to refuse a bad file or to check a protocol: each takes
+#: from a tenth of a second to a second to import here (scipy.signal alone 0.96 s, through the
+#: sweep law of rig.plan; dask 0.09 s, through pint), and the answers are due in under 1 s and
+#: 0.5 s (bench_hostile.py prints the first).
 HEAVY = ("scipy.signal", "scipy.integrate", "scipy.optimize", "numba", "sim.backend",
          "foxglove", "mcap", "dask", "distributed", "pyarrow", "matplotlib", "pandas")
 
