@@ -44,12 +44,16 @@ def drive_block(start, n, rate, volts_per_newton):
     return sine(start, n, rate, F_HZ, a0, a1)
 
 
-def sweep(duration_s, *, ideal=False):
+def simulated_rig(ideal=False):
+    """The simulated rig of the sweep, its actual rate and the drive's volts per newton."""
     cfg = SimConfig(motor=MOTOR, shaker=ShakerParams(ideal=ideal))
     b = SimBackend(cfg, BackendRequest(sample_rate_hz=4096.0, block_size=BLOCK))
-    rate = b.info.sample_rate_hz
     gain = simulated_shaker_model(cfg).gain_magnitude(F_HZ)
-    vpn = 1.0 / (MOTOR.participation * gain)
+    return b, b.info.sample_rate_hz, 1.0 / (MOTOR.participation * gain)
+
+
+def sweep(duration_s, *, ideal=False):
+    b, rate, vpn = simulated_rig(ideal)
     total = int(duration_s * rate) // BLOCK * BLOCK
     t0 = time.perf_counter()
     b.start(drive_block(0, BLOCK, rate, vpn))
@@ -76,10 +80,7 @@ def kernel_only(duration_s, rate=51200 / 12):
 def rig_call_only(duration_s):
     """The simulated rig's one compiled call a block (plant, sensors, ADC, latency line) on
     drive blocks synthesised and noise drawn beforehand: its time with no Python around it."""
-    cfg = SimConfig(motor=MOTOR)
-    b = SimBackend(cfg, BackendRequest(sample_rate_hz=4096.0, block_size=BLOCK))
-    rate = b.info.sample_rate_hz
-    vpn = 1.0 / (MOTOR.participation * simulated_shaker_model(cfg).gain_magnitude(F_HZ))
+    b, rate, vpn = simulated_rig()
     blocks = int(duration_s * rate) // BLOCK
     drives = [drive_block(k * BLOCK, BLOCK, rate, vpn) for k in range(blocks)]
     noise = np.random.default_rng(0).standard_normal((2, blocks * BLOCK))
