@@ -43,12 +43,23 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, ValidationError
 
-LOG_FORMAT = "rig-log-3"
+from analysis.log_meta import LogError, _json, _Meta, _validate  # noqa: F401 - re-exported
+from analysis.log_plan import (  # noqa: F401 - the schema's names, in one module for readers
+    EnvelopeMeta,
+    PlanMeta,
+    ProgramMeta,
+    SegmentEvent,
+    SegmentMeta,
+    StepMeta,
+    SweepMeta,
+)
+
+LOG_FORMAT = "rig-log-4"
+#: The formats this software reads: its own, and the one before (segments as sine fields).
+READABLE_FORMATS = ("rig-log-3", LOG_FORMAT)
 
 TOPIC_RAW, TOPIC_DRIVE = "/raw", "/drive"
 TOPIC_CONTROL, TOPIC_RESPONSE, TOPIC_EVENTS = "/control", "/response", "/events"
@@ -142,51 +153,9 @@ JSON_SCHEMAS = ((TOPIC_CONTROL, "rig.Control", CONTROL_SCHEMA),
 EVENT_SEGMENT = "segment"
 
 
-class LogError(ValueError):
-    """Not a run log, or damaged before anything useful."""
-
-
 # --------------------------------------------------------------------------------------------
 # Typed metadata
 # --------------------------------------------------------------------------------------------
-
-
-class _Meta(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
-
-    def to_record(self) -> dict[str, str]:
-        """The MCAP metadata record: text as it is, everything else as JSON."""
-        out = {}
-        for name, value in self.model_dump(mode="json").items():
-            out[name] = value if isinstance(value, str) else json.dumps(value)
-        return out
-
-    @classmethod
-    def from_record(cls, record: dict[str, str], name: str):
-        """Parse a metadata record; :class:`LogError` names the record and the key."""
-        data: dict[str, Any] = {}
-        for key, field in cls.model_fields.items():
-            if key not in record:
-                continue
-            raw = record[key]
-            data[key] = raw if field.annotation is str else _json(raw, name, key)
-        return _validate(cls, data, name)
-
-
-def _validate(cls, data: Any, name: str):
-    try:
-        return cls.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        key = ".".join(str(p) for p in err["loc"]) or "(the record)"
-        raise LogError(f"metadata '{name}', key {key}: {err['msg']}") from None
-
-
-def _json(raw: str, name: str, key: str):
-    try:
-        return json.loads(raw)
-    except (ValueError, TypeError, RecursionError):
-        raise LogError(f"metadata '{name}', key {key}: not valid JSON") from None
 
 
 class RunMeta(_Meta):
@@ -229,51 +198,6 @@ class SpecimenMeta(_Meta):
     compression_m: float
 
 
-class EnvelopeMeta(_Meta):
-    """Target against time within a segment: ``hold`` (a), ``ramp`` (a to b over
-    ``duration_s``), ``triangle`` (a -> b -> a at ``frequency_hz``)."""
-
-    shape: str
-    a: float
-    b: float = 0.0
-    duration_s: float = 0.0
-    frequency_hz: float = 0.0
-
-
-class SweepMeta(_Meta):
-    """A sweep in frequency across the segment (``analysis.chirp.SweepLaw``): ``law`` "log"
-    (``rate`` in octaves per second) or "linear" (Hz/s), from ``f_start`` to ``f_end``."""
-
-    law: str
-    f_start: float
-    f_end: float
-    rate: float
-
-
-class SegmentMeta(_Meta):
-    kind: str
-    label: str
-    frequency_hz: float
-    duration_s: float
-    record: bool
-    envelope: EnvelopeMeta
-    sweep: SweepMeta | None = None
-
-
-class StepMeta(_Meta):
-    index: int
-    kind: str
-    summary: str
-    frequency_hz: float
-    duration_s: float
-    segments: tuple[SegmentMeta, ...] = ()
-
-
-class PlanMeta(_Meta):
-    steps: tuple[StepMeta, ...]
-    duration_s: float
-
-
 class EndMeta(_Meta):
     outcome: str  # completed | aborted | interrupted | error | crashed (recovered)
     reason: str = ""
@@ -295,16 +219,6 @@ def metadata_digest(records: dict[str, dict[str, str]]) -> str:
     canon = json.dumps({k: dict(sorted(v.items())) for k, v in sorted(records.items())
                         if k != META_END}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()
-
-
-class SegmentEvent(_Meta):
-    """The fields of an ``/events`` message of kind ``segment``: where a segment's drive began
-    (``drive_index``; its inputs follow ``ai_latency_samples`` later) and how long it is."""
-
-    step: int
-    drive_index: int
-    samples: int
-    segment: SegmentMeta
 
 
 def channels_record(channels: dict[str, ChannelMeta]) -> dict[str, str]:

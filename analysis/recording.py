@@ -25,12 +25,12 @@ from analysis.log_messages import LogMessages
 from analysis.logformat import (
     EVENT_SEGMENT,
     JSON_TOPICS,
-    LOG_FORMAT,
     META_CHANNELS,
     META_END,
     META_PLAN,
     META_RUN,
     META_SPECIMEN,
+    READABLE_FORMATS,
     TOPIC_CONTROL,
     TOPIC_DRIVE,
     TOPIC_EVENTS,
@@ -176,9 +176,9 @@ def read(path: str | Path) -> Recording:
         raise LogError(f"{path}: not a run log of this software (no '{META_RUN}' and "
                        f"'{META_CHANNELS}' metadata)" + (f"; {problems[0]}" if problems else ""))
     fmt = raw_meta[META_RUN].get("format", "")
-    if fmt != LOG_FORMAT:
-        raise LogError(f"{path}: log format {fmt!r} is not {LOG_FORMAT!r}, the one this "
-                       "software reads")
+    if fmt not in READABLE_FORMATS:
+        raise LogError(f"{path}: log format {fmt!r} is not one this software reads ("
+                       f"{', '.join(READABLE_FORMATS)})")
     try:
         run = RunMeta.from_record(raw_meta[META_RUN], META_RUN)
         chans = parse_channels(raw_meta[META_CHANNELS])

@@ -18,7 +18,7 @@ from analysis.chirp import SweepLaw
 from analysis.recording import Recording
 from drivers.base import Role
 from rig.config import RigConfig
-from rig.plan import Envelope
+from rig.programs import Envelope
 from rig.schema import validate
 from rig.steps import StepRegistry
 from rig.steps.base import RecordedSegment, StepData, StepResult
@@ -76,7 +76,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
                 displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
                 drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
-                sweep=sweep))
+                sweep=sweep, program=dict(seg.program.fields)))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
                         run.participation_kg, motor, dict(options or {}))

@@ -109,9 +109,16 @@ def _fmt_time(s: float) -> str:
 
 
 def _level(p: Progress, accel: float) -> str:
-    """A level as the protocols write it (modal force) beside standard gravity."""
+    """A level as the protocols write it (modal force) beside standard gravity; a broadband
+    (random) level as its rms."""
+    if p.frequency_hz <= 0:
+        return f"{accel / STANDARD_GRAVITY:.4f} g rms"
     g = f"{accel / STANDARD_GRAVITY:.4f} g"
     return f"{p.participation * accel * 1e3:6.2f} mN ({g})" if p.participation > 0 else g
+
+
+def _where(p: Progress) -> str:
+    return f"{p.frequency_hz:g} Hz" if p.frequency_hz > 0 else "broadband"
 
 
 class LiveDisplay:
@@ -187,7 +194,7 @@ class LiveDisplay:
         resp = "" if math.isnan(p.response) else f", response {p.response * 1e3:.1f} mm/s"
         end = f" {p.outcome.upper()}" if p.outcome else ""
         return (f"[{_fmt_time(p.elapsed_s)} / -{_fmt_time(p.remaining_s)}]{end} step {p.step}/"
-                f"{p.steps} {p.kind} ({p.segment}) {p.frequency_hz:g} Hz: target "
+                f"{p.steps} {p.kind} ({p.segment}) {_where(p)}: target "
                 f"{_level(p, p.target)}, measured {_level(p, p.measured)}, drive "
                 f"{p.drive:.3f} V{resp}")
 
@@ -202,7 +209,7 @@ class LiveDisplay:
                 f"{_fmt_time(p.elapsed_s)} elapsed, {_fmt_time(p.remaining_s)} left")
         t.add_row("step", head)
         t.add_row("time", when)
-        t.add_row("level", f"{p.frequency_hz:g} Hz, target {_level(p, p.target)}, measured "
+        t.add_row("level", f"{_where(p)}, target {_level(p, p.target)}, measured "
                   f"{p.measured / STANDARD_GRAVITY:.4f} g")
         resp = "-" if math.isnan(p.response) else f"{p.response * 1e3:.1f} mm/s"
         t.add_row("drive", f"{p.drive:.3f} V; response {resp}")

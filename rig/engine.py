@@ -22,16 +22,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from drivers.base import STANDARD_GRAVITY, Backend, BackendError, Block, Role
-from rig.control import SineController
+from drivers.base import Backend, BackendError, Block
 from rig.engine_settings import EngineSettings
-from rig.limiting import ResponseLimiter
 from rig.metadata import RunMetadata
 from rig.outcome import RunAbortError, RunResult
 from rig.plan import PlannedStep, Segment
+from rig.programs import PlayContext, Player
+from rig.programs.sine_player import SineFamily
 from rig.prompts import AutoConfirm, Prompter
 from rig.records import (
-    ControlUpdate,
     DriveBlock,
     Event,
     InputBlock,
@@ -40,7 +39,7 @@ from rig.records import (
     SegmentEnd,
     SegmentStart,
 )
-from rig.safety import ABORT, ALARM, SafetyMonitor
+from rig.safety import ABORT, SafetyMonitor
 from rig.signals import stop_on_signals
 from rig.stream import Stream
 
@@ -79,13 +78,7 @@ class Engine:
         self.rate = info.sample_rate_hz
         self.n = settings.block_size
         self.queue_blocks = settings.queue_blocks
-        self._acc_row = info.row(Role.BASE_ACCELERATION)
-        self.controller = SineController(self.rate, settings.control, info.ai_latency_samples,
-                                         settings.prior_gain)
         self.safety = SafetyMonitor(settings.safety, info.channels, self.rate)
-        self.limiter = None if settings.response_limit is None else ResponseLimiter(
-            settings.response_limit, info.channels, info.vibrometer_frame, self.rate,
-            (self.queue_blocks * self.n + info.ai_latency_samples) / self.rate)
         self.duration_s = sum(s.duration_s for s in self.steps)
         self.w = 0  # next drive index to write
         self.r = 0  # next input index expected
@@ -95,8 +88,21 @@ class Engine:
         self._events: list[dict] = []
         self._step: PlannedStep | None = None
         self._segment: Segment | None = None
-        self._band_guard_until = 0
         self._steps_done = 0
+        self._ctx = PlayContext(info, self.n, self.queue_blocks * self.n, settings, self.safety,
+                                self._event, self.stream.publish)
+        #: what is playing (or played last): the engine fades it out on every exit path
+        self._playing: Player | None = None
+
+    @property
+    def controller(self):
+        """The sine programs' controller (:class:`rig.control.SineController`)."""
+        return SineFamily.of(self._ctx).controller
+
+    @property
+    def limiter(self):
+        """The sine programs' response limiter, or None."""
+        return SineFamily.of(self._ctx).limiter
 
     # ---- entry point -------------------------------------------------------------------------
 
@@ -190,21 +196,32 @@ class Engine:
         return ("error" if outcome == "completed" else outcome), f"{reason}; then {fatal}"
 
     def _ramp_down(self) -> None:
-        """Drive amplitude linearly to 0 over the ramp-down time, then flush the queue."""
-        ctl = self.controller
+        """Fade whatever is playing to 0 V over the ramp-down time, then flush the queue."""
+        p = self._playing
         ramp = max(1, math.ceil(self.settings.ramp_down_s * self.rate / self.n))
-        start = ctl.amplitude
-        if start > 0:
+        if p is not None and p.level > 0:
             # the ramp reaches the output after the drive already queued: w - r samples
-            self._event("ramp_down", f"ramping the drive from {start:.3g} V to 0 V over "
-                        f"{ramp * self.n / self.rate:.2f} s; it reaches the output "
+            self._event("ramp_down", f"ramping the {p.program.kind} drive from {p.level:.3g} V "
+                        f"to 0 V over {ramp * self.n / self.rate:.2f} s; it reaches the output "
                         f"{(self.w - self.r) / self.rate:.3f} s after the decision",
-                        decided_at=self.r, ramp_from=self.w)
-        for k in range(ramp):
-            self._pump(ctl.ramp_block(self.w, self.n, start * (1 - (k + 1) / ramp)),
-                       checks=False)
+                        decided_at=self.r, ramp_from=self.w, program=p.program.kind)
+            self._fade(ramp, checks=False)
+        else:  # silent already: the ramp's length at 0 V
+            for _ in range(ramp):
+                self._pump(np.zeros(self.n), checks=False)
         for _ in range(self.queue_blocks + 1):
             self._pump(np.zeros(self.n), checks=False)
+
+    def _fade(self, blocks: int, *, checks: bool = True) -> None:
+        """The playing program's fade to 0 V over ``blocks`` blocks."""
+        fade = self._playing.fade()
+        for k in range(blocks):
+            self._pump(fade(self.w, self.n, 1 - (k + 1) / blocks), checks=checks)
+
+    def _fade_out(self, seconds: float) -> None:
+        """Fade what plays to 0 V over ``seconds`` (a step's end, a change of program)."""
+        if self._playing is not None and self._playing.level > 0:
+            self._fade(max(1, math.ceil(seconds * self.rate / self.n)))
 
     # ---- steps and segments ------------------------------------------------------------------
 
@@ -214,30 +231,22 @@ class Engine:
                     f"({step.summary})", step=step.index, step_kind=step.kind)
         for seg in step.segments:
             self._run_segment(step, seg)
-        if self.controller.amplitude > 0:
-            self._ramp_to_zero(self.settings.step_ramp_s)
+        self._fade_out(self.settings.step_ramp_s)
         self._event("step_end", f"step {step.index + 1} done", step=step.index)
 
     def _run_segment(self, step: PlannedStep, seg: Segment) -> None:
-        if seg.kind == "prompt":
+        program = seg.program
+        if not program.drives:
             self._prompt(seg.text)
             return
-        ctl = self.controller
-        if seg.frequency_hz != ctl.frequency_hz:
-            if ctl.amplitude > 0:
-                self._ramp_to_zero(self.settings.step_ramp_s)
-            ctl.set_frequency(seg.frequency_hz, self.w)
-            self._guard_bands()
-        if seg.kind == "check":
-            self.safety.reset_bands()
-        if seg.sweep is not None:
-            ctl.start_sweep(seg.sweep, self.w)
-        if self.limiter is not None:
-            self.limiter.restart(ctl)
+        playing = self._playing
+        if playing is not None and not playing.continues_into(program):
+            self._fade_out(self.settings.step_ramp_s)
+        player = program.player(self._ctx, seg.label, playing)
+        self._playing = player
+        player.begin(self.w)
         blocks = max(1, math.ceil(seg.duration_s * self.rate / self.n))
         seg_start = self.w
-        u0 = ctl.amplitude
-        env = seg.envelope
         self._segment = seg
         start = SegmentStart(self.r, step.index, step.kind, seg, seg_start, blocks * self.n)
         self._events.append(self._event_dict(self.r, "segment", f"{step.kind}: {seg.label}",
@@ -246,43 +255,14 @@ class Engine:
         for _ in range(blocks):
             t0 = (self.w - seg_start) / self.rate
             t1 = (self.w + self.n - seg_start) / self.rate
-            if seg.kind == "free":
-                # uncontrolled: the drive-off ramp scales the amplitude the segment began with
-                frac = env.at(t1) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
-                drive = ctl.ramp_block(self.w, self.n, u0 * frac)
-            elif seg.kind == "open":
-                # open loop at a fixed drive amplitude (volts), e.g. `rig simulate`
-                drive = ctl.fixed_block(self.w, self.n, env.a)
-            else:
-                lo, hi = env.at(t0), env.at(t1)
-                if self.limiter is not None and seg.kind == "control":
-                    lo, hi, change = self.limiter.notched(lo, hi, self.n, self.r,
-                                                          ctl.frequency_hz)
-                    if change is not None:
-                        self._event(change[0], change[1], **change[2])
-                drive = ctl.drive_block(self.w, self.n, lo, hi, open_loop=seg.kind == "check")
-            self._pump(drive)
-        if seg.sweep is not None:
-            ctl.end_sweep(self.w)
+            self._pump(player.block(self.w, self.n, t0, t1))
+        player.end(self.w)
         self._end_segment()
-        if seg.kind == "check":
-            verdict = ctl.check_verdict()
-            self._event("loop_check", verdict.message, ok=verdict.ok,
-                        gain_g_per_v=verdict.gain / STANDARD_GRAVITY, ratio=verdict.ratio)
-            if not verdict.ok:
-                raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
-            self._guard_bands()
+        player.after()
 
     def _end_segment(self) -> None:
         seg, self._segment = self._segment, None
         self.stream.publish(SegmentEnd(self.r, self._step.index if self._step else -1, seg))
-
-    def _ramp_to_zero(self, seconds: float) -> None:
-        ctl = self.controller
-        blocks = max(1, math.ceil(seconds * self.rate / self.n))
-        a = ctl.amplitude
-        for k in range(blocks):
-            self._pump(ctl.ramp_block(self.w, self.n, a * (1 - (k + 1) / blocks)))
 
     def _prompt(self, text: str) -> None:
         self._event("prompt", text)
@@ -299,13 +279,6 @@ class Engine:
         if not ans:
             raise RunAbortError(f"the operator declined the prompt: {text}", code="declined")
         self._event("prompt_confirmed", text)
-
-    def _guard_bands(self) -> None:
-        """No tolerance verdicts until the tracker's window holds only the new drive."""
-        ctl = self.controller
-        self._band_guard_until = self.w + ctl.window + self.backend.info.ai_latency_samples + \
-            self.n
-        self.safety.reset_bands()
 
     # ---- the block loop ----------------------------------------------------------------------
 
@@ -324,15 +297,21 @@ class Engine:
             self._started = True
         self.stream.publish(DriveBlock(self.w, drive))
         self.w += drive.size
+        self._ctx.w = self.w
 
     def _pump(self, drive: np.ndarray, *, checks: bool = True) -> None:
         """Queue one drive block, then read and process input blocks until no more than
-        ``queue_blocks`` blocks of drive are queued ahead of the inputs."""
+        ``queue_blocks`` blocks of drive are queued ahead of the inputs. The safety monitor
+        judges every block before it is written, whatever program made it: beyond the drive
+        limit it aborts (nothing of the block is written); during a ramp-down, which must not
+        abort, it clips the block to the limit."""
         if checks:
             self._check_stop()
-            if float(np.max(np.abs(drive))) > self.controller.settings.drive_limit_v * (1 + 1e-9):
-                raise RunAbortError("drive beyond the limit was about to be written (controller "
-                                    "fault)", code="limit_drive")
+            d = self.safety.check_drive(drive, self._playing)
+            if d.level == ABORT:
+                raise RunAbortError(d.reason, code=d.code)
+        else:
+            drive = self.safety.clip_drive(drive)
         self._write(drive)
         # r includes input samples the backend lost (they consumed drive too), so w - r is
         # what the output still has queued
@@ -349,8 +328,11 @@ class Engine:
             lost = block.index - self.r
             self._event("samples_lost", f"{lost} input samples lost at sample {self.r} "
                         f"({self.r / self.rate:.3f} s); the run goes on", lost=lost)
-            self._guard_bands()
+            if self._playing is not None:
+                self._playing.on_gap(self.w)
+            self.safety.reset_bands()
         self.r = block.index + block.n
+        self._ctx.r = self.r
         return block
 
     def _process(self, block: Block, checks: bool) -> None:
@@ -359,33 +341,9 @@ class Engine:
             d = self.safety.check_block(block)
             if d.level == ABORT:
                 raise RunAbortError(d.reason, code=d.code)
-        ctl = self.controller
-        if ctl.frequency_hz <= 0:
-            return
-        state = ctl.measure(block.data[self._acc_row], block.index)
-        status = "ok"
-        lim = self.limiter
-        if lim is not None and self._segment is not None and self._segment.kind == "control":
-            lim.observe(ctl, block)
-            if lim.notch_db > 0.01:
-                status = "notched"
-        if checks:
-            seg = self._segment
-            if seg is not None and seg.kind == "control" and \
-                    block.index >= self._band_guard_until:
-                d = self.safety.check_control(state, block.n / self.rate,
-                                              ctl.nominal_gain(ctl.frequency_hz))
-                if d.level == ABORT:
-                    raise RunAbortError(d.reason, code=d.code)
-                if d.level == ALARM:
-                    self._event("alarm", d.reason)
-                    status = "alarm"
-            if state.saturated:
-                status = "saturated"
-        self.stream.publish(ControlUpdate(
-            block.index, self._step.index if self._step else -1,
-            self._segment.label if self._segment else "", state, status,
-            *((lim.notch_db, lim.response) if lim is not None else ())))
+        p = self._playing
+        if p is not None:
+            p.observe(block, checks, self._step.index if self._step else -1, self._segment)
 
     # ---- events ------------------------------------------------------------------------------
 

@@ -8,23 +8,25 @@ import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from analysis.logformat import (
     META_CALIBRATION,
     META_PROTOCOL,
     META_RIG,
     ChannelMeta,
-    EnvelopeMeta,
     PlanMeta,
+    ProgramMeta,
     RunMeta,
     SegmentMeta,
     SpecimenMeta,
     StepMeta,
-    SweepMeta,
 )
 from drivers.base import BackendInfo
-from rig.plan import PlannedStep, Segment
 from sim.motor import MotorParams
+
+if TYPE_CHECKING:
+    from rig.plan import PlannedStep, Segment
 
 
 def software_version() -> str:
@@ -52,15 +54,9 @@ class RunMetadata:
 
 
 def segment_meta(seg: Segment) -> SegmentMeta:
-    env = seg.envelope
-    return SegmentMeta(kind=seg.kind, label=seg.label, frequency_hz=seg.frequency_hz,
-                       duration_s=seg.duration_s, record=seg.record,
-                       envelope=EnvelopeMeta(shape=env.shape, a=env.a, b=env.b,
-                                             duration_s=env.duration_s,
-                                             frequency_hz=env.frequency_hz),
-                       sweep=None if seg.sweep is None else SweepMeta(
-                           law=seg.sweep.law, f_start=seg.sweep.f_start, f_end=seg.sweep.f_end,
-                           rate=seg.sweep.rate))
+    """A segment as the log records it: its program's kind and named fields."""
+    return SegmentMeta(label=seg.label, duration_s=seg.duration_s, record=seg.record,
+                       program=ProgramMeta(kind=seg.program.kind, fields=seg.program.fields()))
 
 
 def plan_meta(steps: tuple[PlannedStep, ...]) -> PlanMeta:

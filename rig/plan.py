@@ -3,21 +3,14 @@ engine performs one after another. A plan can be printed and dry-run without any
 step's segments come from its step type (:mod:`rig.steps`); the planner adds what every step
 shares: the peaks expected, checked against the limits, and the predicted response.
 
-Segment kinds:
-
-- ``check``: the loop check, open loop at a low level from the prior gain; the measured
-  drive-to-acceleration gain must be plausible before anything louder happens;
-- ``control``: closed-loop sine control on a target envelope (ramps, holds, triangles);
-- ``free``: uncontrolled: the drive ramps from the amplitude the segment began with as the
-  envelope says (a ring-down's drive-off), then stays off, and the inputs are recorded;
-- ``open``: open loop at a fixed drive amplitude of ``envelope.a`` volts (``rig simulate``);
-- ``prompt``: the drive is at 0 V until the operator confirms.
-
-A ``control`` segment with a ``sweep`` (:class:`analysis.chirp.SweepLaw`) moves the drive
-frequency along it, phase-continuously, from ``frequency_hz`` (its start) to its end.
+Each segment carries a typed drive program (:mod:`rig.programs`: the sine programs
+``check``, ``control``, ``free`` and ``open``, ``random``, ``prompt``); a program of a kind
+the registry does not know is refused here, naming the step's file, line and key. The peaks
+each step will reach are what its programs say (:meth:`rig.programs.DriveProgram.peaks`),
+checked against the protocol's limits whatever the waveform.
 
 Every control step starts with a loop check and ends by ramping to 0 V, so each step is safe
-alone. Targets are base-acceleration amplitudes in m/s^2 at the drive frequency.
+alone. Sine targets are base-acceleration amplitudes in m/s^2 at the drive frequency.
 """
 
 from __future__ import annotations
@@ -29,67 +22,44 @@ import numpy as np
 
 from analysis.chirp import SweepLaw
 from drivers.base import STANDARD_GRAVITY
+from rig.programs import DriveProgram, Envelope, ProgramRegistry, UnknownProgramError
 
 if TYPE_CHECKING:
     from rig.protocol import Protocol
 
 
-@dataclass(frozen=True)
-class Envelope:
-    """Target amplitude against time within a segment (seconds from the segment's start).
-
-    ``shape``: ``"hold"`` (level a), ``"ramp"`` (a to b), ``"triangle"`` (a -> b -> a at
-    ``frequency_hz``, ``cycles`` times).
-    """
-
-    shape: str
-    a: float
-    b: float = 0.0
-    duration_s: float = 0.0
-    frequency_hz: float = 0.0
-
-    def __call__(self, t: np.ndarray | float) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        if self.shape == "hold":
-            return np.full_like(t, self.a)
-        if self.shape == "ramp":
-            x = np.clip(t / self.duration_s, 0.0, 1.0) if self.duration_s > 0 else np.ones_like(t)
-            return self.a + (self.b - self.a) * x
-        ph = np.mod(t * self.frequency_hz, 1.0)
-        return self.a + (self.b - self.a) * (1.0 - np.abs(2.0 * ph - 1.0))
-
-    def at(self, t: float) -> float:
-        """The target at one time: the arithmetic of ``__call__`` in Python floats (the same
-        value to the bit; the engine asks twice a block, and numpy's call costs 2 us)."""
-        if self.shape == "hold":
-            return float(self.a)
-        if self.shape == "ramp":
-            x = min(max(t / self.duration_s, 0.0), 1.0) if self.duration_s > 0 else 1.0
-            return self.a + (self.b - self.a) * x
-        ph = (t * self.frequency_hz) % 1.0  # Python's float modulo is numpy's
-        return self.a + (self.b - self.a) * (1.0 - abs(2.0 * ph - 1.0))
-
-    @property
-    def peak(self) -> float:
-        return max(self.a, self.b) if self.shape != "hold" else self.a
-
-    @property
-    def rising(self) -> bool | None:
-        """Whether the target rises at a time: None for a hold."""
-        return None if self.shape == "hold" else self.b > self.a
+#: What a segment without a sine envelope reports as its envelope (nothing to hold).
+NO_ENVELOPE = Envelope("hold", 0.0)
 
 
 @dataclass(frozen=True)
 class Segment:
-    kind: str  # check | control | free | open | prompt
+    """One stretch of a step: a drive program played for ``duration_s``, recorded or not."""
+
+    program: DriveProgram
     label: str
-    frequency_hz: float
     duration_s: float
-    envelope: Envelope
     record: bool = True
-    text: str = ""
-    #: a sweep in frequency across the segment (``frequency_hz`` is its start), or None
-    sweep: SweepLaw | None = None
+
+    @property
+    def kind(self) -> str:
+        return self.program.kind
+
+    @property
+    def frequency_hz(self) -> float:
+        return self.program.frequency_hz
+
+    @property
+    def envelope(self) -> Envelope:
+        return getattr(self.program, "envelope", NO_ENVELOPE)
+
+    @property
+    def sweep(self) -> SweepLaw | None:
+        return getattr(self.program, "sweep", None)
+
+    @property
+    def text(self) -> str:
+        return getattr(self.program, "text", "")
 
 
 @dataclass(frozen=True)
@@ -126,9 +96,17 @@ class Plan:
         return not self.violations and all(not s.violations for s in self.steps)
 
 
-def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
-    """Turn a validated protocol into segments, with expected peaks checked against limits."""
+def plan(protocol: Protocol, *, predict: bool = True,
+         programs: ProgramRegistry | None = None) -> Plan:
+    """Turn a validated protocol into segments, with expected peaks checked against limits.
+
+    ``programs``: the drive programs a segment may carry (default: the built-in ones and those
+    installed packages declare); any other is a :class:`~rig.yamlfile.FileError` at the step.
+    """
     from rig.steps.base import PlanContext
+    from rig.yamlfile import FileError, key_path
+
+    programs = programs or ProgramRegistry.default()
 
     motor = protocol.motor()
     head = protocol.head
@@ -141,13 +119,19 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
     steps = []
     for i, (step_type, step) in enumerate(protocol.steps):
         segs = tuple(step_type.segments(step, ctx))
+        loc = ("steps", i, step_type.name)
+        for seg in segs:
+            try:
+                programs.check(seg.program)
+            except UnknownProgramError as exc:
+                raise FileError(protocol.doc.path, [(
+                    protocol.doc.line_of(loc), key_path(loc),
+                    f"the {step_type.name} step's segment {seg.label!r}: {exc}")]) from None
         freqs = step_type.frequencies(step)
         lo_f, hi_f = step_type.levels(step, ctx)
-        driven = [s for s in segs if s.kind in ("check", "control", "free")]
-        peak_a = max((s.envelope.peak for s in driven), default=0.0)
-        peak_drive = max((s.envelope.peak / shaker.gain_magnitude(f)
-                          for s in driven if s.frequency_hz > 0 for f in _frequencies_of(s)),
-                         default=0.0)
+        peaks = [seg.program.peaks(shaker.gain_magnitude) for seg in segs]
+        peak_a = max((p.acceleration for p in peaks), default=0.0)
+        peak_drive = max((p.drive_v for p in peaks), default=0.0)
         resp = (0.0, 0.0)
         if predict and step_type.predicts_response():
             resp = _expected_response(motor, freqs, lo_f, hi_f)
@@ -172,13 +156,6 @@ def plan(protocol: Protocol, *, predict: bool = True) -> Plan:
         ))
     ramp_down = ctl.ramp_down if ctl.ramp_down is not None else rig.limits.ramp_down
     return Plan(protocol, tuple(steps), ramp_down)
-
-
-def _frequencies_of(seg: Segment) -> np.ndarray:
-    """The drive frequencies a segment passes (a sweep's, 64 points along it)."""
-    if seg.sweep is None:
-        return np.array([seg.frequency_hz])
-    return np.geomspace(seg.sweep.f_start, seg.sweep.f_end, 64)
 
 
 def _expected_response(motor, freqs, lo_f, hi_f) -> tuple[float, float]:

@@ -16,14 +16,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from drivers.base import BackendInfo, Block
 from rig.control import ControlState
-from rig.metadata import RunMetadata
-from rig.plan import Segment
+
+if TYPE_CHECKING:
+    from rig.metadata import RunMetadata
+    from rig.plan import Segment
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,10 @@
 """Safety: pure checks of every block against the limits, the tolerance bands and the sensors'
 flags. It returns a decision; the runner acts on it (an abort ramps the drive down).
 
-- absolute limits on the base acceleration, the drive and the response velocity, from the raw
-  samples of the block (peaks, not amplitudes: harmonics and noise count here);
+- absolute limits on the base acceleration and the response velocity, from the raw samples of
+  each input block (peaks, not amplitudes: harmonics and noise count here), and on the drive,
+  from every block before it is written, whatever program made it (the sine controller's own
+  clamp is a second line, not the limit);
 - sensor overrange and sensor faults from the backend's per-channel flags;
 - alarm and abort bands (+- dB) around the target, held for a time before they trip, checked
   once the tracker's window is full and the target is measurable;
@@ -100,6 +102,28 @@ class SafetyMonitor:
             return Decision(ABORT, f"response velocity {v_peak * 1e3:.0f} mm/s beyond the limit"
                             f" of {lim.response_velocity * 1e3:.0f} mm/s", "limit_velocity")
         return Decision(OK)
+
+    def check_drive(self, drive: np.ndarray, player=None) -> Decision:
+        """The drive limit on a block about to be written, whatever made it (``player``, to
+        name it). A non-finite sample is beyond every limit."""
+        limit = self.limits.drive * (1 + 1e-9)
+        peak = float(np.max(np.abs(drive))) if drive.size else 0.0
+        if peak <= limit:  # False for NaN
+            return Decision(OK)
+        what = f"the {player.program.kind} program" if player is not None else "the engine"
+        shown = f"{peak:.3g} V" if math.isfinite(peak) else "a non-finite sample"
+        return Decision(ABORT, f"drive limit: {shown} made by {what} beyond the limit of "
+                        f"{self.limits.drive:.3g} V; the block was not written", "limit_drive")
+
+    def clip_drive(self, drive: np.ndarray) -> np.ndarray:
+        """A ramp-down's block within the drive limit (it must not abort): clipped, and a
+        non-finite sample made 0 V."""
+        limit = self.limits.drive
+        peak = float(np.max(np.abs(drive))) if drive.size else 0.0
+        if peak <= limit:
+            return drive
+        return np.clip(np.nan_to_num(drive, nan=0.0, posinf=limit, neginf=-limit),
+                       -limit, limit)
 
     def check_control(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
         """Tolerance bands and open loop, once per controller update."""

@@ -28,7 +28,9 @@ class Model(BaseModel):
 def _to_unit(value_si: float, dimension: str, unit: str) -> float:
     if dimension == "acceleration" and unit == "g":
         return value_si / STANDARD_GRAVITY
-    if dimension in ("dimensionless", "rate", "decibel") or not unit:
+    if dimension == "acceleration_psd" and unit == "g^2/Hz":
+        return value_si / STANDARD_GRAVITY**2
+    if dimension in ("dimensionless", "rate", "decibel", "slope") or not unit:
         return value_si
     from rig.units import DIMENSIONS
 

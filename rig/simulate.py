@@ -26,7 +26,8 @@ from rig.control import ControlSettings
 from rig.engine import Engine
 from rig.engine_settings import EngineSettings
 from rig.metadata import build_metadata
-from rig.plan import Envelope, PlannedStep, Segment
+from rig.plan import PlannedStep, Segment
+from rig.programs import Envelope, SineOpen
 from rig.records import InputBlock, RunStart, SegmentStart
 from rig.safety import SafetyLimits
 from rig.shaker_model import ShakerModel
@@ -113,7 +114,7 @@ def run_open_loop(
     seconds = blocks * block_size / rate
     keep = min(int(round(analyse_s * rate)), blocks * block_size)
     motor = config.motor
-    seg = Segment("open", "open loop", frequency_hz, seconds, Envelope("hold", drive_amp))
+    seg = Segment(SineOpen(frequency_hz, Envelope("hold", drive_amp)), "open loop", seconds)
     force = motor.modal_force(base_acceleration)
     step = PlannedStep(0, "open_loop", (seg,), frequency_hz, base_acceleration, drive_amp,
                        (0.0, 0.0), (force, force),

@@ -47,7 +47,9 @@ DIMENSIONS = {
     "current": "A",
     "rate": "dB/s",
     "decibel": "dB",
+    "slope": "dB/oct",
     "dimensionless": "",
+    "acceleration_psd": "m^2/s^4/Hz",
     "sensitivity_accel": "V/(m/s^2)",
     "mass": "kg",
     "density": "kg/m^3",
@@ -97,7 +99,7 @@ class Quantity:
 def _dimension_of(q: pint.Quantity) -> str:
     ureg = registry()
     for name, unit in DIMENSIONS.items():
-        if name in ("rate", "decibel", "dimensionless"):
+        if name in ("rate", "decibel", "slope", "dimensionless"):
             continue
         if q.dimensionality == ureg.Quantity(1, unit).dimensionality:
             return name
@@ -141,11 +143,14 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
         return Quantity(number, "rate")
     if "decibel" in expected and unit_text == "dB":
         return Quantity(number, "decibel")
+    if "slope" in expected and re.fullmatch(r"dB\s*/\s*oct(ave)?", unit_text):
+        return Quantity(number, "slope")
     if unit_text and _UNIT.fullmatch(unit_text) is None:
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {unit_text!r} is "
                             "not a unit (names, '/', '*', '^' with a small power)")
     ureg = registry()
-    gravity = "acceleration" in expected or "sensitivity_accel" in expected
+    gravity = any(e in expected for e in ("acceleration", "sensitivity_accel",
+                                          "acceleration_psd"))
     if gravity and _SHOUTED_G.search(unit_text):
         raise QuantityError(f"{raw!r}: 'G' is the gauss, and 'mg' the milligram; did you mean "
                             "g (standard gravity) or milli-g (write 'mg_n' or '0.001 g')?")
@@ -191,6 +196,8 @@ def _example(dim: str) -> str:
         "current": "2 mA",
         "rate": "6 dB/s",
         "decibel": "1 dB",
+        "slope": "-6 dB/oct",
+        "acceleration_psd": "0.01 g^2/Hz",
         "dimensionless": "0.95",
         "sensitivity_accel": "100 mV/g",
         "mass": "32.5 g",

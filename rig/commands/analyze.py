@@ -52,6 +52,11 @@ def main(args) -> int:
         for item in r.results:
             print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
                                    for k, v in item.items()))
+        table = r.extra.get("table")
+        if table:
+            print("  " + "".join(f"{c:>16}" for c in table["columns"]))
+            for row in table["rows"]:
+                print("  " + "".join(f"{v:16.4g}" for v in row))
         for m in r.extra.get("modes", ()):
             print(f"  linear mode fitted ({m['direction']}): {m['natural_frequency_hz']:.3f} Hz, "
                   f"eta {m['eta']:.4f} ({m['points']} points, {m['rms_error'] * 100:.1f}% rms)")

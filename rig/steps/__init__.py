@@ -3,7 +3,7 @@
 Each step type is one class in one module (a :class:`~rig.steps.base.StepType`) that owns its
 schema, its segments, its ``rig check`` summary, its expected levels and what ``rig analyze``
 makes of its data. The built-in ones: ``prompt``, ``loop_check``, ``dwell``, ``level_sweep``,
-``stepped_sine``, ``swept_sine``, ``ring_down``, ``record``.
+``stepped_sine``, ``swept_sine``, ``ring_down``, ``record``, ``random``.
 
 Adding a step type
 ------------------
@@ -22,8 +22,8 @@ Adding a step type
                a = ctx.acceleration(step.excitation)
                return [ctx.check(step.frequency, min(ctx.check_level, a), ctx.check_time),
                        ctx.ramp("ramp up", step.frequency, ctx.check_level, a),
-                       Segment("control", "record", step.frequency, step.record,
-                               Envelope("hold", a)),
+                       Segment(SineControl(step.frequency, Envelope("hold", a)),
+                               "record", step.record),
                        ctx.ramp("ramp down", step.frequency, a, 0.0)]
 
            def analyze(self, data):                  # optional: what rig analyze reports
@@ -45,13 +45,15 @@ from rig.steps.dwell import Dwell
 from rig.steps.level_sweep import LevelSweep
 from rig.steps.loop_check import LoopCheck
 from rig.steps.prompt import Prompt
+from rig.steps.random import Random
 from rig.steps.record import Record
 from rig.steps.ring_down import RingDown
 from rig.steps.stepped_sine import SteppedSine
 from rig.steps.swept_sine import SweptSine
 
 ENTRY_POINT_GROUP = "rig.steps"
-BUILTIN = (Prompt, LoopCheck, LevelSweep, Dwell, SteppedSine, SweptSine, RingDown, Record)
+BUILTIN = (Prompt, LoopCheck, LevelSweep, Dwell, SteppedSine, SweptSine, RingDown, Record,
+           Random)
 
 
 class StepRegistry:

@@ -22,7 +22,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineCheck, SineControl
 from rig.schema import Model, validate
 from rig.yamlfile import Document
 
@@ -55,12 +56,12 @@ class PlanContext:
         """The loop check: open loop at ``level`` from the prior gain, at least long enough
         for the tracker's window and two cycles more at a low frequency."""
         duration_s = max(duration_s, (self.tracker_cycles + 2) / frequency_hz)
-        return Segment("check", "loop check", frequency_hz, duration_s, Envelope("hold", level))
+        return Segment(SineCheck(frequency_hz, Envelope("hold", level)), "loop check", duration_s)
 
     def ramp(self, label: str, frequency_hz: float, a: float, b: float, *,
              record: bool = False) -> Segment:
         r = self.ramp_time(a, b)
-        return Segment("control", label, frequency_hz, r, Envelope("ramp", a, b, r),
+        return Segment(SineControl(frequency_hz, Envelope("ramp", a, b, r)), label, r,
                        record=record)
 
 
@@ -81,6 +82,7 @@ class RecordedSegment:
     cut: bool  # the run ended before the segment did
     drive: np.ndarray | None = None  # V, the drive sample each column answers (index - latency)
     sweep: Any = None  # analysis.chirp.SweepLaw of a swept segment
+    program: dict = field(default_factory=dict)  # the drive program's fields, as logged
 
     def target(self, latency: int, rate: float) -> np.ndarray:
         """The target envelope at each column's drive time (inputs lag by the latency)."""

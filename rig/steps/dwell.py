@@ -9,7 +9,8 @@ harmonics) and plots its last half second with the phase portrait.
 
 from __future__ import annotations
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineControl
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
 from rig.steps.steady import dwell_plot, steady_results
@@ -29,7 +30,7 @@ def approach(ctx, f: float, a: float, settle: float, *, suffix: str = "",
                       ctx.check_time if check_time is None else check_time),
             ctx.ramp(f"ramp up{suffix}", f, min(ctx.check_level, a), a)]
     if settle > 0:
-        segs.append(Segment("control", f"settle{suffix}", f, settle, Envelope("hold", a),
+        segs.append(Segment(SineControl(f, Envelope("hold", a)), f"settle{suffix}", settle,
                             record=False))
     return segs
 
@@ -38,7 +39,7 @@ def hold_segments(ctx, f: float, a: float, settle: float, record: float, *, suff
                   check_time: float | None = None) -> list[Segment]:
     """Loop check, ramp up, settle, record and ramp down at one frequency and level."""
     segs = approach(ctx, f, a, settle, suffix=suffix, check_time=check_time)
-    segs.append(Segment("control", f"record{suffix}", f, record, Envelope("hold", a)))
+    segs.append(Segment(SineControl(f, Envelope("hold", a)), f"record{suffix}", record))
     segs.append(ctx.ramp(f"ramp down{suffix}", f, a, 0.0))
     return segs
 

@@ -15,7 +15,8 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineControl
 from rig.schema import MAX_STEP_S, Count, Frequency, Level, Model, Q
 from rig.steps.base import StepType
 
@@ -59,12 +60,12 @@ class LevelSweep(StepType):
         if a > 0:
             segs.append(ctx.ramp("ramp to start", f, ctx.check_level, a))
         else:
-            segs.append(Segment("control", "ramp to zero", f, RAMP_TO_ZERO_S,
-                                Envelope("ramp", ctx.check_level, 0.0, RAMP_TO_ZERO_S),
-                                record=False))
+            segs.append(Segment(SineControl(f, Envelope("ramp", ctx.check_level, 0.0,
+                                                     RAMP_TO_ZERO_S)),
+                                "ramp to zero", RAMP_TO_ZERO_S, record=False))
         dur = step.cycles / step.modulation_frequency
-        segs.append(Segment("control", "sweep", f, dur,
-                            Envelope("triangle", a, b, dur, step.modulation_frequency)))
+        segs.append(Segment(SineControl(f, Envelope("triangle", a, b, dur,
+                                             step.modulation_frequency)), "sweep", dur))
         if a > 0:
             segs.append(ctx.ramp("ramp down", f, a, 0.0))
         return segs

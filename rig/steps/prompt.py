@@ -5,7 +5,8 @@
 
 from __future__ import annotations
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import PromptProgram
 from rig.schema import Model
 from rig.steps.base import StepType
 from rig.yamlfile import FileError, key_path
@@ -31,8 +32,7 @@ class Prompt(StepType):
         return PromptStep(text=body)
 
     def segments(self, step, ctx):
-        return [Segment("prompt", "prompt", 0.0, 0.0, Envelope("hold", 0.0), record=False,
-                        text=step.text)]
+        return [Segment(PromptProgram(step.text), "prompt", 0.0, record=False)]
 
     def predicts_response(self) -> bool:
         return False

@@ -9,7 +9,8 @@ driven). ``rig analyze`` gives each channel's amplitude at that frequency and it
 
 from __future__ import annotations
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineFree
 from rig.schema import Frequency, Model, Q
 from rig.steps.base import StepResult, StepType
 
@@ -24,7 +25,7 @@ class Record(StepType):
     model = RecordStep
 
     def segments(self, step, ctx):
-        return [Segment("free", "record", step.frequency, step.duration, Envelope("hold", 0.0))]
+        return [Segment(SineFree(step.frequency, Envelope("hold", 0.0)), "record", step.duration)]
 
     def predicts_response(self) -> bool:
         return False

@@ -9,7 +9,8 @@ Segments: loop check, ramp up, settle, a 1 s recorded dwell, the drive-off ramp
 
 from __future__ import annotations
 
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineControl, SineFree
 from rig.schema import Frequency, Level, Model, Q, Seconds
 from rig.steps.base import StepType
 from rig.steps.dwell import approach
@@ -35,10 +36,10 @@ class RingDown(StepType):
     def segments(self, step, ctx):
         f, a = step.frequency, ctx.acceleration(step.excitation)
         segs = approach(ctx, f, a, step.settle)
-        segs.append(Segment("control", "dwell", f, DWELL_BEFORE_S, Envelope("hold", a)))
-        segs.append(Segment("free", "drive off", f, step.ramp_off,
-                            Envelope("ramp", a, 0.0, step.ramp_off)))
-        segs.append(Segment("free", FREE_DECAY, f, step.record, Envelope("hold", 0.0)))
+        segs.append(Segment(SineControl(f, Envelope("hold", a)), "dwell", DWELL_BEFORE_S))
+        segs.append(Segment(SineFree(f, Envelope("ramp", a, 0.0, step.ramp_off)), "drive off",
+                            step.ramp_off))
+        segs.append(Segment(SineFree(f, Envelope("hold", 0.0)), FREE_DECAY, step.record))
         return segs
 
     def analyze(self, data):

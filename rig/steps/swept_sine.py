@@ -25,7 +25,8 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from analysis.chirp import SweepLaw
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineControl
 from rig.schema import MAX_STEP_S, Frequency, Level, Model, Seconds, SweepRate
 from rig.steps.base import StepType
 from rig.steps.dwell import approach
@@ -68,8 +69,8 @@ class SweptSine(StepType):
         laws = step.laws()
         f0 = laws[0].f_start
         segs = approach(ctx, f0, a, step.settle)
-        segs += [Segment("control", f"sweep {w.direction}", w.f_start, w.duration_s,
-                         Envelope("hold", a), sweep=w) for w in laws]
+        segs += [Segment(SineControl(w.f_start, Envelope("hold", a), sweep=w),
+                         f"sweep {w.direction}", w.duration_s) for w in laws]
         segs.append(ctx.ramp("ramp down", laws[-1].f_end, a, 0.0))
         return segs
 

@@ -10,7 +10,8 @@ import pytest
 
 from drivers.base import BackendInfo, Block, ChannelInfo, Role
 from rig.analyze import analyze
-from rig.plan import Envelope, Segment
+from rig.plan import Segment
+from rig.programs import Envelope, SineControl
 from rig.records import (
     ControlUpdate,
     DriveBlock,
@@ -74,9 +75,9 @@ class TwoLevel(StepType):
         lo, hi = ctx.acceleration(step.low), ctx.acceleration(step.high)
         return [ctx.check(f, min(ctx.check_level, lo), ctx.check_time),
                 ctx.ramp("ramp up", f, min(ctx.check_level, lo), lo),
-                Segment("control", "low", f, step.hold, Envelope("hold", lo)),
+                Segment(SineControl(f, Envelope("hold", lo)), "low", step.hold),
                 ctx.ramp("step up", f, lo, hi),
-                Segment("control", "high", f, step.hold, Envelope("hold", hi)),
+                Segment(SineControl(f, Envelope("hold", hi)), "high", step.hold),
                 ctx.ramp("ramp down", f, hi, 0.0)]
 
     def levels(self, step, ctx):
