@@ -15,14 +15,22 @@ alone. Sine targets are base-acceleration amplitudes in m/s^2 at the drive frequ
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from analysis.chirp import SweepLaw
 from drivers.base import STANDARD_GRAVITY
-from rig.programs import DriveProgram, Envelope, ProgramRegistry, UnknownProgramError
+from rig.programs import (
+    DriveProgram,
+    Envelope,
+    ProgramRegistry,
+    SineCheck,
+    SineControl,
+    UnknownProgramError,
+)
 
 if TYPE_CHECKING:
     from rig.protocol import Protocol
@@ -96,6 +104,41 @@ class Plan:
         return not self.violations and all(not s.violations for s in self.steps)
 
 
+@dataclass(frozen=True)
+class PlanContext:
+    """What planning a step needs from its protocol (SI units)."""
+
+    protocol: Any  # rig.protocol.Protocol
+    check_level: float  # m/s^2, the loop check's level
+    check_time: float  # s
+    rate_limit_db_s: float
+    tracker_cycles: int = 4
+    @property
+    def motor(self):
+        return self.protocol.motor()
+
+    def acceleration(self, level: tuple[float, str]) -> float:
+        return self.protocol.acceleration(level)
+
+    def ramp_time(self, a: float, b: float) -> float:
+        """Seconds to ramp from a to b (m/s^2) at the rate limit, at least 0.5 s."""
+        lo = max(min(a, b), self.check_level, 1e-9)
+        hi = max(a, b)
+        return max(0.5, 20 * math.log10(max(hi / lo, 1.0)) / self.rate_limit_db_s)
+
+    def check(self, frequency_hz: float, level: float, duration_s: float) -> Segment:
+        """The loop check: open loop at ``level`` from the prior gain, at least long enough
+        for the tracker's window and two cycles more at a low frequency."""
+        duration_s = max(duration_s, (self.tracker_cycles + 2) / frequency_hz)
+        return Segment(SineCheck(frequency_hz, Envelope("hold", level)), "loop check", duration_s)
+
+    def ramp(self, label: str, frequency_hz: float, a: float, b: float, *,
+             record: bool = False) -> Segment:
+        r = self.ramp_time(a, b)
+        return Segment(SineControl(frequency_hz, Envelope("ramp", a, b, r)), label, r,
+                       record=record)
+
+
 def plan(protocol: Protocol, *, predict: bool = True,
          programs: ProgramRegistry | None = None) -> Plan:
     """Turn a validated protocol into segments, with expected peaks checked against limits.
@@ -103,7 +146,6 @@ def plan(protocol: Protocol, *, predict: bool = True,
     ``programs``: the drive programs a segment may carry (default: the built-in ones and those
     installed packages declare); any other is a :class:`~rig.yamlfile.FileError` at the step.
     """
-    from rig.steps.base import PlanContext
     from rig.yamlfile import FileError, key_path
 
     programs = programs or ProgramRegistry.default()

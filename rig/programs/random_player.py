@@ -5,6 +5,7 @@ abort lines."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,9 +14,11 @@ from drivers.base import STANDARD_GRAVITY, Role
 from rig.control import ControlState
 from rig.outcome import RunAbortError
 from rig.programs.base import DriveProgram, PlayContext, Player
-from rig.programs.random import RandomProgram
 from rig.random_control import RandomController, RandomSettings, RandomUpdate
 from rig.records import ControlUpdate
+
+if TYPE_CHECKING:
+    from rig.programs.random import RandomProgram
 
 #: Below this share of the expected rms coming back (for the hold time) the loop is open.
 OPEN_LOOP_RATIO = 0.1
@@ -59,7 +62,7 @@ class RandomPlayer(Player):
         return 0.0 if self.fam.silent else self.ctl.peak
 
     def continues_into(self, program: DriveProgram) -> bool:
-        return isinstance(program, RandomProgram) and program.key == self.fam.key
+        return program.kind == "random" and program.key == self.fam.key
 
     def begin(self, at_index: int) -> None:
         self.ctl.set_level(self.program.level_db)

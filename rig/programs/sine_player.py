@@ -11,9 +11,12 @@ from rig.control import SineController
 from rig.limiting import ResponseLimiter
 from rig.outcome import RunAbortError
 from rig.programs.base import DriveProgram, PlayContext, Player
-from rig.programs.sine import SineCheck, SineControl, SineFree, SineOpen, _Sine
 from rig.records import ControlUpdate
 from rig.safety import ABORT, ALARM
+
+#: The kinds this player plays (:mod:`rig.programs.sine`); it knows them by kind, so that the
+#: programs' module, which imports this one when a run plays one, is not imported back.
+SINE_KINDS = ("check", "control", "free", "open")
 
 
 class SineFamily:
@@ -47,7 +50,7 @@ class SineFamily:
 
 
 class SinePlayer(Player):
-    def __init__(self, program: _Sine, family: SineFamily) -> None:
+    def __init__(self, program, family: SineFamily) -> None:
         self.program = program
         self.fam = family
         self.ctl = family.controller
@@ -58,14 +61,14 @@ class SinePlayer(Player):
         return self.ctl.amplitude
 
     def continues_into(self, program: DriveProgram) -> bool:
-        return isinstance(program, _Sine) and program.frequency == self.ctl.frequency_hz
+        return program.kind in SINE_KINDS and program.frequency_hz == self.ctl.frequency_hz
 
     def begin(self, at_index: int) -> None:
         p, ctl, fam = self.program, self.ctl, self.fam
         if p.frequency != ctl.frequency_hz:  # the engine faded the drive out before
             ctl.set_frequency(p.frequency, at_index)
             fam.guard(at_index)
-        if isinstance(p, SineCheck):
+        if p.kind == "check":
             fam.ctx.safety.reset_bands()
         if p.sweep is not None:
             ctl.start_sweep(p.sweep, at_index)
@@ -76,19 +79,19 @@ class SinePlayer(Player):
     def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
         p, ctl = self.program, self.ctl
         env = p.envelope
-        if isinstance(p, SineFree):
+        if p.kind == "free":
             # uncontrolled: the drive-off ramp scales the amplitude the segment began with
             frac = env.at(t1) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
             return ctl.ramp_block(start, n, self._u0 * frac)
-        if isinstance(p, SineOpen):
+        if p.kind == "open":
             return ctl.fixed_block(start, n, env.a)
         lo, hi = env.at(t0), env.at(t1)
         lim = self.fam.limiter
-        if lim is not None and isinstance(p, SineControl):
+        if lim is not None and p.kind == "control":
             lo, hi, change = lim.notched(lo, hi, n, self.fam.ctx.r, ctl.frequency_hz)
             if change is not None:
                 self.fam.ctx.event(change[0], change[1], **change[2])
-        return ctl.drive_block(start, n, lo, hi, open_loop=isinstance(p, SineCheck))
+        return ctl.drive_block(start, n, lo, hi, open_loop=p.kind == "check")
 
     def fade(self):
         ctl = self.ctl
@@ -127,7 +130,7 @@ class SinePlayer(Player):
             self.ctl.end_sweep(at_index)
 
     def after(self) -> None:
-        if not isinstance(self.program, SineCheck):
+        if self.program.kind != "check":
             return
         verdict = self.ctl.check_verdict()
         self.fam.ctx.event("loop_check", verdict.message, ok=verdict.ok,

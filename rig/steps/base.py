@@ -14,7 +14,6 @@ a :class:`rig.schema.Model` with people's units), and says
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,47 +21,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from rig.plan import Segment
-from rig.programs import Envelope, SineCheck, SineControl
+from rig.plan import PlanContext, Segment
+from rig.programs import Envelope
 from rig.schema import Model, validate
 from rig.yamlfile import Document
-
-
-@dataclass(frozen=True)
-class PlanContext:
-    """What planning a step needs from its protocol (SI units)."""
-
-    protocol: Any  # rig.protocol.Protocol
-    check_level: float  # m/s^2, the loop check's level
-    check_time: float  # s
-    rate_limit_db_s: float
-    tracker_cycles: int = 4
-
-
-    @property
-    def motor(self):
-        return self.protocol.motor()
-
-    def acceleration(self, level: tuple[float, str]) -> float:
-        return self.protocol.acceleration(level)
-
-    def ramp_time(self, a: float, b: float) -> float:
-        """Seconds to ramp from a to b (m/s^2) at the rate limit, at least 0.5 s."""
-        lo = max(min(a, b), self.check_level, 1e-9)
-        hi = max(a, b)
-        return max(0.5, 20 * math.log10(max(hi / lo, 1.0)) / self.rate_limit_db_s)
-
-    def check(self, frequency_hz: float, level: float, duration_s: float) -> Segment:
-        """The loop check: open loop at ``level`` from the prior gain, at least long enough
-        for the tracker's window and two cycles more at a low frequency."""
-        duration_s = max(duration_s, (self.tracker_cycles + 2) / frequency_hz)
-        return Segment(SineCheck(frequency_hz, Envelope("hold", level)), "loop check", duration_s)
-
-    def ramp(self, label: str, frequency_hz: float, a: float, b: float, *,
-             record: bool = False) -> Segment:
-        r = self.ramp_time(a, b)
-        return Segment(SineControl(frequency_hz, Envelope("ramp", a, b, r)), label, r,
-                       record=record)
 
 
 @dataclass
