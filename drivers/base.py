@@ -274,6 +274,28 @@ class Backend(Protocol):
         """Drive samples written but not yet output."""
 
 
+# Optional parts of the contract: a backend has them as methods, or not at all.
+
+
+@runtime_checkable
+class EmergencyZero(Protocol):
+    """A backend class whose output outlives its process (an NI analog output holds its last
+    sample): ``emergency_zero`` puts 0 V on it from another process, without the backend
+    object (the supervisor, after the worker died). Never raises; whether 0 V was written."""
+
+    @classmethod
+    def emergency_zero(cls, spec: BackendSpec, request: BackendRequest) -> bool: ...
+
+
+@runtime_checkable
+class MonitorAttachable(Protocol):
+    """A backend that takes a signal monitor during a run (the vibrometer's signal level,
+    polled over RS-232: ``monitor.lost`` turns its velocity and displacement channels'
+    blocks into sensor faults)."""
+
+    def attach_monitor(self, monitor) -> None: ...
+
+
 # --------------------------------------------------------------------------------------------
 # Spec strings and the registry.
 # --------------------------------------------------------------------------------------------
@@ -355,6 +377,23 @@ class BackendRegistry:
     @property
     def prefixes(self) -> list[str]:
         return sorted(self._factories)
+
+    def emergency_zero(self, spec: str | BackendSpec, request: BackendRequest) -> bool | None:
+        """0 V on the output of the backend ``spec`` names, from any process: True if
+        written, False if it could not be, None if that backend has no emergency zero (its
+        output ends with the process that runs it). Never raises."""
+        try:
+            parsed = BackendSpec.parse(spec) if isinstance(spec, str) else spec
+            factory = self._factories[parsed.prefix]()
+        except Exception:  # noqa: BLE001 - an unknown backend has nothing to zero
+            return None
+        zero = getattr(factory, "emergency_zero", None)
+        if zero is None:
+            return None
+        try:
+            return bool(zero(parsed, request))
+        except Exception:  # noqa: BLE001 - never raises: the supervisor goes on
+            return False
 
     def open(self, spec: str | BackendSpec, request: BackendRequest) -> Backend:
         parsed = BackendSpec.parse(spec) if isinstance(spec, str) else spec

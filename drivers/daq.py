@@ -88,7 +88,7 @@ class DaqBackend:
         self._read = 0
         self._written = 0
         self._buf = None
-        self.signal_monitor = None  # drivers.signal_monitor.SignalMonitor, during a run
+        self._monitor = None  # drivers.signal_monitor.SignalMonitor, during a run
         if sync not in ("start_trigger", "shared_clock"):
             raise BackendSpecError(f"sync must be start_trigger or shared_clock, got {sync!r}")
         if not request.channels:
@@ -238,7 +238,7 @@ class DaqBackend:
         data = self._buf * self._scale[:, None]
         over = np.max(np.abs(data), axis=1) >= 0.999 * self._fs
         flags[over] |= FLAG_OVERRANGE
-        if self.signal_monitor is not None and self.signal_monitor.lost:
+        if self._monitor is not None and self._monitor.lost:
             # the vibrometer says its signal is gone: the simulator's sensor fault
             for i, ch in enumerate(self.request.channels):
                 if ch.role in (Role.BEAM_VELOCITY, Role.BEAM_DISPLACEMENT):
@@ -246,6 +246,20 @@ class DaqBackend:
         blk = Block(index=self._read, data=data, flags=flags)
         self._read += n
         return blk
+
+    def attach_monitor(self, monitor) -> None:
+        """The vibrometer's signal monitor (the contract's optional part): while its ``lost``
+        is true, the beam channels' blocks are flagged as sensor faults."""
+        self._monitor = monitor
+
+    @classmethod
+    def emergency_zero(cls, spec, request) -> bool:
+        """0 V on the request's AO channel from another process (the supervisor, after the
+        worker died): the contract's optional part. Never raises."""
+        try:
+            return zero_output(load_daqmx(), request.ao_physical, request.ao_range_v)
+        except Exception:  # noqa: BLE001 - no driver: nothing was ever output
+            return False
 
     def stop(self) -> None:
         """Output to 0 V, tasks stopped and released. Idempotent; never raises for cleanup."""

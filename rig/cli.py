@@ -81,6 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--supervisor", choices=("auto", "on", "off"), default="auto",
                    help="run under a supervisor process that sets 0 V if the run dies "
                    "(auto: on hardware)")
+    s.add_argument("--with", dest="plugins", action="append", default=[], metavar="NAME",
+                   help="add an installed subscriber to the run (the rig.subscribers entry "
+                   "points; built in: events, the events as JSON lines beside the log); "
+                   "repeatable")
     s.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(verb="run")
 
@@ -185,7 +189,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv  # as given: a supervised run's worker gets exactly these
     try:
         return importlib.import_module(f"rig.commands.{args.verb}").main(args)
     except BrokenPipeError:  # output piped into `head` and closed: not an error

@@ -89,6 +89,7 @@ class Engine:
         self._step: PlannedStep | None = None
         self._segment: Segment | None = None
         self._steps_done = 0
+        self._step_index = -1  # the step records belong to (-1: outside every step)
         self._ctx = PlayContext(info, self.n, self.queue_blocks * self.n, settings, self.safety,
                                 self._event, self.stream.publish)
         #: what is playing (or played last): the engine fades it out on every exit path
@@ -227,12 +228,14 @@ class Engine:
 
     def _run_step(self, step: PlannedStep) -> None:
         self._step = step
+        self._step_index = step.index
         self._event("step_start", f"step {step.index + 1}/{len(self.steps)}: {step.kind} "
                     f"({step.summary})", step=step.index, step_kind=step.kind)
         for seg in step.segments:
             self._run_segment(step, seg)
         self._fade_out(self.settings.step_ramp_s)
         self._event("step_end", f"step {step.index + 1} done", step=step.index)
+        self._step_index = -1
 
     def _run_segment(self, step: PlannedStep, seg: Segment) -> None:
         program = seg.program
@@ -295,7 +298,7 @@ class Engine:
         else:  # output and input start together, on the first block of the plan
             self.backend.start(drive)
             self._started = True
-        self.stream.publish(DriveBlock(self.w, drive))
+        self.stream.publish(DriveBlock(self.w, drive, self._step_index))
         self.w += drive.size
         self._ctx.w = self.w
 
@@ -336,7 +339,7 @@ class Engine:
         return block
 
     def _process(self, block: Block, checks: bool) -> None:
-        self.stream.publish(InputBlock(block))
+        self.stream.publish(InputBlock(block, self._step_index))
         if checks:
             d = self.safety.check_block(block)
             if d.level == ABORT:
@@ -353,4 +356,4 @@ class Engine:
 
     def _event(self, kind: str, message: str, **fields) -> None:
         self._events.append(self._event_dict(self.r, kind, message, fields))
-        self.stream.publish(Event(self.r, kind, message, fields))
+        self.stream.publish(Event(self.r, kind, message, fields, self._step_index))

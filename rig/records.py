@@ -9,7 +9,9 @@ analysis, and last one :class:`RunEnd` with the outcome. Subscribers (the log, t
 the live analysis, a live view) receive them all; see :mod:`rig.stream`.
 
 Every record carries ``index``: the sample index it belongs to (input samples for inputs,
-responses and events; drive samples for drive blocks and segments). Values are SI.
+responses and events; drive samples for drive blocks and segments), and, but for the run's
+start and end, ``step``: the index of the plan's step it belongs to (-1 outside every step),
+so a subscriber knows the step of any record without parsing event text. Values are SI.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ class DriveBlock:
 
     index: int
     samples: np.ndarray
+    step: int = -1  # the plan's step being run (-1: none yet, or between steps)
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class InputBlock:
     """One block read from the backend (rows in ``BackendInfo.channels`` order)."""
 
     block: Block
+    step: int = -1  # the plan's step being run (-1: none yet, or between steps)
 
     @property
     def index(self) -> int:
@@ -111,6 +115,7 @@ class Event:
     kind: str
     message: str
     fields: Mapping[str, Any] = field(default_factory=dict)
+    step: int = -1  # the plan's step it happened in (-1: before the first, or after the last)
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
@@ -152,63 +152,103 @@ def silence(stream) -> None:
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
                  prompter: Prompter | None = None, display=None,
                  vibrometer: bool = True, live=None, setup=None,
-                 chunk_seconds: float = CHUNK_SECONDS) -> tuple[RunResult, Path]:
+                 chunk_seconds: float = CHUNK_SECONDS, subscribers: Sequence = (),
+                 plugins: Sequence[str] = ()) -> tuple[RunResult, Path]:
     """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
+
     ``live`` is a started :class:`rig.live_view.LiveView`, closed when the run ends; ``setup``
     as :func:`open_backend`'s; ``chunk_seconds``: rig time between the log's chunk closes (a
-    crash loses about this much)."""
+    crash loses about this much); ``subscribers``: more subscribers for the run's records (see
+    :mod:`rig.stream`), after the log and before the display; ``plugins``: names of installed
+    subscribers (:mod:`rig.plugins`, ``rig run --with``), made once the log is named."""
+    options = _RunOptions(backend_spec, out, prompter, display, vibrometer, live, setup,
+                          chunk_seconds, tuple(subscribers), tuple(plugins))
     try:
-        return _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup,
-                    chunk_seconds)
+        if options.plugins:
+            from rig.plugins import check_names
+
+            check_names(options.plugins)  # before anything is opened
+        return _run(plan, options)
     finally:
         if live is not None:
             live.close()
 
 
-def _run(plan, backend_spec, out, prompter, display, vibrometer, live, setup, chunk_seconds):
-    backend = open_backend(backend_spec, plan, setup)
+@dataclass(frozen=True)
+class _RunOptions:
+    backend_spec: str
+    out: str | None
+    prompter: Prompter | None
+    display: object
+    vibrometer: bool
+    live: object
+    setup: object
+    chunk_seconds: float
+    subscribers: tuple
+    plugins: tuple[str, ...]
+
+
+def _run(plan: Plan, o: _RunOptions):
+    backend = open_backend(o.backend_spec, plan, o.setup)
     extra, watch = {}, None
-    if not backend.info.simulated and vibrometer:
+    if not backend.info.simulated and o.vibrometer:
         extra = prepare_instruments(plan, backend)
         watch = watch_vibrometer(plan, backend)
     try:
-        return _run_on(plan, backend, backend_spec, out, prompter, display, live, extra,
-                       chunk_seconds)
+        return _run_on(plan, backend, o, extra)
     finally:
         if watch is not None:
             watch.close()
 
 
 def watch_vibrometer(plan: Plan, backend: Backend):
-    """The vibrometer's signal level polled during a hardware run (``rig.hardware``)."""
+    """The vibrometer's signal level polled during a hardware run (``rig.hardware``), attached
+    to the backend through the contract's optional :meth:`attach_monitor`."""
     from rig.hardware import VibrometerWatch
 
+    attach = getattr(backend, "attach_monitor", None)
+    if attach is None:
+        backend.stop()
+        raise UsageError(f"{backend.info.description} cannot watch the vibrometer's signal "
+                         "(no attach_monitor); run with --no-vibrometer to go without it")
     try:
         watch = VibrometerWatch(plan.protocol.rig).start()
     except Exception as exc:
         backend.stop()
         raise UsageError(f"vibrometer signal polling could not start, nothing was driven: "
                          f"{exc}") from None
-    backend.signal_monitor = watch.monitor
+    attach(watch.monitor)
     return watch
 
 
-def _run_on(plan, backend, backend_spec, out, prompter, display, live, extra, chunk_seconds):
-    path, file = create_log(out, plan.protocol.name)
+def _run_on(plan, backend, o: _RunOptions, extra):
+    path, file = create_log(o.out, plan.protocol.name)
     announce(path)  # to the supervisor, if this is a supervised worker
     info = backend.info
     say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
         f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
                   else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
-    subscribers = [Recorder(path, file=file, chunk_seconds=chunk_seconds),
-                   *([display] if display is not None else []),
-                   *([live] if live is not None else [])]
-    engine = engine_for(plan, backend, subscribers=subscribers, prompter=prompter,
-                        backend_spec=backend_spec, extra_metadata=extra)
-    if live is not None:
-        live.on_abort = engine.request_stop
-    if display is not None:
-        with display:
+    try:
+        plugged = []
+        if o.plugins:
+            from rig.plugins import RunContext, subscribers
+
+            plugged = subscribers(o.plugins, RunContext(plan, path, o.backend_spec))
+    except BaseException:  # nothing was driven: the empty log this run created goes
+        backend.stop()
+        file.close()
+        path.unlink(missing_ok=True)
+        raise
+    recorder = Recorder(path, file=file, chunk_seconds=o.chunk_seconds)
+    subs = [recorder, *o.subscribers, *plugged,
+            *([o.display] if o.display is not None else []),
+            *([o.live] if o.live is not None else [])]
+    engine = engine_for(plan, backend, subscribers=subs, prompter=o.prompter,
+                        backend_spec=o.backend_spec, extra_metadata=extra)
+    if o.live is not None:
+        o.live.on_abort = engine.request_stop
+    if o.display is not None:
+        with o.display:
             result = engine.run()
     else:
         result = engine.run()

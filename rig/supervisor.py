@@ -4,8 +4,9 @@ A stopped or dead process leaves an NI analog output at its last sample. Signals
 caught ramp down in the worker itself (``rig.signals``); SIGKILL, a segfault or running out of
 memory cannot be caught. So ``rig run`` on hardware is two processes: this small parent,
 which does nothing but wait, and the worker (the same command with ``--worker``), which runs
-the engine. When the worker ends for any reason the supervisor writes 0 V to the analog output
-through a fresh task at once (harmless after a clean end, essential after a crash), and when
+the engine. When the worker ends for any reason the supervisor puts 0 V on the output at once by the
+backend's emergency zero, an optional method of the backend contract (NI-DAQmx: a fresh task
+on the AO channel; harmless after a clean end, essential after a crash), and when
 the worker died rather than ended, records what it did in ``LOG.supervisor.json`` beside the
 log, where ``rig info`` and ``rig recover`` find it. Signals sent to the supervisor are passed
 on to the worker, so ``kill`` of either ramps down.
@@ -43,7 +44,9 @@ class Verdict:
     died: bool  # the worker did not end the run itself
     signal: str  # the signal that killed it, if any
     log: str  # the log's path, as the worker announced it ("" if it made none)
-    output_zeroed: bool | None  # None: the worker ended cleanly and had zeroed it itself
+    #: None: the worker ended cleanly and had zeroed it itself, or the backend has no output
+    #: outside the worker (no emergency zero: the simulated rig)
+    output_zeroed: bool | None
     zeroed_after_s: float  # from the worker's end to 0 V written
 
 
@@ -59,9 +62,12 @@ def announce(path: Path | str) -> None:
         pass
 
 
-def supervise(argv: list[str], zero_output: Callable[[], bool], *,
+def supervise(argv: list[str], zero_output: Callable[[], bool | None], *,
               clock: Callable[[], float] = time.monotonic) -> Verdict:
-    """Run the worker ``argv`` and put 0 V on the output when it ends, however it ends."""
+    """Run the worker ``argv`` and put 0 V on the output when it ends, however it ends.
+    ``zero_output``: the backend's emergency zero (:meth:`drivers.base.BackendRegistry.
+    emergency_zero`): whether 0 V was written, None when the backend has no output outside
+    the worker."""
     fd, handshake = tempfile.mkstemp(prefix="rig-supervisor-", suffix=".txt")
     os.close(fd)
     env = {**os.environ, WORKER_ENV: handshake}
@@ -98,8 +104,11 @@ def supervise(argv: list[str], zero_output: Callable[[], bool], *,
         record = {**asdict(verdict), "at_unix_s": time.time(),
                   "what": (f"the worker died ({name or f'exit {code}'}); the supervisor set the "
                            f"output to 0 V {after * 1e3:.1f} ms later" if zeroed else
+                           f"the worker died ({name or f'exit {code}'}); the backend has no "
+                           "output outside the worker (its output died with it)"
+                           if zeroed is None else
                            f"the worker died ({name or f'exit {code}'}); the supervisor could "
-                           "not write 0 V (simulated rig: its output died with the worker)")}
+                           "NOT write 0 V")}
         try:
             with open(log + SIDECAR_SUFFIX, "x") as fh:
                 json.dump(record, fh, indent=1)

@@ -23,6 +23,10 @@ def main(args) -> int:
     from rig.session import run_protocol, say
 
     proto = load(args)
+    if args.plugins:
+        from rig.plugins import check_names
+
+        check_names(args.plugins)
     pl = plan(proto)
     if not pl.ok:
         for s in pl.steps:
@@ -40,7 +44,8 @@ def main(args) -> int:
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
     live = _live_view(args.live) if args.live else None
     res, path = run_protocol(pl, backend_spec=args.backend, out=args.out, prompter=prompter,
-                             display=display, vibrometer=not args.no_vibrometer, live=live)
+                             display=display, vibrometer=not args.no_vibrometer, live=live,
+                             plugins=args.plugins)
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
     say(next_steps(res.outcome, path), sys.stderr)
@@ -81,30 +86,21 @@ def _supervised(args, proto) -> int:
     from rig.session import say
     from rig.supervisor import supervise
 
-    argv = [sys.executable, "-m", "rig.cli", "run", *([args.protocol] if args.protocol else []),
-            "--backend", args.backend, "--worker", *(["--rig", args.rig] if args.rig else []),
-            *(["--out", args.out] if args.out else []), *(["--yes"] if args.yes else []),
-            *(["--quiet"] if args.quiet else []), *(["--live", args.live] if args.live else []),
-            *(["--no-vibrometer"] if args.no_vibrometer else [])]
+    # the worker is this very command with --worker: no option of rig run can be lost
+    argv = [sys.executable, "-m", "rig.cli", *args.argv, "--worker"]
     request = proto.rig.backend_request(proto.motor())
-    simulated = args.backend.strip().lower().startswith("sim")
 
-    def zero() -> bool:
-        if simulated:
-            return False  # the simulated output is in the worker: it ended with it
-        from drivers.daq import load_daqmx, zero_output
+    def zero() -> bool | None:
+        from drivers.base import BackendRegistry
 
-        try:
-            return zero_output(load_daqmx(), request.ao_physical, request.ao_range_v)
-        except Exception:  # noqa: BLE001 - no driver: nothing was ever output
-            return False
+        return BackendRegistry.from_entry_points().emergency_zero(args.backend, request)
 
     v = supervise(argv, zero)
     if v.died:
         what = v.signal or f"exit status {v.worker_exit}"
         done = (f"the output was set to 0 V {v.zeroed_after_s * 1e3:.1f} ms later"
-                if v.output_zeroed else "no output to zero (simulated)" if simulated
-                else "0 V could NOT be written: check the output")
+                if v.output_zeroed else "no output to zero (its output ended with the worker)"
+                if v.output_zeroed is None else "0 V could NOT be written: check the output")
         say(f"error: the run's worker died ({what}); {done}", sys.stderr)
         if v.log:
             say(f"log: {v.log}", sys.stdout)

@@ -85,7 +85,7 @@ def test_a_lost_signal_flags_the_vibrometer_channels_and_aborts(device):
 
     b, _, _ = backend()
     mon = SignalMonitor(device.signal_level, hold=1)
-    b.signal_monitor = mon
+    b.attach_monitor(mon)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         b.start(np.zeros(256))

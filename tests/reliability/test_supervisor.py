@@ -56,12 +56,14 @@ def test_the_simulated_rig_under_the_supervisor(tmp_path, capsys):
                      str(tmp_path), "--backend", "sim:faults=process_kill@5s"])
     screen = capsys.readouterr()
     assert code == 3
-    assert "worker died (SIGKILL)" in screen.err and "simulated" in screen.err
+    assert "worker died (SIGKILL)" in screen.err and "no output to zero" in screen.err
     (log,) = tmp_path.glob("*.mcap")
     rec = read(log)
     assert not rec.complete and rec.duration_s > 4.0
     note = json.loads(Path(str(log) + SIDECAR_SUFFIX).read_text())
-    assert note["signal"] == "SIGKILL" and note["output_zeroed"] is False
+    # the simulated rig has no emergency zero: nothing to zero outside the worker
+    assert note["signal"] == "SIGKILL" and note["output_zeroed"] is None
+    assert "no output outside the worker" in note["what"]
     assert rig_main(["recover", str(log), "--out", str(tmp_path / "fixed.mcap")]) == 0
 
 
