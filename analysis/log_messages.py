@@ -29,6 +29,7 @@ readers of other languages (``@mcap/core`` with ``protobufjs``, for example) dec
       float beam_velocity_mm_s = 3;
       float beam_displacement_mm = 4;
       float drive_v = 5;
+                                         // 6 ...: a run's further channels, e.g. force_N
     }
 """
 
@@ -62,10 +63,31 @@ def field_numbers(message: str) -> dict[str, int]:
 SIGNALS_FIELDS = field_numbers("Signals")
 
 
-def _file() -> descriptor_pb2.FileDescriptorProto:
+#: The most float fields ``Signals`` may have (a one-byte tag each: numbers up to 15).
+MAX_SIGNALS_FIELD = 15
+
+
+def signals_fields(extra: tuple[str, ...] = ()) -> dict[str, int]:
+    """``Signals``' field numbers by name with ``extra`` float fields after its own (a run's
+    channels of roles beyond the paper's rig, each its name and people's unit)."""
+    fields = dict(SIGNALS_FIELDS)
+    for k, name in enumerate(extra, start=len(SIGNALS_FIELDS) + 1):
+        if name in fields or not name.isidentifier():
+            raise ValueError(f"Signals field {name!r}: taken, or not an identifier")
+        if k > MAX_SIGNALS_FIELD:
+            raise ValueError(f"Signals has room for {MAX_SIGNALS_FIELD - len(SIGNALS_FIELDS)} "
+                             "more fields")
+        fields[name] = k
+    return fields
+
+
+def _file(extra: tuple[str, ...] = ()) -> descriptor_pb2.FileDescriptorProto:
     f = descriptor_pb2.FileDescriptorProto(name="rig_log.proto", package=PACKAGE,
                                            syntax="proto3")
-    for name, fields in MESSAGES.items():
+    messages = dict(MESSAGES)
+    messages["Signals"] = [*MESSAGES["Signals"], *((n, _T.TYPE_FLOAT, False) for n in extra)]
+    signals_fields(extra)  # the names and the room checked
+    for name, fields in messages.items():
         m = f.message_type.add(name=name)
         for number, (field, kind, repeated) in enumerate(fields, start=1):
             fd = m.field.add(name=field, number=number,
@@ -79,10 +101,13 @@ def _file() -> descriptor_pb2.FileDescriptorProto:
 
 class LogMessages:
     """The message classes (``raw_block``, ``drive_block``, ``signals``) and the schema bytes,
-    in a descriptor pool of their own (no process-wide registration)."""
+    in a descriptor pool of their own (no process-wide registration). ``extra_signals``: float
+    fields ``Signals`` carries after its own, for a run's further channels (the schema is
+    the log's own, so Foxglove plots them by name)."""
 
-    def __init__(self) -> None:
-        proto = _file()
+    def __init__(self, extra_signals: tuple[str, ...] = ()) -> None:
+        self.extra_signals = tuple(extra_signals)
+        proto = _file(self.extra_signals)
         pool = descriptor_pool.DescriptorPool()
         pool.Add(proto)
         classes = {n: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"rig.{n}"))

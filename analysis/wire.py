@@ -106,14 +106,15 @@ class SignalsWire:
     ``encode`` is the records' Python form, which the tests hold against protobuf and
     against that call. It compiles on its first use: no run calls it."""
 
-    def __init__(self, names: list[str]) -> None:
-        unknown = set(names) - set(SIGNALS_FIELDS) | ({"t_s"} & set(names))
+    def __init__(self, names: list[str], fields: dict[str, int] | None = None) -> None:
+        fields = SIGNALS_FIELDS if fields is None else fields  # signals_fields(extra)
+        unknown = set(names) - set(fields) | ({"t_s"} & set(names))
         if unknown:
             raise ValueError(f"not float fields of Signals: {sorted(unknown)}")
-        self.names = sorted(names, key=SIGNALS_FIELDS.__getitem__)
+        self.names = sorted(names, key=fields.__getitem__)
         #: the field numbers of ``names`` and the bytes of each message (compiled callers of
         #: ``_signals_records`` need them too)
-        self.numbers = np.array([SIGNALS_FIELDS[n] for n in self.names], np.int64)
+        self.numbers = np.array([fields[n] for n in self.names], np.int64)
         if self.numbers.size and self.numbers.max() > 15:  # a tag of one byte each
             raise ValueError("Signals' fields must have numbers up to 15")
         self.record_size = 9 + 5 * len(names)

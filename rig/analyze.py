@@ -52,6 +52,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     vel_row, disp_row = rec.row(Role.BEAM_VELOCITY), rec.row(Role.BEAM_DISPLACEMENT)
     ac = rec.channel_meta[rec.channels[acc_row]].ac_coupling_hz
     motor = cache(lambda: motor_of(rec))
+    info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
     out = []
     for step in rec.plan.steps if rec.plan is not None else ():
         mine = [s for s in rec.segments if s.step == step.index]
@@ -76,7 +77,9 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
                 displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
                 drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
-                sweep=sweep, program=dict(seg.program.fields)))
+                sweep=sweep, program=dict(seg.program.fields),
+                channels={name: rec.data[i, span] for i, name in enumerate(rec.channels)},
+                channel_info=info))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
                         run.participation_kg, motor, dict(options or {}))

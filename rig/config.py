@@ -13,10 +13,17 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
 
-from pydantic import Field, Strict, model_validator
+from pydantic import Field, Strict, field_validator, model_validator
 
 from drivers.base import STANDARD_GRAVITY, BackendRequest, ChannelRequest, Role
 from drivers.polytec import DISPLACEMENT_RANGES, VELOCITY_RANGES
+from rig.channels import (
+    DEFAULT_CHANNELS,
+    ROLE_UNITS,
+    ChannelSpec,
+    from_legacy,
+    validate_list,
+)
 from rig.schema import Count, Flag, Model, Q, validate
 from rig.shaker_model import ShakerModel
 from rig.yamlfile import Document, FileError, load
@@ -69,25 +76,6 @@ class Daq(Model):
                 f"{latency:.2f} s of drive queued: an abort would reach the output only after "
                 f"that; at most {MAX_ABORT_LATENCY_S:g} s (lower queue_blocks or block_size)")
         return self
-
-
-class Accelerometer(Model):
-    physical: str = "cDAQ1Mod1/ai0"
-    model: str = "PCB 352C33"
-    sensitivity: Q("sensitivity_accel", unit="", gt=0) = "100 mV/g"
-    excitation_current: Q("current", unit="mA", ge=0, le=0.02) = "2 mA"
-    ac_coupling: Q("frequency", unit="Hz", gt=0, le=10) = "0.5 Hz"
-    noise: Q("acceleration", unit="g", ge=0, le=0.1) = "0.00015 g"
-
-
-class VoltageChannel(Model):
-    physical: str
-
-
-class Channels(Model):
-    acceleration: Accelerometer = Accelerometer()
-    velocity: VoltageChannel = VoltageChannel(physical="cDAQ1Mod1/ai1")
-    displacement: VoltageChannel = VoltageChannel(physical="cDAQ1Mod1/ai2")
 
 
 class Vibrometer(Model):
@@ -225,13 +213,31 @@ class RigConfig(Model):
     revision: Count = Field(1, ge=1)
     history: list[HistoryEntry] = Field(default_factory=list)
     daq: Daq = Daq()
-    channels: Channels = Channels()
+    channels: list[ChannelSpec] = Field(default_factory=lambda: [
+        ChannelSpec.model_validate(c) for c in DEFAULT_CHANNELS], min_length=3, max_length=32)
     vibrometer: Vibrometer = Vibrometer()
     shaker: Shaker = Shaker()
     beam: Beam = Beam()
     springs: list[Q("stiffness", unit="kN/m", gt=0)] = Field(default_factory=list)
     limits: Limits = Limits()
     simulator: Simulator = Simulator()
+
+    @field_validator("channels", mode="before")
+    @classmethod
+    def _legacy_channels(cls, value):
+        return from_legacy(value)
+
+    @field_validator("channels")
+    @classmethod
+    def _channel_list(cls, value):
+        return validate_list(value)
+
+    def channel(self, role: str) -> ChannelSpec:
+        """The channel of ``role`` (a known role, or a new role's name)."""
+        for c in self.channels:
+            if c.role == role:
+                return c
+        raise KeyError(f"the rig file has no channel of role {role!r}")
 
     # ---- what the rest of the product needs ------------------------------------------------
 
@@ -297,7 +303,7 @@ class RigConfig(Model):
         from sim.config import SimConfig
         from sim.sensors import AccelerometerParams, VibrometerParams
 
-        acc = self.channels.acceleration
+        acc = self.channel(Role.BASE_ACCELERATION)
         vib = self.vibrometer
         t = self.simulator.actual
         ratio = t.velocity_scale_ratio or 1.0
@@ -318,6 +324,8 @@ class RigConfig(Model):
                 read_velocity_scale=None if t.velocity_scale_ratio is None else vib.velocity_range,
             ),
             reported_latency_samples=None if t.ai_latency is None else self.daq.ai_latency,
+            channel_noise={c.name: c.noise for c in self.channels
+                           if c.role not in ROLE_UNITS and c.noise is not None},
             adc=self.adc_params(),
             initial_well=self.simulator.initial_well,
             substeps=self.simulator.substeps,
@@ -327,33 +335,36 @@ class RigConfig(Model):
         )
 
     def backend_request(self, motor: MotorParams) -> BackendRequest:
-        d, ch, vib = self.daq, self.channels, self.vibrometer
-        acc = ch.acceleration
+        d = self.daq
         return BackendRequest(
             sample_rate_hz=d.sample_rate,
             block_size=d.block_size,
-            channels=(
-                ChannelRequest("acceleration", "iepe_accelerometer", acc.physical,
-                               acc.sensitivity, d.ai_range / acc.sensitivity,
-                               acc.excitation_current, acc.ac_coupling,
-                               Role.BASE_ACCELERATION, "m/s^2"),
-                ChannelRequest("velocity", "voltage", ch.velocity.physical,
-                               1.0 / vib.velocity_range,
-                               min(VELOCITY_OUTPUT_V, d.ai_range) * vib.velocity_range, 0.0, 0.0,
-                               Role.BEAM_VELOCITY, "m/s"),
-                ChannelRequest("displacement", "voltage", ch.displacement.physical,
-                               1.0 / vib.displacement_range,
-                               min(DISPLACEMENT_OUTPUT_V, d.ai_range) * vib.displacement_range,
-                               0.0, 0.0, Role.BEAM_DISPLACEMENT, "m"),
-            ),
+            channels=tuple(self.channel_request(c) for c in self.channels),
             ao_physical=d.ao_channel,
             ao_range_v=d.ao_range,
             ai_range_v=d.ai_range,
             ai_latency_samples=d.ai_latency,
-            vibrometer_frame=vib.frame,
+            vibrometer_frame=self.vibrometer.frame,
             extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
                     "buffer_s": d.buffer, "watchdog_s": d.watchdog},
         )
+
+
+    def channel_request(self, c: ChannelSpec) -> ChannelRequest:
+        """What the backend is asked for one channel: the beam's two by the vibrometer's
+        ranges, the others by their sensitivity, each within the AI range."""
+        d, vib = self.daq, self.vibrometer
+        role = Role(c.role) if c.role in tuple(Role) else c.role
+        if c.role == Role.BEAM_VELOCITY:
+            scale, full = 1.0 / vib.velocity_range, \
+                min(VELOCITY_OUTPUT_V, d.ai_range) * vib.velocity_range
+        elif c.role == Role.BEAM_DISPLACEMENT:
+            scale, full = 1.0 / vib.displacement_range, \
+                min(DISPLACEMENT_OUTPUT_V, d.ai_range) * vib.displacement_range
+        else:
+            scale, full = c.sensitivity, d.ai_range / c.sensitivity
+        return ChannelRequest(c.name, c.kind, c.physical, scale, full, c.excitation_current,
+                              c.ac_coupling, role, c.unit)
 
 
 def builtin_rig_path() -> Path:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from drivers.base import Role
 from rig.config import VELOCITY_OUTPUT_V, RigConfig
 
 #: The product type the rig file's ``daq.module`` names.
@@ -25,14 +26,14 @@ class Finding:
 
 
 def check_daq(rig: RigConfig, inv) -> list[Finding]:
-    d, ch = rig.daq, rig.channels
+    d = rig.daq
+    acc_channel = rig.channel(Role.BASE_ACCELERATION)
     out = [Finding(f"DAQ device {d.device}", "present",
                    inv.product_type if inv.found else inv.note +
                    (f" (found: {', '.join(inv.others)})" if inv.others else ""), inv.found)]
     if not inv.found:
         return out
-    inputs = (("accelerometer", ch.acceleration.physical), ("velocity", ch.velocity.physical),
-              ("displacement", ch.displacement.physical))
+    inputs = [(c.name, c.physical) for c in rig.channels]
     for label, physical in inputs:
         m = inv.module_of(physical)
         ok = m is not None and physical in m.ai_channels
@@ -54,9 +55,9 @@ def check_daq(rig: RigConfig, inv) -> list[Finding]:
             out.append(Finding(f"{m.name} input range", f"+-{d.ai_range:g} V",
                                ", ".join(f"+-{r:g}" for r in m.ai_ranges_v) + " V",
                                best is not None))
-    acc = inv.module_of(ch.acceleration.physical)
-    if acc is not None and ch.acceleration.physical in acc.ai_channels:
-        amps = rig.channels.acceleration.excitation_current
+    acc = inv.module_of(acc_channel.physical)
+    if acc is not None and acc_channel.physical in acc.ai_channels:
+        amps = acc_channel.excitation_current
         out.append(Finding(f"IEPE on {acc.name}", f"accelerometer current excitation, "
                            f"{amps * 1e3:g} mA",
                            ("IEPE, " + ", ".join(f"{a * 1e3:g} mA" for a in acc.iepe_currents_a))

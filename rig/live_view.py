@@ -22,7 +22,7 @@ from collections.abc import Callable
 from drivers.base import STANDARD_GRAVITY
 from rig.console import ProgressTracker
 from rig.log_encoder import LogEncoder, topic_specs
-from rig.records import RunEnd
+from rig.records import RunEnd, RunStart
 
 TOPIC_STATUS = "/status"
 STATUS_SCHEMA = {
@@ -84,11 +84,7 @@ class LiveView:
         from foxglove import Capability, Channel, Context, Schema, Service, ServiceSchema
 
         ctx = self._ctx = Context()  # this run's own: nothing process-wide (kept alive)
-        for spec in topic_specs(self._encoder.proto):
-            self._channels[spec.topic] = Channel(
-                spec.topic, message_encoding=spec.message_encoding, context=ctx,
-                schema=Schema(name=spec.schema_name, encoding=spec.schema_encoding,
-                              data=spec.schema))
+        self._open(topic_specs(self._encoder.proto))
         self._channels[TOPIC_STATUS] = Channel(
             TOPIC_STATUS, message_encoding="json", context=ctx,
             schema=Schema(name="rig.Status", encoding="jsonschema",
@@ -102,6 +98,18 @@ class LiveView:
         self.port = self._server.port  # the one bound, when 0 asked for any
         return self
 
+    def _open(self, specs) -> None:
+        from foxglove import Channel, Schema
+
+        for spec in specs:
+            old = self._channels.pop(spec.topic, None)
+            if old is not None:
+                old.close()
+            self._channels[spec.topic] = Channel(
+                spec.topic, message_encoding=spec.message_encoding, context=self._ctx,
+                schema=Schema(name=spec.schema_name, encoding=spec.schema_encoding,
+                              data=spec.schema))
+
     def _abort(self, _request) -> bytes:
         self.aborts += 1
         if self.on_abort is not None:
@@ -111,6 +119,12 @@ class LiveView:
     def __call__(self, record) -> None:
         if self._server is None:
             return
+        if isinstance(record, RunStart):  # the run's channels may widen /signals' schema
+            before = self._encoder.proto
+            self._encoder.prepare(record)
+            if self._encoder.proto is not before:
+                self._open([t for t in topic_specs(self._encoder.proto)
+                            if t.message_encoding == "protobuf"])
         for m in self._encoder.encode(record):
             self._channels[m.topic].log(m.data, log_time=m.log_time)
         self._tracker(record)

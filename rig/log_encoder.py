@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -42,7 +43,7 @@ from analysis.logformat import (
     SegmentEvent,
 )
 from analysis.wire import RawBlockWire, drive_wire
-from drivers.base import STANDARD_GRAVITY
+from drivers.base import STANDARD_GRAVITY, Role
 from rig.metadata import segment_meta
 from rig.plot_signals import PlotSignals
 from rig.records import (
@@ -83,6 +84,24 @@ def topic_specs(messages: LogMessages) -> list[TopicSpec]:
     return out
 
 
+def signal_fields_of(channels) -> tuple[tuple[int, str, float], ...]:
+    """(row, ``/signals`` field, scale from SI) of each channel of a role beyond the paper's
+    rig's three, as many as ``Signals`` has room for."""
+    from analysis.log_messages import MAX_SIGNALS_FIELD, SIGNALS_FIELDS
+    from rig.channels import SHOWN
+
+    known = {str(r) for r in (Role.BASE_ACCELERATION, Role.BEAM_VELOCITY,
+                              Role.BEAM_DISPLACEMENT)}
+    out = []
+    for row, c in enumerate(channels):
+        if str(c.role) in known:
+            continue
+        label, scale = SHOWN.get(c.unit, (c.unit, 1.0))
+        name = re.sub(r"[^A-Za-z0-9_]", "_", f"{c.name}_{label}")
+        out.append((row, name, scale))
+    return tuple(out[:MAX_SIGNALS_FIELD - len(SIGNALS_FIELDS)])
+
+
 class LogEncoder:
     """Encodes one run's records; ``encode(record)`` returns the messages it makes."""
 
@@ -91,6 +110,7 @@ class LogEncoder:
         self.rate = 0.0
         self.start_ns = 0
         self._raw_wire: RawBlockWire | None = None
+        self._extra: tuple | None = None  # /signals' further channels: (row, field, scale)
         self._signals: PlotSignals | None = None
         self._pending: tuple[list[int], list[bytes]] = ([], [])  # the last block's
         # /signals: their own log times and messages
@@ -118,13 +138,24 @@ class LogEncoder:
 
     # ---- records -------------------------------------------------------------------------
 
+    def prepare(self, rs: RunStart) -> None:
+        """Know the run's channels before its topics are made: ``/signals`` gets a field for
+        each channel beyond the paper's three (its name and people's unit, e.g. ``force_N``),
+        as many as its schema has room for (the rest are in ``/raw`` only)."""
+        if self._extra is not None:
+            return
+        self._extra = signal_fields_of(rs.info.channels)
+        if self._extra:
+            self.proto = LogMessages(tuple(name for _, name, _ in self._extra))
+
     def _start(self, rs: RunStart) -> None:
+        self.prepare(rs)
         self.rate = rs.info.sample_rate_hz
         self.start_ns = rs.metadata.run.start_unix_ns
         self._raw_wire = RawBlockWire([c.name for c in rs.info.channels],
                                       np.array([c.resolution for c in rs.info.channels]))
         self._signals = PlotSignals(self.rate, [str(c.role) for c in rs.info.channels],
-                                    self.start_ns)
+                                    self.start_ns, self._extra)
 
     def _end(self, _end: RunEnd) -> None:
         self._flush_signals()

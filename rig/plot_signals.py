@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from analysis.filters import StreamingLowpass, _sosfilt_rows
-from analysis.log_messages import SIGNALS_FIELDS
+from analysis.log_messages import signals_fields
 from analysis.logformat import SIGNALS_DECIMATION
 from analysis.wire import SignalsWire, _signals_records
 from drivers.base import STANDARD_GRAVITY, Role
@@ -41,15 +41,22 @@ class PlotSignals:
     start_ns : the log time of sample 0 (a message's log time is its own sample's)
     """
 
-    def __init__(self, sample_rate_hz: float, roles: list[str], start_ns: int = 0):
+    def __init__(self, sample_rate_hz: float, roles: list[str], start_ns: int = 0,
+                 extra: tuple[tuple[int, str, float], ...] = ()):
         self._rate = float(sample_rate_hz)
         self._start_ns = int(start_ns)
-        self._rows = sorted(((roles.index(role), name, scale) for role, name, scale in FIELDS
-                             if role in roles), key=lambda row: SIGNALS_FIELDS[row[1]])
+        fields = signals_fields(tuple(name for _, name, _ in extra))
+        rows = [(roles.index(role), name, scale) for role, name, scale in FIELDS
+                if role in roles] + list(extra)
+        self._rows = sorted(rows, key=lambda row: fields[row[1]])
         self._row_index = np.array([r for r, _, _ in self._rows], np.int64)
         self._scale = np.array([s for _, _, s in self._rows], np.float64)
-        self._wire = SignalsWire([name for _, name, _ in self._rows] + ["drive_v"])  # the
-        # rows in its order: drive_v is the last field
+        self._wire = SignalsWire([name for _, name, _ in self._rows] + ["drive_v"], fields)
+        # the compiled call writes the rows in their order and the drive last: their field
+        # numbers in that order (a further channel's field, 6 on, then comes before drive_v's
+        # 5 on the wire, which protobuf decoders read in any order)
+        self._numbers = np.array([fields[name] for _, name, _ in self._rows] +
+                                 [fields["drive_v"]], np.int64)
         self._filter = StreamingLowpass(sample_rate_hz, channels=len(self._rows) + 1)
         self._drive = np.zeros(0, np.float32)
         self._drive_first = 0
@@ -92,7 +99,7 @@ class PlotSignals:
         return _block_records(data, self._row_index, self._scale, self._drive,
                               index - self._drive_first, self._filter.sos, state, index,
                               SIGNALS_DECIMATION, self._rate, self._start_ns,
-                              self._wire.numbers, self._x, self._out, self._times)
+                              self._numbers, self._x, self._out, self._times)
 
 
 @numba.njit(cache=True)

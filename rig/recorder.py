@@ -126,6 +126,7 @@ class Recorder:
         ctx = self._context = Context()
         w = open_mcap(self._sink, context=ctx, writer_options=writer_options())
         self._writer = w
+        self._encoder.prepare(rs)  # the run's channels decide /signals' fields
         for spec in topic_specs(self._encoder.proto):
             self._ch[spec.topic] = Channel(
                 spec.topic, message_encoding=spec.message_encoding, context=ctx,

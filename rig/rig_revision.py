@@ -23,6 +23,8 @@ from typing import Any
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
 
+from rig.yamlfile import key_path
+
 _REVISION = re.compile(r"\.r([0-9]+)$")
 
 
@@ -71,11 +73,16 @@ def write_revision(path: str | Path, changes: Mapping[tuple[str, ...], Any], *, 
     changed = {}
     for keys, value in changes.items():
         node = data
+        written = []
         for k in keys[:-1]:
-            if node.get(k) is None:
+            if hasattr(k, "locate"):  # e.g. rig.channels.ChannelOf: found in the file
+                k = k.locate(node)
+            elif node.get(k) is None:
                 node[k] = CommentedMap()
+            written.append(k)
             node = node[k]
-        changed[".".join(keys)] = f"{_shown(node.get(keys[-1]))} -> {_shown(value)}"
+        changed[key_path((*written, keys[-1]))] = \
+            f"{_shown(node.get(keys[-1]))} -> {_shown(value)}"
         key = keys[-1]
         kin = [k for k in node if isinstance(k, str) and key.startswith(k)]
         if key not in node and kin:  # a new key goes beside its kin (ai_latency_fraction)

@@ -5,6 +5,7 @@ flags. It returns a decision; the runner acts on it (an abort ramps the drive do
   each input block (peaks, not amplitudes: harmonics and noise count here), and on the drive,
   from every block before it is written, whatever program made it (the sine controller's own
   clamp is a second line, not the limit);
+- the rig file's limit on any channel that has one (a force gauge's, say), on its samples;
 - sensor overrange and sensor faults from the backend's per-channel flags;
 - alarm and abort bands (+- dB) around the target, held for a time before they trip, checked
   once the tracker's window is full and the target is measurable;
@@ -45,6 +46,8 @@ class SafetyLimits:
     abort_band_db: float = 3.0
     hold_s: float = 0.5
     min_target: float = 0.05  # m/s^2: below it the bands are not checked
+    #: (channel name, peak limit in its SI unit): the rig file's limits on its channels
+    channel_limits: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,10 @@ class SafetyMonitor:
         self._acc = roles.index(Role.BASE_ACCELERATION)
         self._vel = roles.index(Role.BEAM_VELOCITY)
         self.rate = sample_rate_hz
+        names = [c.name for c in channels]
+        self._limited = [(names.index(name), limit, channels[names.index(name)])
+                         for name, limit in limits.channel_limits if name in names]
+        self._limited_rows = np.array([r for r, _, _ in self._limited], np.int64)
         self._beyond_abort = 0.0
         self._beyond_alarm = False
         self._open = 0.0
@@ -101,6 +108,12 @@ class SafetyMonitor:
         if v_peak > lim.response_velocity:
             return Decision(ABORT, f"response velocity {v_peak * 1e3:.0f} mm/s beyond the limit"
                             f" of {lim.response_velocity * 1e3:.0f} mm/s", "limit_velocity")
+        if self._limited:
+            peaks = np.max(np.abs(block.data[self._limited_rows]), axis=1)
+            for peak, (_, limit, ch) in zip(peaks, self._limited, strict=True):
+                if peak > limit:
+                    return Decision(ABORT, f"{ch.name} {_shown(peak, ch.unit)} beyond its "
+                                    f"limit of {_shown(limit, ch.unit)}", "limit_channel")
         return Decision(OK)
 
     def check_drive(self, drive: np.ndarray, player=None) -> Decision:
@@ -161,6 +174,13 @@ class SafetyMonitor:
         else:
             self._beyond_alarm = False
         return Decision(OK)
+
+
+def _shown(value: float, unit: str) -> str:
+    from rig.channels import SHOWN
+
+    label, scale = SHOWN.get(unit, (unit, 1.0))
+    return f"{value * scale:.3g} {label}"
 
 
 @numba.njit(cache=True)

@@ -98,9 +98,23 @@ def validate(model: type[BaseModel], doc: Document, data: Any = None, prefix: tu
                                    for err in exc.errors()]) from None
 
 
+def _as_written(data: Any, loc: tuple) -> tuple:
+    """``loc`` with each list index that the file wrote as a mapping's key replaced by that
+    key (a mapping a model reads as a list: the rig files' channels before the list)."""
+    out, node = [], data
+    for part in loc:
+        if isinstance(part, int) and isinstance(node, dict) and 0 <= part < len(node):
+            part = list(node)[part]
+        out.append(part)
+        node = node.get(part) if isinstance(node, dict) else \
+            node[part] if isinstance(node, list) and isinstance(part, int) and \
+            0 <= part < len(node) else None
+    return tuple(out)
+
+
 def _problem(model, doc: Document, err: dict, prefix: tuple) -> tuple[int | None, str, str]:
     inner = tuple(err["loc"])
-    loc = (*prefix, *inner)
+    loc = _as_written(doc.data, (*prefix, *inner))
     kind = err["type"]
     key = key_path(loc)
     if kind == "extra_forbidden":

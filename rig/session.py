@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import BinaryIO
 
 from analysis.logformat import META_VIBROMETER
-from drivers.base import Backend, BackendError, BackendRegistry, BackendSpecError
+from drivers.base import Backend, BackendError, BackendSpecError
+from drivers.registry import BackendRegistry
 from rig.control import ControlSettings
 from rig.engine import Engine, RunResult
 from rig.engine_settings import EngineSettings
@@ -47,7 +48,9 @@ def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
             base_acceleration=lim.base_acceleration, drive=drive_limit,
             response_velocity=lim.response_velocity, alarm_band_db=ctl.alarm_band,
             abort_band_db=ctl.abort_band, hold_s=ctl.hold,
-            min_target=proto.acceleration(ctl.min_target)),
+            min_target=proto.acceleration(ctl.min_target),
+            channel_limits=tuple((c.name, c.limit) for c in proto.rig.channels
+                                 if c.limit is not None)),
         prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
         response_limit=ctl.response_limit.settings() if ctl.response_limit else None,
     )

@@ -21,7 +21,7 @@ def acquire(state, drive, pp, substeps, phys, sp, sst, noise, faults, ring, ring
     Parameters
     ----------
     state, drive, pp, substeps : as ``sim.plant.advance``
-    phys : (5, >= n) scratch for the plant states
+    phys : (6, >= n) scratch for the plant states (sim.plant.OUT_ROWS)
     sp, sst, noise, faults : as ``sim.sensors.sense``
     ring, ring_flags : (3, d) float64 / uint8, the latency line (d = latency in samples)
     ring_pos : (1,) int64, its read/write position

@@ -7,8 +7,9 @@ raises the project's exceptions where hardware would raise its own: drive underf
 queue runs dry, input overflow when a paced run falls behind, device errors on request.
 
 It delivers the channels the request names, in the request's order, by role (base
-acceleration, beam velocity, beam displacement); with no channels requested it delivers those
-three. Spec options: see :mod:`sim.spec`.
+acceleration, beam velocity, beam displacement, and those it computes from its model:
+:mod:`sim.model_channels`); with no channels requested it delivers the first three. Spec
+options: see :mod:`sim.spec`.
 """
 
 from __future__ import annotations
@@ -31,12 +32,13 @@ from drivers.base import (
     ChannelInfo,
     DeviceError,
     DriveUnderflowError,
-    Role,
 )
 from drivers.drive_check import check_drive
 from sim.acquisition import acquire
 from sim.config import SimConfig
 from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
+from sim.model_channels import MODEL_ROLES, ModelChannels
+from sim.noise import ChunkedNormals
 from sim.pacing import CODE_DRIVE_UNDERFLOW, PacedClock
 from sim.plant import (
     OUT_BEAM_V,
@@ -99,15 +101,21 @@ class SimBackend:
                                              strict=True)}
         wanted = [(c.role, c.name) for c in self.request.channels] or [
             (r, own[r].name) for r in SENSOR_ROLES]
+        self._model = ModelChannels.of(self.request.channels, cfg.channel_noise, cfg.adc,
+                                       cfg.adc.latency_samples, cfg.seed)
+        model = self._model.info() if self._model is not None else {}
         for role, name in wanted:
-            if role not in own:
+            if role not in own and name not in model:
                 raise BackendSpecError(
-                    f"the simulated rig cannot simulate channel {name!r} ({Role(role).value}); "
-                    f"it has: {', '.join(r.value for r in SENSOR_ROLES)}")
-        channels = tuple(replace(own[role], name=name) for role, name in wanted)
-        order = [SENSOR_ROLES.index(role) for role, _ in wanted]
+                    f"the simulated rig cannot simulate channel {name!r} ({role}); it has: "
+                    f"{', '.join([*(r.value for r in SENSOR_ROLES), *MODEL_ROLES])}")
+        channels = tuple(replace(own[role], name=name) if role in own else model[name]
+                         for role, name in wanted)
+        extra = list(model)
+        order = [SENSOR_ROLES.index(role) if role in own else len(SENSOR_ROLES) +
+                 extra.index(name) for role, name in wanted]
         # rows of the kernel's output in the request's order (None: already in that order)
-        self._rows = None if order == list(range(len(SENSOR_ROLES))) else np.array(order)
+        self._rows = None if order == list(range(len(order))) else np.array(order)
         self.info = BackendInfo(
             sample_rate_hz=rate,
             requested_rate_hz=self.request.sample_rate_hz,
@@ -126,7 +134,7 @@ class SimBackend:
                 "accelerometer_sensitivity_v_per_g": cfg.accelerometer.sensitivity_v_per_g,
             },
         )
-        self._rng = np.random.default_rng(cfg.seed)
+        self._noise = ChunkedNormals(np.random.default_rng(cfg.seed), 2)
         self._state = np.zeros(STATE_SIZE)
         self._state[X_BEAM] = cfg.rest_displacement
         self._state[XD_BEAM] = cfg.initial_velocity
@@ -143,8 +151,6 @@ class SimBackend:
         self._ring_flags = np.zeros((3, lat), dtype=np.uint8)
         self._ring_pos = np.zeros(1, dtype=np.int64)
         self._phys = np.empty((OUT_ROWS, max(self.request.block_size, 1)))
-        self._noise = np.empty((2, 0))
-        self._noise_pos = 0
         self._flags = np.empty((3, max(self.request.block_size, 1)), dtype=np.uint8)
         self._started = False
         self._stopped = False
@@ -191,7 +197,7 @@ class SimBackend:
         if lat:
             rest = self._rest_phys(lat)
             flags = np.zeros((3, lat), dtype=np.uint8)
-            sense(rest, self._noise_block(lat), self._sensors, self._sstate, 0, self._ring, flags)
+            sense(rest, self._noise.next(lat), self._sensors, self._sstate, 0, self._ring, flags)
             self._ring_flags[:] = flags
         if self.config.pace > 0:
             self._warm_up()  # a paced rig's clock starts now: no compilation after this
@@ -345,10 +351,14 @@ class SimBackend:
         block_flags = np.zeros(3, dtype=np.uint8)
         acquire(
             self._state, drive, self._plant, self.config.substeps, self._phys, self._sensors,
-            self._sstate, self._noise_block(n), mask, self._ring, self._ring_flags,
+            self._sstate, self._noise.next(n), mask, self._ring, self._ring_flags,
             self._ring_pos, out, flags, block_flags,
         )
         self._plant_index += n
+        if self._model is not None:  # the channels computed from the model, after the sensors
+            values, model_flags = self._model.read(self._phys, n)
+            out, block_flags = np.vstack([out, values]), np.concatenate([block_flags,
+                                                                         model_flags])
         stroke = self.config.shaker.stroke_limit
         if abs(self._state[0]) > stroke:
             self._fail(DeviceError(
@@ -356,24 +366,6 @@ class SimBackend:
                 "amplifier's interlock tripped", sample_index=self._plant_index,
             ))
         return out, block_flags
-
-    def _noise_block(self, n: int) -> np.ndarray:
-        """Standard normal draws for the next ``n`` samples, generated in large chunks.
-
-        The draws for sample k do not depend on how the run is cut into blocks.
-        """
-        chunk = 1 << 16
-        if self._noise_pos + n > self._noise.shape[1]:
-            rest = self._noise[:, self._noise_pos :]
-            fresh = np.empty((2, rest.shape[1] + max(chunk, n)))
-            fresh[:, : rest.shape[1]] = rest
-            for row in fresh[:, rest.shape[1] :]:  # each row is contiguous
-                self._rng.standard_normal(out=row)
-            self._noise = fresh
-            self._noise_pos = 0
-        out = self._noise[:, self._noise_pos : self._noise_pos + n]
-        self._noise_pos += n
-        return out
 
     def _rest_phys(self, n: int) -> np.ndarray:
         phys = np.zeros((OUT_ROWS, n))

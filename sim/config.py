@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from sim.adc import AdcParams
@@ -52,6 +53,8 @@ class SimConfig:
     pace: float = 0.0
     buffer_seconds: float = 10.0
     reported_latency_samples: int | None = None
+    #: broadband noise (rms, SI) of the channels computed from the model, by channel name
+    channel_noise: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.initial_well not in (1, -1):

@@ -30,9 +30,11 @@ from sim.shaker import ShakerParams
 X_BASE, XD_BASE, X_BEAM, XD_BEAM, Y_AMP = range(5)
 STATE_SIZE = 5
 #: Rows of the per-sample output: base acceleration, velocity and displacement, beam g_hat and
-#: g_hat_t (relative to the supports).
-OUT_BASE_A, OUT_BASE_V, OUT_BASE_X, OUT_BEAM_X, OUT_BEAM_V = range(5)
-OUT_ROWS = 5
+#: g_hat_t (relative to the supports), and the force driving the armature (N: the coil's,
+#: amplifier output times the force constant; an ideal shaker's, what moves the armature and
+#: the beam's supports by the commanded acceleration).
+OUT_BASE_A, OUT_BASE_V, OUT_BASE_X, OUT_BEAM_X, OUT_BEAM_V, OUT_FORCE = range(6)
+OUT_ROWS = 6
 
 #: Centring of the ideal shaker's base displacement: well below any drive frequency.
 IDEAL_CENTRING_HZ = 0.2
@@ -96,6 +98,15 @@ def _accelerations(p, x, v, g, gd, y):
 
 
 @njit(cache=True, inline="always")
+def _force(p, a, gdd, y):
+    """The force driving the armature at one instant, N."""
+    if p[P_IDEAL] > 0.5:
+        return p[P_MT] * a + p[P_P] * gdd
+    ylim = p[P_YLIM]
+    return p[P_GAIN] * min(max(y, -ylim), ylim)
+
+
+@njit(cache=True, inline="always")
 def _deriv(p, x, v, g, gd, y):
     a, gdd = _accelerations(p, x, v, g, gd, y)
     return v, a, gd, gdd
@@ -111,7 +122,8 @@ def advance(state, drive, p, substeps, out):
     drive : (n,) float64, volts at the amplifier input, held over each sample interval
     p : plant vector
     substeps : int, RK4 steps per sample interval
-    out : (5, n) float64, the measured quantities at the start of each interval
+    out : (5 or 6, n) float64, the measured quantities at the start of each interval (the
+        force row when it has 6)
     """
     dt = p[P_DT]
     h = dt / substeps
@@ -126,8 +138,10 @@ def advance(state, drive, p, substeps, out):
             u = ulim
         elif u < -ulim:
             u = -ulim
-        a, _ = _accelerations(p, x, v, g, gd, y)
+        a, gdd = _accelerations(p, x, v, g, gd, y)
         out[OUT_BASE_A, k] = a
+        if out.shape[0] > OUT_FORCE:
+            out[OUT_FORCE, k] = _force(p, a, gdd, y)
         out[OUT_BASE_V, k] = v
         out[OUT_BASE_X, k] = x
         out[OUT_BEAM_X, k] = g

@@ -20,17 +20,22 @@ daq:
   buffer: 10 s
   queue_blocks: 4
 
-channels:
-  acceleration:
+channels:                       # any number; roles: base_acceleration, beam_velocity,
+                                # beam_displacement, or a new name (with its unit)
+  - name: acceleration
+    role: base_acceleration
     physical: cDAQ1Mod1/ai0
+    kind: iepe_accelerometer
     model: PCB 352C33
     sensitivity: 100 mV/g       # use the calibration sheet's value
     excitation_current: 2 mA    # NI 9234 IEPE supply
     ac_coupling: 0.5 Hz
     noise: 0.00015 g            # simulator: broadband resolution
-  velocity:
+  - name: velocity              # scaled by the vibrometer's velocity_range below
+    role: beam_velocity
     physical: cDAQ1Mod1/ai1
-  displacement:
+  - name: displacement          # scaled by the vibrometer's displacement_range below
+    role: beam_displacement
     physical: cDAQ1Mod1/ai2
 
 vibrometer:

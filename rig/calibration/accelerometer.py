@@ -13,9 +13,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from drivers.base import STANDARD_GRAVITY
+from drivers.base import STANDARD_GRAVITY, Role
 from rig.calibration.base import Calibration, Workflow
 from rig.calibration.phasors import segment_phasors
+from rig.channels import ChannelOf
 
 RECORD_S = 5.0
 PLAUSIBLE = 0.3
@@ -49,7 +50,7 @@ class Accelerometer(Workflow):
 
     def analyze(self, rec, rig, opts):
         [p] = segment_phasors(rec)
-        s_file = rig.channels.acceleration.sensitivity  # V per m/s^2
+        s_file = rig.channel(Role.BASE_ACCELERATION).sensitivity  # V per m/s^2
         read = abs(p.acceleration)
         s = s_file * read / opts.reference_level
         mv_g = s * STANDARD_GRAVITY * 1e3
@@ -70,5 +71,6 @@ class Accelerometer(Workflow):
                            f"{dev * 100:+.1f}% from the sheet (refused beyond "
                            f"{PLAUSIBLE * 100:g}%: calibrator off, wrong channel?)"))
         cal.values["within_sheet_tolerance"] = float(abs(dev) <= opts.tolerance)
-        cal.changes = {("channels", "acceleration", "sensitivity"): f"{mv_g:.5g} mV/g"}
+        cal.changes = {("channels", ChannelOf(Role.BASE_ACCELERATION), "sensitivity"):
+                       f"{mv_g:.5g} mV/g"}
         return cal

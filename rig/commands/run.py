@@ -91,7 +91,7 @@ def _supervised(args, proto) -> int:
     request = proto.rig.backend_request(proto.motor())
 
     def zero() -> bool | None:
-        from drivers.base import BackendRegistry
+        from drivers.registry import BackendRegistry
 
         return BackendRegistry.from_entry_points().emergency_zero(args.backend, request)
 

@@ -45,6 +45,15 @@ class RecordedSegment:
     drive: np.ndarray | None = None  # V, the drive sample each column answers (index - latency)
     sweep: Any = None  # analysis.chirp.SweepLaw of a swept segment
     program: dict = field(default_factory=dict)  # the drive program's fields, as logged
+    #: every channel the rig file lists, by name (the three above among them), SI
+    channels: dict[str, np.ndarray] = field(default_factory=dict)
+    #: each channel's (role, SI unit), by name
+    channel_info: dict[str, tuple[str, str]] = field(default_factory=dict)
+
+    def further(self) -> list[str]:
+        """The channels beyond the paper's three (a force gauge, a second accelerometer)."""
+        known = ("base_acceleration", "beam_velocity", "beam_displacement")
+        return [n for n, (role, _) in self.channel_info.items() if role not in known]
 
     def target(self, latency: int, rate: float) -> np.ndarray:
         """The target envelope at each column's drive time (inputs lag by the latency)."""

@@ -18,6 +18,15 @@ CHANNELS = (("base acceleration", "acceleration", "g^2/Hz", STANDARD_GRAVITY ** 
             ("beam displacement", "displacement", "mm^2/Hz", 1e6))
 
 
+def _further(name: str, seg) -> tuple[str, str, str, float]:
+    """A further channel's entry: (name, its data's key, PSD unit, scale from SI^2/Hz)."""
+    from rig.channels import SHOWN
+
+    _, unit = seg.channel_info[name]
+    label, scale = SHOWN.get(unit, (unit, 1.0))
+    return name, name, f"{label}^2/Hz", scale ** 2
+
+
 def random_results(data: StepData, settle_s: float) -> StepResult:
     from analysis.psd import Profile, frame_length, welch
 
@@ -31,7 +40,10 @@ def random_results(data: StepData, settle_s: float) -> StepResult:
     prof = Profile(tuple(fields["frequencies"]), tuple(fields["levels"]))
     nfft = frame_length(data.rate, fields["resolution"])
     skip = min(int(round(settle_s * data.rate)), max(seg.acceleration.size - 2 * nfft, 0))
-    rows = np.vstack([getattr(seg, attr)[skip:] for _, attr, _, _ in CHANNELS])
+    channels = list(CHANNELS) + [_further(name, seg) for name in seg.further()]
+    rows = np.vstack([(getattr(seg, attr) if attr in ("acceleration", "velocity",
+                                                      "displacement") else seg.channels[attr])
+                      [skip:] for _, attr, _, _ in channels])
     est = welch(rows, data.rate, nfft)
     f = est.frequencies_hz
     lo, hi = prof.band
@@ -54,7 +66,7 @@ def random_results(data: StepData, settle_s: float) -> StepResult:
         "lines": int(band.sum()), "within_alarm_lines": within,
         "worst_db": float(dev[np.argmax(np.abs(dev))]) if dev.size else math.nan,
         "mean_abs_db": float(np.mean(np.abs(dev))) if dev.size else math.nan})
-    for i, (name, _, unit, scale) in enumerate(CHANNELS[1:], start=1):
+    for i, (name, _, unit, scale) in enumerate(channels[1:], start=1):
         rms = math.sqrt(float(np.sum(est.psd[i][band])) * df)
         res.results.append({"channel": name, "rms_in_band": rms * math.sqrt(scale),
                             "unit": unit.split("^")[0].strip("()")})
@@ -67,7 +79,7 @@ def random_results(data: StepData, settle_s: float) -> StepResult:
         "frequency_hz": f[band].tolist(), "reference_g2_hz": (ref[band] / g ** 2).tolist(),
         "alarm_db": alarm, "abort_db": abort, "deviation_db": dev.tolist(),
         "channels": {name: {"unit": unit, "psd": (est.psd[i][band] * scale).tolist()}
-                     for i, (name, _, unit, scale) in enumerate(CHANNELS)}}
+                     for i, (name, _, unit, scale) in enumerate(channels)}}
     step = max(1, math.ceil(band.sum() / TABLE_ROWS))
     res.extra["table"] = {
         "columns": ["f Hz", "ref g^2/Hz", "control g^2/Hz", "dev dB"],

@@ -23,9 +23,36 @@ def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     item = {"frequency_hz": f, "excitation_mN": data.participation * a1 * 1e3,
             **{k: x for k, x in sr.as_report().items() if k != "frequency_hz"},
             "phase_deg": _phase_deg(data, seg, v)}
+    item.update(further_channels(data, seg))
     if not sr.periodic:
         item["note"] = "not periodic at the drive frequency"
     return item, {"t": seg.t, "velocity": v, "displacement": d}
+
+
+def further_channels(data: StepData, seg: RecordedSegment) -> dict:
+    """Each further channel's fundamental at the drive frequency (amplitude in people's
+    units, phase to the base acceleration's, degrees)."""
+    import numpy as np
+
+    from analysis.harmonics import fit_harmonics
+    from rig.channels import SHOWN
+
+    out = {}
+    f, first = seg.frequency_hz, seg.first_index
+    names = seg.further()
+    if not names:
+        return out
+    pa = fit_harmonics(seg.acceleration, data.rate, f, n_harmonics=1,
+                       first_index=first).phasors[0]
+    for name in names:
+        _, unit = seg.channel_info[name]
+        label, scale = SHOWN.get(unit, (unit, 1.0))
+        p = fit_harmonics(seg.channels[name], data.rate, f, n_harmonics=1,
+                          first_index=first).phasors[0]
+        out[f"{name}_amplitude_{label}"] = float(abs(p) * scale)
+        out[f"{name}_phase_deg"] = float(np.degrees(np.angle(p / pa))) if abs(pa) > 0 else \
+            float("nan")
+    return out
 
 
 def _phase_deg(data: StepData, seg: RecordedSegment, v) -> float:

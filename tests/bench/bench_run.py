@@ -13,7 +13,7 @@ import tempfile
 import time
 
 from analysis.recording import read
-from drivers.base import BackendRegistry
+from drivers.registry import BackendRegistry
 from rig.campaign.tasks import TASK_CHUNK_SECONDS
 from rig.plan import plan
 from rig.protocol import load_protocol

@@ -17,13 +17,13 @@ import pytest
 from drivers.base import (
     Backend,
     BackendError,
-    BackendRegistry,
     DeviceError,
     DriveRejectedError,
     DriveUnderflowError,
     Role,
 )
 from drivers.daq import DaqBackend
+from drivers.registry import BackendRegistry
 from rig.protocol import load_protocol
 from tests.drivers.fake_daqmx import FakeDevice
 

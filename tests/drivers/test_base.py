@@ -7,7 +7,6 @@ from drivers.base import (
     FLAG_FAULT,
     FLAG_OVERRANGE,
     BackendError,
-    BackendRegistry,
     BackendRequest,
     BackendSpec,
     BackendSpecError,
@@ -15,6 +14,7 @@ from drivers.base import (
     DeviceError,
     DriveUnderflowError,
 )
+from drivers.registry import BackendRegistry
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from drivers.base import BackendRegistry
+from drivers.registry import BackendRegistry
 from rig.console import ProgressTracker
 from rig.plan import plan
 from rig.protocol import load_protocol

@@ -7,7 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from analysis.recording import read
-from drivers.base import BackendRegistry
+from drivers.registry import BackendRegistry
 from rig.console import ProgressTracker
 from rig.plan import plan
 from rig.prompts import AutoConfirm

@@ -73,7 +73,8 @@ def test_accelerometer_recovers_a_mis_set_sensitivity(tmp_path):
     s = cal.values["sensitivity_v_per_m_s2"] * STANDARD_GRAVITY
     assert s == pytest.approx(0.0972, rel=0.01)
     rig, _ = load_rig(new)
-    assert rig.channels.acceleration.sensitivity * STANDARD_GRAVITY == pytest.approx(s, rel=1e-4)
+    assert rig.channel("base_acceleration").sensitivity * STANDARD_GRAVITY == \
+        pytest.approx(s, rel=1e-4)
     assert cal.values["sheet_deviation"] == pytest.approx(0.1 / 0.0972 - 1, abs=0.01)
 
 

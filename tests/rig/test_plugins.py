@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from drivers.base import BackendRegistry, EmergencyZero, MonitorAttachable
+from drivers.base import EmergencyZero, MonitorAttachable
+from drivers.registry import BackendRegistry
 from rig.cli import main as rig_main
 from rig.plan import plan
 from rig.protocol import load_protocol

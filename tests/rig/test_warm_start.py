@@ -13,7 +13,7 @@ SCRIPT = """
 import json, os, sys, tempfile
 from analysis import filters, wire
 from drivers import drive_check
-from drivers.base import BackendRegistry
+from drivers.registry import BackendRegistry
 from rig import plot_signals, safety
 from rig.plan import plan
 from rig.protocol import load_protocol

@@ -7,7 +7,6 @@ import pytest
 
 from drivers.base import (
     FLAG_FAULT,
-    BackendRegistry,
     BackendRequest,
     BackendSpecError,
     DeviceError,
@@ -15,6 +14,7 @@ from drivers.base import (
     DriveUnderflowError,
     InputOverflowError,
 )
+from drivers.registry import BackendRegistry
 from sim.backend import SimBackend
 from sim.config import SimConfig
 from sim.faults import Fault, parse_faults
