@@ -1,5 +1,5 @@
-"""Reading run logs (MCAP, written by ``rig.recorder``; layout in :mod:`analysis.logformat`)
-into arrays with their typed metadata.
+"""Reading run logs (MCAP, written by ``rig.subscribers.recorder``; layout in
+:mod:`analysis.logformat`) into arrays with their typed metadata.
 
 The reader streams the file record by record, so it reads a log cut off by a crash as far as
 it is intact, and says so: ``Recording.complete`` is False and ``outcome`` is ``"crashed"`` when

@@ -101,7 +101,8 @@ class SignalsWire:
     """``Signals`` messages with the given float fields, many at once. The wire form of a
     message of one double and a few floats is a fixed record: each field's tag byte and its
     little-endian value, in field order; a zero is written too (protobuf leaves it out;
-    decoders read both alike). A run's ``/signals`` are written by :mod:`rig.plot_signals`,
+    decoders read both alike). A run's ``/signals`` are written by
+    :mod:`rig.subscribers.plot_signals`,
     whose compiled call writes these records itself (with ``numbers`` and ``record_size``);
     ``encode`` is the records' Python form, which the tests hold against protobuf and
     against that call. It compiles on its first use: no run calls it."""

@@ -1,6 +1,6 @@
 """What a DAQ device really is, read through NI-DAQmx's device properties before any task is
 made: its modules, their channels, their IEPE support, ranges and rates. ``rig devices
---check`` compares it with what a rig file asks for (:mod:`rig.devices_check`)."""
+--check`` compares it with what a rig file asks for (:mod:`rig.session.devices_check`)."""
 
 from __future__ import annotations
 

@@ -131,7 +131,7 @@ class Ofv3001:
         return dev
 
     def close(self) -> None:
-        """Release the serial port (every path: see ``rig.hardware``)."""
+        """Release the serial port (every path: see ``rig.session.hardware``)."""
         self.res.close()
 
     def __enter__(self) -> Ofv3001:

@@ -202,8 +202,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except ValueError as exc:  # QuantityError, FileError, LogError: errors about inputs
         from analysis.logformat import LogError
-        from rig.units import QuantityError
-        from rig.yamlfile import FileError
+        from rig.files.units import QuantityError
+        from rig.files.yamlfile import FileError
 
         if not isinstance(exc, QuantityError | FileError | LogError):
             raise

@@ -10,7 +10,7 @@ and ``P g_hat_tt`` is the reaction of the beam's flexible mode on the armature (
 off-diagonal term of the joint mass matrix; ``P`` is ``MotorParams.participation``). So the
 drive-to-acceleration gain depends on frequency and on what the specimen is doing, and the
 controller has a real plant to regulate. (The controller's first guess of that gain is the
-rig package's own model, ``rig.shaker_model``: the hardware path never asks the simulator.)
+rig package's own model, ``rig.control.shaker_model``: the hardware path never asks the simulator.)
 
 With ``ideal=True`` the base follows the command exactly (a = accel_per_volt * y_amp), the
 specimen does not push back, and a weak centring spring (well below the drive frequencies)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rig.units import parse_quantity
+from rig.files.units import parse_quantity
 
 
 def main(args) -> int:

@@ -8,9 +8,9 @@ import sys
 
 def main(args) -> int:
     from analysis.recording import read
-    from rig.analyze import analyze, plot
     from rig.errors import UsageError
-    from rig.units import QuantityError, parse_quantity
+    from rig.files.units import QuantityError, parse_quantity
+    from rig.offline.analyze import analyze, plot
 
     try:
         bandwidth = parse_quantity(getattr(args, "bandwidth", "1 Hz"), "frequency").value

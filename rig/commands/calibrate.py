@@ -1,4 +1,4 @@
-"""``rig calibrate WORKFLOW``: run one commissioning workflow (:mod:`rig.calibration`) and
+"""``rig calibrate WORKFLOW``: run one commissioning workflow (:mod:`rig.workflows.calibration`) and
 write the rig file's next revision."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from rig.errors import UsageError
 
 
 def options(args):
-    from rig.calibration import Options
-    from rig.units import parse_quantity
+    from rig.files.units import parse_quantity
+    from rig.workflows.calibration import Options
 
     try:
         o = Options(preload_ratio=args.preload_ratio)
@@ -34,11 +34,11 @@ def options(args):
 
 
 def main(args) -> int:
-    from rig.calibration import WORKFLOWS, calibrate
-    from rig.config import builtin_rig_path
-    from rig.console import ConsolePrompter
-    from rig.prompts import AutoConfirm
-    from rig.session import say
+    from rig.files.config import builtin_rig_path
+    from rig.run.prompts import AutoConfirm
+    from rig.session.assemble import say
+    from rig.subscribers.console import ConsolePrompter
+    from rig.workflows.calibration import WORKFLOWS, calibrate
 
     opts = options(args)
     wf = WORKFLOWS[args.workflow]
@@ -47,8 +47,8 @@ def main(args) -> int:
     if args.rig is None and rig_out is None:  # never into the installed package's folder
         from pathlib import Path
 
-        from rig.config import load_rig
-        from rig.rig_revision import revision_path
+        from rig.files.config import load_rig
+        from rig.files.revision import revision_path
 
         rig_out = str(revision_path(Path.cwd() / Path(rig_path).name,
                                     load_rig(rig_path)[0].revision + 1))
@@ -66,7 +66,7 @@ def main(args) -> int:
     for what, ok, detail in cal.checks:
         print(f"  check {'ok  ' if ok else 'FAIL'} {what}: {detail}")
     if args.plot:
-        from rig.calibration.figures import figure
+        from rig.workflows.calibration.figures import figure
 
         fig = figure(cal)
         if fig is not None:

@@ -1,5 +1,6 @@
 """``rig campaign CAMPAIGN.yaml``: a campaign's tasks on Dask, into one Parquet table
-(:mod:`rig.campaign`); ``rig reanalyze`` (:mod:`rig.commands.reanalyze`) shares the engine."""
+(:mod:`rig.workflows.campaign`); ``rig reanalyze`` (:mod:`rig.commands.reanalyze`) shares the
+engine."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ from pathlib import Path
 
 
 def run_and_report(tasks, folder: Path, name: str, args) -> int:
-    from rig.campaign.executor import run_tasks, scheduler_address
-    from rig.campaign.store import ResultStore
-    from rig.session import say
+    from rig.session.assemble import say
+    from rig.workflows.campaign.executor import run_tasks, scheduler_address
+    from rig.workflows.campaign.store import ResultStore
 
     store = ResultStore(folder)
 
@@ -29,9 +30,9 @@ def run_and_report(tasks, folder: Path, name: str, args) -> int:
 
 
 def main(args) -> int:
-    from rig.campaign.build import tasks_of
-    from rig.campaign.spec import load_campaign
-    from rig.session import say
+    from rig.session.assemble import say
+    from rig.workflows.campaign.build import tasks_of
+    from rig.workflows.campaign.spec import load_campaign
 
     c, doc = load_campaign(args.campaign)
     tasks = tasks_of(c, doc)

@@ -9,7 +9,7 @@ from rig.commands.common import load
 
 
 def main(args) -> int:
-    from rig.plan import plan
+    from rig.planning.plan import plan
 
     proto = load(args)
     pl = plan(proto)

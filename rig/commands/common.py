@@ -18,7 +18,7 @@ def specimen_args(p: argparse.ArgumentParser) -> None:
 
 def motor_from_args(args):
     """The specimen's motor from --kappa/--spring and --preload-ratio/--compression."""
-    from rig.units import parse_quantity
+    from rig.files.units import parse_quantity
     from sim.motor import specimen_motor
 
     if args.kappa is not None and not args.kappa > 0:
@@ -40,7 +40,7 @@ def motor_from_args(args):
 
 def excitation(text: str, motor) -> float:
     """Base acceleration amplitude (m/s^2) from a modal force (mN) or an acceleration (g)."""
-    from rig.units import parse_quantity
+    from rig.files.units import parse_quantity
 
     q = parse_quantity(text, "force", "acceleration")
     if q.value < 0:
@@ -50,7 +50,7 @@ def excitation(text: str, motor) -> float:
 
 def initial_state(text: str | None) -> tuple[float | None, float]:
 
-    from rig.units import parse_quantity
+    from rig.files.units import parse_quantity
     if text is None:
         return None, 0.0
     parts = [s.strip() for s in text.split(",")]
@@ -63,6 +63,6 @@ def initial_state(text: str | None) -> tuple[float | None, float]:
 
 
 def load(args):
-    from rig.protocol import load_protocol
+    from rig.files.protocol import load_protocol
 
     return load_protocol(args.protocol, rig_path=args.rig)

@@ -1,5 +1,6 @@
 """``rig devices``: the DAQ devices and VISA resources this machine finds, or why none; with
-``--check RIGFILE``, what the rig file asks for against what is there (:mod:`rig.devices_check`).
+``--check RIGFILE``, what the rig file asks for against what is there
+(:mod:`rig.session.devices_check`).
 """
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 def main(args) -> int:
     if getattr(args, "check", None):
-        from rig.config import load_rig
+        from rig.files.config import load_rig
 
         rig, _ = load_rig(args.check)
         return report(rig, vibrometer=not args.no_vibrometer)
@@ -21,7 +22,7 @@ def main(args) -> int:
         print(f"  none: {note}")
     backend = args.visa_backend
     if backend is None:
-        from rig.config import load_rig
+        from rig.files.config import load_rig
 
         backend = load_rig(args.rig)[0].vibrometer.visa_backend
     print(f"VISA implementation: {backend or 'NI-VISA'}")
@@ -38,7 +39,7 @@ def main(args) -> int:
 def report(rig, *, vibrometer: bool = True, daqmx=None, resource_manager=None) -> int:
     """Print the findings; 0 when everything matches, 1 otherwise."""
     from drivers.inventory import inventory
-    from rig.devices_check import check_daq, check_vibrometer
+    from rig.session.devices_check import check_daq, check_vibrometer
 
     findings = check_daq(rig, inventory(rig.daq.device, daqmx))
     if vibrometer:

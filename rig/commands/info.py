@@ -34,7 +34,7 @@ def main(args) -> int:
               "copy)")
     for p in rec.problems:
         print(f"problem   {p}")
-    from rig.supervisor import sidecar
+    from rig.session.supervisor import sidecar
 
     note = sidecar(args.log)
     if note is not None:

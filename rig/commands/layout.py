@@ -9,7 +9,7 @@ from rig.errors import UsageError
 
 
 def main(args) -> int:
-    from rig.foxglove_layout import layout_json
+    from rig.subscribers.foxglove_layout import layout_json
 
     text = layout_json()
     if args.file is None:

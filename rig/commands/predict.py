@@ -10,7 +10,7 @@ from dataclasses import replace
 
 from rig.commands.common import excitation, motor_from_args
 from rig.errors import UsageError
-from rig.units import parse_quantity
+from rig.files.units import parse_quantity
 
 
 def main(args) -> int:
@@ -33,7 +33,7 @@ def main(args) -> int:
 def _forces(args, motor):
     import numpy as np
 
-    from rig.units import parse_range
+    from rig.files.units import parse_range
 
     if ":" in args.excitation:
         a, b, n = parse_range(args.excitation, "force", "acceleration")

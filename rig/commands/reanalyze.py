@@ -19,9 +19,9 @@ def logs_of(where: str) -> list[Path]:
 
 
 def main(args) -> int:
-    from rig.campaign.tasks import Task
     from rig.commands.campaign import run_and_report
-    from rig.session import say
+    from rig.session.assemble import say
+    from rig.workflows.campaign.tasks import Task
 
     logs = logs_of(args.logs)
     # the log's content is part of the key: a log rewritten (recovered) is analysed again

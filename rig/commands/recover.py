@@ -8,7 +8,7 @@ from rig.errors import UsageError
 def main(args) -> int:
     from pathlib import Path
 
-    from rig.recover import recover
+    from rig.offline.recover import recover
 
     src = Path(args.log)
     dst = Path(args.out) if args.out else src.with_name(src.stem + "-recovered.mcap")

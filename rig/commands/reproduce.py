@@ -1,5 +1,5 @@
 """``rig reproduce``: the paper's Figs 3-8 on the simulated rig into one static HTML report
-(:mod:`rig.reproduce`)."""
+(:mod:`rig.workflows.reproduce`)."""
 
 from __future__ import annotations
 
@@ -10,16 +10,16 @@ from pathlib import Path
 
 def main(args) -> int:
     from analysis.recording import read
-    from rig.analyze import analyze
-    from rig.campaign.executor import run_tasks, scheduler_address
-    from rig.campaign.store import ResultStore
-    from rig.config import load_rig
-    from rig.metadata import software_version
-    from rig.reproduce.html import write_report
-    from rig.reproduce.runs import paper_runs
-    from rig.reproduce.sections import dwell_sections, save_into, sweep_sections
-    from rig.reproduce.theory import fig6_section, fig8_section
-    from rig.session import say
+    from rig.files.config import load_rig
+    from rig.offline.analyze import analyze
+    from rig.run.metadata import software_version
+    from rig.session.assemble import say
+    from rig.workflows.campaign.executor import run_tasks, scheduler_address
+    from rig.workflows.campaign.store import ResultStore
+    from rig.workflows.reproduce.html import write_report
+    from rig.workflows.reproduce.runs import paper_runs
+    from rig.workflows.reproduce.sections import dwell_sections, save_into, sweep_sections
+    from rig.workflows.reproduce.theory import fig6_section, fig8_section
 
     t0 = time.monotonic()
     out = Path(args.out)

@@ -17,14 +17,14 @@ EXIT_CODES = {"completed": 0, "error": 3, "aborted": 4, "interrupted": 130}
 
 
 def main(args) -> int:
-    from rig.console import ConsolePrompter, LiveDisplay
-    from rig.plan import plan
-    from rig.prompts import AutoConfirm
-    from rig.session import run_protocol, say
+    from rig.planning.plan import plan
+    from rig.run.prompts import AutoConfirm
+    from rig.session.assemble import run_protocol, say
+    from rig.subscribers.console import ConsolePrompter, LiveDisplay
 
     proto = load(args)
     if args.plugins:
-        from rig.plugins import check_names
+        from rig.subscribers.plugins import check_names
 
         check_names(args.plugins)
     pl = plan(proto)
@@ -54,8 +54,8 @@ def main(args) -> int:
 
 def _live_view(address: str):
     """The live view's server, started before anything runs, with a warning off loopback."""
-    from rig.live_view import LiveView, parse_address
-    from rig.session import say
+    from rig.session.assemble import say
+    from rig.subscribers.live_view import LiveView, parse_address
 
     try:
         host, port = parse_address(address)
@@ -82,9 +82,9 @@ def next_steps(outcome: str, log) -> str:
 
 
 def _supervised(args, proto) -> int:
-    """Run the worker under the supervisor (``rig.supervisor``); say what it saw."""
-    from rig.session import say
-    from rig.supervisor import supervise
+    """Run the worker under the supervisor (``rig.session.supervisor``); say what it saw."""
+    from rig.session.assemble import say
+    from rig.session.supervisor import supervise
 
     # the worker is this very command with --worker: no option of rig run can be lost
     argv = [sys.executable, "-m", "rig.cli", *args.argv, "--worker"]

@@ -8,9 +8,9 @@ from rig.errors import UsageError
 
 
 def main(args) -> int:
-    from rig.live_view import parse_address
-    from rig.replay import Replay
-    from rig.session import say
+    from rig.offline.replay import Replay
+    from rig.session.assemble import say
+    from rig.subscribers.live_view import parse_address
 
     try:
         host, port = parse_address(args.live)

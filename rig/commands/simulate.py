@@ -8,11 +8,11 @@ from dataclasses import replace
 from drivers.base import STANDARD_GRAVITY
 from rig.commands.common import excitation, initial_state, motor_from_args
 from rig.errors import UsageError
-from rig.units import parse_quantity
+from rig.files.units import parse_quantity
 
 
 def main(args) -> int:
-    from rig.simulate import run_open_loop
+    from rig.offline.simulate import run_open_loop
     from sim.config import SimConfig
     from sim.shaker import ShakerParams
 

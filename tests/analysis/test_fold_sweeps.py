@@ -16,7 +16,7 @@ import pytest
 from analysis.exact import excitation_diagram
 from analysis.sweep import sweep_curve
 from drivers.base import BackendRequest
-from rig.synthesis import sine
+from rig.control.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
 from sim.motor import paper_motor

@@ -16,7 +16,7 @@ from analysis.sweep import DEFAULT_WINDOWS, sweep_curve, window_response
 from analysis.theory import Model, folds_against_excitation
 from drivers.base import BackendRequest
 from rig.cli import main as rig_main
-from rig.synthesis import sine
+from rig.control.synthesis import sine
 from sim.backend import SimBackend
 from sim.config import SimConfig
 from sim.motor import paper_motor

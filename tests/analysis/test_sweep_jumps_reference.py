@@ -21,8 +21,8 @@ from scipy.integrate import solve_ivp
 from analysis.filters import zero_phase_lowpass
 from analysis.recording import read
 from drivers.base import Role
-from rig.analyze import analyze
 from rig.cli import main as rig_main
+from rig.offline.analyze import analyze
 
 PROTOCOLS = Path(__file__).resolve().parents[2] / "protocols"
 #: Where the reference starts from rest before the jump: 20 s before a down jump (above the

@@ -27,15 +27,15 @@ from pathlib import Path  # noqa: E402
 
 from distributed import get_task_stream  # noqa: E402
 
-from rig.campaign.executor import client_for, run_tasks  # noqa: E402
-from rig.campaign.store import ResultStore  # noqa: E402
-from rig.campaign.tasks import Task, execute  # noqa: E402
+from rig.workflows.campaign.executor import client_for, run_tasks  # noqa: E402
+from rig.workflows.campaign.store import ResultStore  # noqa: E402
+from rig.workflows.campaign.tasks import Task, execute  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def sweep_tasks(n: int) -> list[Task]:
-    from rig.campaign.build import run_task
+    from rig.workflows.campaign.build import run_task
 
     paths = sorted((ROOT / "protocols").glob("sweep-*.yaml"))[:n]
     return [run_task(p, p.read_text(), "sim", p.stem) for p in paths]

@@ -14,11 +14,11 @@ import time
 
 from analysis.recording import read
 from drivers.registry import BackendRegistry
-from rig.campaign.tasks import TASK_CHUNK_SECONDS
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.recorder import CHUNK_SECONDS, Recorder
-from rig.session import engine_for
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.session.assemble import engine_for
+from rig.subscribers.recorder import CHUNK_SECONDS, Recorder
+from rig.workflows.campaign.tasks import TASK_CHUNK_SECONDS
 
 
 class Timed:
@@ -120,7 +120,7 @@ def _rewrite(log, folder, chunk_seconds):
     from foxglove import Channel, Context, Schema, open_mcap
     from mcap.reader import make_reader
 
-    from rig.recorder import writer_options
+    from rig.subscribers.recorder import writer_options
 
     with open(log, "rb") as fh:
         messages = [(channel.topic, m.log_time, m.data)

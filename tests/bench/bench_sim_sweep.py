@@ -16,8 +16,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from drivers.base import BackendRequest
-from rig.simulate import simulated_shaker_model
-from rig.synthesis import sine
+from rig.control.synthesis import sine
+from rig.offline.simulate import simulated_shaker_model
 from sim.acquisition import acquire
 from sim.backend import SimBackend
 from sim.config import SimConfig

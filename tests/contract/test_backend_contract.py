@@ -24,7 +24,7 @@ from drivers.base import (
 )
 from drivers.daq import DaqBackend
 from drivers.registry import BackendRegistry
-from rig.protocol import load_protocol
+from rig.files.protocol import load_protocol
 from tests.drivers.fake_daqmx import FakeDevice
 
 N = 256

@@ -20,7 +20,7 @@ from drivers.base import (
     ReadTimeoutError,
 )
 from drivers.daq import DaqBackend
-from rig.protocol import load_protocol
+from rig.files.protocol import load_protocol
 from tests.drivers.fake_daqmx import FakeDevice
 
 N = 256

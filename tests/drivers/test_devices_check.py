@@ -9,8 +9,8 @@ import pytest
 
 from drivers.inventory import inventory
 from rig.commands.devices import report
-from rig.config import load_rig
-from rig.devices_check import check_daq
+from rig.files.config import load_rig
+from rig.session.devices_check import check_daq
 from tests.drivers.fake_daqmx import FakeDevice
 
 SIM = Path(__file__).parent / "data" / "ofv3001.yaml"

@@ -149,8 +149,8 @@ def test_auto_range_goes_up_on_overrange_and_down_when_the_signal_is_small():
 
 def test_prepare_vibrometer_sets_the_rig_files_ranges_and_reports_them():
     pyvisa = pytest.importorskip("pyvisa")
-    from rig.config import load_rig
-    from rig.hardware import prepare_vibrometer
+    from rig.files.config import load_rig
+    from rig.session.hardware import prepare_vibrometer
 
     rig, _ = load_rig()
     rig = rig.model_copy(update={"vibrometer": replace_resource(rig.vibrometer)})

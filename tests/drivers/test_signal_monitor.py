@@ -14,7 +14,7 @@ import pytest
 from drivers.base import FLAG_FAULT, Role
 from drivers.polytec import Ofv3001
 from drivers.signal_monitor import LINK_SHARE, SignalMonitor
-from rig.safety import ABORT, SafetyLimits, SafetyMonitor
+from rig.control.safety import ABORT, SafetyLimits, SafetyMonitor
 
 SIM = Path(__file__).parent / "data" / "ofv3001.yaml"
 

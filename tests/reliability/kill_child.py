@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 from drivers.registry import BackendRegistry
-from rig.console import ProgressTracker
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.recorder import Recorder
-from rig.session import engine_for
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.session.assemble import engine_for
+from rig.subscribers.console import ProgressTracker
+from rig.subscribers.recorder import Recorder
 
 
 def main():

@@ -10,12 +10,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the tests package
 
 from drivers.daq import DaqBackend  # noqa: E402
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.recorder import Recorder
-from rig.records import InputBlock
-from rig.session import engine_for
-from rig.supervisor import announce
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.run.records import InputBlock
+from rig.session.assemble import engine_for
+from rig.session.supervisor import announce
+from rig.subscribers.recorder import Recorder
 from tests.drivers.fake_daqmx import FakeDevice
 
 

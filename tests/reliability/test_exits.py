@@ -13,9 +13,9 @@ import pytest
 
 from analysis.recording import read
 from rig.cli import main as rig_main
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.records import Event
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.run.records import Event
 from tests.rig.helpers import WrappedBackend, make_run, protocol_text, run
 
 ROOT = Path(__file__).parents[2]
@@ -179,7 +179,7 @@ class DiskFull:
 
 
 def _disk_full_run(tmp_path, spec, full_when):
-    from rig.recorder import Recorder
+    from rig.subscribers.recorder import Recorder
 
     state = {"ramping": False, "index": 0}
 

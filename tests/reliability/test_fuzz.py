@@ -16,9 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from analysis.recording import LogError, read
-from rig.config import load_rig
-from rig.protocol import load_protocol
-from rig.yamlfile import FileError
+from rig.files.config import load_rig
+from rig.files.protocol import load_protocol
+from rig.files.yamlfile import FileError
 from tests.rig.helpers import make_run, protocol_text
 
 EXAMPLES = int(os.environ.get("RIG_FUZZ_EXAMPLES", "60"))
@@ -196,7 +196,7 @@ def aliased_protocols(draw):
 @FUZZ
 @given(text=aliased_protocols())
 def test_protocol_loader_aliases_merges_and_units(tmp_path, text):
-    from rig.plan import plan
+    from rig.planning.plan import plan
 
     path = tmp_path / "p.yaml"
     path.write_text(text, encoding="utf-8")

@@ -23,8 +23,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from analysis.recording import LogError, read
-from rig.analyze import analyze
 from rig.cli import main as rig_main
+from rig.offline.analyze import analyze
 from tests.rig.helpers import make_run, protocol_text
 
 EXAMPLES = int(os.environ.get("RIG_FUZZ_EXAMPLES", "40"))

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from rig.cli import main as rig_main
-from rig.protocol import load_protocol
-from rig.yamlfile import FileError
+from rig.files.protocol import load_protocol
+from rig.files.yamlfile import FileError
 from tests.reliability.hostile_inputs import CASES, expected_words, write_case
 
 #: The memory one bad input may take while it is read (tracemalloc peak).
@@ -44,7 +44,8 @@ ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = "dwell-fig3-26hz-k2370kN-p0.95.yaml"
 #: What `rig check` must not import, to refuse a bad file or to check a protocol: each takes
 #: from a tenth of a second to a second to import here (scipy.signal alone 0.96 s, through the
-#: sweep law of rig.plan; dask 0.09 s, through pint), and the answers are due in under 1 s and
+#: sweep law of rig.planning.plan; dask 0.09 s, through pint), and the answers are due in under 1 s
+#: and
 #: 0.5 s (bench_hostile.py prints the first).
 HEAVY = ("scipy.signal", "scipy.integrate", "scipy.optimize", "numba", "sim.backend",
          "foxglove", "mcap", "dask", "distributed", "pyarrow", "matplotlib", "pandas")

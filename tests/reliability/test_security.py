@@ -7,9 +7,9 @@ from pathlib import Path
 import psutil
 import pytest
 
-from rig.protocol import load_protocol
-from rig.session import safe_name
-from rig.yamlfile import FileError
+from rig.files.protocol import load_protocol
+from rig.files.yamlfile import FileError
+from rig.session.assemble import safe_name
 from tests.rig.helpers import protocol_text, run
 
 ROOT = Path(__file__).resolve().parents[2]

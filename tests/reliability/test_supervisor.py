@@ -8,8 +8,8 @@ from pathlib import Path
 from analysis.recording import read
 from drivers.daq import zero_output
 from rig.cli import main as rig_main
-from rig.protocol import load_protocol
-from rig.supervisor import SIDECAR_SUFFIX, supervise
+from rig.files.protocol import load_protocol
+from rig.session.supervisor import SIDECAR_SUFFIX, supervise
 from tests.drivers.fake_daqmx import FakeDevice
 from tests.rig.helpers import protocol_text
 

@@ -8,12 +8,12 @@ from pathlib import Path
 
 from analysis.recording import read
 from drivers.registry import BackendRegistry
-from rig.console import ProgressTracker
-from rig.plan import plan
-from rig.prompts import AutoConfirm
-from rig.protocol import load_protocol
-from rig.recorder import Recorder
-from rig.session import engine_for
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.run.prompts import AutoConfirm
+from rig.session.assemble import engine_for
+from rig.subscribers.console import ProgressTracker
+from rig.subscribers.recorder import Recorder
 
 RIG = Path(__file__).resolve().parents[2] / "protocols" / "rigs" / "harne-wang-2015.yaml"
 

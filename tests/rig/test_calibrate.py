@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from drivers.base import STANDARD_GRAVITY
-from rig.calibration import WORKFLOWS, Options, calibrate
-from rig.config import load_rig
-from rig.prompts import AutoConfirm
+from rig.files.config import load_rig
+from rig.run.prompts import AutoConfirm
+from rig.workflows.calibration import WORKFLOWS, Options, calibrate
 from tests.rig.helpers import RIG
 
 HIDDEN = ("  actual: {ai_latency: 43.3, sensitivity: 97.2 mV/g, force_per_volt: 62 N/V, "
@@ -111,7 +111,7 @@ def closed_form_gain(rig, motor, f):
 
 
 def test_shaker_transfer_function_and_the_first_drive(tmp_path):
-    from rig.calibration.base import specimen_spring
+    from rig.workflows.calibration.base import specimen_spring
     from tests.rig.helpers import protocol_text
     from tests.rig.helpers import run as run_protocol
 
@@ -158,7 +158,7 @@ def test_the_built_in_rig_is_calibrated_into_this_folder_not_the_package(tmp_pat
     import argparse
 
     from rig.commands.calibrate import main
-    from rig.config import builtin_rig_path
+    from rig.files.config import builtin_rig_path
 
     monkeypatch.chdir(tmp_path)
     before = builtin_rig_path().read_bytes()

@@ -21,11 +21,11 @@ import pyarrow.parquet as pq
 import pytest
 from scipy.integrate import solve_ivp
 
-from rig.campaign.build import tasks_of
-from rig.campaign.executor import run_tasks
-from rig.campaign.spec import load_campaign
-from rig.campaign.store import ResultStore
-from rig.yamlfile import FileError
+from rig.files.yamlfile import FileError
+from rig.workflows.campaign.build import tasks_of
+from rig.workflows.campaign.executor import run_tasks
+from rig.workflows.campaign.spec import load_campaign
+from rig.workflows.campaign.store import ResultStore
 from tests.rig.helpers import RIG
 
 DWELL = f"""spec: 1
@@ -128,8 +128,8 @@ def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
 
 
 def test_reanalyze_an_archive_with_damaged_logs(tmp_path):
-    from rig.campaign.tasks import Task
     from rig.commands.reanalyze import logs_of
+    from rig.workflows.campaign.tasks import Task
     from tests.rig.helpers import run as run_protocol
 
     (tmp_path / "one").mkdir()
@@ -184,7 +184,7 @@ def _long_run(motor, frequency_hz, force, x0, v0, periods=300):
 def basin_map_shows_both_wells(t):
     """The bistable motor's map (16 Hz, 2 mN): both wells, each from at least 5% of the grid,
     each checked from three of its states by an independent long integration."""
-    from rig.config import load_rig
+    from rig.files.config import load_rig
 
     counts = Counter(t.attractor)
     assert len(counts) == 2, counts
@@ -208,7 +208,7 @@ kind: predictions
 grid: {springs: [2370 kN/m], preloads: [0], frequencies: [30 Hz, 60 Hz], levels: [1 mN]}
 """
     _, t = run(tmp_path, text, tmp_path / "p", 1)
-    from rig.config import load_rig
+    from rig.files.config import load_rig
 
     rig, _ = load_rig(RIG)
     m = rig.motor(spring_stiffness=2370e3, preload_ratio=0.0)
@@ -239,11 +239,11 @@ def _chunk_spans(log: Path) -> list[float]:
 def test_a_run_task_logs_in_one_second_chunks_and_rig_run_in_quarter_seconds(tmp_path):
     """A killed task runs again from the start, so its log's chunks can be longer than
     ``rig run``'s (whose chunks bound what a crash loses)."""
-    from rig.campaign.build import run_task
-    from rig.campaign.tasks import TASK_CHUNK_SECONDS, execute
-    from rig.plan import plan
-    from rig.protocol import load_protocol
-    from rig.session import run_protocol
+    from rig.files.protocol import load_protocol
+    from rig.planning.plan import plan
+    from rig.session.assemble import run_protocol
+    from rig.workflows.campaign.build import run_task
+    from rig.workflows.campaign.tasks import TASK_CHUNK_SECONDS, execute
 
     (tmp_path / "dwell.yaml").write_text(DWELL)
     task = run_task(tmp_path / "dwell.yaml", DWELL, "sim", "dwell")

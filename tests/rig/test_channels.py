@@ -12,9 +12,9 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
 from analysis.harmonics import fit_harmonics
-from rig.analyze import analyze, plot
-from rig.config import load_rig
-from rig.yamlfile import FileError
+from rig.files.config import load_rig
+from rig.files.yamlfile import FileError
+from rig.offline.analyze import analyze, plot
 from tests.rig.helpers import protocol_text, run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -181,9 +181,9 @@ def test_an_error_in_the_mapping_form_names_its_key(tmp_path):
 
 def test_the_simulated_rig_refuses_a_role_it_cannot_compute(tmp_path):
     from rig.errors import UsageError
-    from rig.plan import plan
-    from rig.protocol import load_protocol
-    from rig.session import open_backend
+    from rig.files.protocol import load_protocol
+    from rig.planning.plan import plan
+    from rig.session.assemble import open_backend
 
     text = FORCE_RIG.read_text().replace("role: armature_force", "role: fixture_strain")
     path = tmp_path / "p.yaml"

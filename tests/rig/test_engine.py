@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 from drivers.base import BackendInfo, Block, ChannelInfo, Role
-from rig.analyze import analyze
-from rig.plan import Segment
-from rig.programs import Envelope, SineControl
-from rig.records import (
+from rig.files.schema import Frequency, Level, Model, Q
+from rig.offline.analyze import analyze
+from rig.planning.plan import Segment
+from rig.planning.steps import StepRegistry, StepType
+from rig.planning.steps.base import StepResult
+from rig.run.programs import Envelope, SineControl
+from rig.run.records import (
     ControlUpdate,
     DriveBlock,
     Event,
@@ -23,9 +26,6 @@ from rig.records import (
     SegmentEnd,
     SegmentStart,
 )
-from rig.schema import Frequency, Level, Model, Q
-from rig.steps import StepRegistry, StepType
-from rig.steps.base import StepResult
 from tests.rig.helpers import WrappedBackend, protocol_text, run
 from tests.rig.test_runner import assert_ramped_to_zero
 
@@ -233,8 +233,9 @@ def _imports(path: Path) -> set[str]:
 
 
 def test_the_engine_imports_no_subscriber():
-    imported = _imports(ROOT / "rig" / "engine.py")
-    for sub in ("rig.recorder", "rig.console", "rig.live_response", "analysis.recording"):
+    imported = _imports(ROOT / "rig" / "run" / "engine.py")
+    for sub in ("rig.subscribers.recorder", "rig.subscribers.console",
+                "rig.subscribers.live_response", "analysis.recording"):
         assert sub not in imported, sub
 
 
@@ -252,7 +253,7 @@ def test_no_module_is_over_400_lines():
 
 
 def test_records_are_all_known_to_the_recorder():
-    from rig.recorder import Recorder
+    from rig.subscribers.recorder import Recorder
 
     handled = set(Recorder("unused.mcap")._handlers)
     assert handled == {RunStart, DriveBlock, InputBlock, ControlUpdate, ResponseWindow, Event,
@@ -266,9 +267,10 @@ def test_info_fields_are_typed():
 
 
 def test_the_live_responses_window_is_the_latest_samples_whatever_the_blocks():
-    """rig.live_response.Latest against the concatenation it replaces, with blocks of every
+    """rig.subscribers.live_response.Latest against the concatenation it replaces, with blocks of
+    every
     size (one longer than the window) and a reset."""
-    from rig.live_response import Latest
+    from rig.subscribers.live_response import Latest
 
     rng = np.random.default_rng(5)
     for size in (7, 100):

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from rig.config import load_rig
-from rig.protocol import load_protocol
-from rig.yamlfile import FileError
+from rig.files.config import load_rig
+from rig.files.protocol import load_protocol
+from rig.files.yamlfile import FileError
 
 RIG = Path(__file__).resolve().parents[2] / "protocols" / "rigs" / "harne-wang-2015.yaml"
 
@@ -131,7 +131,7 @@ def test_bad_rig_files(tmp_path, change, key, words):
 
 
 def test_every_shipped_protocol_is_valid_and_within_its_limits():
-    from rig.plan import plan
+    from rig.planning.plan import plan
 
     folder = Path(__file__).resolve().parents[2] / "protocols"
     files = sorted(folder.glob("*.yaml"))

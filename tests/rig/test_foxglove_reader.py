@@ -102,7 +102,7 @@ def test_the_plot_stream_follows_the_signals(fresh_log):
 def test_the_shipped_layout_is_the_sdk_built_one_and_plots_topics_that_exist(fresh_log):
     from analysis.log_messages import MESSAGES
     from analysis.logformat import JSON_SCHEMAS
-    from rig.foxglove_layout import layout_json
+    from rig.subscribers.foxglove_layout import layout_json
 
     shipped = Path(__file__).resolve().parents[2] / "rig" / "defaults" / "foxglove-layout.json"
     assert json.loads(shipped.read_text()) == json.loads(layout_json())

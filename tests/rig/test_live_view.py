@@ -21,7 +21,7 @@ from websockets.sync.client import connect
 
 from analysis.log_messages import LogMessages
 from analysis.recording import read
-from rig.live_view import LiveView
+from rig.subscribers.live_view import LiveView
 from tests.rig.helpers import WrappedBackend, make_run, protocol_text
 
 SUBPROTOCOL = "foxglove.sdk.v1"  # the SDK server's protocol (Foxglove speaks it)

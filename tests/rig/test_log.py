@@ -12,7 +12,7 @@ from analysis.log_messages import LogMessages
 from analysis.logformat import decode_block, decode_drive
 from analysis.recording import LogError, read
 from rig.cli import main as rig_main
-from rig.recover import recover
+from rig.offline.recover import recover
 from tests.rig.helpers import make_run, protocol_text, recorder_of
 
 SHORT = """\

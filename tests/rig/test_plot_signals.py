@@ -12,7 +12,7 @@ from analysis.filters import StreamingLowpass
 from analysis.logformat import SIGNALS_DECIMATION
 from analysis.wire import SignalsWire
 from drivers.base import STANDARD_GRAVITY
-from rig.plot_signals import PlotSignals
+from rig.subscribers.plot_signals import PlotSignals
 
 RATE = 51200 / 12
 START_NS = 1_765_000_000_123_456_789

@@ -4,8 +4,8 @@ the title naming the specimen, and the series drawn from the analysed data."""
 import numpy as np
 import pytest
 
-from rig.analyze import analyze, plot
-from rig.steps import StepRegistry
+from rig.offline.analyze import analyze, plot
+from rig.planning.steps import StepRegistry
 from tests.rig.helpers import protocol_text, run
 
 STEPS = """\

@@ -11,10 +11,10 @@ import pytest
 from drivers.base import EmergencyZero, MonitorAttachable
 from drivers.registry import BackendRegistry
 from rig.cli import main as rig_main
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.records import DriveBlock, Event, InputBlock, SegmentStart
-from rig.session import run_protocol
+from rig.files.protocol import load_protocol
+from rig.planning.plan import plan
+from rig.run.records import DriveBlock, Event, InputBlock, SegmentStart
+from rig.session.assemble import run_protocol
 from tests.rig.helpers import protocol_text
 
 TWO_STEPS = """\
@@ -91,7 +91,7 @@ def test_an_unknown_with_name_is_refused_before_anything_is_opened(tmp_path, cap
 def test_the_supervised_worker_gets_the_commands_own_arguments(tmp_path, monkeypatch):
     """Every option reaches the worker, whatever options rig run grows: the worker's argv is
     the command's own, plus --worker."""
-    from rig import supervisor
+    from rig.session import supervisor
 
     seen = {}
 
@@ -163,7 +163,7 @@ def test_the_ni_emergency_zero_writes_0_v_through_a_fresh_task(tmp_path, monkeyp
 
 def test_a_hardware_backend_without_a_monitor_attachment_is_refused_before_any_drive(tmp_path):
     from rig.errors import UsageError
-    from rig.session import watch_vibrometer
+    from rig.session.assemble import watch_vibrometer
 
     class NoMonitor:
         info = type("I", (), {"description": "a rig without it"})()

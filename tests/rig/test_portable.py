@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from rig.plan import plan
-from rig.protocol import RIG_PATH_ENV, load_protocol
-from rig.yamlfile import FileError
+from rig.files.protocol import RIG_PATH_ENV, load_protocol
+from rig.files.yamlfile import FileError
+from rig.planning.plan import plan
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "protocols").glob("*.yaml"))

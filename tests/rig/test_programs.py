@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 from analysis.recording import read
-from rig.analyze import analyze
-from rig.control import ControlSettings
-from rig.plan import Segment, plan
-from rig.programs import (
+from rig.control.sine import ControlSettings
+from rig.files.protocol import load_protocol
+from rig.files.schema import Frequency, Model
+from rig.offline.analyze import analyze
+from rig.planning.plan import Segment, plan
+from rig.planning.steps import StepRegistry, StepType
+from rig.run.programs import (
     DriveProgram,
     Envelope,
     Peaks,
@@ -20,9 +23,6 @@ from rig.programs import (
     SineControl,
     UnknownProgramError,
 )
-from rig.protocol import load_protocol
-from rig.schema import Frequency, Model
-from rig.steps import StepRegistry, StepType
 from tests.rig.helpers import make_run, protocol_text, run
 
 G = 9.80665
@@ -68,7 +68,7 @@ CHIRP = """\
 
 
 def test_an_unknown_program_kind_is_refused_at_planning_with_file_line_and_key(tmp_path):
-    from rig.yamlfile import FileError
+    from rig.files.yamlfile import FileError
 
     path = tmp_path / "p.yaml"
     path.write_text(protocol_text(CHIRP))
@@ -173,7 +173,7 @@ def test_without_the_safety_limit_the_same_dwell_completes(tmp_path):
 
 def test_a_non_finite_drive_sample_is_beyond_the_limit():
     from drivers.base import ChannelInfo, Role
-    from rig.safety import ABORT, OK, SafetyLimits, SafetyMonitor
+    from rig.control.safety import ABORT, OK, SafetyLimits, SafetyMonitor
 
     chans = (ChannelInfo("a", "m/s^2", 100.0, role=Role.BASE_ACCELERATION),
              ChannelInfo("v", "m/s", 10.0, role=Role.BEAM_VELOCITY))
@@ -187,7 +187,7 @@ def test_a_non_finite_drive_sample_is_beyond_the_limit():
 
 
 def test_the_controller_settings_clamp_still_holds_as_a_second_line():
-    from rig.control import SineController
+    from rig.control.sine import SineController
 
     ctl = SineController(4096.0, ControlSettings(drive_limit_v=0.3), 0, lambda f: 1.0)
     ctl.set_frequency(20.0, 0)

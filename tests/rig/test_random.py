@@ -14,11 +14,11 @@ import pytest
 from scipy.integrate import quad
 
 from analysis.psd import Profile, welch, welch_dof
-from rig.analyze import analyze
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.random_control import RandomController, RandomSettings
-from rig.records import InputBlock
+from rig.control.random import RandomController, RandomSettings
+from rig.files.protocol import load_protocol
+from rig.offline.analyze import analyze
+from rig.planning.plan import plan
+from rig.run.records import InputBlock
 from tests.rig.helpers import run
 
 G = 9.80665
@@ -123,7 +123,7 @@ def test_random_holds_the_reference_within_3_db_and_the_rms_within_1_db(random_r
 
 
 def test_random_logs_its_program_and_the_plot_draws(random_run, tmp_path):
-    from rig.analyze import plot
+    from rig.offline.analyze import plot
 
     result, backend, rec, _ = random_run
     seg = next(s.segment for s in rec.segments if s.segment.label == "test")

@@ -12,7 +12,7 @@ import pytest
 from foxglove.websocket import PlaybackCommand, PlaybackStatus
 
 from rig.cli import main as rig_main
-from rig.replay import Replay
+from rig.offline.replay import Replay
 from tests.rig.helpers import make_run, protocol_text
 from tests.rig.test_live_view import _connect
 
@@ -90,7 +90,7 @@ def test_replay_publishes_by_the_logs_time_with_pause_seek_and_end(log):
 
 
 def _listener(replay):
-    from rig.replay import _Listener
+    from rig.offline.replay import _Listener
 
     return _Listener(replay)
 

@@ -9,8 +9,8 @@ import pytest
 
 from analysis.prediction import predict_curve
 from analysis.recording import read
-from rig.analyze import analyze
-from rig.prompts import AutoConfirm
+from rig.offline.analyze import analyze
+from rig.run.prompts import AutoConfirm
 from sim.motor import paper_motor
 from tests.rig.helpers import make_run, protocol_text, run
 

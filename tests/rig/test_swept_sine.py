@@ -15,8 +15,8 @@ from scipy import integrate
 
 from analysis.chirp import SweepLaw, tracking_filter
 from analysis.swept import swept_response
-from rig.analyze import analyze, step_data
-from rig.yamlfile import FileError
+from rig.files.yamlfile import FileError
+from rig.offline.analyze import analyze, step_data
 from tests.rig.helpers import protocol_text, run
 
 MOTOR = {"spring": "2370 kN/m", "preload": "0"}
@@ -123,7 +123,7 @@ def test_response_limit_must_stay_below_the_abort_limit(tmp_path):
     text = _sweep_text("- dwell: {frequency: 48 Hz, excitation: 0.02 g}\n",
                        control="response_limit: {velocity: 1200 mm/s}\n")
     (tmp_path / "p.yaml").write_text(text)
-    from rig.protocol import load_protocol
+    from rig.files.protocol import load_protocol
 
     with pytest.raises(FileError) as e:
         load_protocol(tmp_path / "p.yaml")
@@ -139,7 +139,7 @@ def test_response_limit_must_stay_below_the_abort_limit(tmp_path):
 def test_sweep_rate_must_say_its_law(tmp_path):
     (tmp_path / "p.yaml").write_text(_sweep_text(
         "- swept_sine: {from: 5 Hz, to: 80 Hz, rate: 1 dB/s, excitation: 0.02 g}\n"))
-    from rig.protocol import load_protocol
+    from rig.files.protocol import load_protocol
 
     with pytest.raises(FileError, match="oct/min"):
         load_protocol(tmp_path / "p.yaml")

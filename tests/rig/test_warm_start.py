@@ -14,11 +14,12 @@ import json, os, sys, tempfile
 from analysis import filters, wire
 from drivers import drive_check
 from drivers.registry import BackendRegistry
-from rig import plot_signals, safety
-from rig.plan import plan
-from rig.protocol import load_protocol
-from rig.recorder import Recorder
-from rig.session import engine_for
+from rig.control import safety
+from rig.subscribers import plot_signals
+from rig.planning.plan import plan
+from rig.files.protocol import load_protocol
+from rig.subscribers.recorder import Recorder
+from rig.session.assemble import engine_for
 
 kernels = {"log": wire._raw_message, "signals": plot_signals._block_records,
            "low-pass": filters._sosfilt_rows, "safety": safety._peaks}

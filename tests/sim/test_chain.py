@@ -12,7 +12,7 @@ from dataclasses import replace
 import pytest
 
 from rig.cli import main as rig_main
-from rig.simulate import run_open_loop
+from rig.offline.simulate import run_open_loop
 from sim.config import SimConfig
 from sim.motor import TABLE1_SPRINGS_N_PER_M, paper_motor
 from sim.sensors import VibrometerParams

@@ -1,0 +1,2 @@
+"""Control, pure and without I/O: the sine and random controllers, safety, response limiting, the
+shaker model and drive synthesis."""

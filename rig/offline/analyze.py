@@ -1,0 +1,140 @@
+"""Reanalysis of a run log, step by step: each step's recorded segments are cut out of the raw
+samples and handed to its step type (:mod:`rig.planning.steps`), which says what they mean (sweep
+curves, steady states, ring-down identification) and how to plot them, with the theory of the
+logged specimen for comparison.
+
+The log says where each segment's drive began (``segment`` events, drive sample index); the
+inputs of that stretch are ``latency`` samples later.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from analysis.chirp import SweepLaw
+from analysis.recording import Recording
+from drivers.base import Role
+from rig.files.config import RigConfig
+from rig.files.schema import validate
+from rig.files.yamlfile import load
+from rig.planning.steps import StepRegistry
+from rig.planning.steps.base import RecordedSegment, StepData, StepResult
+from rig.run.programs import Envelope
+from sim.motor import MotorParams
+
+#: A recorded segment with fewer input samples than this is too short to analyse.
+MIN_SAMPLES = 16
+
+
+def motor_of(rec: Recording) -> MotorParams:
+    """The specimen of the run, rebuilt from the rig file attached to the log and the logged
+    spring and compression."""
+    names = [n for n in rec.attachments if n.startswith("rig/")]
+    if not names:
+        raise ValueError(f"{rec.path}: the log has no rig file attached")
+    if rec.specimen is None:
+        raise ValueError(f"{rec.path}: the log has no specimen record")
+    text = rec.attachments[names[0]].decode("utf-8")
+    doc = load(f"{rec.path}#{names[0]}", text)
+    rig = validate(RigConfig, doc)
+    return rig.motor(spring_stiffness=rec.specimen.spring_stiffness_n_per_m,
+                     compression=rec.specimen.compression_m)
+
+
+def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepData, str]]:
+    """Every planned step's data (its recorded segments), with a note when it is incomplete."""
+    run = rec.run
+    latency, rate = run.ai_latency_samples, rec.sample_rate_hz
+    acc_row = rec.row(Role.BASE_ACCELERATION)
+    vel_row, disp_row = rec.row(Role.BEAM_VELOCITY), rec.row(Role.BEAM_DISPLACEMENT)
+    ac = rec.channel_meta[rec.channels[acc_row]].ac_coupling_hz
+    motor = cache(lambda: motor_of(rec))
+    info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
+    out = []
+    for step in rec.plan.steps if rec.plan is not None else ():
+        mine = [s for s in rec.segments if s.step == step.index]
+        note = "not reached: the run ended before this step" if not mine and \
+            step.segments and step.segments[0].kind != "prompt" else ""
+        recorded = []
+        for s in mine:
+            seg = s.segment
+            if not seg.record or seg.kind == "check":
+                continue
+            lo = s.drive_index + latency
+            hi = lo + s.samples
+            span = rec.span(lo, hi)
+            if span.stop - span.start < MIN_SAMPLES:
+                note = "the run ended before this segment was recorded"
+                continue
+            sweep = None if seg.sweep is None else SweepLaw(**seg.sweep.model_dump())
+            recorded.append(RecordedSegment(
+                label=seg.label, kind=seg.kind, frequency_hz=seg.frequency_hz,
+                envelope=Envelope(**seg.envelope.model_dump()), drive_index=s.drive_index,
+                first_index=int(rec.index[span.start]), t=rec.index[span] / rate,
+                acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
+                displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
+                drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
+                sweep=sweep, program=dict(seg.program.fields),
+                channels={name: rec.data[i, span] for i, name in enumerate(rec.channels)},
+                channel_info=info))
+        data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
+                        latency, run.vibrometer_frame, ac, run.rest_displacement_m,
+                        run.participation_kg, motor, dict(options or {}))
+        out.append((data, note))
+    return out
+
+
+def drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:
+    """The logged drive (V) at each of these drive indices (0 where none was logged)."""
+    pos = np.searchsorted(rec.drive_index, drive_index)
+    pos = np.minimum(pos, max(rec.drive_index.size - 1, 0))
+    if rec.drive_index.size == 0:
+        return np.zeros(drive_index.size)
+    return np.where(rec.drive_index[pos] == drive_index, rec.drive[pos], 0.0)
+
+
+def analyze(rec: Recording, steps: StepRegistry | None = None, *,
+            options: dict | None = None) -> list[StepResult]:
+    """What each step type makes of its data; a step of an unknown type gets a note.
+    ``options``: the analysis' settings, handed to every step type (``bandwidth_hz``)."""
+    registry = steps or StepRegistry.default()
+    results = []
+    for data, note in step_data(rec, options):
+        step_type = registry.get(data.kind)
+        if step_type is None:
+            res = StepResult(data.index, data.kind, data.summary, data.frequency_hz,
+                             note=f"no analysis: step type {data.kind!r} is not installed")
+        else:
+            try:
+                res = step_type.analyze(data)
+            except Exception as exc:  # noqa: BLE001 - a log is untrusted: say so, go on
+                res = StepResult(data.index, data.kind, data.summary, data.frequency_hz,
+                                 note=f"not analysed: the step's data do not make sense "
+                                      f"({type(exc).__name__}: {str(exc)[:120]})")
+        if note and not res.note:
+            res.note = note
+        res.data = data
+        results.append(res)
+    return results
+
+
+def plot(rec: Recording, results: list[StepResult], folder: str | Path,
+         steps: StepRegistry | None = None) -> list[Path]:
+    """Write each analysed step's figures into ``folder``; returns the files written."""
+    registry = steps or StepRegistry.default()
+    folder = Path(folder)
+    written = []
+    for r in results:
+        step_type = registry.get(r.kind)
+        if step_type is not None and r.data is not None:
+            try:
+                written += step_type.plot(r, r.data, folder)
+            except OSError:
+                raise  # the folder cannot be written: the caller says so
+            except Exception as exc:  # noqa: BLE001 - a log is untrusted: say so, go on
+                r.note = (r.note + "; " if r.note else "") + \
+                    f"not plotted ({type(exc).__name__}: {str(exc)[:120]})"
+    return written

@@ -1,0 +1,181 @@
+"""``rig serve LOG``: a finished log replayed to Foxglove over its WebSocket protocol, with
+playback control (play, pause, speed, seek from Foxglove's playback bar).
+
+The log's messages are read once (its own topics, schemas and log times) and published in
+log-time order as the replay clock passes them. The replay clock is the log's time: it advances
+by the wall time elapsed times the speed while playing; a seek moves it and the next messages
+are those from there. The server is foxglove-sdk's, as for the live view (bounded per-client
+queues, 127.0.0.1 unless asked otherwise).
+"""
+
+from __future__ import annotations
+
+import bisect
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from foxglove.websocket import ServerListener  # rig.offline.replay is imported by rig serve only
+
+#: Largest share of messages published in one tick, so a seek far ahead does not flood.
+MAX_PER_TICK = 20_000
+
+
+@dataclass(frozen=True)
+class _Topic:
+    topic: str
+    message_encoding: str
+    schema_name: str
+    schema_encoding: str
+    schema: bytes
+
+
+def read_messages(path: Path) -> tuple[list[_Topic], list[int], list[tuple[str, bytes]]]:
+    """The log's topics and its messages in log-time order (times, (topic, data))."""
+    from mcap.reader import make_reader
+
+    topics: dict[str, _Topic] = {}
+    rows = []
+    with open(path, "rb") as fh:
+        for schema, channel, msg in make_reader(fh).iter_messages(log_time_order=True):
+            if channel.topic not in topics:
+                topics[channel.topic] = _Topic(channel.topic, channel.message_encoding,
+                                               schema.name if schema else "",
+                                               schema.encoding if schema else "",
+                                               bytes(schema.data) if schema else b"")
+            rows.append((msg.log_time, channel.topic, bytes(msg.data)))
+    return list(topics.values()), [r[0] for r in rows], [(r[1], r[2]) for r in rows]
+
+
+class Replay:
+    """One log served for replay. ``start()`` opens the server; ``tick(now)`` publishes what
+    the replay clock passed since the last tick (``serve()`` ticks until stopped)."""
+
+    def __init__(self, path: str | Path, host: str = "127.0.0.1", port: int = 8765, *,
+                 clock: Callable[[], float] = time.monotonic, speed: float = 1.0):
+        self.path = Path(path)
+        self.host, self.port = host, port
+        self.clock = clock
+        self.speed = speed
+        self.topics, self.times, self.messages = read_messages(self.path)
+        if not self.times:
+            raise ValueError(f"{self.path}: the log holds no messages to replay")
+        self.start_ns, self.end_ns = self.times[0], self.times[-1]
+        self.current_ns = self.start_ns
+        self.playing = True
+        self.published = 0
+        self._next = 0
+        self._last_wall: float | None = None
+        self._lock = threading.Lock()
+        self._server = None
+        self._channels: dict = {}
+        self._ctx = None
+        self._subscribed = threading.Condition()
+        self.subscriptions = 0  # channel subscriptions the server has taken, for tests
+
+    def start(self) -> Replay:
+        import foxglove
+        from foxglove import Capability, Channel, Context, Schema
+
+        self._ctx = Context()
+        for t in self.topics:
+            schema = Schema(name=t.schema_name, encoding=t.schema_encoding, data=t.schema) \
+                if t.schema_encoding else None
+            self._channels[t.topic] = Channel(t.topic, message_encoding=t.message_encoding,
+                                              schema=schema, context=self._ctx)
+        self._server = foxglove.start_server(
+            name=f"shaker rig replay: {self.path.name}", host=self.host, port=self.port,
+            context=self._ctx, capabilities=[Capability.PlaybackControl, Capability.Time],
+            server_listener=_Listener(self), playback_time_range=(self.start_ns, self.end_ns))
+        self.port = self._server.port
+        return self
+
+    @property
+    def address(self) -> str:
+        return f"ws://{self.host}:{self.port}"
+
+    def wait_subscriptions(self, n: int, timeout: float) -> bool:
+        """Wait until the server has taken ``n`` channel subscriptions (bounded)."""
+        with self._subscribed:
+            return self._subscribed.wait_for(lambda: self.subscriptions >= n, timeout)
+
+    # ---- playback ------------------------------------------------------------------------
+
+    def seek(self, time_ns: int) -> None:
+        with self._lock:
+            self.current_ns = min(max(int(time_ns), self.start_ns), self.end_ns)
+            self._next = bisect.bisect_left(self.times, self.current_ns)
+
+    def set_playing(self, playing: bool, speed: float | None = None) -> None:
+        with self._lock:
+            self.playing = playing
+            if speed is not None and speed > 0:
+                self.speed = speed
+            self._last_wall = None
+
+    def tick(self) -> int:
+        """Advance the replay clock and publish the messages it passed; returns how many."""
+        with self._lock:
+            now = self.clock()
+            if self.playing and self._last_wall is not None:
+                self.current_ns = min(self.end_ns, self.current_ns + int(
+                    (now - self._last_wall) * self.speed * 1e9))
+            self._last_wall = now
+            stop = bisect.bisect_right(self.times, self.current_ns, lo=self._next)
+            stop = min(stop, self._next + MAX_PER_TICK)
+            for i in range(self._next, stop):
+                topic, data = self.messages[i]
+                self._channels[topic].log(data, log_time=self.times[i])
+            n, self._next = stop - self._next, stop
+            self.published += n
+            if self._server is not None:
+                self._server.broadcast_time(self.current_ns)
+            return n
+
+    @property
+    def ended(self) -> bool:
+        return self._next >= len(self.times)
+
+    def serve(self, *, tick_s: float = 0.02, until: Callable[[], bool] | None = None) -> None:
+        """Tick until ``until()`` says so (default: forever, until Ctrl-C)."""
+        while until is None or not until():
+            self.tick()
+            time.sleep(tick_s)  # the replay's own pace: a tick every 20 ms of wall time
+
+    def state(self, request_id=None, did_seek=False):
+        from foxglove.websocket import PlaybackState, PlaybackStatus
+
+        status = PlaybackStatus.Ended if self.ended else (
+            PlaybackStatus.Playing if self.playing else PlaybackStatus.Paused)
+        return PlaybackState(status, self.current_ns, self.speed, did_seek, request_id)
+
+    def close(self) -> None:
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+
+
+class _Listener(ServerListener):
+    """Foxglove's playback bar: play, pause, speed, seek (the other callbacks: the SDK's
+    defaults)."""
+
+    def __init__(self, replay: Replay):
+        self.replay = replay
+
+    def on_subscribe(self, _client, _channel) -> None:
+        with self.replay._subscribed:
+            self.replay.subscriptions += 1
+            self.replay._subscribed.notify_all()
+
+    def on_playback_control_request(self, request):
+        from foxglove.websocket import PlaybackCommand
+
+        r = self.replay
+        seek = getattr(request, "seek_time", None)
+        if seek is not None:
+            r.seek(seek)
+        r.set_playing(request.playback_command == PlaybackCommand.Play,
+                      getattr(request, "playback_speed", None))
+        return r.state(getattr(request, "request_id", None), did_seek=seek is not None)

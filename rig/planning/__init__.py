@@ -1,0 +1,2 @@
+"""The planner and the step types: a protocol becomes steps of segments, each segment a drive
+program."""

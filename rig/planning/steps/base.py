@@ -1,0 +1,165 @@
+"""What a step type is: one class that owns everything about one kind of step.
+
+A :class:`StepType` has a ``name`` (its key in protocol files) and a ``model`` (its schema:
+a :class:`rig.files.schema.Model` with people's units), and says
+
+- :meth:`~StepType.segments`: what the engine does, as segments (``check``, ``control``,
+  ``free``, ``open``, ``prompt``; see :mod:`rig.planning.plan`);
+- :meth:`~StepType.levels`, :meth:`~StepType.frequencies`: its expected excitation levels
+  (modal force, N) and drive frequencies, from which the planner checks the limits and
+  predicts the response;
+- :meth:`~StepType.summary`: its line in ``rig check`` and the log;
+- :meth:`~StepType.analyze` and :meth:`~StepType.plot`: what ``rig analyze`` makes of its data.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from rig.files.schema import Model, validate
+from rig.files.yamlfile import Document
+from rig.planning.plan import PlanContext, Segment
+from rig.run.programs import Envelope
+
+
+@dataclass
+class RecordedSegment:
+    """One recorded segment's inputs, by role, from a log (SI units)."""
+
+    label: str
+    kind: str  # control | free | open
+    frequency_hz: float
+    envelope: Envelope
+    drive_index: int  # where its drive began
+    first_index: int  # input sample index of the first column below
+    t: np.ndarray  # s from the run's start, per column
+    acceleration: np.ndarray
+    velocity: np.ndarray
+    displacement: np.ndarray
+    cut: bool  # the run ended before the segment did
+    drive: np.ndarray | None = None  # V, the drive sample each column answers (index - latency)
+    sweep: Any = None  # analysis.chirp.SweepLaw of a swept segment
+    program: dict = field(default_factory=dict)  # the drive program's fields, as logged
+    #: every channel the rig file lists, by name (the three above among them), SI
+    channels: dict[str, np.ndarray] = field(default_factory=dict)
+    #: each channel's (role, SI unit), by name
+    channel_info: dict[str, tuple[str, str]] = field(default_factory=dict)
+
+    def further(self) -> list[str]:
+        """The channels beyond the paper's three (a force gauge, a second accelerometer)."""
+        known = ("base_acceleration", "beam_velocity", "beam_displacement")
+        return [n for n, (role, _) in self.channel_info.items() if role not in known]
+
+    def target(self, latency: int, rate: float) -> np.ndarray:
+        """The target envelope at each column's drive time (inputs lag by the latency)."""
+        return self.envelope(self.t - (latency + self.drive_index) / rate)
+
+
+@dataclass
+class StepData:
+    """A step's data as ``rig analyze`` hands it to its step type."""
+
+    index: int
+    kind: str
+    summary: str
+    frequency_hz: float
+    segments: list[RecordedSegment]
+    rate: float
+    latency: int
+    frame: str
+    ac_coupling_hz: float
+    rest_displacement: float
+    participation: float
+    motor: Any  # callable -> sim.motor.MotorParams of the logged specimen
+    options: dict = field(default_factory=dict)  # the analysis' settings (rig analyze options)
+
+
+@dataclass
+class StepResult:
+    index: int
+    kind: str
+    summary: str
+    frequency_hz: float = 0.0
+    windows: list[dict] = field(default_factory=list)
+    results: list[dict] = field(default_factory=list)
+    jumps: list[dict] = field(default_factory=list)
+    aperiodic: list[dict] = field(default_factory=list)
+    curve: Any = None  # analysis.sweep.SweepCurve for sweeps
+    series: dict | None = None
+    note: str = ""
+    data: Any = None  # the StepData it was made from (for its plot)
+    theory: Any = None  # the exact diagram behind it, when the specimen is known
+    extra: dict = field(default_factory=dict)  # further results, as they go into the report
+
+    def as_dict(self) -> dict:
+        d = {"index": self.index, "kind": self.kind, "summary": self.summary,
+             "frequency_hz": self.frequency_hz}
+        if self.windows or self.kind == "level_sweep":
+            d["windows"] = self.windows
+            d["jumps"] = self.jumps
+            d["aperiodic"] = self.aperiodic
+            d["amplitude"] = "fundamental-harmonic velocity amplitude, beam relative to supports"
+        if self.results:
+            d["results"] = self.results
+        d.update(self.extra)
+        if self.note:
+            d["note"] = self.note
+        return d
+
+
+class StepType(ABC):
+    """Base of every step type; subclasses set ``name`` and ``model`` and plan their segments."""
+
+    name: ClassVar[str]
+    model: ClassVar[type[Model]]
+    #: The step's body is a line of text, not a mapping (``- prompt: ...``).
+    body_is_text: ClassVar[bool] = False
+
+    def parse(self, body: Any, doc: Document, loc: tuple) -> Model:
+        """Validate the step's body (the value under its key) into ``model``."""
+        return validate(self.model, doc, body, prefix=loc)
+
+    @abstractmethod
+    def segments(self, step: Model, ctx: PlanContext) -> list[Segment]:
+        """What the engine does for this step, in order."""
+
+    def frequencies(self, step: Model) -> tuple[float, ...]:
+        f = getattr(step, "frequency", 0.0)
+        return (f,) if f > 0 else ()
+
+    def levels(self, step: Model, ctx: PlanContext) -> tuple[float, float]:
+        """Least and greatest modal force (N) the step excites."""
+        level = getattr(step, "excitation", None)
+        if level is None:
+            return 0.0, 0.0
+        f = ctx.motor.modal_force(ctx.acceleration(level))
+        return f, f
+
+    def predicts_response(self) -> bool:
+        """Whether the planner predicts the step's response (checked against the limit)."""
+        return True
+
+    def summary(self, step: Model, lo: float, hi: float) -> str:
+        fs = ", ".join(f"{f:g}" for f in self.frequencies(step))
+        return f"{fs} Hz at {hi * 1e3:.3g} mN"
+
+    def analyze(self, data: StepData) -> StepResult:
+        return StepResult(data.index, data.kind, data.summary, data.frequency_hz)
+
+    def figure(self, result: StepResult, data: StepData):
+        """The step's figure (a matplotlib Figure), or None when it draws none."""
+        return None
+
+    def plot(self, result: StepResult, data: StepData, folder: Path) -> list[Path]:
+        """Write :meth:`figure` into ``folder``; returns the files written."""
+        fig = self.figure(result, data)
+        if fig is None:
+            return []
+        from analysis.plots import save
+
+        return [save(fig, Path(folder) / f"step{result.index + 1:02d}-{result.kind}.png")]

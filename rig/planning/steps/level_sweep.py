@@ -1,0 +1,145 @@
+"""``level_sweep``: the paper's slow triangular sweep of the excitation level at one frequency.
+
+    - level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, to: 40 mN},
+                    modulation: triangle, modulation_frequency: 0.003 Hz, cycles: 1}
+
+Segments: loop check, ramp to the start level, the triangle (``cycles`` times at
+``modulation_frequency``: one up and one down per cycle), ramp down. ``rig analyze`` gives the
+response against excitation per window, up and down, the jumps between steady branches and
+the stretches that are not periodic at the drive frequency, and plots them over the theory.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from rig.files.schema import MAX_STEP_S, Count, Frequency, Level, Model, Q
+from rig.planning.plan import Segment
+from rig.planning.steps.base import StepType
+from rig.run.programs import Envelope, SineControl
+
+#: From a zero start level the loop check's level is ramped away over this time, s.
+RAMP_TO_ZERO_S = 0.25
+
+
+class Range(Model):
+    from_: Level = Field(alias="from")
+    to: Level
+
+    model_config = Model.model_config | {"populate_by_name": True}
+
+
+class LevelSweepStep(Model):
+    frequency: Frequency
+    excitation: Range
+    modulation: Literal["triangle"] = "triangle"
+    modulation_frequency: Q("frequency", unit="Hz", ge=1e-4, le=1) = "0.003 Hz"
+    cycles: Count = Field(1, ge=1, le=1000)
+
+    @model_validator(mode="after")
+    def _duration(self):
+        if self.cycles / self.modulation_frequency > MAX_STEP_S:
+            raise ValueError(f"{self.cycles} cycles at {self.modulation_frequency:g} Hz last "
+                             f"longer than {MAX_STEP_S / 86400:g} days")
+        return self
+
+
+class LevelSweep(StepType):
+    name = "level_sweep"
+    model = LevelSweepStep
+
+    def _ends(self, step, ctx):
+        return ctx.acceleration(step.excitation.from_), ctx.acceleration(step.excitation.to)
+
+    def segments(self, step, ctx):
+        f = step.frequency
+        a, b = self._ends(step, ctx)
+        segs = [ctx.check(f, ctx.check_level, ctx.check_time)]
+        if a > 0:
+            segs.append(ctx.ramp("ramp to start", f, ctx.check_level, a))
+        else:
+            segs.append(Segment(SineControl(f, Envelope("ramp", ctx.check_level, 0.0,
+                                                     RAMP_TO_ZERO_S)),
+                                "ramp to zero", RAMP_TO_ZERO_S, record=False))
+        dur = step.cycles / step.modulation_frequency
+        segs.append(Segment(SineControl(f, Envelope("triangle", a, b, dur,
+                                             step.modulation_frequency)), "sweep", dur))
+        if a > 0:
+            segs.append(ctx.ramp("ramp down", f, a, 0.0))
+        return segs
+
+    def levels(self, step, ctx):
+        a, b = self._ends(step, ctx)
+        m = ctx.motor
+        return m.modal_force(min(a, b)), m.modal_force(max(a, b))
+
+    def summary(self, step, lo, hi) -> str:
+        return (f"{step.frequency:g} Hz, {lo * 1e3:.3g} -> {hi * 1e3:.3g} mN, triangle at "
+                f"{step.modulation_frequency:g} Hz x {step.cycles}")
+
+    def analyze(self, data):
+        from analysis.sweep import sweep_curve
+
+        res = super().analyze(data)
+        for seg in data.segments:
+            curve = sweep_curve(seg.acceleration, seg.velocity, seg.displacement, data.rate,
+                                seg.frequency_hz, data.participation, frame=data.frame,
+                                ac_coupling_hz=data.ac_coupling_hz, first_index=seg.first_index,
+                                displacement_reference=data.rest_displacement,
+                                target=seg.target(data.latency, data.rate))
+            res.curve = curve
+            res.windows = curve.windows()
+            res.aperiodic = [{"direction": s.direction,
+                              "excitation_from_mN": s.excitation_from * 1e3,
+                              "excitation_to_mN": s.excitation_to * 1e3,
+                              "windows": s.windows} for s in curve.aperiodic]
+            res.theory = _exact_diagram(data, seg.frequency_hz, curve)
+            res.jumps = [_jump_row(j, res.theory) for j in curve.jumps]
+            if seg.cut:
+                res.note = "the sweep was cut short by the end of the run"
+        return res
+
+    def figure(self, result, data):
+        from analysis.plots import response_figure
+        from analysis.step_figures import specimen_title
+
+        curve = result.curve
+        if curve is None or not len(curve):
+            return None
+        branches = result.theory.branches if result.theory is not None else None
+        return response_figure(branches, curve, title=specimen_title(
+            data.motor(), f"{result.frequency_hz:g} Hz",
+            "level sweep, measured and exact theory"))
+
+
+def _exact_diagram(data, frequency_hz, curve):
+    """The exact diagram of the specimen over the sweep's range (None if it is not known)."""
+    motor = data.motor()
+    if motor is None or not len(curve):
+        return None
+    from analysis.exact import excitation_diagram
+
+    return excitation_diagram(motor, frequency_hz, float(curve.excitation.max()) * 1.05)
+
+
+def _jump_row(j, theory) -> dict:
+    """A jump, with the exact fold it follows and the lag: a sweep at a finite rate passes a
+    fold before the response leaves the branch, so an up sweep jumps above its fold and a down
+    sweep below it."""
+    row = {"direction": j.direction, "time_s": j.time_s,
+           "excitation_mN": j.excitation * 1e3,
+           "excitation_uncertainty_mN": j.uncertainty * 1e3,
+           "velocity_before_mm_s": j.velocity_before * 1e3,
+           "velocity_after_mm_s": j.velocity_after * 1e3}
+    if theory is not None:
+        folds = [b.excitation for b in theory.bifurcations
+                 if b.kind == "fold" and b.period == 1]
+        passed = [f for f in folds if (f <= j.excitation if j.direction == "up"
+                                       else f >= j.excitation)]
+        if passed or folds:
+            fold = min(passed or folds, key=lambda f: abs(f - j.excitation))
+            row["exact_fold_mN"] = fold * 1e3
+            row["lag_mN"] = abs(j.excitation - fold) * 1e3
+    return row

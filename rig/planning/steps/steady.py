@@ -1,0 +1,136 @@
+"""The steady-state analysis shared by the step types that hold a frequency and a level."""
+
+from __future__ import annotations
+
+from rig.planning.steps.base import RecordedSegment, StepData, StepResult
+
+#: The time-series plot of a steady step shows its last this many seconds.
+PLOT_LAST_S = 0.5
+
+
+def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
+    """The steady response of one recorded segment, and its series for the plot."""
+    from analysis.steady import base_acceleration_amplitude, relative_motion, steady_response
+
+    f, rate, first = seg.frequency_hz, data.rate, seg.first_index
+    v, d = relative_motion(seg.acceleration, seg.velocity, seg.displacement, rate, f,
+                           frame=data.frame, first_index=first,
+                           ac_coupling_hz=data.ac_coupling_hz)
+    sr = steady_response(v, d, rate, f, displacement_reference=data.rest_displacement,
+                         first_index=first)
+    a1 = base_acceleration_amplitude(seg.acceleration, rate, f, first_index=first,
+                                     ac_coupling_hz=data.ac_coupling_hz)
+    item = {"frequency_hz": f, "excitation_mN": data.participation * a1 * 1e3,
+            **{k: x for k, x in sr.as_report().items() if k != "frequency_hz"},
+            "phase_deg": _phase_deg(data, seg, v)}
+    item.update(further_channels(data, seg))
+    if not sr.periodic:
+        item["note"] = "not periodic at the drive frequency"
+    return item, {"t": seg.t, "velocity": v, "displacement": d}
+
+
+def further_channels(data: StepData, seg: RecordedSegment) -> dict:
+    """Each further channel's fundamental at the drive frequency (amplitude in people's
+    units, phase to the base acceleration's, degrees)."""
+    import numpy as np
+
+    from analysis.harmonics import fit_harmonics
+    from rig.files.channels import SHOWN
+
+    out = {}
+    f, first = seg.frequency_hz, seg.first_index
+    names = seg.further()
+    if not names:
+        return out
+    pa = fit_harmonics(seg.acceleration, data.rate, f, n_harmonics=1,
+                       first_index=first).phasors[0]
+    for name in names:
+        _, unit = seg.channel_info[name]
+        label, scale = SHOWN.get(unit, (unit, 1.0))
+        p = fit_harmonics(seg.channels[name], data.rate, f, n_harmonics=1,
+                          first_index=first).phasors[0]
+        out[f"{name}_amplitude_{label}"] = float(abs(p) * scale)
+        out[f"{name}_phase_deg"] = float(np.degrees(np.angle(p / pa))) if abs(pa) > 0 else \
+            float("nan")
+    return out
+
+
+def _phase_deg(data: StepData, seg: RecordedSegment, v) -> float:
+    """Phase of the beam's velocity fundamental to the base acceleration's, degrees (the
+    accelerometer's AC coupling taken out)."""
+    import numpy as np
+
+    from analysis.harmonics import fit_harmonics
+    from analysis.steady import ac_coupling_response
+
+    f, first = seg.frequency_hz, seg.first_index
+    pv = fit_harmonics(v, data.rate, f, n_harmonics=1, first_index=first).phasors[0]
+    pa = fit_harmonics(seg.acceleration, data.rate, f, n_harmonics=1,
+                       first_index=first).phasors[0]
+    if data.ac_coupling_hz > 0:
+        pa = pa / ac_coupling_response(f, data.ac_coupling_hz)
+    return float(np.degrees(np.angle(pv / pa))) if abs(pa) > 0 else float("nan")
+
+
+def steady_results(data: StepData) -> StepResult:
+    """A steady item per recorded control segment of the step."""
+    res = StepResult(data.index, data.kind, data.summary, data.frequency_hz)
+    for seg in data.segments:
+        if seg.kind == "control":
+            item, res.series = steady_item(data, seg)
+            res.results.append(item)
+    return res
+
+
+def dwell_plot(result: StepResult, data: StepData):
+    """The last half second with the phase portrait, and the predicted orbits over it."""
+    import numpy as np
+
+    from analysis.prediction import predict_levels
+    from analysis.step_figures import dwell_figure, specimen_title
+
+    s = result.series
+    if s is None or "displacement" not in s or not result.results:
+        return None
+    t = s["t"]
+    keep = slice(max(0, t.size - int(PLOT_LAST_S * data.rate)), t.size)
+    item = result.results[-1]
+    f, force = item["frequency_hz"], item["excitation_mN"] * 1e-3
+    motor = data.motor()
+    w = 2 * np.pi * f
+    th = np.linspace(0, 2 * np.pi, 200)
+    orbits = [(f"theory {p.velocity_amplitude * 1e3:.1f} mm/s"
+               + ("" if p.symmetric else f", offset {p.offset * 1e3:+.2f} mm"),
+               p.offset + p.velocity_amplitude / w * np.cos(th), -p.velocity_amplitude *
+               np.sin(th)) for p in predict_levels(motor, f, np.array([force]), exact=False)
+              if p.stable]
+    return dwell_figure(t[keep], s["displacement"][keep], s["velocity"][keep], orbits,
+                        title=specimen_title(motor, f"{f:g} Hz, {force * 1e3:.3g} mN",
+                                             "dwell, last 0.5 s, with the predicted orbits"))
+
+
+def frequency_response_plot(result: StepResult, data: StepData):
+    """Amplitude and phase against frequency, over the largest stable one-term solution."""
+    import numpy as np
+
+    from analysis.prediction import predict_levels
+    from analysis.step_figures import frequency_response_figure, specimen_title
+
+    items = [r for r in result.results if r.get("periodic", True)]
+    if not items:
+        return None
+    freqs = np.array([r["frequency_hz"] for r in items])
+    force = float(np.mean([r["excitation_mN"] for r in items])) * 1e-3
+    motor = data.motor()
+    grid = np.linspace(freqs.min() * 0.8, freqs.max() * 1.2, 80)
+    stable = [[p.velocity_amplitude for p in predict_levels(motor, g, np.array([force]),
+                                                            exact=False) if p.stable]
+              for g in grid]
+    # where two stable responses coexist (a jump), both bounds are drawn
+    theory = [(max(a, default=np.nan), min(a, default=np.nan)) for a in stable]
+    return frequency_response_figure(
+        freqs, [r["velocity_amplitude_mm_s"] * 1e-3 for r in items],
+        [r["phase_deg"] for r in items], theory_hz=grid,
+        theory_velocity=np.array(theory),
+        title=specimen_title(motor, f"{freqs.min():g}-{freqs.max():g} Hz at "
+                             f"{force * 1e3:.3g} mN", "stepped sine"))

@@ -1,0 +1,103 @@
+"""What ``rig analyze`` makes of a ``swept_sine`` step: per sweep, the tracking-filter
+response against frequency (:func:`analysis.swept.swept_response`), a table at
+:data:`~rig.planning.steps.swept_sine.TABLE_PER_OCTAVE` points per octave, the linear mode fitted
+to the
+resonance, and the figure with the theory's exact frequency response behind."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from drivers.base import STANDARD_GRAVITY
+from rig.planning.steps.base import StepData, StepResult
+
+#: The tracking filter's bandwidth when ``rig analyze`` is not told one, Hz.
+DEFAULT_BANDWIDTH_HZ = 1.0
+PER_OCTAVE = 6
+
+
+def sweep_responses(data: StepData, *, latency: float | None = None) -> list:
+    """The :class:`analysis.swept.SweptResponse` of each recorded sweep of the step."""
+    from analysis.swept import swept_response
+
+    bw = float(data.options.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ))
+    out = []
+    for seg in data.segments:
+        if seg.sweep is None or seg.drive is None:
+            continue
+        out.append(swept_response(
+            seg.sweep, seg.drive_index, seg.first_index, seg.acceleration, seg.velocity,
+            seg.displacement, seg.drive, data.rate,
+            latency=data.latency if latency is None else latency, bandwidth_hz=bw,
+            frame=data.frame, ac_coupling_hz=data.ac_coupling_hz))
+    return out
+
+
+def _rows(r) -> list[dict]:
+    f = r.frequency_hz
+    lo, hi = f.min(), f.max()
+    grid = lo * 2.0 ** (np.arange(0, math.log2(hi / lo) * PER_OCTAVE + 1e-9) / PER_OCTAVE)
+    rows = []
+    for g in grid:
+        k = int(np.argmin(np.abs(f - g)))
+        a, v, d, u = r.acceleration[k], r.velocity[k], r.displacement[k], r.drive[k]
+        rows.append({
+            "direction": r.direction, "frequency_hz": float(f[k]),
+            "base_acceleration_g": float(abs(a) / STANDARD_GRAVITY),
+            "drive_v": float(abs(u)),
+            "gain_g_per_v": float(abs(a / u) / STANDARD_GRAVITY) if abs(u) > 0 else math.nan,
+            "gain_phase_deg": float(np.degrees(np.angle(a / u))) if abs(u) > 0 else math.nan,
+            "velocity_amplitude_mm_s": float(abs(v) * 1e3),
+            "velocity_phase_deg": float(np.degrees(np.angle(v / a))),
+            "displacement_amplitude_mm": float(abs(d) * 1e3),
+            "displacement_phase_deg": float(np.degrees(np.angle(d / a))),
+        })
+    return rows
+
+
+def analyze_sweeps(data: StepData) -> StepResult:
+    from analysis.swept import fit_sdof
+
+    res = StepResult(data.index, data.kind, data.summary, data.frequency_hz)
+    responses = sweep_responses(data)
+    fits = []
+    for r in responses:
+        res.results += _rows(r)
+        fit = fit_sdof(r.frequency_hz, r.mobility)
+        if fit is not None:
+            fits.append((r.direction, fit))
+    res.extra["modes"] = [{"direction": d, "natural_frequency_hz": m.natural_frequency_hz,
+                           "eta": m.eta, "points": m.points, "rms_error": m.rms_error}
+                          for d, m in fits]
+    if len(fits) == 2:
+        res.extra["mode_mean"] = {
+            "natural_frequency_hz": float(np.mean([m.natural_frequency_hz for _, m in fits])),
+            "eta": float(np.mean([m.eta for _, m in fits])),
+            "note": "the mean of the up and down sweeps: their opposite lags cancel"}
+    if not responses:
+        res.note = "no sweep was recorded"
+    res.series = {"responses": responses, "fits": fits}
+    return res
+
+
+def sweep_figure(result: StepResult, data: StepData):
+    from analysis.exact import frequency_diagram
+    from analysis.step_figures import specimen_title
+    from analysis.swept_plot import swept_figure
+
+    s = result.series
+    if not s or not s["responses"]:
+        return None
+    responses = s["responses"]
+    motor = data.motor()
+    acc = float(np.median(np.concatenate([np.abs(r.acceleration) for r in responses])))
+    f = np.concatenate([r.frequency_hz for r in responses])
+    try:
+        theory = frequency_diagram(motor, motor.modal_force(acc), float(f.min()), float(f.max()))
+    except Exception:  # noqa: BLE001 - the figure goes on without the overlay
+        theory = None
+    return swept_figure(responses, s["fits"], theory, title=specimen_title(
+        motor, f"{f.min():.3g}-{f.max():.3g} Hz at {acc / STANDARD_GRAVITY:.3g} g",
+        "swept sine"))

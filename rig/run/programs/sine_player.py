@@ -1,0 +1,143 @@
+"""The sine programs' player: one :class:`~rig.control.sine.SineController` for the run, the
+response limiter and the tolerance bands, driving whichever sine program plays
+(:mod:`rig.run.programs.sine`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drivers.base import STANDARD_GRAVITY, Role
+from rig.control.limiting import ResponseLimiter
+from rig.control.safety import ABORT, ALARM
+from rig.control.sine import SineController
+from rig.run.outcome import RunAbortError
+from rig.run.programs.base import DriveProgram, PlayContext, Player
+from rig.run.records import ControlUpdate
+
+#: The kinds this player plays (:mod:`rig.run.programs.sine`); it knows them by kind, so that the
+#: programs' module, which imports this one when a run plays one, is not imported back.
+SINE_KINDS = ("check", "control", "free", "open")
+
+
+class SineFamily:
+    """The sine programs' state for one run: the controller, the response limiter and the
+    guard that keeps tolerance verdicts off until the tracker's window holds the new drive."""
+
+    def __init__(self, ctx: PlayContext) -> None:
+        s, info = ctx.settings, ctx.info
+        self.ctx = ctx
+        self.controller = SineController(ctx.rate, s.control, info.ai_latency_samples,
+                                         s.prior_gain)
+        self.limiter = None if s.response_limit is None else ResponseLimiter(
+            s.response_limit, info.channels, info.vibrometer_frame, ctx.rate,
+            (ctx.queue_samples + info.ai_latency_samples) / ctx.rate)
+        self.acc_row = info.row(Role.BASE_ACCELERATION)
+        self.guard_until = 0
+
+    @classmethod
+    def of(cls, ctx: PlayContext) -> SineFamily:
+        fam = ctx.shared.get("sine")
+        if fam is None:
+            fam = ctx.shared["sine"] = cls(ctx)
+        return fam
+
+    def guard(self, at_index: int) -> None:
+        """No tolerance verdicts until the tracker's window holds only the drive from
+        ``at_index``."""
+        ctl = self.controller
+        self.guard_until = at_index + ctl.window + self.ctx.latency + self.ctx.block_size
+        self.ctx.safety.reset_bands()
+
+
+class SinePlayer(Player):
+    def __init__(self, program, family: SineFamily) -> None:
+        self.program = program
+        self.fam = family
+        self.ctl = family.controller
+        self._u0 = 0.0
+
+    @property
+    def level(self) -> float:
+        return self.ctl.amplitude
+
+    def continues_into(self, program: DriveProgram) -> bool:
+        return program.kind in SINE_KINDS and program.frequency_hz == self.ctl.frequency_hz
+
+    def begin(self, at_index: int) -> None:
+        p, ctl, fam = self.program, self.ctl, self.fam
+        if p.frequency != ctl.frequency_hz:  # the engine faded the drive out before
+            ctl.set_frequency(p.frequency, at_index)
+            fam.guard(at_index)
+        if p.kind == "check":
+            fam.ctx.safety.reset_bands()
+        if p.sweep is not None:
+            ctl.start_sweep(p.sweep, at_index)
+        if fam.limiter is not None:
+            fam.limiter.restart(ctl)
+        self._u0 = ctl.amplitude
+
+    def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
+        p, ctl = self.program, self.ctl
+        env = p.envelope
+        if p.kind == "free":
+            # uncontrolled: the drive-off ramp scales the amplitude the segment began with
+            frac = env.at(t1) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
+            return ctl.ramp_block(start, n, self._u0 * frac)
+        if p.kind == "open":
+            return ctl.fixed_block(start, n, env.a)
+        lo, hi = env.at(t0), env.at(t1)
+        lim = self.fam.limiter
+        if lim is not None and p.kind == "control":
+            lo, hi, change = lim.notched(lo, hi, n, self.fam.ctx.r, ctl.frequency_hz)
+            if change is not None:
+                self.fam.ctx.event(change[0], change[1], **change[2])
+        return ctl.drive_block(start, n, lo, hi, open_loop=p.kind == "check")
+
+    def fade(self):
+        ctl = self.ctl
+        start = ctl.amplitude
+        return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
+
+    def observe(self, block, checks: bool, step: int, segment) -> None:
+        ctl, fam = self.ctl, self.fam
+        if ctl.frequency_hz <= 0:
+            return
+        state = ctl.measure(block.data[fam.acc_row], block.index)
+        status = "ok"
+        lim = fam.limiter
+        controlling = segment is not None and segment.kind == "control"
+        if lim is not None and controlling:
+            lim.observe(ctl, block)
+            if lim.notch_db > 0.01:
+                status = "notched"
+        if checks:
+            if controlling and block.index >= fam.guard_until:
+                d = fam.ctx.safety.check_control(state, block.n / fam.ctx.rate,
+                                                 ctl.nominal_gain(ctl.frequency_hz))
+                if d.level == ABORT:
+                    raise RunAbortError(d.reason, code=d.code)
+                if d.level == ALARM:
+                    fam.ctx.event("alarm", d.reason)
+                    status = "alarm"
+            if state.saturated:
+                status = "saturated"
+        fam.ctx.publish(ControlUpdate(
+            block.index, step, segment.label if segment is not None else "", state, status,
+            *((lim.notch_db, lim.response) if lim is not None else ())))
+
+    def end(self, at_index: int) -> None:
+        if self.program.sweep is not None:
+            self.ctl.end_sweep(at_index)
+
+    def after(self) -> None:
+        if self.program.kind != "check":
+            return
+        verdict = self.ctl.check_verdict()
+        self.fam.ctx.event("loop_check", verdict.message, ok=verdict.ok,
+                           gain_g_per_v=verdict.gain / STANDARD_GRAVITY, ratio=verdict.ratio)
+        if not verdict.ok:
+            raise RunAbortError(f"loop check failed: {verdict.message}", code="loop_check")
+        self.fam.guard(self.fam.ctx.w)
+
+    def on_gap(self, at_index: int) -> None:
+        self.fam.guard(at_index)

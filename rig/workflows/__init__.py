@@ -1,0 +1,1 @@
+"""Workflows built on runs: campaigns on Dask, calibrations, the paper's reproduction."""
