@@ -68,8 +68,9 @@ def _live_view(address: str):
         live = LiveView(host, port).start()
     except Exception as exc:  # noqa: BLE001 - the SDK raises its own errors for a busy port
         raise UsageError(f"--live {address}: cannot listen there ({exc})") from None
-    say(f"live view: {live.address} (Foxglove: Open connection > Foxglove WebSocket; "
-        "the 'abort' service ramps the run down)", sys.stderr)
+    say(f"live view: {live.address} (Foxglove: Open connection > Foxglove WebSocket); to "
+        f"command it too (the 'abort' service ramps the run down): {live.command_address}",
+        sys.stderr)
     return live
 
 

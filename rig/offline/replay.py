@@ -11,6 +11,7 @@ queues, 127.0.0.1 unless asked otherwise).
 from __future__ import annotations
 
 import bisect
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -21,6 +22,8 @@ from foxglove.websocket import ServerListener  # rig.offline.replay is imported 
 
 #: Largest share of messages published in one tick, so a seek far ahead does not flood.
 MAX_PER_TICK = 20_000
+#: The fastest playback a client or ``--speed`` may ask for (times real time).
+MAX_SPEED = 1000.0
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,7 @@ class Replay:
         self._last_wall: float | None = None
         self._lock = threading.Lock()
         self._server = None
+        self._gate = None
         self._channels: dict = {}
         self._ctx = None
         self._subscribed = threading.Condition()
@@ -85,11 +89,20 @@ class Replay:
                 if t.schema_encoding else None
             self._channels[t.topic] = Channel(t.topic, message_encoding=t.message_encoding,
                                               schema=schema, context=self._ctx)
+        from rig.subscribers.live_gate import LiveGate
+
+        # the SDK's server on a private port; clients come through the gate (origins, bounds,
+        # an end in bounded time: rig.subscribers.live_gate)
         self._server = foxglove.start_server(
-            name=f"shaker rig replay: {self.path.name}", host=self.host, port=self.port,
+            name=f"shaker rig replay: {self.path.name}", host="127.0.0.1", port=0,
             context=self._ctx, capabilities=[Capability.PlaybackControl, Capability.Time],
             server_listener=_Listener(self), playback_time_range=(self.start_ns, self.end_ns))
-        self.port = self._server.port
+        try:
+            self._gate = LiveGate(self.host, self.port, self._server.port, token=None).start()
+        except BaseException:
+            self.close()
+            raise
+        self.port = self._gate.port
         return self
 
     @property
@@ -111,8 +124,8 @@ class Replay:
     def set_playing(self, playing: bool, speed: float | None = None) -> None:
         with self._lock:
             self.playing = playing
-            if speed is not None and speed > 0:
-                self.speed = speed
+            if speed is not None and math.isfinite(speed) and 0 < speed <= MAX_SPEED:
+                self.speed = float(speed)  # a client's +inf, NaN or 1e308 is ignored
             self._last_wall = None
 
     def tick(self) -> int:
@@ -151,10 +164,18 @@ class Replay:
             PlaybackStatus.Playing if self.playing else PlaybackStatus.Paused)
         return PlaybackState(status, self.current_ns, self.speed, did_seek, request_id)
 
-    def close(self) -> None:
+    def close(self) -> bool:
+        """Stop serving within a bounded time whatever the clients do (see LiveView.close)."""
+        from rig.subscribers.live_view import stop_within
+
+        done = True
+        if self._gate is not None:
+            done = self._gate.close()
+            self._gate = None
         if self._server is not None:
-            self._server.stop()
+            done = stop_within(self._server.stop) and done
             self._server = None
+        return done
 
 
 class _Listener(ServerListener):

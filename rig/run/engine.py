@@ -15,6 +15,7 @@ during the ramp (the log keeps it) but cannot stop it: the stream isolates their
 
 from __future__ import annotations
 
+import collections
 import gc
 import math
 import time
@@ -85,6 +86,7 @@ class Engine:
         self._started = False
         self._backend_failed = False
         self._stop: RunAbortError | None = None
+        self._notes: collections.deque = collections.deque()  # events from other threads
         self._events: list[dict] = []
         self._step: PlannedStep | None = None
         self._segment: Segment | None = None
@@ -112,6 +114,15 @@ class Engine:
         if self._stop is None:
             self._stop = RunAbortError(f"interrupted by {why}", outcome="interrupted",
                                        code="interrupted")
+
+    def note(self, kind: str, message: str, **fields) -> None:
+        """An event from another thread (a viewer's command): logged at the next block."""
+        self._notes.append((kind, message, fields))
+
+    def _publish_notes(self) -> None:
+        while self._notes:
+            kind, message, fields = self._notes.popleft()
+            self._event(kind, message, **fields)
 
     def run(self) -> RunResult:
         outcome, reason = "completed", "the protocol ran to its end"
@@ -180,6 +191,7 @@ class Engine:
                 self.backend.stop()
             finally:
                 outcome, reason = self._with_failures(outcome, reason)
+                self._publish_notes()
                 self._event("run_end", f"{outcome}: {reason}", outcome=outcome)
                 self.stream.publish(RunEnd(
                     self.r, outcome, reason, self.r, self.r / self.rate, self._steps_done,
@@ -286,6 +298,7 @@ class Engine:
     # ---- the block loop ----------------------------------------------------------------------
 
     def _check_stop(self) -> None:
+        self._publish_notes()
         if self._stop is not None:
             raise self._stop
         fatal = self.stream.fatal
@@ -314,6 +327,7 @@ class Engine:
             if d.level == ABORT:
                 raise RunAbortError(d.reason, code=d.code)
         else:
+            self._publish_notes()
             drive = self.safety.clip_drive(drive)
         self._write(drive)
         # r includes input samples the backend lost (they consumed drive too), so w - r is

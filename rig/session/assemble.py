@@ -174,8 +174,9 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
             check_names(options.plugins)  # before anything is opened
         return _run(plan, options)
     finally:
-        if live is not None:
-            live.close()
+        if live is not None and not live.close():
+            say("warning: the live view's server threads did not end within 2 s; they cannot "
+                "keep this process alive", sys.stderr)
 
 
 @dataclass(frozen=True)
@@ -251,7 +252,7 @@ def _run_on(plan, backend, o: _RunOptions, extra):
     engine = engine_for(plan, backend, subscribers=subs, prompter=o.prompter,
                         backend_spec=o.backend_spec, extra_metadata=extra)
     if o.live is not None:
-        o.live.on_abort = engine.request_stop
+        o.live.bind(engine.request_stop, engine.note)  # an abort during start-up: now
     if o.display is not None:
         with o.display:
             result = engine.run()

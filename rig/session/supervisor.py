@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from rig.run.signals import STOP_SIGNALS
+from rig.run.signals import signal_name, stop_signals
 
 WORKER_ENV = "RIG_SUPERVISOR_FILE"
 SIDECAR_SUFFIX = ".supervisor.json"
@@ -79,8 +79,11 @@ def supervise(argv: list[str], zero_output: Callable[[], bool | None], *,
             with contextlib.suppress(OSError, ValueError):
                 proc.send_signal(signum)
 
-    old = {sig: signal.signal(sig, forward) for sig in STOP_SIGNALS}
+    old = {}
     try:
+        for sig in stop_signals():
+            with contextlib.suppress(OSError, ValueError, RuntimeError):
+                old[sig] = signal.signal(sig, forward)
         code = proc.wait()
     finally:
         for sig, h in old.items():
@@ -96,7 +99,7 @@ def supervise(argv: list[str], zero_output: Callable[[], bool | None], *,
         os.unlink(handshake)
     log = lines[-1] if lines else ""
     died = code < 0 or code not in WORKER_EXITS
-    name = signal.Signals(-code).name if code < 0 and -code in signal.valid_signals() else ""
+    name = signal_name(-code) if code < 0 else ""
     verdict = Verdict(exit_code=code if not died else 3, worker_exit=code, died=died,
                       signal=name, log=log, output_zeroed=zeroed if died else None,
                       zeroed_after_s=after)

@@ -9,7 +9,12 @@ and drops a slow client's oldest messages when it fills, so no client can slow o
 control loop; publishing is a non-blocking hand-over to the server's own threads.
 
 The viewer can abort the run: the service ``abort`` (Foxglove's Service Call panel, any request)
-asks the engine to ramp down and end as interrupted, as Ctrl-C does.
+asks the engine to ramp down and end as interrupted, as Ctrl-C does; an abort that comes before
+the engine exists (during start-up) is kept and stops the run before anything is driven, and one
+after the run's end is answered that it came too late (never "ok" without effect). Clients
+connect through :class:`rig.subscribers.live_gate.LiveGate` (Foxglove's origins only; commands
+need the run's token; bounded clients, queues and end); every command, accepted or refused, is
+noted with the client's address in the run's events (``live_command``).
 
 Nothing listens unless asked (``rig run --live``); the default address is 127.0.0.1, and any
 other must be given explicitly and is warned about by the command.
@@ -18,6 +23,7 @@ other must be given explicitly and is warned about by the command.
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Callable
 
 from drivers.base import STANDARD_GRAVITY
@@ -65,24 +71,58 @@ class LiveView:
     essential = False
 
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *,
-                 on_abort: Callable[[str], None] | None = None, backlog: int = BACKLOG):
+                 on_abort: Callable[[str], None] | None = None, backlog: int = BACKLOG,
+                 token: str | None = "new", max_clients: int | None = None):
+        from rig.subscribers.live_gate import MAX_CLIENTS, new_token
+
         self.host, self.port = host, port
-        self.on_abort = on_abort
         self.backlog = backlog
+        self.token = new_token() if token == "new" else token
+        self.max_clients = max_clients or MAX_CLIENTS
         self.aborts = 0
+        #: the commands clients sent: (address, service, accepted, answer)
+        self.commands: list[tuple[str, str, bool, str]] = []
+        self._lock = threading.Lock()
+        self._stop_fn = on_abort
+        self._note_fn: Callable[..., None] | None = None
+        self._pending: str | None = None
+        self._ended: str | None = None
         self._encoder = LogEncoder()
         self._tracker = ProgressTracker(self._status, every_s=0.25)
         self._server = None
+        self._gate = None
         self._channels: dict = {}
         self._ctx = None
 
     @property
     def address(self) -> str:
+        """Where to watch (``ws://HOST:PORT``)."""
         return f"ws://{self.host}:{self.port}"
+
+    @property
+    def command_address(self) -> str:
+        """Where to watch and command: the address with the run's token."""
+        return self._gate.command_url if self._gate is not None else self.address
+
+    def bind(self, stop: Callable[[str], None], note: Callable[..., None] | None = None) -> None:
+        """The engine's stop (and its thread-safe event note) from now on; an abort that came
+        before (during start-up) is passed on at once."""
+        with self._lock:
+            self._stop_fn, self._note_fn = stop, note
+            pending, self._pending = self._pending, None
+            noted = list(self.commands)
+        if note is not None:
+            for address, service, accepted, answer in noted:
+                note("live_command", f"{service} from {address}: {answer}", client=address,
+                     service=service, accepted=accepted)
+        if pending is not None:
+            stop(pending)
 
     def start(self) -> LiveView:
         import foxglove
         from foxglove import Capability, Channel, Context, Schema, Service, ServiceSchema
+
+        from rig.subscribers.live_gate import LiveGate
 
         ctx = self._ctx = Context()  # this run's own: nothing process-wide (kept alive)
         self._open(topic_specs(self._encoder.proto))
@@ -90,13 +130,22 @@ class LiveView:
             TOPIC_STATUS, message_encoding="json", context=ctx,
             schema=Schema(name="rig.Status", encoding="jsonschema",
                           data=json.dumps(STATUS_SCHEMA).encode()))
+        # advertised so the viewer's panel offers it; the gate answers every call itself
         abort = Service(ABORT_SERVICE, schema=ServiceSchema(ABORT_SERVICE),
-                        handler=self._abort)
+                        handler=_around_the_gate)
         self._server = foxglove.start_server(
-            name="shaker rig", host=self.host, port=self.port, context=ctx,
+            name="shaker rig", host="127.0.0.1", port=0, context=ctx,
             capabilities=[Capability.Services], services=[abort],
             supported_encodings=["json"], message_backlog_size=self.backlog)
-        self.port = self._server.port  # the one bound, when 0 asked for any
+        try:
+            self._gate = LiveGate(self.host, self.port, self._server.port, token=self.token,
+                                  on_command=self._command,
+                                  max_clients=self.max_clients).start()
+        except BaseException:
+            self._server.stop()
+            self._server = None
+            raise
+        self.port = self._gate.port  # the one bound, when 0 asked for any
         return self
 
     def _open(self, specs) -> None:
@@ -111,11 +160,31 @@ class LiveView:
                 schema=Schema(name=spec.schema_name, encoding=spec.schema_encoding,
                               data=spec.schema))
 
-    def _abort(self, _request) -> bytes:
-        self.aborts += 1
-        if self.on_abort is not None:
-            self.on_abort("an abort from the live view")
-        return b'{"ok": true, "message": "ramping down"}'
+    def _command(self, address: str, service: str, authorised: bool) -> tuple[bool, str]:
+        """A client's service call (from the gate's thread): ``(accepted, answer)``."""
+        with self._lock:
+            if service != ABORT_SERVICE:
+                ok, answer = False, f"no service {service!r}"
+            elif not authorised:
+                ok, answer = False, ("commands need the run's token: connect with the address "
+                                     "printed on the operator's console")
+            elif self._ended is not None:
+                ok, answer = False, f"the run has already ended ({self._ended})"
+            else:
+                ok, self.aborts = True, self.aborts + 1
+                answer = ("ramping down" if self._stop_fn is not None else
+                          "the run will stop before it drives")
+            self.commands.append((address, service, ok, answer))
+            stop, note = self._stop_fn, self._note_fn
+            reason = f"an abort from the live view (client {address})"
+            if ok and stop is None and self._pending is None:
+                self._pending = reason
+        if note is not None:
+            note("live_command", f"{service} from {address}: {answer}", client=address,
+                 service=service, accepted=ok)
+        if ok and stop is not None:
+            stop(reason)
+        return ok, answer
 
     def __call__(self, record) -> None:
         if self._server is None:
@@ -132,6 +201,9 @@ class LiveView:
         if isinstance(record, RunEnd):
             from foxglove import StatusLevel
 
+            with self._lock:
+                self._ended = record.outcome
+
             level = StatusLevel.Info if record.outcome == "completed" else StatusLevel.Warning
             self._server.publish_status(f"run {record.outcome}: {record.reason}", level)
 
@@ -145,7 +217,29 @@ class LiveView:
             "outcome": p.outcome,
         }).encode(), log_time=self._encoder.time_ns(int(p.elapsed_s * rate)) if rate else None)
 
-    def close(self) -> None:
+    def close(self) -> bool:
+        """Stop serving within a bounded time, whatever the clients do: the gate drops every
+        connection first, so the SDK's server has none to wait for. False if a part did not
+        end in time (its threads cannot keep the process alive)."""
+        done = True
+        if self._gate is not None:
+            done = self._gate.close()
+            self._gate = None
         if self._server is not None:
-            self._server.stop()
+            done = stop_within(self._server.stop) and done
             self._server = None
+        return done
+
+
+def stop_within(stop: Callable[[], None], timeout: float = 2.0) -> bool:
+    """Call ``stop`` in a daemon thread and wait at most ``timeout``: the SDK's ``stop()`` waits
+    with the GIL released, where no signal handler of this process could run."""
+    t = threading.Thread(target=stop, name="live-stop", daemon=True)
+    t.start()
+    t.join(timeout)
+    return not t.is_alive()
+
+
+def _around_the_gate(_request) -> bytes:
+    """A call that reached the SDK's own port without the gate: refused."""
+    raise PermissionError("commands go through the live view's published address")

@@ -100,12 +100,22 @@ def test_exit_status_log_and_screen_agree(tmp_path, capsys, spec, outcome, code)
 # ---- every signal that can end the process ramps first ----------------------------------------
 
 
-@pytest.mark.parametrize("sig", ["SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGTERM"])
+def _number(sig: str) -> int:
+    if sig.startswith("SIGRTMIN+"):
+        return signal.SIGRTMIN + int(sig.removeprefix("SIGRTMIN+"))
+    return getattr(signal, sig)
+
+
+# the first five were caught before; SIGXCPU, SIGALRM, SIGPWR, SIGVTALRM and the real-time
+# signals ended the run with no ramp until the set came from the platform
+@pytest.mark.parametrize("sig", ["SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGTERM", "SIGXCPU",
+                                 "SIGALRM", "SIGPWR", "SIGVTALRM", "SIGRTMIN", "SIGRTMIN+5",
+                                 "SIGRTMAX"])
 def test_each_catchable_signal_ramps_down_and_marks_the_log_interrupted(tmp_path, sig):
     def progress(p):
         if p.elapsed_s > 5 and not fired:
             fired.append(True)
-            os.kill(os.getpid(), getattr(signal, sig))
+            os.kill(os.getpid(), _number(sig))
 
     fired = []
     result, backend, rec, _ = run(tmp_path, protocol_text(DWELL), progress=progress,
@@ -262,3 +272,16 @@ def test_a_nan_sample_is_a_sensor_fault(tmp_path):
     assert "vibrometer velocity" in result.reason
     assert rec.complete and rec.outcome == "aborted"
     assert_drive_ramped(backend.drive, backend.info.sample_rate_hz)
+
+
+def test_the_stop_set_is_every_terminating_catchable_signal_of_the_platform():
+    """An independent reading of signal(7): on Linux the signals whose default action is to
+    end the process (Term or Core) less the uncatchable and the faults of the process itself."""
+    from rig.run.signals import stop_signals
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the reference table is Linux's")
+    term = {"SIGHUP", "SIGINT", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGALRM", "SIGTERM",
+            "SIGSTKFLT", "SIGXCPU", "SIGVTALRM", "SIGPROF", "SIGIO", "SIGPWR", "SIGSYS"}
+    want = {getattr(signal, n) for n in term} | set(range(signal.SIGRTMIN, signal.SIGRTMAX + 1))
+    assert {int(s) for s in stop_signals()} == want

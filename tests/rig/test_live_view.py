@@ -35,7 +35,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _connect(port: int, *, slow: bool = False):
+def _connect(port: int, *, slow: bool = False, token: str | None = None, origin=None):
     """A client of a server that is listening; ``slow``: one that takes almost nothing off the
     network (a 4 KiB receive buffer, at most one message queued), so the server's queue for it
     fills."""
@@ -44,8 +44,9 @@ def _connect(port: int, *, slow: bool = False):
         sock = socket.socket()
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
         sock.connect(("127.0.0.1", port))
-    return connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], sock=sock,
-                   open_timeout=5, max_size=None, max_queue=1 if slow else 16)
+    query = f"/?token={token}" if token else ""
+    return connect(f"ws://127.0.0.1:{port}{query}", subprotocols=[SUBPROTOCOL], sock=sock,
+                   open_timeout=5, max_size=None, max_queue=1 if slow else 16, origin=origin)
 
 
 def _decode(topic: str, encoding: str, payload: bytes, proto: LogMessages):
@@ -72,7 +73,8 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
                 break
         else:
             pytest.fail("rig run never said where the live view is")
-        decoded = _watch_then_abort(port)
+        token = line.rsplit("?token=", 1)[1].split()[0]
+        decoded = _watch_then_abort(port, token)
         out, rest = run.communicate(timeout=60)
         err = line + rest
     finally:
@@ -92,10 +94,10 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
     assert rec.drive[-1] == 0.0 and np.max(np.abs(rec.drive[-64:])) < np.max(np.abs(rec.drive))
 
 
-def _watch_then_abort(port: int) -> dict:
+def _watch_then_abort(port: int, token: str) -> dict:
     """Subscribe to everything, decode a message of every topic, then call the abort."""
     proto = LogMessages()
-    with _connect(port) as ws:
+    with _connect(port, token=token) as ws:
         channels, services, decoded = {}, {}, {}
         deadline = time.monotonic() + 30
         while set(decoded) != TOPICS and time.monotonic() < deadline:
