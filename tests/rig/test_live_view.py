@@ -8,7 +8,6 @@ Servers bind 127.0.0.1 only; every wait is bounded; the runs are paced by the si
 from __future__ import annotations
 
 import json
-import socket
 import struct
 import subprocess
 import sys
@@ -17,36 +16,15 @@ import time
 import numpy as np
 import pytest
 from websockets.exceptions import WebSocketException
-from websockets.sync.client import connect
 
 from analysis.log_messages import LogMessages
 from analysis.recording import read
 from rig.subscribers.live_view import LiveView
+from tests.foxglove_client import OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE, client
 from tests.rig.helpers import WrappedBackend, make_run, protocol_text
 
-SUBPROTOCOL = "foxglove.sdk.v1"  # the SDK server's protocol (Foxglove speaks it)
 TOPICS = {"/raw", "/drive", "/signals", "/control", "/response", "/events", "/log", "/status"}
-OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE = 0x01, 0x02, 0x03
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _connect(port: int, *, slow: bool = False, token: str | None = None, origin=None):
-    """A client of a server that is listening; ``slow``: one that takes almost nothing off the
-    network (a 4 KiB receive buffer, at most one message queued), so the server's queue for it
-    fills."""
-    sock = None
-    if slow:
-        sock = socket.socket()
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-        sock.connect(("127.0.0.1", port))
-    query = f"/?token={token}" if token else ""
-    return connect(f"ws://127.0.0.1:{port}{query}", subprotocols=[SUBPROTOCOL], sock=sock,
-                   open_timeout=5, max_size=None, max_queue=1 if slow else 16, origin=origin)
+_connect = client
 
 
 def _decode(topic: str, encoding: str, payload: bytes, proto: LogMessages):
@@ -61,11 +39,11 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
     proto_path.write_text(protocol_text("""\
         - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 2 s, record: 40 s}
         """))
-    port, log = _free_port(), tmp_path / "live.mcap"
+    log = tmp_path / "live.mcap"
     run = subprocess.Popen(
         [sys.executable, "-m", "rig.cli", "run", str(proto_path), "--backend", "sim:pace=1",
          "--yes", "--quiet", "--supervisor", "off", "--out", str(log),
-         "--live", f"127.0.0.1:{port}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+         "--live", "127.0.0.1:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     try:
         for line in run.stderr:  # the server listens once the command says so
@@ -73,6 +51,7 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
                 break
         else:
             pytest.fail("rig run never said where the live view is")
+        port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
         token = line.rsplit("?token=", 1)[1].split()[0]
         decoded = _watch_then_abort(port, token)
         out, rest = run.communicate(timeout=60)
@@ -89,6 +68,11 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
     rec = read(log)
     assert rec.outcome == "interrupted" and "live view" in rec.end["reason"]
     assert rec.duration_s < 30  # stopped long before the 44 s planned
+    # the command is in the log with the client who sent it
+    commands = [e for e in rec.events if e["kind"] == "live_command"]
+    assert len(commands) == 1 and commands[0]["accepted"], commands
+    assert commands[0]["client"].startswith("127.0.0.1:") and commands[0]["service"] == "abort"
+    assert commands[0]["client"] in rec.end["reason"]
     ramp = [e for e in rec.events if e["kind"] == "ramp_down"]
     assert ramp, [e["kind"] for e in rec.events]
     assert rec.drive[-1] == 0.0 and np.max(np.abs(rec.drive[-64:])) < np.max(np.abs(rec.drive))

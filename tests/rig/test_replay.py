@@ -13,8 +13,8 @@ from foxglove.websocket import PlaybackCommand, PlaybackStatus
 
 from rig.cli import main as rig_main
 from rig.offline.replay import Replay
+from tests.foxglove_client import client as _connect
 from tests.rig.helpers import make_run, protocol_text
-from tests.rig.test_live_view import _connect
 
 SHORT = """\
     - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 3 s}

@@ -1,0 +1,264 @@
+"""The live view and ``rig serve`` as part of the run's safety (the fault matrix's live rows):
+an abort during start-up, commands without the run's token, a foreign ``Origin``, too many
+clients, a client that stops reading while a run ends or is interrupted, and ``rig serve``'s
+own bad inputs. Servers bind 127.0.0.1; every wait is bounded; runs are paced by the
+simulated rig's clock (``sim:pace=N`` is N times real time)."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from websockets.exceptions import InvalidStatus
+
+from analysis.recording import read
+from rig.cli import main as rig_main
+from rig.offline.replay import Replay
+from rig.subscribers.live_view import LiveView
+from tests.foxglove_client import call_and_wait, client, subscribe_all
+from tests.rig.helpers import make_run, protocol_text
+
+DWELL = "- dwell: {{frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: {record}}}\n"
+
+
+def _protocol(tmp_path, record="4 s"):
+    path = tmp_path / "dwell.yaml"
+    path.write_text(protocol_text(DWELL.format(record=record)))
+    return path
+
+
+def _rig_run(tmp_path, protocol, *extra, pace=1):
+    log = tmp_path / "live.mcap"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rig.cli", "run", str(protocol), "--backend",
+         f"sim:pace={pace}", "--yes", "--quiet", "--supervisor", "off", "--out", str(log),
+         "--live", "127.0.0.1:0", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    return proc, log
+
+
+def _live_line(proc) -> tuple[int, str, str]:
+    """The port and the token from the line the operator's console shows."""
+    for line in proc.stderr:
+        if "live view: ws://" in line:
+            port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
+            token = line.rsplit("?token=", 1)[1].split()[0] if "?token=" in line else ""
+            return port, token, line
+    pytest.fail("rig run never said where the live view is")
+
+
+def _finish(proc, timeout: float):
+    try:
+        return proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def test_an_abort_during_start_up_stops_the_run_before_it_drives(tmp_path):
+    """The engine does not exist yet when the abort comes: it is kept, not answered "ok" and
+    forgotten; the run ends interrupted with nothing driven."""
+    live = LiveView("127.0.0.1", 0).start()
+    try:
+        with client(live.port, token=live.token) as ws:
+            _, services = subscribe_all(ws)
+            ok, answer = call_and_wait(ws, services["abort"])
+        assert ok and answer["message"] == "the run will stop before it drives", answer
+        runner, backend, log = make_run(tmp_path, protocol_text(DWELL.format(record="4 s")),
+                                        subscribers=[live])
+        live.bind(runner.request_stop, runner.note)
+        result = runner.run()
+    finally:
+        assert live.close()
+    rec = read(log)
+    assert result.outcome == rec.outcome == "interrupted"
+    assert "live view" in rec.end["reason"]
+    assert rec.drive.size == 0 or not np.any(rec.drive)
+    commands = [e for e in rec.events if e["kind"] == "live_command"]
+    assert [c["accepted"] for c in commands] == [True]
+    assert commands[0]["client"].startswith("127.0.0.1:")
+
+
+def test_an_abort_as_soon_as_the_port_accepts_ends_the_run_interrupted(tmp_path):
+    """End to end, as the operator's console gives it: whatever the engine was doing when the
+    abort came, the run ends interrupted (130), and if it had not started, nothing was
+    driven."""
+    proc, log = _rig_run(tmp_path, _protocol(tmp_path, "30 s"))
+    try:
+        port, token, line = _live_line(proc)
+        with client(port, token=token) as ws:
+            _, services = subscribe_all(ws)
+            ok, answer = call_and_wait(ws, services["abort"])
+        _out, err = _finish(proc, 60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert ok, answer
+    assert proc.returncode == 130, line + err
+    rec = read(log)
+    assert rec.outcome == "interrupted" and "live view" in rec.end["reason"]
+    assert rec.duration_s < 20
+    if answer["message"] == "the run will stop before it drives":
+        assert rec.drive.size == 0 or not np.any(rec.drive)
+
+
+def test_a_command_without_the_token_is_refused_and_logged(tmp_path):
+    stops, notes = [], []
+    live = LiveView("127.0.0.1", 0).start()
+    try:
+        live.bind(stops.append, lambda kind, message, **f: notes.append((kind, f)))
+        with client(live.port) as ws:  # watching needs no token
+            channels, services = subscribe_all(ws)
+            ok, answer = call_and_wait(ws, services["abort"])
+        with client(live.port, token="not-the-token") as ws:
+            _, services = subscribe_all(ws)
+            ok_wrong, _ = call_and_wait(ws, services["abort"])
+    finally:
+        assert live.close()
+    assert channels
+    assert not ok and not ok_wrong and "token" in answer, answer
+    assert stops == []
+    assert [(k, f["accepted"], f["service"]) for k, f in notes] == [
+        ("live_command", False, "abort")] * 2
+    assert all(f["client"].startswith("127.0.0.1:") for _, f in notes)
+
+
+@pytest.mark.parametrize("origin", ["http://evil.example.com", "null", "http://127.0.0.1:8000",
+                                    "https://app.foxglove.dev.evil.example.com"])
+def test_a_foreign_origin_is_refused_before_it_sees_anything(origin):
+    live = LiveView("127.0.0.1", 0).start()
+    try:
+        with pytest.raises(InvalidStatus) as refused:
+            client(live.port, token=live.token, origin=origin)
+        assert refused.value.response.status_code == 403
+        for good in (None, "https://app.foxglove.dev"):  # none, or Foxglove's web app
+            with client(live.port, origin=good) as ws:
+                assert subscribe_all(ws)[0]
+    finally:
+        assert live.close()
+
+
+def test_clients_beyond_the_cap_are_refused():
+    live = LiveView("127.0.0.1", 0, max_clients=2).start()
+    try:
+        with client(live.port) as a, client(live.port) as b:
+            assert subscribe_all(a)[0] and subscribe_all(b)[0]
+            with pytest.raises(InvalidStatus) as refused:
+                client(live.port)
+            assert refused.value.response.status_code == 503
+        deadline = time.monotonic() + 5  # a place is free again once one has gone
+        while True:
+            try:
+                with client(live.port) as c:
+                    assert subscribe_all(c)[0]
+                break
+            except InvalidStatus:
+                assert time.monotonic() < deadline
+    finally:
+        assert live.close()
+
+
+@contextlib.contextmanager
+def _stalled(port):
+    """A client that subscribes to everything, then never reads again (its socket is shut
+    without a close handshake when the test is done with it)."""
+    with client(port, slow=True) as ws:
+        subscribe_all(ws, services=False)
+        try:
+            yield ws
+        finally:
+            ws.socket.close()
+
+
+def test_a_stalled_viewer_neither_holds_the_run_at_its_end_nor_blocks_ctrl_c(tmp_path):
+    """Two runs, each with a viewer that stopped reading: one ends by itself, one is
+    interrupted with SIGINT (Ctrl-C); each prints its outcome and exits with its status
+    within seconds."""
+    results = {}
+    for name, record, interrupt in (("end", "40 s", False), ("ctrl-c", "400 s", True)):
+        (tmp_path / name).mkdir()
+        proc, log = _rig_run(tmp_path / name, _protocol(tmp_path / name, record), pace=8)
+        try:
+            port, _token, _ = _live_line(proc)
+            with _stalled(port):
+                if interrupt:
+                    time.sleep(6)  # wall time: the viewer's buffers fill while the run drives
+                    proc.send_signal(signal.SIGINT)
+                sent = time.monotonic()
+                _out, err = _finish(proc, 60)
+                results[name] = (proc.returncode, time.monotonic() - sent, err,
+                                 read(log).outcome)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    code, took, err, outcome = results["end"]
+    assert (code, outcome) == (0, "completed"), err
+    assert "completed:" in err
+    code, took, err, outcome = results["ctrl-c"]
+    assert (code, outcome) == (130, "interrupted"), err
+    assert "interrupted:" in err and took < 15, (took, err)
+    assert "Dropping client" not in err  # the SDK's own complaint never reaches the terminal
+
+
+def test_rig_serve_with_a_stalled_viewer_stops_on_ctrl_c(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(DWELL.format(record="20 s")))
+    runner.run()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rig.cli", "serve", str(log), "--live", "127.0.0.1:0",
+         "--speed", "50"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stderr:
+            if " at ws://" in line:
+                port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
+                break
+        else:
+            pytest.fail("rig serve never said where it serves")
+        with _stalled(port):
+            time.sleep(3)  # wall time: the replay publishes at 50 times the log's pace
+            sent = time.monotonic()
+            proc.send_signal(signal.SIGINT)
+            _out, err = _finish(proc, 30)
+            took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert took < 10, took
+
+
+def test_a_clients_playback_speed_out_of_range_is_ignored(tmp_path):
+    runner, _, log = make_run(tmp_path, protocol_text(DWELL.format(record="2 s")))
+    runner.run()
+    replay = Replay(log, "127.0.0.1", 0, speed=2.0)
+    for speed in (math.inf, -math.inf, math.nan, 1e308, 0.0, -1.0):
+        replay.set_playing(True, speed)
+        assert replay.speed == 2.0, speed
+    replay.set_playing(True, 5.0)
+    assert replay.speed == 5.0
+
+
+@pytest.mark.parametrize("speed", ["inf", "nan", "0", "-2", "1e308"])
+def test_rig_serve_refuses_a_speed_it_cannot_play(tmp_path, capsys, speed):
+    runner, _, log = make_run(tmp_path, protocol_text(DWELL.format(record="2 s")))
+    runner.run()
+    assert rig_main(["serve", str(log), "--speed", speed]) == 2
+    assert "--speed" in capsys.readouterr().err
+
+
+def test_rig_serve_on_a_busy_port_is_a_clean_error(tmp_path, capsys):
+    runner, _, log = make_run(tmp_path, protocol_text(DWELL.format(record="2 s")))
+    runner.run()
+    live = LiveView("127.0.0.1", 0).start()
+    try:
+        assert rig_main(["serve", str(log), "--live", f"127.0.0.1:{live.port}"]) == 2
+    finally:
+        assert live.close()
+    err = capsys.readouterr().err
+    assert "cannot listen" in err and "Traceback" not in err, err
