@@ -13,7 +13,8 @@ import sys
 from collections.abc import Sequence
 
 from rig.commands.common import specimen_args
-from rig.errors import UsageError
+from rig.errors import IncompleteError, UsageError
+from rig.files.printable import SafeStream
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -192,6 +193,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     args.argv = argv  # as given: a supervised run's worker gets exactly these
+    # whatever a command prints, text from files and logs included: no raw control characters
+    saved = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = SafeStream(sys.stdout), SafeStream(sys.stderr)
+    try:
+        return _main(args)
+    finally:
+        sys.stdout, sys.stderr = saved
+
+
+def _main(args) -> int:
     try:
         return importlib.import_module(f"rig.commands.{args.verb}").main(args)
     except BrokenPipeError:  # output piped into `head` and closed: not an error
@@ -200,6 +211,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except IncompleteError as exc:
+        print(f"rig {args.command}: error: {exc}", file=sys.stderr)
+        return 4
     except ValueError as exc:  # QuantityError, FileError, LogError: errors about inputs
         from analysis.logformat import LogError
         from rig.files.units import QuantityError

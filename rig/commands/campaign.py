@@ -19,12 +19,12 @@ def run_and_report(tasks, folder: Path, name: str, args) -> int:
         if not args.quiet:
             say(text, sys.stderr)
 
-    s = run_tasks(tasks, store, name, address=scheduler_address(args.scheduler),
-                  workers=args.workers, progress=progress)
-    rows = store.rows([t.key for t in {t.key: t for t in tasks}.values()])
-    table = store.write_table(rows)
-    say(f"{s.tasks} tasks: {s.skipped} done before, {s.done} run now ({s.failed} failed) in "
-        f"{s.seconds:.1f} s; {len(rows)} rows", sys.stderr)
+    with store.locked():  # a second campaign on this folder: refused (exit 4)
+        s = run_tasks(tasks, store, name, address=scheduler_address(args.scheduler),
+                      workers=args.workers, progress=progress)
+        rows = store.rows([t.key for t in {t.key: t for t in tasks}.values()])
+        table = store.write_table(rows)
+    say(s.text(len(rows)), sys.stderr)
     say(f"table: {table}", sys.stdout)
     return 0 if not s.failed else 4
 

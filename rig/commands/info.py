@@ -4,44 +4,51 @@ from __future__ import annotations
 
 import math
 
+from rig.files.printable import printable
+
+
+def _line(text: str) -> None:
+    """One line of the report: what the log says (written by any software) cannot break it."""
+    print(printable(text, one_line=True))
+
 
 def main(args) -> int:
     from analysis.recording import read
 
     rec = read(args.log)
     run = rec.run
-    print(f"log       {rec.path}")
-    print(f"run       {run.protocol} with {run.software}; backend "
+    _line(f"log       {rec.path}")
+    _line(f"run       {run.protocol} with {run.software}; backend "
           f"{run.backend_spec or run.backend}")
-    print(f"rig       {rec.metadata.get('rig', {}).get('name', '?')}")
+    _line(f"rig       {rec.metadata.get('rig', {}).get('name', '?')}")
     sp = rec.specimen
     if sp is not None:
-        print(f"specimen  k_d {sp.spring_stiffness_n_per_m / 1e3:.4g} kN/m, kappa "
+        _line(f"specimen  k_d {sp.spring_stiffness_n_per_m / 1e3:.4g} kN/m, kappa "
               f"{sp.kappa:.4g}, preload ratio {sp.preload_ratio:.3g}")
     rate, req = rec.sample_rate_hz, run.requested_rate_hz
-    print(f"rate      {rate:.6g} S/s actual" + (f" (asked {req:g})" if req != rate else ""))
+    _line(f"rate      {rate:.6g} S/s actual" + (f" (asked {req:g})" if req != rate else ""))
     chans = ", ".join(f"{n} [{rec.channel_meta[n].unit}, {rec.channel_meta[n].role}]"
                       for n in rec.channels)
-    print(f"channels  {chans}")
-    print(f"data      {rec.index.size} samples = {rec.duration_s:.2f} s; {len(rec.events)} "
+    _line(f"channels  {chans}")
+    _line(f"data      {rec.index.size} samples = {rec.duration_s:.2f} s; {len(rec.events)} "
           f"events, {len(rec.response)} response windows")
     if rec.end_meta is not None:
-        print(f"outcome   {rec.outcome}: {rec.end_meta.reason}")
+        _line(f"outcome   {rec.outcome}: {rec.end_meta.reason}")
         for f in rec.end_meta.failures:
-            print(f"failure   {f}")
+            _line(f"failure   {f}")
     else:
-        print("outcome   CRASHED: the log has no end record (rig recover LOG makes a complete "
+        _line("outcome   CRASHED: the log has no end record (rig recover LOG makes a complete "
               "copy)")
     for p in rec.problems:
-        print(f"problem   {p}")
+        _line(f"problem   {p}")
     from rig.session.supervisor import sidecar
 
     note = sidecar(args.log)
     if note is not None:
-        print(f"supervisor {str(note.get('what', 'recorded something'))[:300]}")
+        _line(f"supervisor {str(note.get('what', 'recorded something'))[:300]}")
     if args.events:
         for e in rec.events:
             t = e.get("t")
             t = float(t) if isinstance(t, int | float) and not isinstance(t, bool) else math.nan
-            print(f"  {t:9.3f} s  {str(e.get('kind', ''))[:16]:<16} {str(e.get('message', ''))}")
+            _line(f"  {t:9.3f} s  {str(e.get('kind', ''))[:16]:<16} {str(e.get('message', ''))}")
     return 0 if rec.complete else 4

@@ -25,6 +25,7 @@ from rig.files.channels import (
     from_legacy,
     validate_list,
 )
+from rig.files.printable import Name
 from rig.files.schema import Count, Flag, Model, Q, validate
 from rig.files.yamlfile import Document, FileError, load
 from sim.motor import MotorParams, specimen_motor
@@ -208,7 +209,7 @@ class Simulator(Model):
 
 class RigConfig(Model):
     spec: Literal[1]
-    name: str
+    name: Name
     description: str = ""
     revision: Count = Field(1, ge=1)
     history: list[HistoryEntry] = Field(default_factory=list)

@@ -35,6 +35,7 @@ from pydantic import Field, model_validator
 from drivers.base import STANDARD_GRAVITY
 from rig.control.limiting import ResponseLimitSettings
 from rig.files.config import RigConfig, check_spec, load_rig
+from rig.files.printable import Name
 from rig.files.schema import Count, Level, Model, Q, validate
 from rig.files.yamlfile import Document, FileError, key_path, load
 from rig.planning.steps import StepRegistry, StepType
@@ -125,7 +126,7 @@ class Control(Model):
 
 class ProtocolHead(Model):
     spec: Literal[1]
-    name: str = Field(min_length=1, max_length=120)
+    name: Name = Field(min_length=1, max_length=120)
     description: str = ""
     rig: str | None = None
     specimen: Specimen

@@ -215,8 +215,14 @@ def _example(dim: str) -> str:
     }.get(dim, "1")
 
 
-def parse_range(text: str, *expected: str) -> tuple[Quantity, Quantity, int]:
-    """``from:to:count`` (e.g. ``0mN:40mN:401``) -> (start, stop, count)."""
+#: The most points a ``from:to:count`` range may ask for.
+MAX_RANGE_COUNT = 100_000
+
+
+def parse_range(text: str, *expected: str, max_count: int = MAX_RANGE_COUNT
+                ) -> tuple[Quantity, Quantity, int]:
+    """``from:to:count`` (e.g. ``0mN:40mN:401``) -> (start, stop, count); a count above
+    ``max_count`` is refused before anything is built."""
     parts = text.split(":")
     if len(parts) != 3:
         raise QuantityError(f"{text!r}: expected START:STOP:COUNT, e.g. 0mN:40mN:401")
@@ -230,4 +236,6 @@ def parse_range(text: str, *expected: str) -> tuple[Quantity, Quantity, int]:
         raise QuantityError(f"{text!r}: count {parts[2]!r} is not a whole number") from None
     if count < 1:
         raise QuantityError(f"{text!r}: count must be >= 1")
+    if count > max_count:
+        raise QuantityError(f"{text!r}: count {count} is more than {max_count}: refused")
     return a, b, count

@@ -153,6 +153,16 @@ def read_regular_file(path: str, limit: int, error=None) -> bytes:
     return data
 
 
+def read_text_file(path: str | Path, limit: int = MAX_BYTES) -> str:
+    """The text (UTF-8) of a regular file of at most ``limit`` bytes, as
+    :func:`read_regular_file` checks it; :class:`FileError` otherwise."""
+    data = read_regular_file(str(path), limit)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileError(path, [(None, "", f"not UTF-8 text (byte {exc.start})")]) from None
+
+
 class _Budget:
     def __init__(self) -> None:
         self.values = 0

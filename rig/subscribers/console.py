@@ -20,6 +20,7 @@ from rich.live import Live
 from rich.table import Table
 
 from drivers.base import STANDARD_GRAVITY
+from rig.files.printable import raw_stream
 from rig.run.records import (
     ControlUpdate,
     Event,
@@ -132,7 +133,9 @@ class LiveDisplay:
 
     def __init__(self, stream=sys.stderr, *, every_s: float = 30.0, fps: float = 4.0):
         self._tracker = ProgressTracker(self.show)
-        self.console = Console(file=stream, highlight=False, soft_wrap=True)
+        # rich writes its own escape sequences: it gets the terminal itself (what it shows is
+        # the engine's own text: kinds, segments, numbers)
+        self.console = Console(file=raw_stream(stream), highlight=False, soft_wrap=True)
         self.tty = self.console.is_terminal
         self.every_s = every_s
         self._min_dt = 1.0 / fps

@@ -81,7 +81,10 @@ def test_two_workers_give_the_table_one_worker_gives(tmp_path):
     s1, runs1 = run(tmp_path, GRID, tmp_path / "one", 1)
     assert s2.tasks == 8 and s2.done == 8 and s2.failed == 0
     assert len(runs2) == 8 and set(runs2.outcome) == {"completed"}
-    assert runs1.equals(runs2)
+    # equal but for the logs' names: each attempt of a task writes a log of its own
+    assert runs1.drop(columns="log").equals(runs2.drop(columns="log"))
+    assert all(Path(p).name.startswith(f"{t}-") for t, p in zip(runs2.task, runs2.log,
+                                                                  strict=True))
     assert sorted(runs2.spring_kN_m.unique()) == [42.1, 99.8]
     assert all((tmp_path / "two" / p).exists() for p in runs2.log)
     # the table as pandas (above), polars and DuckDB read it

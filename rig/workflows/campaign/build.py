@@ -25,11 +25,12 @@ def _level_text(level: tuple[float, str]) -> str:
 def run_task(path: Path, text: str, backend: str, label: str) -> Task:
     """The task that runs one protocol (``text``, read as from ``path``), validated first."""
     from rig.files.protocol import load_protocol
+    from rig.files.yamlfile import read_text_file
 
     proto = load_protocol(path, text=text)  # its errors name the file, line and key
     rig = Path(proto.rig_doc.path)
     return Task("run", label, as_json({"protocol_text": text, "protocol_name": path.name,
-                                       "rig_text": rig.read_text(), "backend": backend}))
+                                       "rig_text": read_text_file(rig), "backend": backend}))
 
 
 def _grid_protocols(c: CampaignFile, here: Path) -> list[tuple[Path, str, str]]:
@@ -73,9 +74,10 @@ def _grid_protocols(c: CampaignFile, here: Path) -> list[tuple[Path, str, str]]:
 
 def _range(doc: Document, key: str, text: str, dim: str) -> np.ndarray:
     from rig.files.units import QuantityError, parse_range
+    from rig.workflows.campaign.spec import MAX_BASIN_STATES
 
     try:
-        a, b, n = parse_range(text.replace(" ", ""), dim)
+        a, b, n = parse_range(text.replace(" ", ""), dim, max_count=MAX_BASIN_STATES)
     except QuantityError as exc:
         raise FileError(doc.path, [(doc.line_of(("basins", key)), f"basins.{key}",
                                     str(exc))]) from None
@@ -84,24 +86,30 @@ def _range(doc: Document, key: str, text: str, dim: str) -> np.ndarray:
 
 def tasks_of(c: CampaignFile, doc: Document) -> list[Task]:
     from rig.files.config import builtin_rig_path
+    from rig.files.yamlfile import read_text_file
+    from rig.workflows.campaign.spec import MAX_BASIN_STATES, MAX_PROTOCOL_FILES, MAX_TASKS
 
     here = Path(doc.path).parent
     if c.kind == "runs":
         if c.protocols:
             paths = []
-            for pattern in c.protocols:
-                found = sorted(glob.glob(str(here / pattern)))
+            for k, pattern in enumerate(c.protocols):
+                where = (doc.line_of(("protocols", k)), f"protocols[{k}]")
+                found = sorted(itertools.islice(glob.iglob(str(here / pattern)),
+                                                MAX_PROTOCOL_FILES + 1 - len(paths)))
                 if not found:
-                    k = c.protocols.index(pattern)
-                    raise FileError(doc.path, [(doc.line_of(("protocols", k)),
-                                                f"protocols[{k}]", f"{pattern!r} matches no "
-                                                "file")])
+                    raise FileError(doc.path, [(*where, f"{pattern!r} matches no file")])
                 paths += [Path(p) for p in found]
-            return [run_task(p, p.read_text(), c.backend, p.stem) for p in paths]
+                if len(paths) > MAX_PROTOCOL_FILES:
+                    raise FileError(doc.path, [(*where, f"more than {MAX_PROTOCOL_FILES} "
+                                                "protocol files: refused")])
+            # each read as every file is (a regular file, at most 1 MiB): a FIFO or a device
+            # that a glob matches is refused, not read
+            return [run_task(p, read_text_file(p), c.backend, p.stem) for p in paths]
         return [run_task(path, text, c.backend, f"{path.stem} {label}")
                 for path, text, label in _grid_protocols(c, here)]
     rig_path = (here / c.rig) if c.rig else builtin_rig_path()
-    rig_text = Path(rig_path).read_text()
+    rig_text = read_text_file(rig_path)
     if c.kind == "predictions":
         g = c.grid
         return [Task("predict", f"k={k / 1e3:g}kN/m p={p:g} {f:g}Hz", as_json(
@@ -111,6 +119,15 @@ def tasks_of(c: CampaignFile, doc: Document) -> list[Task]:
     b = c.basins
     xs = _range(doc, "displacement", b.displacement, "length")
     vs = _range(doc, "velocity", b.velocity, "velocity")
+    if xs.size * vs.size > MAX_BASIN_STATES:
+        raise FileError(doc.path, [(doc.line_of(("basins",)), "basins", f"{xs.size} x "
+                                    f"{vs.size} states is more than {MAX_BASIN_STATES}: "
+                                    "refused")])
+    if -(-xs.size * vs.size // b.rows_per_task) > MAX_TASKS:
+        raise FileError(doc.path, [(doc.line_of(("basins", "rows_per_task")),
+                                    "basins.rows_per_task", f"{xs.size * vs.size} states "
+                                    f"{b.rows_per_task} a task is more than {MAX_TASKS} "
+                                    "tasks: refused")])
     value, kind = b.excitation
     if kind != "force":
         from rig.files.config import RigConfig

@@ -28,8 +28,17 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from rig.files.printable import Name
 from rig.files.schema import Count, Frequency, Level, Model, Q
 from rig.files.yamlfile import Document, FileError, load
+
+#: The most tasks a campaign file may ask for, and the most results they may hold, checked
+#: before anything is built: a grid of 10^10 runs, a predictions grid of 10^8 readings or a
+#: basin map of 10^8 states is refused with its file, line and key.
+MAX_TASKS = 10_000
+MAX_PREDICTIONS = 200_000  # diagrams x levels
+MAX_BASIN_STATES = 250_000
+MAX_PROTOCOL_FILES = 10_000
 
 Stiffness = Q("stiffness", unit="kN/m", gt=0)
 Preload = Q("dimensionless", ge=0, le=3)
@@ -56,7 +65,7 @@ class Basins(Model):
 
 class CampaignFile(Model):
     spec: Literal[1]
-    name: str = Field(min_length=1, max_length=120)
+    name: Name = Field(min_length=1, max_length=120)
     description: str = ""
     kind: Literal["runs", "predictions", "basins"] = "runs"
     rig: str | None = None  # predictions and basins: the rig file (default: the paper's)
@@ -80,6 +89,23 @@ class CampaignFile(Model):
                                  "frequencies and levels")
         if self.kind == "basins" and self.basins is None:
             raise ValueError("a basins campaign needs its basins: section")
+        if self.grid is not None:
+            g = self.grid
+            if self.kind == "predictions":
+                n = len(g.springs) * len(g.preloads) * len(g.frequencies)
+                if n > MAX_TASKS:
+                    raise ValueError(f"grid: {n} diagrams (springs x preloads x frequencies) "
+                                     f"is more than {MAX_TASKS}: refused")
+                if n * len(g.levels) > MAX_PREDICTIONS:
+                    raise ValueError(f"grid: {n} diagrams x {len(g.levels)} levels is more "
+                                     f"than {MAX_PREDICTIONS} readings: refused")
+            else:
+                n = 1
+                for values in (g.springs, g.preloads, g.frequencies, g.levels):
+                    n *= max(len(values), 1)
+                if n > MAX_TASKS:
+                    raise ValueError(f"grid: {n} runs (springs x preloads x frequencies x "
+                                     f"levels) is more than {MAX_TASKS}: refused")
         return self
 
 

@@ -18,6 +18,7 @@ import hashlib
 import io
 import json
 import math
+import secrets
 import tempfile
 import traceback
 from dataclasses import dataclass, field
@@ -27,9 +28,9 @@ from typing import Any
 from rig.run.metadata import software_version
 
 #: Rig time between the chunk closes of a run task's log, s. A task killed halfway runs again
-#: from the start (its partial log is deleted), so the short chunks of ``rig run`` (0.25 s:
-#: what a crash can lose) buy a campaign nothing; chunks of 1 s make a level sweep's run about
-#: 10% faster and its log 8% smaller.
+#: from the start (into a new log: its partial one is kept, as a crashed log), so the short
+#: chunks of ``rig run`` (0.25 s: what a crash can lose) buy a campaign nothing; chunks of 1 s
+#: make a level sweep's run about 10% faster and its log 8% smaller.
 TASK_CHUNK_SECONDS = 1.0
 
 #: The result table's columns and their types (the names of pyarrow's type functions).
@@ -90,9 +91,10 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
     from rig.session.assemble import run_protocol
 
     i = task.inputs
-    log = folder / "logs" / f"{task.key}.mcap"
+    # each attempt's own log, created exclusively: a task never touches a file it did not
+    # create (an attempt killed halfway leaves its crashed log; the next writes another)
+    log = folder / "logs" / f"{task.key}-{secrets.token_hex(4)}.mcap"
     log.parent.mkdir(parents=True, exist_ok=True)
-    log.unlink(missing_ok=True)  # what a task killed halfway left: it runs again from the start
     with tempfile.TemporaryDirectory() as tmp:
         rig = Path(tmp) / "rig.yaml"
         rig.write_text(i["rig_text"])
