@@ -35,20 +35,46 @@ class _Topic:
     schema: bytes
 
 
-def read_messages(path: Path) -> tuple[list[_Topic], list[int], list[tuple[str, bytes]]]:
-    """The log's topics and its messages in log-time order (times, (topic, data))."""
-    from mcap.reader import make_reader
+#: The most message bytes a replay holds in memory (a 2.2 h level sweep's log is about 0.5 GB).
+MAX_REPLAY_BYTES = 2 << 30
 
+
+def read_messages(path: Path) -> tuple[list[_Topic], list[int], list[tuple[str, bytes]]]:
+    """The log's topics and its messages in log-time order (times, (topic, data)), read as
+    every log is (:mod:`analysis.logstream`: a regular file, every record and chunk bounded),
+    and at most :data:`MAX_REPLAY_BYTES` of messages."""
+    from mcap.records import Channel, Message, Schema
+
+    from analysis.logformat import LogError
+    from analysis.logstream import open_log, records
+
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
     topics: dict[str, _Topic] = {}
-    rows = []
-    with open(path, "rb") as fh:
-        for schema, channel, msg in make_reader(fh).iter_messages(log_time_order=True):
-            if channel.topic not in topics:
-                topics[channel.topic] = _Topic(channel.topic, channel.message_encoding,
-                                               schema.name if schema else "",
-                                               schema.encoding if schema else "",
-                                               bytes(schema.data) if schema else b"")
-            rows.append((msg.log_time, channel.topic, bytes(msg.data)))
+    rows, held = [], 0
+    with open_log(str(path)) as fh:
+        for rec in records(fh):
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                channel = channels.get(rec.channel_id)
+                if channel is None:
+                    raise LogError(f"{path}: a message on channel {rec.channel_id}, which the "
+                                   "log never declared")
+                if channel.topic not in topics:
+                    schema = schemas.get(channel.schema_id)
+                    topics[channel.topic] = _Topic(
+                        channel.topic, channel.message_encoding,
+                        schema.name if schema else "", schema.encoding if schema else "",
+                        bytes(schema.data) if schema else b"")
+                held += len(rec.data)
+                if held > MAX_REPLAY_BYTES:
+                    raise LogError(f"{path}: more than {MAX_REPLAY_BYTES >> 30} GiB of "
+                                   "messages: too large to replay")
+                rows.append((rec.log_time, channel.topic, bytes(rec.data)))
+    rows.sort(key=lambda r: r[0])  # stable: the order written where times are equal
     return list(topics.values()), [r[0] for r in rows], [(r[1], r[2]) for r in rows]
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -262,3 +263,27 @@ def test_rig_serve_on_a_busy_port_is_a_clean_error(tmp_path, capsys):
         assert live.close()
     err = capsys.readouterr().err
     assert "cannot listen" in err and "Traceback" not in err, err
+
+
+def test_rig_serve_reads_a_log_as_every_reader_does_bomb_and_fifo(tmp_path, capsys):
+    """A 6 GiB compression bomb, a chunk that inflates past its declared size and a FIFO are
+    refused by rig serve as by rig info: at once, no memory taken, nothing served."""
+    import resource
+
+    from tests.reliability.test_fuzz_logs import _bomb_chunk
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    for name, (declared, real) in {"bomb": (6 << 30, 1 << 20),
+                                   "liar": (1000, 200 << 20)}.items():
+        path = tmp_path / f"{name}.mcap"
+        path.write_bytes(_bomb_chunk(declared, real))
+        t0 = time.monotonic()
+        assert rig_main(["serve", str(path), "--live", "127.0.0.1:0"]) == 2
+        assert time.monotonic() - t0 < 10
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    fifo = tmp_path / "pipe.mcap"
+    os.mkfifo(fifo)
+    assert rig_main(["serve", str(fifo), "--live", "127.0.0.1:0"]) == 2  # would hang if opened
+    err = capsys.readouterr().err
+    assert "refused" in err and "not a regular file" in err and "Traceback" not in err, err
+    assert grown_mb < 300, grown_mb
