@@ -213,7 +213,7 @@ def _main(args) -> int:
         return 2
     except IncompleteError as exc:
         print(f"rig {args.command}: error: {exc}", file=sys.stderr)
-        return 4
+        return exc.status
     except ValueError as exc:  # QuantityError, FileError, LogError: errors about inputs
         from analysis.logformat import LogError
         from rig.files.units import QuantityError

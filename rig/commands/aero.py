@@ -6,6 +6,10 @@ from rig.files.units import parse_quantity
 
 
 def main(args) -> int:
+    if args.plot:  # a figure is never written over
+        from rig.commands.common import new_output_file
+
+        new_output_file(args.plot, "--plot")
     from dataclasses import replace
 
     import numpy as np

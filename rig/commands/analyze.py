@@ -18,10 +18,19 @@ def main(args) -> int:
         raise UsageError(f"--bandwidth: {exc}") from None
     if not 0.05 <= bandwidth <= 20:
         raise UsageError("--bandwidth must be within 0.05 Hz to 20 Hz")
+    if args.plot:
+        from rig.commands.common import output_folder
+
+        output_folder(args.plot, "--plot")  # known before the log is read
     rec = read(args.log)
     results = analyze(rec, options={"bandwidth_hz": bandwidth})
     if args.plot:
-        for p in plot(rec, results, args.plot):
+        try:
+            written = plot(rec, results, args.plot)
+        except OSError as exc:
+            raise UsageError(f"--plot {args.plot}: cannot write the figures there "
+                             f"({exc.strerror or exc})") from None
+        for p in written:
             print(f"plot: {p}", file=sys.stderr)
     if args.json:
         print(json.dumps({"log": rec.path, "outcome": rec.outcome, "complete": rec.complete,

@@ -27,6 +27,9 @@ def options(args):
         o.f_high = parse_quantity(hi, "frequency").value
     except ValueError as exc:
         raise UsageError(f"rig calibrate: {exc}") from None
+    if not (o.reference_level > 0 and o.reference_frequency > 0):
+        raise UsageError(f"rig calibrate: --reference {args.reference!r}: the calibrator's "
+                         "level and frequency must be above 0 (e.g. '1 g@159.2 Hz')")
     if not (0 < o.tolerance < 1 and 0 < o.f_low < o.f_high and o.preload_ratio >= 0):
         raise UsageError("rig calibrate: --tolerance in (0, 100%), --range LOW:HIGH rising, "
                          "--preload-ratio >= 0")
@@ -41,6 +44,10 @@ def main(args) -> int:
     from rig.workflows.calibration import WORKFLOWS, calibrate
 
     opts = options(args)
+    if args.plot:
+        from rig.commands.common import output_folder
+
+        output_folder(args.plot, "--plot")
     wf = WORKFLOWS[args.workflow]
     rig_path = args.rig or str(builtin_rig_path())
     rig_out = args.rig_out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from rig.errors import UsageError
 
@@ -66,3 +67,37 @@ def load(args):
     from rig.files.protocol import load_protocol
 
     return load_protocol(args.protocol, rig_path=args.rig)
+
+
+def output_folder(path: str | Path, flag: str) -> Path:
+    """A folder the command will write into, made if missing and tried with a file of its own
+    first: a file in the way, a read-only disk or a folder without permission is a one-line
+    error naming the option (exit 2) before any work is done."""
+    import os
+    import tempfile
+
+    from rig.errors import UsageError
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".rig-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        why = "a file is in the way" if isinstance(exc, FileExistsError | NotADirectoryError) \
+            else (exc.strerror or str(exc))
+        raise UsageError(f"{flag} {path}: cannot write there ({why})") from None
+    return folder
+
+
+def new_output_file(path: str | Path, flag: str) -> Path:
+    """A file the command will create: never written over, its folder checked as above."""
+    from rig.errors import UsageError
+
+    target = Path(path)
+    if target.exists() or target.is_symlink():
+        raise UsageError(f"{flag} {path} exists: it is never written over; remove it or name "
+                         "another file")
+    output_folder(target.parent, flag)
+    return target

@@ -14,6 +14,10 @@ from rig.files.units import parse_quantity
 
 
 def main(args) -> int:
+    if args.plot:  # a figure is never written over, and where it goes is known first
+        from rig.commands.common import new_output_file
+
+        new_output_file(args.plot, "--plot")
     motor = motor_from_args(args)
     if args.eta_a is not None:
         motor = replace(motor, eta_a=args.eta_a)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 
 def main(args) -> int:
@@ -22,8 +21,9 @@ def main(args) -> int:
     from rig.workflows.reproduce.theory import fig6_section, fig8_section
 
     t0 = time.monotonic()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from rig.commands.common import output_folder
+
+    out = output_folder(args.out, "--out")
     runs = paper_runs(quick=args.quick)
     store = ResultStore(out / "campaign")
 

@@ -86,6 +86,24 @@ def key_path(loc: Iterable) -> str:
     return out
 
 
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: The most values (scalars, mappings, lists) a file may write out; a protocol has hundreds.
+MAX_NODES = 20_000
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)
+
+
+def _count_nodes(text: str, path: str) -> None:
+    """Refuse a file of more than :data:`MAX_NODES` values while parsing, before any is
+    composed: a 1 MiB file of 37,000 steps is refused in a fraction of a second."""
+    n = 0
+    for event in yaml.parse(text, Loader=_LOADER):
+        if isinstance(event, _NODE_EVENTS):
+            n += 1
+            if n > MAX_NODES:
+                raise FileError(path, [(event.start_mark.line + 1, "",
+                                        f"more than {MAX_NODES} values: refused")])
+
+
 def load(path: str | Path, text: str | None = None) -> Document:
     """Parse a YAML file into plain data with line numbers. Raises :class:`FileError`."""
     path = str(path)
@@ -99,7 +117,10 @@ def load(path: str | Path, text: str | None = None) -> Document:
         raise FileError(path, [(None, "", f"larger than {MAX_BYTES // 1024} KiB: refused")])
     loader = None
     try:
-        loader = yaml.SafeLoader(text)  # its reader rejects unprintable characters already
+        # libyaml's parser where PyYAML has it (about 10 times faster: a 1 MiB file of 37k
+        # steps is composed in about a second, not 11); either rejects unprintable characters
+        _count_nodes(text, path)  # a file of too many values is refused before it is built
+        loader = _LOADER(text)
         node = loader.get_single_node()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark

@@ -28,6 +28,7 @@ from rig.run.engine import Engine, RunResult
 from rig.run.metadata import build_metadata
 from rig.run.prompts import AutoConfirm, Prompter
 from rig.run.settings import EngineSettings
+from rig.run.signals import stop_on_signals
 from rig.session.supervisor import announce
 from rig.subscribers.live_response import LiveResponse
 from rig.subscribers.recorder import CHUNK_SECONDS, Recorder
@@ -116,13 +117,20 @@ def create_log(out: str | None, protocol_name: str) -> tuple[Path, BinaryIO]:
     runs never share one, whatever their timing (the file is created with ``O_EXCL``)."""
     if out is not None and Path(out).suffix == ".mcap":
         p = Path(out)
-        p.parent.mkdir(parents=True, exist_ok=True)
         try:
+            p.parent.mkdir(parents=True, exist_ok=True)
             return p, open(p, "xb")  # noqa: SIM115 - the recorder closes it
         except FileExistsError:
             raise UsageError(f"{p} exists: a run log is never overwritten") from None
+        except OSError as exc:  # read-only, no permission, a file in the way
+            raise UsageError(f"--out {out}: cannot create the log there "
+                             f"({exc.strerror or exc})") from None
     folder = Path("runs") if out is None else Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        why = "a file is in the way" if isinstance(exc, FileExistsError) else exc.strerror
+        raise UsageError(f"--out {folder}: cannot create the log there ({why})") from None
     stem = f"{safe_name(protocol_name)}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}"
     for k in range(1, 10_000):
         p = folder / (f"{stem}.mcap" if k == 1 else f"{stem}-{k}.mcap")
@@ -130,6 +138,9 @@ def create_log(out: str | None, protocol_name: str) -> tuple[Path, BinaryIO]:
             return p, open(p, "xb")  # noqa: SIM115 - the recorder closes it
         except FileExistsError:
             continue
+        except OSError as exc:
+            raise UsageError(f"--out {folder}: cannot create the log there "
+                             f"({exc.strerror or exc})") from None
     raise UsageError(f"{folder}: no free log name for {stem} (10,000 runs in one second?)")
 
 
@@ -165,18 +176,39 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     crash loses about this much); ``subscribers``: more subscribers for the run's records (see
     :mod:`rig.run.stream`), after the log and before the display; ``plugins``: names of installed
     subscribers (:mod:`rig.subscribers.plugins`, ``rig run --with``), made once the log is named."""
+    stage = _SetUp()
     options = _RunOptions(backend_spec, out, prompter, display, vibrometer, live, setup,
-                          chunk_seconds, tuple(subscribers), tuple(plugins))
+                          chunk_seconds, tuple(subscribers), tuple(plugins), stage)
     try:
         if options.plugins:
             from rig.subscribers.plugins import check_names
 
             check_names(options.plugins)  # before anything is opened
-        return _run(plan, options)
+        # a stop signal while the run is being put together (the backend opened, the log
+        # created, the engine made) ends it there as Ctrl-C would, nothing driven and no
+        # empty log left; from its start the engine's own handlers ramp down instead
+        with stop_on_signals(stage.interrupt):
+            return _run(plan, options)
     finally:
         if live is not None and not live.close():
             say("warning: the live view's server threads did not end within 2 s; they cannot "
                 "keep this process alive", sys.stderr)
+
+
+class SetUpInterrupted(KeyboardInterrupt):  # noqa: N818 - it is a KeyboardInterrupt
+    """A stop signal before the engine ran: the command ends as interrupted (130)."""
+
+
+class _SetUp:
+    """Where the command is: before the engine runs, a stop signal interrupts the set-up;
+    once it has run, the log holds the outcome, and a late signal is left to the end."""
+
+    def __init__(self) -> None:
+        self.engine_started = False
+
+    def interrupt(self, name: str) -> None:
+        if not self.engine_started:
+            raise SetUpInterrupted(f"{name} before the run started: nothing was driven")
 
 
 @dataclass(frozen=True)
@@ -191,14 +223,19 @@ class _RunOptions:
     chunk_seconds: float
     subscribers: tuple
     plugins: tuple[str, ...]
+    stage: _SetUp
 
 
 def _run(plan: Plan, o: _RunOptions):
     backend = open_backend(o.backend_spec, plan, o.setup)
     extra, watch = {}, None
-    if not backend.info.simulated and o.vibrometer:
-        extra = prepare_instruments(plan, backend)
-        watch = watch_vibrometer(plan, backend)
+    try:
+        if not backend.info.simulated and o.vibrometer:
+            extra = prepare_instruments(plan, backend)
+            watch = watch_vibrometer(plan, backend)
+    except BaseException:  # a signal or a failure while the instruments are set up
+        backend.stop()
+        raise
     try:
         return _run_on(plan, backend, o, extra)
     finally:
@@ -229,22 +266,34 @@ def watch_vibrometer(plan: Plan, backend: Backend):
 
 def _run_on(plan, backend, o: _RunOptions, extra):
     path, file = create_log(o.out, plan.protocol.name)
-    announce(path)  # to the supervisor, if this is a supervised worker
-    info = backend.info
-    say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
-        f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
-                  else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
     try:
-        plugged = []
-        if o.plugins:
-            from rig.subscribers.plugins import RunContext, subscribers
-
-            plugged = subscribers(o.plugins, RunContext(plan, path, o.backend_spec))
+        announce(path)  # to the supervisor, if this is a supervised worker
+        engine = _engine(plan, backend, o, extra, path, file)
     except BaseException:  # nothing was driven: the empty log this run created goes
         backend.stop()
         file.close()
         path.unlink(missing_ok=True)
         raise
+    o.stage.engine_started = True  # its own handlers ramp down from here
+    if o.display is not None:
+        with o.display:
+            result = engine.run()
+    else:
+        result = engine.run()
+    return result, path
+
+
+def _engine(plan, backend, o: _RunOptions, extra, path, file) -> Engine:
+    """The run's engine with its subscribers (the log first); nothing is written yet."""
+    info = backend.info
+    say(f"running {plan.protocol.name} on {info.description} at {info.sample_rate_hz:.6g} "
+        f"S/s" + (f" (asked {info.requested_rate_hz:g} S/s, coerced)" if info.rate_coerced
+                  else "") + f"; {plan.duration_s:.0f} s of rig time", sys.stderr)
+    plugged = []
+    if o.plugins:
+        from rig.subscribers.plugins import RunContext, subscribers
+
+        plugged = subscribers(o.plugins, RunContext(plan, path, o.backend_spec))
     recorder = Recorder(path, file=file, chunk_seconds=o.chunk_seconds)
     subs = [recorder, *o.subscribers, *plugged,
             *([o.display] if o.display is not None else []),
@@ -253,9 +302,4 @@ def _run_on(plan, backend, o: _RunOptions, extra):
                         backend_spec=o.backend_spec, extra_metadata=extra)
     if o.live is not None:
         o.live.bind(engine.request_stop, engine.note)  # an abort during start-up: now
-    if o.display is not None:
-        with o.display:
-            result = engine.run()
-    else:
-        result = engine.run()
-    return result, path
+    return engine

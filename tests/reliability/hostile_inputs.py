@@ -45,6 +45,8 @@ CASES = {
     "week-long sweep": (_proto(steps="- level_sweep: {frequency: 16 Hz, excitation: {from: 0 "
                                "mN, to: 5 mN}, modulation_frequency: 0.0001 Hz, cycles: 1000}\n"),
                         None, "longer than 7 days"),
+    "37,000 steps in 1 MiB": (_proto(steps="- prompt: x\n" * 37_000), None,
+                              "more than 20000 values"),
     "spec true": ("spec: true\nname: x\n", None, "not supported"),
     "spec 1.0": ("spec: 1.0\nname: x\n", None, "not supported"),
     "cycles true": (_proto(steps="- level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, "

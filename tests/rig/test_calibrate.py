@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from drivers.base import STANDARD_GRAVITY
+from rig.errors import UsageError
 from rig.files.config import load_rig
 from rig.run.prompts import AutoConfirm
 from rig.workflows.calibration import WORKFLOWS, Options, calibrate
@@ -64,8 +65,11 @@ def test_latency_recovers_the_hidden_delay(tmp_path):
     rig3, _ = load_rig(new2)
     assert [e.workflow for e in rig3.history] == ["latency", "accelerometer"]
     assert rig3.daq.ai_latency == rig.daq.ai_latency  # kept
-    with pytest.raises(FileExistsError):  # an existing revision is never replaced
+    # an existing revision is never replaced, and that is known before anything runs
+    logs = sorted((tmp_path / "logs").iterdir())
+    with pytest.raises(UsageError, match="lab-rig.r3.yaml exists.*nothing was run"):
         run("accelerometer", new, tmp_path)
+    assert sorted((tmp_path / "logs").iterdir()) == logs
 
 
 def test_accelerometer_recovers_a_mis_set_sensitivity(tmp_path):
@@ -171,3 +175,51 @@ def test_the_built_in_rig_is_calibrated_into_this_folder_not_the_package(tmp_pat
     assert builtin_rig_path().read_bytes() == before
     assert not list(builtin_rig_path().parent.glob("*.r2.yaml"))
     assert "revision written" in capsys.readouterr().out
+
+
+def _calibrate(tmp_path, *extra):
+    return ["calibrate", "accelerometer", "--rig", str(rig_file(tmp_path)), "--yes", "--out",
+            str(tmp_path / "logs"), *extra]
+
+
+@pytest.mark.parametrize("reference", ["0 g@159.2 Hz", "-1 g@159.2 Hz", "1 g@0 Hz",
+                                       "1 g@-5 Hz"])
+def test_a_reference_that_is_not_positive_is_refused(tmp_path, capsys, reference):
+    from rig.cli import main as rig_main
+
+    assert rig_main(_calibrate(tmp_path, "--reference", reference)) == 2
+    err = capsys.readouterr().err
+    assert "--reference" in err and "above 0" in err and "Traceback" not in err, err
+    assert not (tmp_path / "logs").exists()
+
+
+def test_a_calibration_that_does_not_complete_exits_as_its_run_did(tmp_path, capsys):
+    """Aborted by a fault: 4 (not 2, "bad input, nothing was run"), with the log named."""
+    from rig.cli import main as rig_main
+
+    code = rig_main(_calibrate(tmp_path, "--backend", "sim:faults=accel_open@1s"))
+    err = capsys.readouterr().err
+    assert code == 4, err
+    assert "did not complete (aborted" in err and "log:" in err and "Traceback" not in err
+    assert not (tmp_path / "lab-rig.r2.yaml").exists()
+
+
+def test_an_interrupted_calibration_exits_130(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "rig.cli", *_calibrate(
+        tmp_path, "--backend", "sim:pace=1")], stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stderr:  # the run has started: its first line
+            if line.startswith("running "):
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert not (tmp_path / "lab-rig.r2.yaml").exists()

@@ -109,10 +109,11 @@ def calibrate(workflow: Workflow, rig_path: str | Path, *, opts: Options | None 
     file or None). The new revision is written only when the run completed, every check
     passed and ``write`` is true."""
     from analysis.recording import read
-    from rig.errors import UsageError
+    from rig.commands.run import EXIT_CODES
+    from rig.errors import IncompleteError, UsageError
     from rig.files.config import load_rig
     from rig.files.protocol import load_protocol
-    from rig.files.revision import write_revision
+    from rig.files.revision import revision_path, write_revision
     from rig.planning.plan import plan
     from rig.session.assemble import run_protocol
 
@@ -125,14 +126,26 @@ def calibrate(workflow: Workflow, rig_path: str | Path, *, opts: Options | None 
     if not pl.ok:
         raise UsageError("the calibration would exceed the rig's limits: " + "; ".join(
             v for s in pl.steps for v in s.violations))
+    target = Path(rig_out) if rig_out else revision_path(rig_path, rig.revision + 1)
+    if write and target.exists():  # known before anything runs: nothing is run for nothing
+        raise UsageError(f"{target} exists: revision {rig.revision + 1} of this rig file was "
+                         f"written already (by a calibration before this one); calibrate "
+                         f"from it (--rig {target}) or name another file with --rig-out; "
+                         "nothing was run")
     res, log = run_protocol(pl, backend_spec=backend, out=out, prompter=prompter,
                             display=display, setup=lambda sim: workflow.setup(sim, opts))
     if res.outcome != "completed":
-        raise UsageError(f"the calibration run did not complete ({res.outcome}: {res.reason});"
-                         f" nothing was written (log: {log})")
+        raise IncompleteError(f"the calibration run did not complete ({res.outcome}: "
+                              f"{res.reason}); nothing was written (log: {log})",
+                              status=EXIT_CODES.get(res.outcome, 3))
     cal = workflow.analyze(read(log), rig, opts)
     new = None
     if write and cal.ok:  # a check's result is kept in the history even with no change
-        new = write_revision(rig_path, cal.changes, workflow=workflow.name,
-                             result=cal.summary, log=str(log), out=rig_out)
+        try:
+            new = write_revision(rig_path, cal.changes, workflow=workflow.name,
+                                 result=cal.summary, log=str(log), out=rig_out)
+        except FileExistsError as exc:  # written meanwhile, by another calibration
+            raise IncompleteError(f"{exc.filename} was written while this calibration ran: "
+                                  f"it is left as it is; this calibration's result is in "
+                                  f"its log {log}") from None
     return cal, log, new
