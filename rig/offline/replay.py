@@ -115,8 +115,9 @@ class Replay:
                 if t.schema_encoding else None
             self._channels[t.topic] = Channel(t.topic, message_encoding=t.message_encoding,
                                               schema=schema, context=self._ctx)
-        from rig.subscribers.live_gate import LiveGate
+        from rig.subscribers.live_gate import LiveGate, quiet_sdk_logs
 
+        quiet_sdk_logs()
         # the SDK's server on a private port; clients come through the gate (origins, bounds,
         # an end in bounded time: rig.subscribers.live_gate)
         self._server = foxglove.start_server(

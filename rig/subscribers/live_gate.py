@@ -56,6 +56,16 @@ _QUIET = logging.Logger("rig.live_gate", level=logging.CRITICAL + 1)
 Command = Callable[[str, str, bool], tuple[bool, str]]
 
 
+def quiet_sdk_logs() -> None:
+    """The SDK's server logs each malformed message and each slow client it drops at ERROR,
+    through Python's logging; with no handler configured those reach the run's terminal, one
+    line a frame (a client can flood it). A null handler on its logger keeps them there, for
+    a program that configures logging, and off the terminal otherwise."""
+    sdk = logging.getLogger("foxglove")
+    if not any(isinstance(h, logging.NullHandler) for h in sdk.handlers):
+        sdk.addHandler(logging.NullHandler())
+
+
 def new_token() -> str:
     return secrets.token_urlsafe(12)
 

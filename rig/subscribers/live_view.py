@@ -122,8 +122,9 @@ class LiveView:
         import foxglove
         from foxglove import Capability, Channel, Context, Schema, Service, ServiceSchema
 
-        from rig.subscribers.live_gate import LiveGate
+        from rig.subscribers.live_gate import LiveGate, quiet_sdk_logs
 
+        quiet_sdk_logs()
         ctx = self._ctx = Context()  # this run's own: nothing process-wide (kept alive)
         self._open(topic_specs(self._encoder.proto))
         self._channels[TOPIC_STATUS] = Channel(

@@ -96,6 +96,8 @@ def test_an_abort_as_soon_as_the_port_accepts_ends_the_run_interrupted(tmp_path)
         port, token, line = _live_line(proc)
         with client(port, token=token) as ws:
             _, services = subscribe_all(ws)
+            for junk in ("{", '{"op": "nonsense"}', b"\x07garbage"):  # logged by the SDK
+                ws.send(junk)
             ok, answer = call_and_wait(ws, services["abort"])
         _out, err = _finish(proc, 60)
     finally:
@@ -103,6 +105,7 @@ def test_an_abort_as_soon_as_the_port_accepts_ends_the_run_interrupted(tmp_path)
             proc.kill()
     assert ok, answer
     assert proc.returncode == 130, line + err
+    assert "Invalid message" not in err  # the SDK's complaints stay off the terminal
     rec = read(log)
     assert rec.outcome == "interrupted" and "live view" in rec.end["reason"]
     assert rec.duration_s < 20
