@@ -192,8 +192,9 @@ def test_a_stalled_viewer_neither_holds_the_run_at_its_end_nor_blocks_ctrl_c(tmp
         try:
             port, _token, _ = _live_line(proc)
             with _stalled(port):
-                if interrupt:
-                    time.sleep(6)  # wall time: the viewer's buffers fill while the run drives
+                if interrupt:  # once the run has driven long enough to fill the viewer's
+                    _wait_for(lambda log=log: log.exists() and log.stat().st_size > 3e6,
+                              proc)  # buffers: 3 MB of log
                     proc.send_signal(signal.SIGINT)
                 sent = time.monotonic()
                 _out, err = _finish(proc, 60)
@@ -211,30 +212,36 @@ def test_a_stalled_viewer_neither_holds_the_run_at_its_end_nor_blocks_ctrl_c(tmp
     assert "Dropping client" not in err  # the SDK's own complaint never reaches the terminal
 
 
-def test_rig_serve_with_a_stalled_viewer_stops_on_ctrl_c(tmp_path):
+def _wait_for(condition, proc, timeout: float = 60) -> None:
+    """Until ``condition()`` holds (polled; bounded), while ``proc`` runs."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert proc.poll() is None, "the run ended before the condition held"
+        assert time.monotonic() < deadline, "the condition never held"
+        time.sleep(0.05)
+
+
+def test_rig_serve_with_a_stalled_viewer_stops_in_bounded_time(tmp_path):
+    """The replay publishing to a viewer that stopped reading, until far more was published
+    than its buffers hold: the server stops within its bound all the same."""
     runner, _, log = make_run(tmp_path, protocol_text(DWELL.format(record="20 s")))
     runner.run()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "rig.cli", "serve", str(log), "--live", "127.0.0.1:0",
-         "--speed", "50"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    now = [0.0]  # the replay's clock, driven by the test: 0.1 s of log a tick
+    replay = Replay(log, "127.0.0.1", 0, speed=1.0, clock=lambda: now[0]).start()
     try:
-        for line in proc.stderr:
-            if " at ws://" in line:
-                port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
-                break
-        else:
-            pytest.fail("rig serve never said where it serves")
-        with _stalled(port):
-            time.sleep(3)  # wall time: the replay publishes at 50 times the log's pace
-            sent = time.monotonic()
-            proc.send_signal(signal.SIGINT)
-            _out, err = _finish(proc, 30)
-            took = time.monotonic() - sent
+        with _stalled(replay.port):
+            assert replay.wait_subscriptions(4, timeout=10)
+            published = 0
+            for _ in range(400):
+                published += replay.tick()
+                now[0] += 0.1
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, err
-    assert took < 10, took
+        t0 = time.monotonic()
+        closed = replay.close()
+        took = time.monotonic() - t0
+    print(f"published {published} messages to a viewer that never read; closed in {took:.2f} s")
+    assert published == len(replay.times) > 5000  # the whole log, none of it read
+    assert closed and took < 3, took
 
 
 def test_a_clients_playback_speed_out_of_range_is_ignored(tmp_path):

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from rig.files.yamlfile import read_text_file
 from rig.workflows.campaign.build import run_task
 from rig.workflows.campaign.tasks import Task
 
@@ -45,7 +46,7 @@ def paper_runs(*, quick: bool = False) -> list[Run]:
 
     def add(fig, name, spring, preload, freq):
         path = folder / name
-        text = path.read_text()
+        text = read_text_file(path)  # as every file is read: regular, at most 1 MiB
         if quick:
             text = text.replace("modulation_frequency: 0.003 Hz", "modulation_frequency: 0.05 Hz")
             text = text.replace("settle: 5 s, record: 10 s", "settle: 1 s, record: 1 s")
