@@ -12,7 +12,7 @@ library at import time.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any, Protocol, runtime_checkable
@@ -38,11 +38,17 @@ class BackendError(OSError):
         The vendor's error code (NI-DAQmx codes are negative integers), kept as an attribute.
     sample_index : int or None
         The sample index at which the error was detected, when known.
+    output_running : bool
+        The error stopped the inputs only: the output still plays what was queued and takes
+        more through :meth:`PlayOut.play_out` (the engine fades the drive by it). False: the
+        output was stopped at 0 V with the error, and nothing more can be written.
     """
 
-    def __init__(self, message: str, *, code: int | None = None, sample_index: int | None = None):
+    def __init__(self, message: str, *, code: int | None = None, sample_index: int | None = None,
+                 output_running: bool = False):
         self.code = code
         self.sample_index = sample_index
+        self.output_running = output_running
         text = message if code is None else f"{message} (error {code})"
         super().__init__(text)
 
@@ -284,6 +290,17 @@ class EmergencyZero(Protocol):
 
     @classmethod
     def emergency_zero(cls, spec: BackendSpec, request: BackendRequest) -> bool: ...
+
+
+@runtime_checkable
+class PlayOut(Protocol):
+    """A backend whose output can outlive an input error (its own clock, a separate task):
+    after an error raised with ``output_running`` true, ``play_out`` queues these drive blocks
+    after those written and returns once all of them have been output; nothing is read. The
+    engine fades the drive to 0 V through it, then calls ``stop()``. It raises a
+    :class:`BackendError` if the output fails too (the output is then stopped at 0 V)."""
+
+    def play_out(self, blocks: Sequence[np.ndarray]) -> None: ...
 
 
 @runtime_checkable

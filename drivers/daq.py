@@ -17,6 +17,7 @@ clear :class:`~drivers.base.DeviceNotFoundError`.
 from __future__ import annotations
 
 import contextlib
+import time
 import types
 import warnings
 from collections.abc import Callable
@@ -37,7 +38,7 @@ from drivers.base import (
     DeviceNotFoundError,
     Role,
 )
-from drivers.daq_errors import translate
+from drivers.daq_errors import INPUT_ERRORS, translate
 from drivers.drive_check import check_drive
 from drivers.watchdog import HardwareWatchdog, WatchdogUnsupportedError
 
@@ -220,6 +221,8 @@ class DaqBackend:
     def read(self, n: int, timeout: float = 10.0) -> Block:
         if not self._started or self._stopped:
             raise DeviceError("backend not running")
+        if self._ai is None:
+            raise DeviceError("the inputs stopped with an error: nothing more can be read")
         chans = len(self.request.channels)
         if self._buf is None or self._buf.shape[1] != n:
             self._buf = np.empty((chans, n))
@@ -233,8 +236,8 @@ class DaqBackend:
             if "open" in self._flags_supported and stream.open_chans_exist:
                 self._flag(flags, stream.open_chans, FLAG_FAULT)
         except BaseException as exc:
-            self._fail_safe()
-            raise translate(exc, f"reading {n} samples", self.daqmx) from None
+            raise self._input_failure(translate(exc, f"reading {n} samples", self.daqmx)) \
+                from None
         data = self._buf * self._scale[:, None]
         over = np.max(np.abs(data), axis=1) >= 0.999 * self._fs
         flags[over] |= FLAG_OVERRANGE
@@ -246,6 +249,43 @@ class DaqBackend:
         blk = Block(index=self._read, data=data, flags=flags)
         self._read += n
         return blk
+
+    def _input_failure(self, err: BaseException) -> BaseException:
+        """An input error (an overwritten buffer, a FIFO overflow, a timeout) stops the inputs
+        only when the output runs on its own clock (start_trigger): the AO task plays on and
+        takes the engine's ramp-down through :meth:`play_out`. Anything else: fail safe."""
+        if isinstance(err, INPUT_ERRORS) and self.sync == "start_trigger" and self._ao is not None:
+            if self._ai is not None:
+                with contextlib.suppress(Exception):
+                    self._ai.stop()
+                with contextlib.suppress(Exception):
+                    self._ai.close()
+                self._ai = None
+            err.output_running = True
+        else:
+            self._fail_safe()
+        return err
+
+    def play_out(self, blocks) -> None:
+        """After an input error that left the output running: write ``blocks`` and return once
+        the AO task has generated every sample written (the contract's optional part). If it
+        does not within the drive's length plus 2 s, or fails, the output is stopped at 0 V
+        and the error raised."""
+        if self._stopped or self._ao is None:
+            raise DeviceError("backend not running")
+        for block in blocks:
+            self._write_checked(block)
+        deadline = time.monotonic() + (self._written - self._read) / self.info.sample_rate_hz + 2
+        try:
+            while self._ao.out_stream.total_samp_per_chan_generated < self._written:
+                if time.monotonic() > deadline:
+                    raise DeviceError("the output did not play out the ramp-down in time")
+                if self.watchdog is not None:
+                    self.watchdog.kick()
+                time.sleep(0.005)  # real hardware: the AO task plays at its sample clock
+        except BaseException as exc:
+            self._fail_safe()
+            raise translate(exc, "playing out the ramp-down", self.daqmx) from None
 
     def attach_monitor(self, monitor) -> None:
         """The vibrometer's signal monitor (the contract's optional part): while its ``lost``

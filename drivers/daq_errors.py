@@ -27,6 +27,8 @@ ERROR_CLASSES: dict[int, type[BackendError]] = {
     -200022: DeviceError,  # resource reserved (another task or program owns the device)
     -200324: DeviceNotFoundError,  # device absent
 }
+#: The errors that stop an acquisition's inputs only: an output task on its own clock plays on.
+INPUT_ERRORS = (InputOverflowError, ReadTimeoutError)
 HINTS = {
     -200022: "the device is in use by another task or program",
     -200324: "the device is not connected or its name is wrong (see `rig devices`)",

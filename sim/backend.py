@@ -24,6 +24,7 @@ from dataclasses import replace
 import numpy as np
 
 from drivers.base import (
+    BackendError,
     BackendInfo,
     BackendRequest,
     BackendSpec,
@@ -33,6 +34,7 @@ from drivers.base import (
     DeviceError,
     DriveUnderflowError,
 )
+from drivers.daq_errors import ERROR_CLASSES, INPUT_ERRORS
 from drivers.drive_check import check_drive
 from sim.acquisition import acquire
 from sim.config import SimConfig
@@ -155,6 +157,7 @@ class SimBackend:
         self._started = False
         self._stopped = False
         self._failed: Exception | None = None
+        self._inputs_failed: BackendError | None = None  # an input error: the output runs on
         self._paced = PacedClock(rate, cfg.pace, cfg.buffer_seconds, clock, sleep)
         self._last_drive_v = 0.0
         self._drive_before = 0.0  # the last drive sample, for the fractional latency
@@ -217,6 +220,8 @@ class SimBackend:
 
     def read(self, n: int, timeout: float = 10.0) -> Block:
         self._check_running()
+        if self._inputs_failed is not None:
+            raise self._inputs_failed
         if n < 1:
             raise ValueError(f"read needs n >= 1, got {n}")
         start = self._delivered
@@ -248,16 +253,40 @@ class SimBackend:
                 if f.kind == "process_kill":  # what no handler can catch: the supervisor's case
                     os.kill(os.getpid(), getattr(signal, "SIGKILL", signal.SIGTERM))
                 if f.kind == "device_error":
-                    code = int(f.effective_value)
-                    self._fail(DeviceError(
-                        "simulated device error", code=code, sample_index=self._plant_index
-                    ))
+                    self._device_error(int(f.effective_value))
                 if f.kind == "drive_underflow":
                     self._fail(DriveUnderflowError(
                         "output stopped: the host did not write drive data in time",
                         code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
                     ))
                 self._skip(int(f.effective_value))
+
+    def _device_error(self, code: int) -> None:
+        cls = ERROR_CLASSES.get(code, DeviceError)
+        if not issubclass(cls, INPUT_ERRORS):
+            self._fail(cls("simulated device error", code=code, sample_index=self._plant_index))
+        if self._inputs_failed is None:  # the inputs stop; the output plays on
+            self._inputs_failed = cls("simulated device error: the inputs stopped", code=code,
+                                      sample_index=self._plant_index, output_running=True)
+            raise self._inputs_failed
+
+    def play_out(self, blocks) -> None:
+        """After an input error: output ``blocks`` after the drive queued, reading nothing;
+        returns once all of it has been output (the contract's optional part)."""
+        self._check_running()
+        for block in blocks:
+            self._enqueue(block)
+        step = max(self.request.block_size, 1)
+        while self._queued:
+            n = min(step, self._queued)
+            if self.config.pace > 0:
+                self._pace(self._delivered + n, 10.0)
+            if self._faults:
+                self._fire_faults((self._delivered + n) / self._rate)
+            drive = self._take(n)
+            self._acquire(drive)
+            self._last_drive_v = float(drive[-1])
+            self._delivered += n
 
     def stop(self) -> None:
         """Output to 0 V and stop. Idempotent; the simulated rig cannot fail to stop."""

@@ -9,11 +9,17 @@ A fault is ``kind@time[+duration][=value]``; several are joined with ``;``, e.g.
 | vibrometer_loss   | vibrometer signal lost: velocity noise, counter holds | -                |
 | amplifier_clip    | amplifier output saturates at +-value volts          | volts (0.2)      |
 | lost_samples      | the acquisition drops value samples (index jumps)    | samples (100)    |
-| device_error      | the device reports an error on the next read         | code (-200279)   |
+| device_error      | the device reports an error on the next read (below) | code (-200279)   |
 | drive_underflow   | the host stalls: the output runs dry                 | -                |
 | process_kill      | the process running the rig dies (SIGKILL)           | -                |
 
 Without a duration a fault lasts to the end of the run.
+
+A device error takes the exception its DAQmx code maps to (``drivers.daq_errors``). An input
+error (an overwritten buffer, an input FIFO overflow, a read timeout: -200279, -200010,
+-200361, -200714, -200284) stops the inputs only, as on an NI device whose output task runs on
+its own clock: the output goes on playing what was queued and takes more through
+``play_out``. Any other code stops the whole device, its output at 0 V at once.
 """
 
 from __future__ import annotations

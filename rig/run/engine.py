@@ -8,7 +8,8 @@ hardware.
 
 Every exit path (the plan's end, a safety abort, a signal, an exception, a backend error, an
 essential subscriber's failure) goes through :meth:`Engine._shutdown`: the drive is ramped to
-0 V over the ramp-down time when the output still runs, the backend is stopped, and the last
+0 V over the ramp-down time when the output still runs (after an error that stopped the inputs
+only, the ramp is played out unread: ``drivers.base.PlayOut``), the backend is stopped, and the last
 record, :class:`~rig.run.records.RunEnd`, says how the run ended. Subscribers are called back
 during the ramp (the log keeps it) but cannot stop it: the stream isolates their failures.
 """
@@ -23,7 +24,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from drivers.base import Backend, BackendError, Block
+from drivers.base import Backend, BackendError, Block, PlayOut
 from rig.control.safety import ABORT, SafetyMonitor
 from rig.planning.plan import PlannedStep, Segment
 from rig.run.metadata import RunMetadata
@@ -84,7 +85,8 @@ class Engine:
         self.w = 0  # next drive index to write
         self.r = 0  # next input index expected
         self._started = False
-        self._backend_failed = False
+        self._backend_failed = False  # the output stopped with an error: nothing more is written
+        self._inputs_failed: BackendError | None = None  # the inputs stopped, the output runs
         self._stop: RunAbortError | None = None
         self._notes: collections.deque = collections.deque()  # events from other threads
         self._events: list[dict] = []
@@ -145,7 +147,8 @@ class Engine:
             except RunAbortError as a:
                 outcome, reason = a.outcome, a.reason
             except BackendError as exc:
-                self._backend_failed = True
+                if exc is not self._inputs_failed:
+                    self._backend_failed = True
                 outcome, reason = "error", f"backend error: {exc}"
             except BaseException as exc:  # every path must end at 0 V with an end record
                 self._shutdown("error", f"{type(exc).__name__}: {exc}")
@@ -176,7 +179,11 @@ class Engine:
                         not_output_from=self.r, not_output_to=self.w)
         try:
             if self._started and not self._backend_failed:
-                self._ramp_down()
+                failed = self._ramp_down()
+                if failed is not None:  # the inputs stopped during the ramp, which went on
+                    reason = f"{reason}; during the ramp-down: {failed} (the ramp was output " \
+                             "unread)"
+                    outcome = "error" if outcome == "completed" else outcome
         except BackendError as exc:
             reason = f"{reason}; during the ramp-down: {exc}"
             if outcome == "completed":
@@ -208,33 +215,45 @@ class Engine:
             return outcome, reason
         return ("error" if outcome == "completed" else outcome), f"{reason}; then {fatal}"
 
-    def _ramp_down(self) -> None:
-        """Fade whatever is playing to 0 V over the ramp-down time, then flush the queue."""
+    def _ramp_down(self) -> BackendError | None:
+        """Fade whatever is playing to 0 V over the ramp-down time, then flush the queue. If
+        the inputs stop with an error on the way (or had stopped), the rest is played out; an
+        error that stopped them during the ramp is returned."""
         p = self._playing
         ramp = max(1, math.ceil(self.settings.ramp_down_s * self.rate / self.n))
+        fade = None
         if p is not None and p.level > 0:
             # the ramp reaches the output after the drive already queued: w - r samples
+            unread = "" if self._inputs_failed is None else \
+                "; the inputs stopped with the error: the ramp is output unread"
             self._event("ramp_down", f"ramping the {p.program.kind} drive from {p.level:.3g} V "
                         f"to 0 V over {ramp * self.n / self.rate:.2f} s; it reaches the output "
-                        f"{(self.w - self.r) / self.rate:.3f} s after the decision",
+                        f"{(self.w - self.r) / self.rate:.3f} s after the decision{unread}",
                         decided_at=self.r, ramp_from=self.w, program=p.program.kind)
-            self._fade(ramp, checks=False)
-        else:  # silent already: the ramp's length at 0 V
-            for _ in range(ramp):
-                self._pump(np.zeros(self.n), checks=False)
-        for _ in range(self.queue_blocks + 1):
-            self._pump(np.zeros(self.n), checks=False)
-
-    def _fade(self, blocks: int, *, checks: bool = True) -> None:
-        """The playing program's fade to 0 V over ``blocks`` blocks."""
-        fade = self._playing.fade()
-        for k in range(blocks):
-            self._pump(fade(self.w, self.n, 1 - (k + 1) / blocks), checks=checks)
+            fade = p.fade()
+        unread, failed = [], None
+        for k in range(ramp + self.queue_blocks + 1):  # else silent: the ramp's length at 0 V
+            block = fade(self.w, self.n, 1 - (k + 1) / ramp) if fade and k < ramp \
+                else np.zeros(self.n)
+            if self._inputs_failed is None:
+                try:
+                    self._pump(block, checks=False)
+                except BackendError as exc:
+                    if exc is not self._inputs_failed:
+                        raise  # the output failed as well: stopped at 0 V
+                    failed = exc
+                continue  # (the block was written before the read failed)
+            unread.append(self._publish_drive(self.safety.clip_drive(block)))
+        if unread:
+            self.backend.play_out(unread)
+        return failed
 
     def _fade_out(self, seconds: float) -> None:
         """Fade what plays to 0 V over ``seconds`` (a step's end, a change of program)."""
         if self._playing is not None and self._playing.level > 0:
-            self._fade(max(1, math.ceil(seconds * self.rate / self.n)))
+            fade, blocks = self._playing.fade(), max(1, math.ceil(seconds * self.rate / self.n))
+            for k in range(blocks):
+                self._pump(fade(self.w, self.n, 1 - (k + 1) / blocks))
 
     # ---- steps and segments ------------------------------------------------------------------
 
@@ -311,9 +330,13 @@ class Engine:
         else:  # output and input start together, on the first block of the plan
             self.backend.start(drive)
             self._started = True
+        self._publish_drive(drive)
+
+    def _publish_drive(self, drive: np.ndarray) -> np.ndarray:
         self.stream.publish(DriveBlock(self.w, drive, self._step_index))
         self.w += drive.size
         self._ctx.w = self.w
+        return drive
 
     def _pump(self, drive: np.ndarray, *, checks: bool = True) -> None:
         """Queue one drive block, then read and process input blocks until no more than
@@ -338,8 +361,11 @@ class Engine:
     def _read(self) -> Block:
         try:
             block = self.backend.read(self.n, timeout=max(10.0, 4 * self.n / self.rate))
-        except BackendError:
-            self._backend_failed = True
+        except BackendError as exc:
+            if exc.output_running and isinstance(self.backend, PlayOut):
+                self._inputs_failed = exc  # the output plays on: the ramp-down is played out
+            else:
+                self._backend_failed = True
             raise
         if block.index != self.r:
             lost = block.index - self.r

@@ -225,6 +225,11 @@ class FakeOutStream:
     def __init__(self, task):
         object.__setattr__(self, "task", task)
 
+    @property
+    def total_samp_per_chan_generated(self):
+        real_property(OutStream, "total_samp_per_chan_generated")
+        return self.task.dev.written  # the fake's output plays everything at once
+
     def __setattr__(self, name, value):
         real_property(OutStream, name)
         self.task.dev.log("out_stream", self.task.name, name, value)

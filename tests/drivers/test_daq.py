@@ -9,6 +9,7 @@ import pytest
 from nidaqmx import constants
 
 from drivers.base import (
+    BackendError,
     BackendRequest,
     BackendSpec,
     ChannelRequest,
@@ -151,16 +152,56 @@ def test_stop_puts_zero_volts_out_and_releases_every_task():
     ],
 )
 def test_daqmx_errors_become_project_errors_with_their_code_and_zero_volts(where, code, cls):
+    # with a shared clock the output stops with any error, an input error's included
     dev = FakeDevice(rate_coercion=ni9234, fail={where: (2 if where == "write" else 1, code)})
-    b, dev, _ = backend(dev)
+    b, dev, _ = backend(dev, sync="shared_clock")
     with pytest.raises(cls) as err:
         b.start(np.full(N, 0.4))
         b.write(np.full(N, 0.4))
         b.read(N)
-    assert err.value.code == code
+    assert err.value.code == code and not err.value.output_running
     assert dev.output_voltage == 0.0
     assert all(t.closed for t in dev.tasks)
     b.stop()
+
+
+@pytest.mark.parametrize("code", [-200279, -200010, -200361, -200714, -200284])
+def test_an_input_error_leaves_an_output_on_its_own_clock_playing_the_ramp_down(code):
+    # start_trigger: the AO task has its own sample clock, so an input error stops the AI task
+    # only; the engine's ramp is written and played out, then stop() puts 0 V out
+    dev = FakeDevice(rate_coercion=ni9234, fail={"read": (1, code)})
+    b, dev, _ = backend(dev)
+    b.start(np.full(N, 0.4))
+    b.write(np.full(N, 0.4))
+    with pytest.raises(BackendError) as err:
+        b.read(N)
+    assert err.value.code == code and err.value.output_running
+    ai, ao = dev.tasks[0], dev.tasks[1]
+    assert ai.closed and not ao.closed and dev.output_voltage == pytest.approx(0.4)
+    with pytest.raises(DeviceError):
+        b.read(N)
+    ramp = [np.linspace(0.4, 0.2, N), np.linspace(0.2, 0.0, N), np.zeros(N)]
+    b.play_out(ramp)
+    np.testing.assert_array_equal(np.concatenate(dev.ao_samples[-3:]), np.concatenate(ramp))
+    b.stop()
+    assert dev.output_voltage == 0.0 and all(t.closed for t in dev.tasks)
+
+
+def test_an_output_that_does_not_play_out_its_ramp_is_stopped_at_0_v(monkeypatch):
+    dev = FakeDevice(rate_coercion=ni9234, fail={"read": (1, -200279)})
+    b, dev, _ = backend(dev)
+    b.start(np.full(N, 0.4))
+    with pytest.raises(InputOverflowError):
+        b.read(N)
+    # the AO task stalls: it never generates what is written (a clock that stopped)
+    monkeypatch.setattr(type(dev.tasks[1].out_stream), "total_samp_per_chan_generated",
+                        property(lambda self: 0))
+    clock = iter(range(0, 1000, 1))
+    monkeypatch.setattr("drivers.daq.time.monotonic", lambda: float(next(clock)))
+    monkeypatch.setattr("drivers.daq.time.sleep", lambda s: None)
+    with pytest.raises(DeviceError, match="did not play out"):
+        b.play_out([np.zeros(N)])
+    assert dev.output_voltage == 0.0 and all(t.closed for t in dev.tasks)
 
 
 def test_underflow_when_the_drive_runs_dry():

@@ -34,8 +34,10 @@ MATRIX = [
      "-200290", None),
     ("lost samples", "sim:faults=lost_samples@5s=300", None, "completed",
      "ran to its end", "samples_lost"),
-    ("device error mid-run", "sim:faults=device_error@5s=-200279", None, "error",
-     "-200279", None),
+    ("input error mid-run", "sim:faults=device_error@5s=-200279", None, "error",
+     "-200279", "ramp_down"),
+    ("device gone mid-run", "sim:faults=device_error@5s=-200324", None, "error",
+     "-200324", "output_stopped"),
 ]
 
 
@@ -49,13 +51,14 @@ def test_fault_matrix(tmp_path, fault, spec, change, outcome, words, event, caps
     assert words in result.reason
     assert rec.complete and rec.outcome == outcome and words in rec.end["reason"]
     assert backend.output_voltage == 0.0
-    if outcome == "error":
+    if outcome == "error" and event != "ramp_down":
         # the device stopped its output itself: the log says so, and which samples never left
         stop = next(e for e in rec.events if e["kind"] == "output_stopped")
         assert stop["not_output_to"] == rec.drive_index[-1] + 1
     else:
         assert np.all(rec.drive[-256:] == 0.0)
-    if outcome == "aborted":
+        assert not any(e["kind"] == "output_stopped" for e in rec.events)
+    if outcome == "aborted" or event == "ramp_down":  # an input error: the output ramps on
         ramp = next(e for e in rec.events if e["kind"] == "ramp_down")
         latency = (ramp["ramp_from"] - ramp["decided_at"]) / rec.sample_rate_hz
         with capsys.disabled():

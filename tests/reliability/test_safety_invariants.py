@@ -18,7 +18,8 @@ FAULTS = st.one_of(
     st.builds(lambda t, v: f"amplifier_clip@{t:.2f}s={v:.3f}", st.floats(0, 6),
               st.floats(0.001, 0.5)),  # a clip of 0 V is refused by the fault's validation
     st.builds(lambda t, v: f"lost_samples@{t:.2f}s={v}", st.floats(0, 6), st.integers(1, 2000)),
-    st.builds(lambda t: f"device_error@{t:.2f}s=-200279", st.floats(0, 6)),
+    st.builds(lambda t, c: f"device_error@{t:.2f}s={c}", st.floats(0, 6),
+              st.sampled_from([-200279, -200284, -200324, -200022])),
 )
 
 
@@ -75,7 +76,8 @@ def test_drive_invariants(tmp_path_factory, case, faults):
     assert np.max(np.abs(np.diff(d)), initial=0.0) <= slope * 1.05 + 1e-9
     # ends at 0 V: the last samples written are 0, or the device stopped its output itself
     assert backend.output_voltage == 0.0
-    if result.outcome != "error":
+    stopped = [e for e in rec.events if e["kind"] == "output_stopped"]
+    if stopped:  # only an error that stopped the output itself
+        assert result.outcome == "error"
+    else:  # every other path, an input error's included: the drive ramped to 0 V
         assert np.all(d[-256:] == 0.0)
-    else:
-        assert any(e["kind"] == "output_stopped" for e in rec.events)

@@ -213,22 +213,46 @@ def test_a_signal_during_the_random_drive_fades_it(tmp_path):
     assert_faded(rec, backend)
 
 
-def test_a_device_error_during_the_random_drive_stops_the_output(tmp_path):
-    # a device that failed cannot be written: its own stop puts the output at 0 V (as for
-    # sine drives); the log says which drive was never output
+def test_a_device_error_during_the_random_drive_fades_it(tmp_path):
+    # an input error (-200279, the input buffer overwritten) stops the inputs only: the output
+    # plays on, and the engine fades the random drive through it, unread
     result, backend, rec, _ = run(tmp_path, random_text(),
                                   spec=f"sim:faults=device_error@{TEST_STARTS_S + 2}s")
-    assert result.outcome == "error" and "device error" in result.reason
+    assert result.outcome == "error" and "-200279" in result.reason
+    assert_faded(rec, backend)
+    assert backend.samples_read == rec.drive.size  # all of it, the fade included, was output
+    assert not any(e["kind"] == "output_stopped" for e in rec.events)
+
+
+def test_a_device_that_fails_whole_stops_the_output_and_says_what_was_not_output(tmp_path):
+    # a device gone (-200324) cannot be written: its own stop puts the output at 0 V (as for
+    # sine drives); the log says which drive was never output
+    result, backend, rec, _ = run(tmp_path, random_text(),
+                                  spec=f"sim:faults=device_error@{TEST_STARTS_S + 2}s=-200324")
+    assert result.outcome == "error" and "-200324" in result.reason
     assert backend.output_voltage == 0.0
     assert any(e["kind"] == "output_stopped" for e in rec.events)
+    assert not any(e["kind"] == "ramp_down" for e in rec.events)
 
 
-def test_a_device_error_in_the_random_drive_after_a_late_fault_still_fades(tmp_path):
-    # a device error that comes during the fade itself: the fade is cut, the output stopped
+def test_an_input_error_during_the_fade_lets_the_fade_go_on_and_says_so(tmp_path):
+    # an abort, then an input error half-way through the 1 s fade: the rest of the fade is
+    # output unread, and the reason names both
     result, backend, rec, _ = run(
         tmp_path, random_text(),
         spec=f"sim:faults=accel_open@{TEST_STARTS_S + 2}s;"
              f"device_error@{TEST_STARTS_S + 2.5}s")
+    assert result.outcome == "aborted" and "sensor fault" in result.reason
+    assert "during the ramp-down" in result.reason and "-200279" in result.reason
+    assert_faded(rec, backend)
+    assert backend.samples_read == rec.drive.size
+
+
+def test_an_output_error_during_the_fade_cuts_it(tmp_path):
+    result, backend, rec, _ = run(
+        tmp_path, random_text(),
+        spec=f"sim:faults=accel_open@{TEST_STARTS_S + 2}s;"
+             f"device_error@{TEST_STARTS_S + 2.5}s=-200324")
     assert result.outcome == "aborted" and "during the ramp-down" in result.reason
     assert backend.output_voltage == 0.0
 

@@ -166,12 +166,31 @@ def test_lost_samples_show_as_a_jump_of_the_index():
     assert sorted(set(steps)) == [N, N + 100]
 
 
-def test_device_error_carries_its_code():
-    b = open_sim("sim:faults=device_error@0.1s=-200361")
+def test_a_device_error_stops_the_whole_device_at_0_v():
+    b = open_sim("sim:faults=device_error@0.1s=-200324")
     with pytest.raises(DeviceError) as err:
         run_blocks(b, 10)
-    assert err.value.code == -200361
+    assert err.value.code == -200324 and not err.value.output_running
     assert b.output_voltage == 0.0
+    with pytest.raises(DeviceError):
+        b.play_out([np.zeros(N)])
+
+
+def test_an_input_error_stops_the_inputs_and_the_output_plays_on():
+    # -200361, an input FIFO overflow: the output task runs on its own clock
+    b = open_sim("sim:faults=device_error@0.1s=-200361")
+    with pytest.raises(InputOverflowError) as err:
+        run_blocks(b, 10)
+    assert err.value.code == -200361 and err.value.output_running
+    assert b.output_voltage != 0.0  # still playing what was queued
+    with pytest.raises(InputOverflowError):
+        b.read(N)
+    read_before = b.samples_read
+    queued = b.drive_queued
+    b.play_out([np.full(N, 0.05), np.zeros(N)])
+    assert b.drive_queued == 0 and b.samples_read == read_before + queued + 2 * N
+    assert b.output_voltage == 0.0
+    b.stop()
 
 
 def test_injected_drive_underflow():
