@@ -255,22 +255,18 @@ class DaqBackend:
         only when the output runs on its own clock (start_trigger): the AO task plays on and
         takes the engine's ramp-down through :meth:`play_out`. Anything else: fail safe."""
         if isinstance(err, INPUT_ERRORS) and self.sync == "start_trigger" and self._ao is not None:
-            if self._ai is not None:
-                with contextlib.suppress(Exception):
-                    self._ai.stop()
-                with contextlib.suppress(Exception):
-                    self._ai.close()
-                self._ai = None
+            with contextlib.suppress(Exception):
+                self._ai.stop()
+            self._release(("_ai",))
             err.output_running = True
         else:
             self._fail_safe()
         return err
 
     def play_out(self, blocks) -> None:
-        """After an input error that left the output running: write ``blocks`` and return once
-        the AO task has generated every sample written (the contract's optional part). If it
-        does not within the drive's length plus 2 s, or fails, the output is stopped at 0 V
-        and the error raised."""
+        """After an input error that left the output running: write ``blocks``, return once the
+        AO task has generated every sample written; else (a failure, or not within the drive's
+        length plus 2 s) 0 V at once and the error raised. The contract's optional part."""
         if self._stopped or self._ao is None:
             raise DeviceError("backend not running")
         for block in blocks:
@@ -373,8 +369,8 @@ class DaqBackend:
     def _zero_output(self) -> None:
         zero_output(self.daqmx, self.request.ao_physical, self.request.ao_range_v)
 
-    def _release(self) -> None:
-        for attr in ("_ai", "_ao"):
+    def _release(self, attrs=("_ai", "_ao")) -> None:
+        for attr in attrs:
             task = getattr(self, attr)
             if task is not None:
                 with contextlib.suppress(Exception):
@@ -402,18 +398,3 @@ def zero_output(daqmx, ao_physical: str, ao_range_v: float) -> bool:
         with contextlib.suppress(Exception):
             task.close()
 
-
-def list_devices(daqmx=None) -> tuple[list[str], str]:
-    """Names and product types of the DAQ devices found, and a note (e.g. driver absent)."""
-    try:
-        daqmx = daqmx or load_daqmx()
-        system = daqmx.system.System.local()
-        devices = [f"{d.name} ({d.product_type})" for d in system.devices]
-        return devices, "" if devices else "NI-DAQmx is installed but finds no device"
-    except DeviceNotFoundError as exc:
-        return [], str(exc)
-    except Exception as exc:  # noqa: BLE001 - any driver failure is reported, not raised
-        if daqmx is not None and isinstance(exc, daqmx.errors.DaqNotFoundError):
-            return [], ("NI-DAQmx driver not installed on this machine: no DAQ devices can be "
-                        "listed (the simulated rig needs nothing)")
-        return [], f"cannot list DAQ devices: {type(exc).__name__}: {exc}"

@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 import signal
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import replace
 
@@ -38,6 +37,7 @@ from drivers.daq_errors import ERROR_CLASSES, INPUT_ERRORS
 from drivers.drive_check import check_drive
 from sim.acquisition import acquire
 from sim.config import SimConfig
+from sim.drive_queue import DriveQueue
 from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
 from sim.model_channels import MODEL_ROLES, ModelChannels
 from sim.noise import ChunkedNormals
@@ -142,9 +142,7 @@ class SimBackend:
         self._state[XD_BEAM] = cfg.initial_velocity
         self._sstate = np.zeros(SENSOR_STATE)
         self._sstate[SS_DISPLACEMENT_ZERO] = cfg.rest_displacement  # decoder reset at rest
-        self._queue: deque[np.ndarray] = deque()
-        self._queued = 0
-        self._head_offset = 0  # samples already consumed from the first queued array
+        self._queue = DriveQueue()
         self._plant_index = 0  # samples of drive consumed by the plant
         self._delivered = 0  # AI samples delivered so far
         self._lost = 0  # AI samples lost by an injected fault (the index jumps over them)
@@ -177,7 +175,7 @@ class SimBackend:
 
     @property
     def drive_queued(self) -> int:
-        return self._queued
+        return self._queue.size
 
     @property
     def output_voltage(self) -> float:
@@ -229,13 +227,13 @@ class SimBackend:
             self._pace(start + n, timeout)
         if self._faults:
             self._fire_faults((start + n) / self._rate)
-        if self._queued < n:
+        if self._queue.size < n:
             self._fail(DriveUnderflowError(
-                f"drive underflow at sample {self._plant_index}: {self._queued} samples queued, "
-                f"{n} needed (regeneration is not allowed)",
+                f"drive underflow at sample {self._plant_index}: {self._queue.size} samples "
+                f"queued, {n} needed (regeneration is not allowed)",
                 code=CODE_DRIVE_UNDERFLOW, sample_index=self._plant_index,
             ))
-        drive = self._take(n)
+        drive = self._queue.take(n)
         data, block_flags = self._acquire(drive)
         self._last_drive_v = float(drive[-1])
         self._delivered = start + n
@@ -277,13 +275,13 @@ class SimBackend:
         for block in blocks:
             self._enqueue(block)
         step = max(self.request.block_size, 1)
-        while self._queued:
-            n = min(step, self._queued)
+        while self._queue.size:
+            n = min(step, self._queue.size)
             if self.config.pace > 0:
                 self._pace(self._delivered + n, 10.0)
             if self._faults:
                 self._fire_faults((self._delivered + n) / self._rate)
-            drive = self._take(n)
+            drive = self._queue.take(n)
             self._acquire(drive)
             self._last_drive_v = float(drive[-1])
             self._delivered += n
@@ -292,7 +290,6 @@ class SimBackend:
         """Output to 0 V and stop. Idempotent; the simulated rig cannot fail to stop."""
         self._stopped = True
         self._queue.clear()
-        self._queued = 0
         self._last_drive_v = 0.0
 
     # ---- internals ------------------------------------------------------------------------
@@ -309,52 +306,23 @@ class SimBackend:
         """Hardware stops on an error: output to 0 V, every later call re-raises."""
         self._failed = exc
         self._queue.clear()
-        self._queued = 0
         self._last_drive_v = 0.0
         raise exc
 
     def _enqueue(self, drive: np.ndarray) -> None:
         arr = check_drive(drive, self.info.ao_range_v)
         self._queue.append(arr)
-        self._queued += arr.size
-
-    def _take(self, n: int) -> np.ndarray:
-        head = self._queue[0]
-        off = self._head_offset
-        if head.size - off >= n:
-            out = head[off : off + n]
-            if head.size - off == n:
-                self._queue.popleft()
-                self._head_offset = 0
-            else:
-                self._head_offset = off + n
-            self._queued -= n
-            return out
-        parts, need = [], n
-        while need:
-            head = self._queue[0]
-            avail = head.size - self._head_offset
-            take = min(avail, need)
-            parts.append(head[self._head_offset : self._head_offset + take])
-            need -= take
-            if take == avail:
-                self._queue.popleft()
-                self._head_offset = 0
-            else:
-                self._head_offset += take
-        self._queued -= n
-        return np.concatenate(parts)
 
     def _skip(self, n_lost: int) -> None:
         """Lose ``n_lost`` input samples: the plant runs on, nothing is delivered for them."""
         if n_lost <= 0:
             return
-        if self._queued < n_lost:
+        if self._queue.size < n_lost:
             self._fail(DriveUnderflowError(
                 "drive underflow while samples were lost", code=CODE_DRIVE_UNDERFLOW,
                 sample_index=self._plant_index,
             ))
-        self._acquire(self._take(n_lost))
+        self._acquire(self._queue.take(n_lost))
         self._lost += n_lost
 
     def _acquire(self, drive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -404,7 +372,7 @@ class SimBackend:
 
     def _pace(self, upto_index: int, timeout: float) -> None:
         """Hold the virtual clock to ``pace`` times wall-clock time (:mod:`sim.pacing`)."""
-        error = self._paced.check(upto_index, self._plant_index, self._queued, self._delivered,
+        error = self._paced.check(upto_index, self._plant_index, self._queue.size, self._delivered,
                                   timeout)
         if error is not None:
             self._fail(error)
