@@ -8,7 +8,8 @@ PROJECT = {"rig", "drivers", "sim", "analysis"}
 # what each package may import of the project (besides itself)
 ALLOWED = {
     "drivers": {"drivers"},
-    "sim": {"sim", "drivers.base", "drivers.drive_check"},  # the contract and its one check
+    # the contract, its one check, and the DAQmx codes the simulated faults raise (a table)
+    "sim": {"sim", "drivers.base", "drivers.drive_check", "drivers.daq_errors"},
     "analysis": {"analysis", "sim.motor"},
     "rig": PROJECT,
 }

@@ -157,7 +157,9 @@ class LiveGate:
 
     async def _shutdown(self) -> None:
         if self._server is not None:
-            self._server.close(close_connections=False)
+            # the listening socket closes now (websockets' own close() defers it to a task,
+            # which the cancellation below would cut short, leaving the port listening)
+            self._server.server.close()
         for conn in list(self._clients):
             conn.transport.abort()  # no close handshake: a stalled client cannot hold us
         self._clients.clear()

@@ -297,3 +297,23 @@ def test_rig_serve_reads_a_log_as_every_reader_does_bomb_and_fifo(tmp_path, caps
     err = capsys.readouterr().err
     assert "refused" in err and "not a regular file" in err and "Traceback" not in err, err
     assert grown_mb < 300, grown_mb
+
+
+def test_once_closed_the_live_view_listens_on_no_port():
+    # a port left listening after the run (in rig serve, in a campaign's process) would serve
+    # stale data to whoever connects: both the gate's and the SDK's must be gone
+    import psutil
+
+    me = psutil.Process()
+
+    def listening():
+        return {c.laddr.port for c in me.net_connections(kind="inet")
+                if c.status == psutil.CONN_LISTEN}
+
+    before = listening()
+    live = LiveView("127.0.0.1", 0).start()
+    with client(live.port) as ws:
+        subscribe_all(ws)
+        assert live.port in listening()
+        live.close()
+    assert listening() - before == set()
