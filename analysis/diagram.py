@@ -3,10 +3,12 @@
 Every branch of period-1 orbits in the range, with its Floquet multipliers and its located
 bifurcations, and the period-2 branches born at its period doublings:
 
-1. **Starts.** In level, each equilibrium at zero excitation (one, or three if bistable). In
-   level and frequency, the one-term solutions at a dozen values across the range, shot to
-   exact orbits: each orbit no branch passes through starts a branch, continued both ways (the
-   high branch of a hardening resonance, the cross-well orbit of a bistable beam).
+1. **Starts** (``analysis.diagram_starts``): the equilibria at zero excitation, the one-term
+   solutions at a dozen values across the range and at every value asked, and the attractors
+   of long integrations from a grid of initial states at the values asked and across the
+   range, each shot to an exact orbit: each orbit no branch passes through starts a branch,
+   continued both ways (the high branch of a hardening resonance, the cross-well orbit of a
+   bistable beam, an isola). Ranges left with no stable orbit are integrated again.
 2. **Continuation** (``analysis.continuation``) follows each through its folds.
 3. **Branch switching.** At a branch point of a symmetric branch (a symmetry-breaking
    pitchfork) both asymmetric branches are followed, along the null direction of
@@ -23,17 +25,16 @@ Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.peri
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from analysis import diagram_starts as starts
+from analysis.attractors import Census, census
 from analysis.continuation import Continuation, Point, Trace, joined
 from analysis.periodic_map import PeriodMap
 from analysis.stability_gaps import no_stable_ranges
-from analysis.theory import solve
 
-#: Values across the range at which one-term solutions seed branches.
-SEED_VALUES = 12
 #: Two fixed points at one parameter value are the same orbit when this close (scaled).
 SAME_ORBIT = 1e-4
 #: Scaled distances of the first point of a switched branch from the bifurcation, tried in turn.
@@ -96,6 +97,7 @@ class Diagram:
     branches: list[Branch]
     bifurcations: list[Bifurcation]
     unstable_ranges: list[tuple[float, float]]  # no stable period-1 or period-2 orbit
+    censuses: list[Census] = field(default_factory=list)  # the integrations' attractors
 
     def orbits_at(self, p: float) -> list[Branch]:
         """Every orbit of the diagram at parameter value p, each a one-point Branch: where a
@@ -123,9 +125,10 @@ class Diagram:
 
 
 def compute(model, parameter: str, fixed: float, bounds: tuple[float, float], *,
-            switch: bool = True) -> Diagram:
-    """The diagram of ``model`` in ``parameter`` ("level" or "omega") over ``bounds``."""
-    return _Builder(model, parameter, fixed, bounds).build(switch)
+            switch: bool = True, asked=()) -> Diagram:
+    """The diagram of ``model`` in ``parameter`` ("level" or "omega") over ``bounds``; the
+    values ``asked`` are starts of their own (their one-term solutions, their attractors)."""
+    return _Builder(model, parameter, fixed, bounds).build(switch, asked)
 
 
 class _Builder:
@@ -149,6 +152,7 @@ class _Builder:
                      for f, m in self.maps.items()}
         self.traces: list[tuple[str, Trace]] = []
         self.mirrors: set[int] = set()  # indices of traces made as mirror images
+        self.censuses: list[Census] = []
 
     def _state_scale(self) -> float:
         m = self.model
@@ -156,17 +160,6 @@ class _Builder:
         return float(max(wells, np.cbrt(self.level_max / m.b), 1e-6))
 
     # ---- the starts ----------------------------------------------------------------------
-
-    def _one_term_seeds(self):
-        lo, hi = self.bounds
-        for p in np.linspace(lo, hi, SEED_VALUES + 2)[1:-1]:
-            z, omega = self.maps[ASYMMETRIC].z_omega(p)
-            sol = solve(self.model, abs(z), omega)
-            for i in range(len(sol)):
-                # A8's sign of z shifts the one-term phase by half a period
-                g = sol.g0[i] - sol.g1[i] * np.cos(sol.psi[i])
-                gp = sol.g1[i] * omega * np.sin(sol.psi[i])
-                yield (SYMMETRIC if sol.kind[i] == 0 else ASYMMETRIC), np.array([g, gp]), p
 
     def known(self, family: str, x: np.ndarray, p: float) -> bool:
         """Whether a computed branch passes through the orbit (x, p): for period-1 orbits a
@@ -197,7 +190,7 @@ class _Builder:
 
     # ---- building ----------------------------------------------------------------------
 
-    def build(self, switch: bool) -> Diagram:
+    def build(self, switch: bool, asked=()) -> Diagram:
         lo, _ = self.bounds
         up = np.array([0.0, 0.0, 1.0])
         if self.parameter == "level" and lo <= 0.0:
@@ -206,15 +199,49 @@ class _Builder:
             if m.a < 0:  # one well's equilibrium; the other's branch is its mirror image
                 self._start(ASYMMETRIC, np.array([np.sqrt(-m.a / m.b), 0.0]), 0.0, up,
                             both=False)
-        for family, x, p in self._one_term_seeds():
-            pt = self.cont[family].correct_at(x, p)
-            if pt is not None and family == ASYMMETRIC and self._is_symmetric(pt):
-                family = SYMMETRIC
-            if pt is not None:
-                self._start(family, pt.x, pt.p, pt.tangent, both=True)
+        for p in starts.seed_values(self.bounds, asked):
+            z, omega = self.maps[ASYMMETRIC].z_omega(p)
+            for symmetric, x in starts.one_term_states(self.model, z, omega):
+                family = SYMMETRIC if symmetric else ASYMMETRIC
+                if self._from_state(x, p, family) is None:  # shot from where it settles
+                    x = starts.settled(self.model, z, omega, p, x)
+                    if x is not None:
+                        self._from_state(x, p, ASYMMETRIC)
+        for p in starts.census_values(self.bounds, asked):
+            self._census(p)
         if switch:
             self._switch_all()
-        return self._assemble()
+        d = self._assemble()
+        again = [self._census(0.5 * (a + b)) for a, b in d.unstable_ranges]
+        if any(again):  # an integration found a periodic attractor where none was stable
+            if switch:
+                self._switch_all()
+            d = self._assemble()
+        return d
+
+    def _from_state(self, x: np.ndarray, p: float, family: str) -> bool | None:
+        """Shoot from state x at p to an orbit of ``family``; start a branch there if no
+        branch passes through it. Whether one was started (None: the shooting failed)."""
+        pt = self.cont[family].correct_at(x, p)
+        if pt is None:
+            return None
+        if family == ASYMMETRIC and self._is_symmetric(pt):
+            family = SYMMETRIC
+            pt = self.cont[SYMMETRIC].correct_at(pt.x, p) or pt
+        elif family == PERIOD_2 and self._is_period_one(pt):
+            return self._from_state(pt.x, p, ASYMMETRIC)
+        before = len(self.traces)
+        self._start(family, pt.x, pt.p, pt.tangent, both=True)
+        return len(self.traces) > before
+
+    def _census(self, p: float) -> bool:
+        """Integrate from a grid of starts at p; each periodic attractor of period 1 or 2
+        that no branch passes through starts one. Whether a branch was started."""
+        z, omega = self.maps[ASYMMETRIC].z_omega(p)
+        c = census(self.model, z, omega, p)
+        self.censuses.append(c)
+        return any([self._from_state(a.sections[0], p, ASYMMETRIC if a.period == 1 else
+                                     PERIOD_2) for a in c.attractors if a.period in (1, 2)])
 
     def _start(self, family: str, x, p, direction, *, both: bool) -> None:
         cont = self.cont[family]
@@ -361,7 +388,7 @@ class _Builder:
                                         (complex(mu[0]), complex(mu[1])), index, br.period,
                                         float(g1), c.index))
         return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
-                       no_stable_ranges(branches, bifs, self.bounds))
+                       no_stable_ranges(branches, bifs, self.bounds), list(self.censuses))
 
 
 def _kind(family: str, kind: str) -> str:
