@@ -25,12 +25,13 @@ Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.peri
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from analysis import diagram_starts as starts
 from analysis.attractors import Census, census
+from analysis.branch_ends import close_ends
 from analysis.continuation import Continuation, Point, Trace, joined
 from analysis.periodic_map import PeriodMap
 from analysis.stability_gaps import no_stable_ranges
@@ -336,36 +337,9 @@ class _Builder:
 
     # ---- assembly ----------------------------------------------------------------------
 
-    def _close_ends(self) -> None:
-        """End each branch that stopped at another family exactly at the located bifurcation
-        it meets there (an asymmetric branch at its pitchfork, a period-2 one at its period
-        doubling), instead of a fraction of a step before it."""
-        # (the pitchfork is the half map's "period-doubling": lambda = -1)
-        meets = {ASYMMETRIC: SYMMETRIC, PERIOD_2: ASYMMETRIC}
-        for n, (family, trace) in enumerate(self.traces):
-            if family not in meets or "bifurcation" not in trace.end:
-                continue
-            cands = [c.point for f, t in self.traces if f == meets[family]
-                     for c in t.crossings if c.kind == "period-doubling"]
-            scale = self.cont[family].scale
-            for end in (0, -1):
-                q = trace.points[end]
-                v = np.array([*q.x, q.p]) / scale
-                best = min(cands, default=None, key=lambda c: np.linalg.norm(
-                    np.array([*c.x, c.p]) / scale - v))
-                if best is None or np.linalg.norm(np.array([*best.x, best.p]) / scale - v) > 0.1:
-                    continue
-                _, mono, dp = self.maps[family].evaluate(best.x, best.p)
-                pt = Point(best.x, best.p, mono, dp, q.tangent)
-                if end == 0:
-                    trace.points.insert(0, pt)
-                    trace.crossings = [replace(c, index=c.index + 1) for c in trace.crossings]
-                else:
-                    trace.points.append(pt)
-            self.traces[n] = (family, trace)
-
     def _assemble(self) -> Diagram:
-        self._close_ends()
+        close_ends(self.traces, {ASYMMETRIC: SYMMETRIC, PERIOD_2: ASYMMETRIC}, self.cont,
+                   self.maps)  # (a pitchfork is the half map's "period-doubling")
         branches, bifs = [], []
         pitchforks = [c.point.p for f, t in self.traces for c in t.crossings
                       if f == SYMMETRIC and c.kind == "period-doubling"]

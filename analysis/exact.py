@@ -147,19 +147,23 @@ class ExactDiagram:
         }
 
 
-def excitation_diagram(motor: MotorParams, frequency_hz: float, force_max: float
-                       ) -> ExactDiagram:
-    """Every branch from 0 to ``force_max`` (N) at one drive frequency."""
+def excitation_diagram(motor: MotorParams, frequency_hz: float, force_max: float,
+                       asked=()) -> ExactDiagram:
+    """Every branch from 0 to ``force_max`` (N) at one drive frequency; the forces ``asked``
+    (N) are starts of their own (analysis.diagram_starts)."""
     raw = dg.compute(Model.of(motor), "level", motor.omega_from_hz(frequency_hz),
-                     (0.0, motor.z_from_force(force_max)))
+                     (0.0, motor.z_from_force(force_max)),
+                     asked=[motor.z_from_force(f) for f in asked])
     return _physical(motor, "excitation", frequency_hz, raw)
 
 
-def frequency_diagram(motor: MotorParams, force: float, f_lo: float, f_hi: float
-                      ) -> ExactDiagram:
-    """Every branch from ``f_lo`` to ``f_hi`` (Hz) at one modal force (N)."""
+def frequency_diagram(motor: MotorParams, force: float, f_lo: float, f_hi: float,
+                      asked=()) -> ExactDiagram:
+    """Every branch from ``f_lo`` to ``f_hi`` (Hz) at one modal force (N); the frequencies
+    ``asked`` (Hz) are starts of their own."""
     raw = dg.compute(Model.of(motor), "omega", motor.z_from_force(force),
-                     (motor.omega_from_hz(f_lo), motor.omega_from_hz(f_hi)))
+                     (motor.omega_from_hz(f_lo), motor.omega_from_hz(f_hi)),
+                     asked=[motor.omega_from_hz(f) for f in asked])
     return _physical(motor, "frequency", force, raw)
 
 

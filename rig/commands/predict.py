@@ -59,16 +59,24 @@ def _specimen(motor) -> str:
 # ---- excitation: orbits at the levels asked, the diagram from 0 to the largest ---------------
 
 def _levels(args, motor, freq, forces) -> int:
+    from analysis.census_report import census_at
     from analysis.exact import excitation_diagram, pair_with_one_term
 
     top = float(forces.max())
-    d = excitation_diagram(motor, freq, max(top * 1.02, 1e-4))
+    d = excitation_diagram(motor, freq, max(top * 1.02, 1e-4), asked=forces)
     rows = [(float(f), pair_with_one_term(motor, freq, float(f), d.orbits_at(float(f))))
             for f in forces]
+    # every negative statement is checked at its level by integration, and so is every level
+    # the diagram integrated at anyway
+    done = {round(float(c.p), 15) for c in d.raw.censuses}
+    checks = {f: census_at(d, f) for f, pairs in rows
+              if any(p.orbit is None for p in pairs)
+              or round(float(motor.z_from_force(f)), 15) in done}
     if args.plot:
         _plot(args.plot, d, motor, f"{freq:g} Hz, {_specimen(motor)}")
     if args.json:
         print(json.dumps({"orbits": [_row_dict(f, p) for f, ps in rows for p in ps],
+                          "checks": [_census_dict(c) for c in checks.values()],
                           "diagram": d.as_dict()}, indent=1))
         return 0
     print(f"# {freq:g} Hz, {_specimen(motor)}: exact periodic orbits of eq 4.10 "
@@ -79,6 +87,8 @@ def _levels(args, motor, freq, forces) -> int:
     for f, pairs in rows:
         for p in pairs:
             print(_row_text(f, p, motor.is_bistable))
+        if f in checks:
+            _print_census(checks[f], "mN", 1e3)
     _print_bifurcations(d, "excitation")
     if args.plot:
         print(f"# plot written to {args.plot}")
@@ -109,7 +119,7 @@ def _row_text(force, p, bistable: bool) -> str:
     if o is None:
         return (f"{force * 1e3:8.3f} {'-':>8} {'-':>8} {'-':>10} {'one-term':>10} {'-':>6} "
                 f"{'no':>6} {'-':>8} {one:>8} {'-':>7}  no exact orbit near this one-term "
-                "solution: not a response to expect")
+                "solution: not a response to expect (checked by integration: below)")
     kind = o.family
     mu = max(abs(m) for m in o.multipliers)
     diff = "-" if math.isnan(p.difference) else f"{p.difference:+7.1%}"
@@ -140,10 +150,31 @@ def _print_bifurcations(d, parameter: str) -> None:
         jump = f"  ({b.jump} of a sweep)" if b.jump else ""
         print(f"  {b.kind:<16} at {where:9.3f} {unit}  {fam:<10} period {b.period}, "
               f"v {b.velocity_amplitude * 1e3:8.2f} mm/s{jump}")
+    from analysis.census_report import census_at
+
     scale = 1e3 if parameter == "excitation" else 1.0
     for a, b in d.no_stable_orbit:
         print(f"# no stable periodic orbit of period 1 or 2 from {a * scale:.2f} to "
               f"{b * scale:.2f} {unit}: the motion there is of higher period or chaotic")
+        _print_census(census_at(d, 0.5 * (a + b)), unit, scale)
+
+
+def _print_census(c, unit: str, scale: float) -> None:
+    """The integrations' check at one level or frequency, one line per attractor."""
+    print(f"#   integrated from {c.starts} starts at {c.value * scale:.3f} {unit}, eq 4.10 "
+          "settles on:")
+    for r in c.reached:
+        print(f"#     {r.label()}")
+    for r in c.missed:
+        print(f"#   NOT FOUND by continuation: {r.label()}")
+
+
+def _census_dict(c) -> dict:
+    return {"value": c.value, "starts": c.starts, "reached": [{
+        "period": r.period, "share": r.share, "starts": r.starts,
+        "peak_velocity_mm_s": [v * 1e3 for v in r.peak_velocity],
+        "orbit_velocity_amplitude_mm_s": None if r.orbit is None
+        else r.orbit.velocity_amplitude * 1e3} for r in c.reached]}
 
 
 # ---- frequency response ---------------------------------------------------------------------
