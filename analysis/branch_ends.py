@@ -26,7 +26,9 @@ def close_ends(traces, meets: dict, cont: dict, maps: dict) -> None:
             v = np.array([*q.x, q.p]) / scale
             best = min(cands, default=None, key=lambda c: np.linalg.norm(
                 np.array([*c.x, c.p]) / scale - v))
-            if best is None or np.linalg.norm(np.array([*best.x, best.p]) / scale - v) > 0.1:
+            dist = None if best is None else np.linalg.norm(np.array([*best.x, best.p]) / scale
+                                                            - v)
+            if dist is None or dist > 0.1 or dist == 0.0:  # none near, or closed already
                 continue
             _, mono, dp = maps[family].evaluate(best.x, best.p)
             pt = Point(best.x, best.p, mono, dp, q.tangent)

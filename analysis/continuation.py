@@ -90,8 +90,12 @@ class Continuation:
 
     def __init__(self, pmap, bounds: tuple[float, float], *, state_scale: float,
                  parameter_scale: float, ds: float = 0.01, ds_min: float = 1e-7,
-                 ds_max: float = 0.04, max_points: int = 3000, max_state: float = 5.0):
+                 ds_max: float = 0.04, max_points: int = 3000, max_state: float = 5.0,
+                 unstable_run: int | None = None):
         self.pmap = pmap
+        #: a branch ends after this many unstable points in a row (its budget is not spent
+        #: on a long unstable stretch; a stable part beyond it is found from its own start)
+        self.unstable_run = unstable_run
         self.bounds = bounds
         self.scale = np.array([state_scale, state_scale, parameter_scale])
         self.ds0, self.ds_min, self.ds_max = ds, ds_min, ds_max
@@ -177,6 +181,7 @@ class Continuation:
         start_v = np.array([*first.x, first.p]) / self.scale
         travelled = 0.0
         gap = family_gap(first) if family_gap is not None else None
+        unstable = 0
         while len(trace.points) < self.max_points:
             v0 = np.array([*last.x, last.p]) / self.scale
             v_pred = v0 + ds * last.tangent
@@ -196,6 +201,11 @@ class Continuation:
             if not lo <= pt.p <= hi:
                 trace.end = "range"
                 return trace
+            if self.unstable_run is not None:
+                unstable = unstable + 1 if np.max(np.abs(np.linalg.eigvals(pt.mono))) > 1 else 0
+                if unstable >= self.unstable_run:
+                    trace.end = "unstable-run"
+                    return trace
             v = np.array([*pt.x, pt.p]) / self.scale
             if travelled > 4 * self.ds_max and np.linalg.norm(v - start_v) < 0.5 * ds:
                 trace.end = "closed"

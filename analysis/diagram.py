@@ -9,15 +9,16 @@ bifurcations, and the period-2 branches born at its period doublings:
    range, each shot to an exact orbit: each orbit no branch passes through starts a branch,
    continued both ways (the high branch of a hardening resonance, the cross-well orbit of a
    bistable beam, an isola). Ranges left with no stable orbit are integrated again.
-2. **Continuation** (``analysis.continuation``) follows each through its folds.
+2. **Continuation** (``analysis.continuation``) follows each through its folds, and ends
+   it after a long unstable stretch.
 3. **Branch switching.** At a branch point of a symmetric branch (a symmetry-breaking
    pitchfork) both asymmetric branches are followed, along the null direction of
    ``[M - I | dP/dp]`` that is not the old branch's tangent. At a period doubling the period-2
    branch is followed the same way on the map over two periods. Period doublings of period-2
    orbits are located but not followed further (a cascade); a branch that reaches a known one
    is dropped as a duplicate.
-4. **Stability gaps.** Where none of the branches is stable, the range is reported: no stable
-   orbit of period 1 or 2 exists there, and the motion is of higher period or chaotic.
+4. **Stability gaps.** Where no branch is stable, the range is reported with what the
+   integrations reach there (``analysis.census_report``): higher periods, or not periodic.
 
 Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.periodic_map``);
 ``analysis.exact`` turns a diagram into physical units.
@@ -41,10 +42,12 @@ SAME_ORBIT = 1e-4
 #: Scaled distances of the first point of a switched branch from the bifurcation, tried in turn.
 SWITCH_STEPS = (0.01, 0.003, 0.03)
 SAMPLES_PER_PERIOD = 256
-#: A period-2 branch is followed for at most this many points: in a period-doubling cascade
-#: its continuation can wander for thousands of tiny steps between the cascade's branches (its
-#: end is then "max-points"; such a branch is unstable nearly everywhere).
+#: A period-2 branch is followed for at most this many points (in a period-doubling cascade it
+#: can wander for thousands of tiny steps between the cascade's branches: end "max-points").
 PERIOD_2_POINTS = 400
+#: A branch ends after this many unstable points in a row (period 1, period 2): the starts
+#: (analysis.diagram_starts) find any stable part beyond it.
+UNSTABLE_RUN = (400, 80)
 
 #: The three families, each continued on its own map: symmetric period-1 orbits on the
 #: half-period map, asymmetric period-1 orbits on the period map, period-2 orbits on the map
@@ -149,11 +152,13 @@ class _Builder:
         margin = 1e-9 * (hi - lo)
         self.cont = {f: Continuation(m, (lo - margin, hi + margin), state_scale=xs,
                                      parameter_scale=hi - lo,
-                                     max_points=PERIOD_2_POINTS if f == PERIOD_2 else 3000)
+                                     max_points=PERIOD_2_POINTS if f == PERIOD_2 else 3000,
+                                     unstable_run=UNSTABLE_RUN[f == PERIOD_2])
                      for f, m in self.maps.items()}
         self.traces: list[tuple[str, Trace]] = []
         self.mirrors: set[int] = set()  # indices of traces made as mirror images
         self.censuses: list[Census] = []
+        self._switched = 0
 
     def _state_scale(self) -> float:
         m = self.model
@@ -210,15 +215,15 @@ class _Builder:
                         self._from_state(x, p, ASYMMETRIC)
         for p in starts.census_values(self.bounds, asked):
             self._census(p)
+        d = self._built(switch)
+        if any([self._census(0.5 * (a + b)) for a, b in d.unstable_ranges]):
+            d = self._built(switch)  # an integration found an attractor where none was stable
+        return d
+
+    def _built(self, switch: bool) -> Diagram:
         if switch:
             self._switch_all()
-        d = self._assemble()
-        again = [self._census(0.5 * (a + b)) for a, b in d.unstable_ranges]
-        if any(again):  # an integration found a periodic attractor where none was stable
-            if switch:
-                self._switch_all()
-            d = self._assemble()
-        return d
+        return self._assemble()
 
     def _from_state(self, x: np.ndarray, p: float, family: str) -> bool | None:
         """Shoot from state x at p to an orbit of ``family``; start a branch there if no
@@ -287,11 +292,13 @@ class _Builder:
         return self.maps[ASYMMETRIC].evaluate(pt.x, pt.p)[0]
 
     def _is_symmetric(self, pt: Point) -> bool:
-        res, _, _ = self.maps[SYMMETRIC].evaluate(pt.x, pt.p)
-        return np.linalg.norm(res) < 1e-7 * self.cont[SYMMETRIC].scale[0]
+        return np.linalg.norm(self._symmetry_gap(pt)) < 1e-7 * self.cont[SYMMETRIC].scale[0]
+
+    def _is_period_one(self, pt: Point) -> bool:
+        return np.linalg.norm(self._period_one_gap(pt)) < 1e-7 * self.cont[ASYMMETRIC].scale[0]
 
     def _switch_all(self) -> None:
-        done = 0
+        done = self._switched  # the traces whose bifurcations were switched at already
         while done < len(self.traces):
             family, trace = self.traces[done]
             done += 1
@@ -304,6 +311,7 @@ class _Builder:
                         self._switch(trace, c, ASYMMETRIC, sign)
                 elif family == ASYMMETRIC and c.kind == "period-doubling":
                     self._switch(trace, c, PERIOD_2, 1.0)
+        self._switched = done
 
     def _switch(self, trace: Trace, c, family: str, sign: float) -> None:
         """Onto the branch of ``family`` through the bifurcation ``c`` of ``trace``: along the
@@ -331,10 +339,6 @@ class _Builder:
         old = self._is_symmetric(pt) if family == ASYMMETRIC else self._is_period_one(pt)
         return d > 10 * step or old
 
-    def _is_period_one(self, pt: Point) -> bool:
-        res, _, _ = self.maps[ASYMMETRIC].evaluate(pt.x, pt.p)
-        return np.linalg.norm(res) < 1e-7 * self.cont[ASYMMETRIC].scale[0]
-
     # ---- assembly ----------------------------------------------------------------------
 
     def _assemble(self) -> Diagram:
@@ -350,7 +354,9 @@ class _Builder:
             index = len(branches)
             branches.append(br)
             for c in trace.crossings:
-                kind = _kind(family, c.kind)
+                # lambda = -1 of the half map: mu = +1, the symmetry breaks
+                kind = "pitchfork" if (family, c.kind) == (SYMMETRIC, "period-doubling") \
+                    else c.kind
                 if kind == "branch-point" and family == ASYMMETRIC and any(
                         abs(c.point.p - q) < 1e-7 * abs(self.cont[family].scale[2])
                         for q in pitchforks):
@@ -363,13 +369,6 @@ class _Builder:
                                         float(g1), c.index))
         return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
                        no_stable_ranges(branches, bifs, self.bounds), list(self.censuses))
-
-
-def _kind(family: str, kind: str) -> str:
-    """The bifurcation of the orbit from the crossing on its family's map."""
-    if family == SYMMETRIC and kind == "period-doubling":
-        return "pitchfork"  # lambda = -1 of the half map: mu = +1, the symmetry breaks
-    return kind
 
 
 def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:
