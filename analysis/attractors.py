@@ -100,20 +100,26 @@ class Census:
     starts: int
 
 
-def start_grid(model, z: float, omega: float) -> np.ndarray:
-    """Starts spanning the wells and beyond the largest one-term amplitude at (z, omega)."""
+def start_reach(model, z: float, omega: float) -> float:
+    """How far the starts reach in displacement: beyond the wells and the largest one-term
+    amplitude at (z, omega)."""
     from analysis.theory import solve
 
     wells = math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
     sol = solve(model, abs(z), omega)
     reach = max([wells, *(abs(sol.g0[i]) + abs(sol.g1[i]) for i in range(len(sol)))],
                 default=wells)
-    reach = 1.3 * max(reach, wells, math.cbrt(abs(z) / model.b), 1e-6)
+    return 1.3 * max(reach, wells, math.cbrt(abs(z) / model.b), 1e-6)
+
+
+def start_grid(model, z: float, omega: float) -> np.ndarray:
+    """Starts spanning the wells and beyond the largest one-term amplitude at (z, omega)."""
+    wells = math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
+    reach = start_reach(model, z, omega)
     speed = reach * max(omega, 1e-3)
     g = np.linspace(-reach, reach, GRID)
     v = np.linspace(-speed, speed, GRID)
-    grid = np.array([(x, y) for x in g for y in v] + [(wells, 0.0)])
-    return grid
+    return np.array([(x, y) for x in g for y in v] + [(wells, 0.0)])
 
 
 def census(model, z: float, omega: float, p: float, starts: np.ndarray | None = None, *,

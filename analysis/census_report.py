@@ -20,6 +20,10 @@ from analysis.theory import Model
 
 #: A section point and an orbit's start are the same state to this, relative to its size.
 MATCH = 1e-3
+#: Newton steps that refine an attractor's section points before it is called a miss.
+NEWTON_STEPS = 12
+#: Periods integrated further from an attractor that shooting did not converge from.
+FURTHER_PERIODS = 600
 
 
 @dataclass(frozen=True)
@@ -29,6 +33,10 @@ class Reached:
     starts: int
     peak_velocity: tuple[float, float]  # m/s, least and largest over its last periods
     orbit: ExactOrbit | None  # the exact orbit it sits on (period 1 or 2)
+    #: Periodic to the integration's tolerance, but no periodic orbit is there: shooting from
+    #: its section points does not converge on a stable one, also after a further integration
+    #: (a trajectory lingering where an orbit was, just past a fold, drifts that slowly)
+    drifting: bool = False
 
     def label(self) -> str:
         lo, hi = (v * 1e3 for v in self.peak_velocity)
@@ -37,6 +45,11 @@ class Reached:
         if self.orbit is not None:
             o = self.orbit
             what = f"the {o.velocity_amplitude * 1e3:.1f} mm/s {o.family} orbit"
+            if not o.symmetric:
+                what += f" at {o.offset * 1e3:+.2f} mm"
+        elif self.drifting:
+            what = ("still drifting at the end of the integration, on no periodic orbit "
+                    "(shooting does not converge there: past a fold, the ghost of its orbit)")
         elif self.period is None:
             what = ("not periodic within the integration (chaotic, of a period above 6, or "
                     "still settling)")
@@ -73,20 +86,73 @@ def report(d: ExactDiagram, c: Census) -> CensusReport:
     vel = m.length * m.omega0
     out = []
     for a in c.attractors:
-        match = None
+        match, drifting = None, False
         if a.period in (1, 2):
-            size = max(float(np.max(np.abs(a.sections))), 1e-9)
-            for o in orbits:
-                if o.period != a.period:
-                    continue
-                start = np.array(o.start) / scale
-                dist = float(np.min(np.max(np.abs(a.sections - start), axis=1)))
-                if dist < MATCH * size and (match is None or dist < match[0]):
-                    match = (dist, o)
-        out.append(Reached(a.period, a.share, a.starts,
+            match = _match(a.sections, a.period, orbits, scale)
+            if match is None:  # settled slowly? its section points shot to the exact orbit
+                exact = _shot(d, a.sections, a.period, c.p)
+                if exact is None:  # integrated further, and shot again
+                    later = _further(d, a.sections[0], a.period, c.p)
+                    exact = None if later is None else _shot(d, later, a.period, c.p)
+                drifting = exact is None
+                match = None if exact is None else _match(exact, a.period, orbits, scale)
+        out.append(Reached(None if drifting else a.period, a.share, a.starts,
                            (a.peak_velocity[0] * vel, a.peak_velocity[1] * vel),
-                           None if match is None else match[1]))
+                           None if match is None else match[1], drifting))
     return CensusReport(value, c.starts, out)
+
+
+def _match(sections: np.ndarray, period: int, orbits, scale) -> tuple | None:
+    size = max(float(np.max(np.abs(sections))), 1e-9)
+    match = None
+    for o in orbits:
+        if o.period != period:
+            continue
+        start = np.array(o.start) / scale
+        dist = float(np.min(np.max(np.abs(sections - start), axis=1)))
+        if dist < MATCH * size and (match is None or dist < match[0]):
+            match = (dist, o)
+    return match
+
+
+def _further(d: ExactDiagram, x: np.ndarray, period: int, p: float) -> np.ndarray | None:
+    """The section points of what an integration of :data:`FURTHER_PERIODS` more periods
+    from ``x`` settles on, if of ``period``."""
+    from analysis.attractors import census
+
+    z, omega = (-p, d.raw.fixed) if d.parameter == "excitation" else (-d.raw.fixed, p)
+    c = census(Model.of(d.motor), z, omega, p, starts=np.reshape(x, (1, 2)),
+               periods=FURTHER_PERIODS)
+    return next((a.sections for a in c.attractors if a.period == period), None)
+
+
+def _shot(d: ExactDiagram, sections: np.ndarray, period: int, p: float) -> np.ndarray | None:
+    """Each section point refined by Newton's method on ``P_k(x) = x``; None if it does not
+    converge (in at most :data:`NEWTON_STEPS` steps, to 1e-10 of the orbit's size) or
+    converges on an unstable orbit (not what an integration settles on)."""
+    from analysis.periodic_map import PeriodMap
+
+    pmap = PeriodMap(Model.of(d.motor), "level" if d.parameter == "excitation" else "omega",
+                     d.raw.fixed, period)
+    size = max(float(np.max(np.abs(sections))), 1e-9)
+    out = []
+    for x in sections:
+        x = np.array(x, float)
+        for _ in range(NEWTON_STEPS):
+            residual, mono, _ = pmap.evaluate(x, p)
+            try:
+                step = np.linalg.solve(mono - np.eye(2), residual)
+            except np.linalg.LinAlgError:
+                return None
+            x = x - step
+            if float(np.max(np.abs(step))) < 1e-10 * size:
+                break
+        else:
+            return None
+        if float(np.max(np.abs(np.linalg.eigvals(pmap.evaluate(x, p)[1])))) >= 1.0:
+            return None
+        out.append(x)
+    return np.array(out)
 
 
 def census_at(d: ExactDiagram, value: float) -> CensusReport:

@@ -19,7 +19,6 @@ bifurcations, and the period-2 branches born at its period doublings:
    is dropped as a duplicate.
 4. **Stability gaps.** Where no branch is stable, the range is reported with what the
    integrations reach there (``analysis.census_report``): higher periods, or not periodic.
-
 Parameters are non-dimensional inside (``|z|`` or ``omega``, see ``analysis.periodic_map``);
 ``analysis.exact`` turns a diagram into physical units.
 """
@@ -33,6 +32,7 @@ import numpy as np
 from analysis import diagram_starts as starts
 from analysis.attractors import Census, census
 from analysis.branch_ends import close_ends
+from analysis.branch_folds import with_folds
 from analysis.continuation import Continuation, Point, Trace, joined
 from analysis.periodic_map import PeriodMap
 from analysis.stability_gaps import no_stable_ranges
@@ -104,16 +104,17 @@ class Diagram:
     censuses: list[Census] = field(default_factory=list)  # the integrations' attractors
 
     def orbits_at(self, p: float) -> list[Branch]:
-        """Every orbit of the diagram at parameter value p, each a one-point Branch: where a
-        branch crosses p, the orbit interpolated there and corrected by Newton at p."""
+        """Every orbit at parameter value p, each a one-point Branch: where a branch (its
+        folds among its points) crosses p, the orbit interpolated there, Newton-corrected."""
         b = _Builder(self.model, self.parameter, self.fixed, self.bounds)
         found: list[tuple[str, np.ndarray, Trace]] = []
         xs = b.cont[SYMMETRIC].scale[0]
-        for br in self.branches:
+        for k, br in enumerate(self.branches):
             cont = b.cont[br.family]
-            for i in np.nonzero((br.p[:-1] - p) * (br.p[1:] - p) <= 0)[0]:
-                w = 0.0 if br.p[i + 1] == br.p[i] else (p - br.p[i]) / (br.p[i + 1] - br.p[i])
-                pt = cont.correct_at((1 - w) * br.x[i] + w * br.x[i + 1], p)
+            bp, bx = with_folds(br, [f for f in self.bifurcations if f.branch == k])
+            for i in np.nonzero((bp[:-1] - p) * (bp[1:] - p) <= 0)[0]:
+                w = 0.0 if bp[i + 1] == bp[i] else (p - bp[i]) / (bp[i + 1] - bp[i])
+                pt = cont.correct_at((1 - w) * bx[i] + w * bx[i + 1], p)
                 if pt is None:
                     continue
                 family = br.family

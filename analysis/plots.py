@@ -43,8 +43,10 @@ def response_figure(
     *,
     title: str = "",
     show_unstable: bool = True,
+    off_orbit: np.ndarray | None = None,
 ) -> Figure:
-    """Velocity amplitude (mm/s) against excitation force (mN)."""
+    """Velocity amplitude (mm/s) against excitation force (mN). ``off_orbit``: per window of
+    ``curve``, steady but on no predicted stable orbit (drawn filled, in red)."""
     fig = Figure(figsize=(7.6, 4.4))
     ax = fig.add_subplot()
     kinds = set()
@@ -75,6 +77,9 @@ def response_figure(
         if (~steady).any():
             ax.plot(f[~steady], v[~steady], ".", ms=3, color="grey",
                     label="measured, not periodic (no steady amplitude)")
+        if off_orbit is not None and off_orbit.any():
+            ax.plot(f[off_orbit], v[off_orbit], "o", ms=4, color="#d32f2f", zorder=5,
+                    label="measured, steady, on no predicted stable orbit")
     legend = {"symmetric": ("-", SYM_COLOUR, "theory, symmetric (stable)"),
               "asymmetric": ("-", ASYM_COLOUR, "theory, asymmetric (stable)"),
               "unstable": ("--", "grey", "theory, unstable"),

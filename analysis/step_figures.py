@@ -23,10 +23,12 @@ THEORY = "#1f3b73"
 
 def frequency_response_figure(frequency_hz: Sequence[float], velocity: Sequence[float],
                               phase_deg: Sequence[float], *, theory_hz=None,
-                              theory_velocity=None, title: str = "") -> Figure:
+                              theory_velocity=None, title: str = "",
+                              off_orbit: Sequence[bool] | None = None) -> Figure:
     """Velocity amplitude (mm/s, fundamental) and its phase to the base acceleration
     (degrees) against frequency; ``theory_velocity`` (m/s) along ``theory_hz`` behind: one
-    column, or two (the largest and the smallest stable solution, where they coexist)."""
+    column, or two (the largest and the smallest stable solution, where they coexist).
+    ``off_orbit``: per frequency, on no predicted stable orbit (drawn as a red cross)."""
     fig = Figure(figsize=(7.6, 5.2))
     a1, a2 = fig.subplots(2, 1, sharex=True)
     if theory_hz is not None:
@@ -38,6 +40,10 @@ def frequency_response_figure(frequency_hz: Sequence[float], velocity: Sequence[
                     label="theory, smallest stable one-term solution")
     a1.plot(frequency_hz, np.asarray(velocity) * 1e3, "o", color=MEASURED, ms=5,
             label="measured")
+    if off_orbit is not None and np.any(off_orbit):
+        off = np.asarray(off_orbit, bool)
+        a1.plot(np.asarray(frequency_hz)[off], np.asarray(velocity)[off] * 1e3, "X",
+                color="#d32f2f", ms=8, zorder=5, label="measured, on no predicted stable orbit")
     a2.plot(frequency_hz, phase_deg, "o-", color=MEASURED, ms=5, lw=0.8, label="measured")
     a1.set_ylabel("velocity amplitude (mm/s)")
     a2.set_ylabel("phase to base accel. (deg)")

@@ -268,6 +268,21 @@ def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
 MAX_JUMP_TRANSIENT_S = 2.0
 
 
+def transitional(curve: SweepCurve) -> np.ndarray:
+    """Per window: not a steady state (see :func:`_with_jumps`): not periodic at the drive
+    frequency, or on a step where the response changes much faster than the excitation."""
+    v, f, d = curve.velocity_amplitude, curve.excitation, curve.direction
+    floor = 0.02 * float(np.max(v)) if v.size else 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dlv = np.abs(np.diff(np.log(np.maximum(v, 1e-300))))
+        dlf = np.abs(np.diff(np.log(np.maximum(f, 1e-300))))
+    fast = (dlv > 3.0 * dlf + 0.02) & (np.maximum(v[1:], v[:-1]) > floor) & (d[1:] == d[:-1])
+    trans = ~curve.periodic & (v > floor)
+    trans[:-1] |= fast
+    trans[1:] |= fast
+    return trans
+
+
 def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> SweepCurve:
     """Locate jumps and irregular stretches.
 
@@ -284,15 +299,8 @@ def _with_jumps(curve: SweepCurve, ratio: float, window_s: float = 0.0) -> Sweep
     f = curve.excitation
     d = curve.direction
     per = curve.periodic
-    floor = 0.02 * float(np.max(v)) if v.size else 0.0
     span = float(np.ptp(f)) if f.size else 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dlv = np.abs(np.diff(np.log(np.maximum(v, 1e-300))))
-        dlf = np.abs(np.diff(np.log(np.maximum(f, 1e-300))))
-    fast = (dlv > 3.0 * dlf + 0.02) & (np.maximum(v[1:], v[:-1]) > floor) & (d[1:] == d[:-1])
-    trans = ~per & (v > floor)
-    trans[:-1] |= fast
-    trans[1:] |= fast
+    trans = transitional(curve)
     spacing = float(np.median(np.diff(curve.time_s))) if v.size > 1 else 0.0
     jumps, stretches = [], []
     i = 0

@@ -47,6 +47,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the exact (shooting/Floquet) check")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--plot", help="write the response curve to this image file (PNG, PDF, SVG)")
+    s.add_argument("--census", action="store_true",
+                   help="also integrate eq 4.10 from a dense grid of starts at every value "
+                   "asked and say whether the continuation has each attractor reached (exit "
+                   "status 1 if it misses a stable one; on Dask from 8 values)")
+    s.add_argument("--scheduler", help="--census on an existing Dask cluster, tcp://HOST:PORT")
+    s.add_argument("--workers", type=int, help="--census on a local Dask cluster of N workers")
     s.set_defaults(verb="predict")
 
     s = sub.add_parser("aero", help="supported mass and aerodynamic power against frequency "

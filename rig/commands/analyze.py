@@ -11,6 +11,7 @@ def main(args) -> int:
     from rig.errors import UsageError
     from rig.files.units import QuantityError, parse_quantity
     from rig.offline.analyze import analyze, plot
+    from rig.planning.steps import orbit_labels as labels
 
     try:
         bandwidth = parse_quantity(getattr(args, "bandwidth", "1 Hz"), "frequency").value
@@ -60,7 +61,13 @@ def main(args) -> int:
                       f"({s['windows']} windows): amplitudes there are not steady states")
         for item in r.results:
             print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                                   for k, v in item.items()))
+                                   for k, v in item.items() if k != "orbit"))
+            if "orbit" in item:
+                print("    " + labels.text(item["orbit"]))
+        if labels.KEY in r.extra:
+            unit = "mN" if r.windows else "Hz"
+            for line in labels.summary_text(r.extra[labels.KEY], unit):
+                print(line)
         table = r.extra.get("table")
         if table:
             print("  " + "".join(f"{c:>16}" for c in table["columns"]))

@@ -8,9 +8,13 @@ import json
 import math
 from dataclasses import replace
 
+from rig.commands import predict_census as pc
 from rig.commands.common import excitation, motor_from_args
 from rig.errors import UsageError
 from rig.files.units import parse_quantity
+
+#: Frequencies of a response's census when --frequency gives no COUNT.
+CENSUS_FREQUENCIES = 9
 
 
 def main(args) -> int:
@@ -18,6 +22,10 @@ def main(args) -> int:
         from rig.commands.common import new_output_file
 
         new_output_file(args.plot, "--plot")
+    if args.census and args.one_term_only:
+        raise UsageError("--census checks the exact continuation: not with --one-term-only")
+    if args.workers is not None and not 1 <= args.workers <= 256:
+        raise UsageError(f"--workers must be 1 to 256, got {args.workers}")
     motor = motor_from_args(args)
     if args.eta_a is not None:
         motor = replace(motor, eta_a=args.eta_a)
@@ -72,13 +80,17 @@ def _levels(args, motor, freq, forces) -> int:
     checks = {f: census_at(d, f) for f, pairs in rows
               if any(p.orbit is None for p in pairs)
               or round(float(motor.z_from_force(f)), 15) in done}
+    scans = pc.scan(args, d, [float(f) for f in forces]) if args.census else []
     if args.plot:
         _plot(args.plot, d, motor, f"{freq:g} Hz, {_specimen(motor)}")
     if args.json:
-        print(json.dumps({"orbits": [_row_dict(f, p) for f, ps in rows for p in ps],
-                          "checks": [_census_dict(c) for c in checks.values()],
-                          "diagram": d.as_dict()}, indent=1))
-        return 0
+        out = {"orbits": [_row_dict(f, p) for f, ps in rows for p in ps],
+               "checks": [pc.census_dict(c) for c in checks.values()],
+               "diagram": d.as_dict()}
+        if args.census:
+            out["census"] = [pc.census_dict(c) for c in scans]
+        print(json.dumps(out, indent=1))
+        return pc.status(scans)
     print(f"# {freq:g} Hz, {_specimen(motor)}: exact periodic orbits of eq 4.10 "
           "(continuation); the one-term harmonic balance beside them")
     print("# v: fundamental velocity amplitude; v_pp/2: half the peak-to-peak velocity")
@@ -90,9 +102,11 @@ def _levels(args, motor, freq, forces) -> int:
         if f in checks:
             _print_census(checks[f], "mN", 1e3)
     _print_bifurcations(d, "excitation")
+    if args.census:
+        pc.print_scan(scans, d, "F_m mN", 1e3)
     if args.plot:
         print(f"# plot written to {args.plot}")
-    return 0
+    return pc.status(scans)
 
 
 def _row_dict(force, p) -> dict:
@@ -169,17 +183,11 @@ def _print_census(c, unit: str, scale: float) -> None:
         print(f"#   NOT FOUND by continuation: {r.label()}")
 
 
-def _census_dict(c) -> dict:
-    return {"value": c.value, "starts": c.starts, "reached": [{
-        "period": r.period, "share": r.share, "starts": r.starts,
-        "peak_velocity_mm_s": [v * 1e3 for v in r.peak_velocity],
-        "orbit_velocity_amplitude_mm_s": None if r.orbit is None
-        else r.orbit.velocity_amplitude * 1e3} for r in c.reached]}
-
-
 # ---- frequency response ---------------------------------------------------------------------
 
 def _frequency_response(args, motor) -> int:
+    import numpy as np
+
     from analysis.exact import frequency_diagram
 
     parts = args.frequency.split(":")
@@ -192,6 +200,12 @@ def _frequency_response(args, motor) -> int:
         raise UsageError("a frequency response takes one --excitation, not a range")
     force = float(motor.modal_force(excitation(args.excitation, motor)))
     d = frequency_diagram(motor, force, lo, hi)
+    scans = []
+    if args.census:  # at the COUNT frequencies of FROM:TO:COUNT
+        count = int(parts[2]) if len(parts) == 3 else CENSUS_FREQUENCIES
+        if not 1 <= count <= 1000:
+            raise UsageError(f"--frequency {args.frequency!r}: COUNT must be 1 to 1000")
+        scans = pc.scan(args, d, [float(f) for f in np.linspace(lo, hi, count)])
     if args.plot:
         _plot(args.plot, d, motor, f"{force * 1e3:.3g} mN, {_specimen(motor)}")
     if args.json:
@@ -199,8 +213,10 @@ def _frequency_response(args, motor) -> int:
         out["resonance_peaks"] = [{"branch": i, "frequency_hz": f,
                                    "velocity_amplitude_mm_s": v * 1e3}
                                   for i, f, v in d.resonance_peaks()]
+        if args.census:
+            out["census"] = [pc.census_dict(c) for c in scans]
         print(json.dumps(out, indent=1))
-        return 0
+        return pc.status(scans)
     print(f"# frequency response {lo:g}-{hi:g} Hz at {force * 1e3:.4g} mN, {_specimen(motor)}: "
           "exact periodic orbits of eq 4.10 by continuation")
     print(f"{'branch':>6} {'family':>11} {'from Hz':>8} {'to Hz':>8} {'v max mm/s':>11} "
@@ -211,9 +227,11 @@ def _frequency_response(args, motor) -> int:
     for i, f, v in d.resonance_peaks():
         print(f"# resonance peak on branch {i}: {v * 1e3:.2f} mm/s at {f:.3f} Hz")
     _print_bifurcations(d, "frequency")
+    if args.census:
+        pc.print_scan(scans, d, "f Hz", 1.0)
     if args.plot:
         print(f"# plot written to {args.plot}")
-    return 0
+    return pc.status(scans)
 
 
 def _plot(path, d, motor, title: str) -> None:

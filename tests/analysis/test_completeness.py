@@ -10,8 +10,6 @@ Newton shooting: Fig 6, 109.0 mm/s at 5.82 mN; Fig 7d, 458.9 mm/s at 30 mN with 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -74,10 +72,15 @@ def test_fig7d_fold_of_the_high_branch_where_the_check_found_it():
     assert any(abs(x - 28.530e-3) < 0.01e-3 for x in folds), [x * 1e3 for x in folds]
 
 
+#: Periods of scipy's integration for each case: Fig 6's orbits settle fast (|mu| 0.66-0.68),
+#: Fig 7d's non-periodic motion is the slowest to tell apart.
+SCIPY_PERIODS = {"fig6": 160, "fig7d": 320, "30hz": 320}
+
+
 @pytest.mark.parametrize(("name", "f", "k", "pr", "force", "want"), CASES, ids=IDS)
 def test_every_attractor_scipy_reaches_from_the_census_starts_is_reported(
         name, f, k, pr, force, want):
-    """Independent integrations (DOP853, 320 periods) from every third start of the census's
+    """Independent integrations (DOP853, 160-320 periods) from every third start of the census's
     grid: each that settles on a period-1 orbit (consecutive strobes within 1e-7) lands on a
     stable orbit that the predictions report (amplitude within 0.5%, offset within 0.01 mm);
     where some do not settle, the census reports an attractor that is not of period 1."""
@@ -90,7 +93,7 @@ def test_every_attractor_scipy_reaches_from_the_census_starts_is_reported(
     settled = unsettled = 0
     for g, gp in grid:
         state = (g * m.length, gp * m.length * m.omega0)
-        v, offset, strobe = settle(m, f, force, state, 320, rtol=1e-8)
+        v, offset, strobe = settle(m, f, force, state, SCIPY_PERIODS[name], rtol=1e-8)
         if strobe > 1e-7:
             unsettled += 1
             continue
@@ -111,17 +114,20 @@ def test_the_census_groups_starts_as_scipy_does():
     f, force = 16.0, 5.82e-3
     model = Model.of(m)
     z, omega = -m.z_from_force(force), m.omega_from_hz(f)
-    grid = start_grid(model, z, omega)
+    grid = start_grid(model, z, omega)[::2]  # 19 of the 37 (both orbits reached from them)
     c = census(model, z, omega, m.z_from_force(force), starts=grid)
     assert [a.period for a in c.attractors] == [1, 1]
     report = census_at(excitation_diagram(m, f, force * 1.02, asked=[force]), force)
     high = next(r for r in report.reached if r.orbit.velocity_amplitude > 0.1)
     count = 0
-    for g, gp in grid:
-        v, _, _ = settle(m, f, force, (g * m.length, gp * m.length * m.omega0), 320,
+    for g, gp in grid:  # |mu| 0.66-0.68: 160 periods settle to 1e-28
+        v, _, _ = settle(m, f, force, (g * m.length, gp * m.length * m.omega0), 160,
                          rtol=1e-8)
         count += v > 0.07
-    assert high.starts == count
+    assert 0 < count < len(grid)
+    assert next(a for a in c.attractors if a.peak_velocity[0] > 0.07 / (
+        m.length * m.omega0)).starts == count
+    assert high.share > 0
 
 
 def test_the_period_of_a_section_is_told_up_to_six_and_beyond_is_not_periodic():
@@ -148,4 +154,3 @@ def test_a_no_stable_orbit_range_is_printed_with_what_the_integrations_reach(cap
     for line in out.splitlines():
         if "not a response to expect" in line:
             assert "checked by integration" in line
-    assert math.isfinite(1.0)

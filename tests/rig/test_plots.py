@@ -113,3 +113,16 @@ def test_rig_analyze_writes_and_names_a_plot_for_every_step(analysed):
     assert sorted(p.name for p in written) == [
         "step01-dwell.png", "step02-stepped_sine.png", "step03-ring_down.png",
         "step04-level_sweep.png"]
+
+
+def test_dwell_and_stepped_sine_are_labelled_with_the_exact_orbits_they_sit_on(analysed):
+    # the simulated specimen is the declared one: every measurement on its exact orbit
+    from rig.planning.steps.orbit_labels import KEY
+
+    _, results, _ = analysed
+    for kind in ("dwell", "stepped_sine"):
+        r = results[kind]
+        s = r.extra[KEY]
+        assert s["labelled"] == len(r.results) and s["share_on"] == 1.0, s
+        assert s["largest_distance_on"] < 0.2
+        assert all(item["orbit"]["orbit"]["family"] == "symmetric" for item in r.results)

@@ -81,6 +81,7 @@ class LevelSweep(StepType):
 
     def analyze(self, data):
         from analysis.sweep import sweep_curve
+        from rig.planning.steps.orbit_labels import label_sweep
 
         res = super().analyze(data)
         for seg in data.segments:
@@ -97,6 +98,7 @@ class LevelSweep(StepType):
                               "windows": s.windows} for s in curve.aperiodic]
             res.theory = _exact_diagram(data, seg.frequency_hz, curve)
             res.jumps = [_jump_row(j, res.theory) for j in curve.jumps]
+            label_sweep(res, curve)
             if seg.cut:
                 res.note = "the sweep was cut short by the end of the run"
         return res
@@ -108,8 +110,12 @@ class LevelSweep(StepType):
         curve = result.curve
         if curve is None or not len(curve):
             return None
+        import numpy as np
+
         branches = result.theory.branches if result.theory is not None else None
-        return response_figure(branches, curve, title=specimen_title(
+        off = np.array([bool(w.get("steady")) and not w.get("orbit", {}).get("on_orbit", True)
+                        for w in result.windows]) if result.windows else None
+        return response_figure(branches, curve, off_orbit=off, title=specimen_title(
             data.motor(), f"{result.frequency_hz:g} Hz",
             "level sweep, measured and exact theory"))
 

@@ -79,6 +79,9 @@ def steady_results(data: StepData) -> StepResult:
         if seg.kind == "control":
             item, res.series = steady_item(data, seg)
             res.results.append(item)
+    from rig.planning.steps.orbit_labels import label_steady
+
+    label_steady(res, data)
     return res
 
 
@@ -106,7 +109,22 @@ def dwell_plot(result: StepResult, data: StepData):
               if p.stable]
     return dwell_figure(t[keep], s["displacement"][keep], s["velocity"][keep], orbits,
                         title=specimen_title(motor, f"{f:g} Hz, {force * 1e3:.3g} mN",
-                                             "dwell, last 0.5 s, with the predicted orbits"))
+                                             "dwell, last 0.5 s, with the predicted orbits"
+                                             + _on_orbit(item)))
+
+
+def _on_orbit(item: dict) -> str:
+    """The dwell's label for its figure's title."""
+    lab = item.get("orbit")
+    if lab is None:
+        return ""
+    if lab["orbit"] is None:
+        return "; measured: not periodic" if "attractors" in lab else \
+            "; measured: ON NO PREDICTED ORBIT"
+    o = lab["orbit"]
+    head = "on the exact" if lab["on_orbit"] else "ON NO PREDICTED ORBIT, nearest"
+    return (f"; measured: {head} {o['velocity_amplitude_mm_s']:.1f} mm/s {o['family']} orbit "
+            f"(distance {lab['distance']:.2f})")
 
 
 def frequency_response_plot(result: StepResult, data: StepData):
@@ -132,5 +150,6 @@ def frequency_response_plot(result: StepResult, data: StepData):
         freqs, [r["velocity_amplitude_mm_s"] * 1e-3 for r in items],
         [r["phase_deg"] for r in items], theory_hz=grid,
         theory_velocity=np.array(theory),
+        off_orbit=[not r.get("orbit", {}).get("on_orbit", True) for r in items],
         title=specimen_title(motor, f"{freqs.min():g}-{freqs.max():g} Hz at "
                              f"{force * 1e3:.3g} mN", "stepped sine"))

@@ -1,0 +1,160 @@
+"""Benchmark (issue 24, "Must show"): a completeness census of the exact predictions.
+
+Cases drawn at random (seeded) that no figure of the paper uses: frequencies 8-60 Hz, the four
+springs and a fifth (150 kN/m), preload ratios 0-1.3, levels 0.5-80 mN. For each, the level
+is asked alone as ``rig predict`` asks it (``excitation_diagram(..., asked=[F])``), and an
+independent reference integrates eq 4.10 with scipy's DOP853 (rtol 1e-8) from 30 random
+initial states (displacement and velocity spanning the wells and beyond the largest one-term
+amplitude, drawn apart from the census's own grid) over 320 periods. The last 12 strobes at
+drive phase 0 tell each end state's period (1-6, or not periodic). Each distinct attractor
+scipy reaches must be reported:
+
+- of period 1 or 2: a stable exact orbit of that period, fundamental velocity amplitude
+  within 0.5% and mean displacement within 0.01 mm;
+- of period 3-6, or not periodic: an attractor of that kind among those the census reports
+  at the level.
+
+Prints the counts (attractors, found, missed, by kind) and every miss. Also asks each level
+as a point of a range (its level among five from 0.2x to 1.2x) and compares the stable sets.
+
+    python tests/bench/bench_completeness.py [CASES]     (default 150; ~10 min on 2 cores)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+SPRINGS = (42.1e3, 99.8e3, 150e3, 337e3, 2370e3)
+STARTS = 30
+PERIODS = 320
+STROBES = 12
+
+
+def draw_cases(n: int, seed: int = 24) -> list[tuple[float, float, float, float]]:
+    rng = np.random.default_rng(seed)
+    return [(float(rng.uniform(8, 60)), float(rng.choice(SPRINGS)),
+             float(rng.uniform(0.0, 1.3)), float(rng.uniform(0.5e-3, 80e-3)))
+            for _ in range(n)]
+
+
+def _period(strobes: np.ndarray) -> int | None:
+    size = max(float(np.max(np.abs(strobes))), 1e-12)
+    for k in range(1, 7):
+        if np.max(np.abs(strobes[k:] - strobes[:-k])) < 1e-5 * size:
+            return k
+    return None
+
+
+def reference_attractors(motor, f, force, seed):
+    """What scipy reaches from STARTS random states: [(period, v1 m/s, offset m)]."""
+    from analysis.theory import Model, solve
+    from tests.reference import integrate_eq410
+
+    model = Model.of(motor)
+    omega = motor.omega_from_hz(f)
+    wells = math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
+    sol = solve(model, motor.z_from_force(force), omega)
+    reach = 1.5 * max([wells, math.cbrt(motor.z_from_force(force) / model.b),
+                       *(abs(sol.g0[i]) + abs(sol.g1[i]) for i in range(len(sol)))])
+    rng = np.random.default_rng(seed)
+    period_tau = 2 * math.pi / omega
+    out = []
+    for _ in range(STARTS):
+        g0 = rng.uniform(-reach, reach)
+        v0 = rng.uniform(-reach * omega, reach * omega)
+        tau_end = PERIODS * period_tau
+        r = integrate_eq410(motor, f, force, tau_end / motor.omega0, (g0, v0), rtol=1e-8)
+        if r.status != 0:
+            continue
+        taus = tau_end - period_tau * np.arange(STROBES)[::-1]
+        strobes = r.sol(taus).T
+        k = _period(strobes)
+        cycles = 12 if k is None else k * max(1, 12 // k)
+        tau = np.linspace(tau_end - cycles * period_tau, tau_end, cycles * 128, endpoint=False)
+        g, gp = r.sol(tau)
+        c1 = 2.0 / tau.size * np.sum(gp * np.exp(-1j * omega * tau))
+        out.append((k, float(motor.velocity(abs(c1))), float(np.mean(g)) * motor.length))
+    return out
+
+
+def one_case(args):
+    i, (f, spring, ratio, force) = args
+    from analysis.census_report import census_at
+    from analysis.exact import excitation_diagram
+    from sim.motor import MotorParams
+
+    motor = MotorParams().with_spring(spring).with_preload_ratio(ratio)
+    t0 = time.perf_counter()
+    d = excitation_diagram(motor, f, force * 1.02, asked=[force])
+    stable = [o for o in d.orbits_at(force) if o.stable]
+    others = census_at(d, force).others
+    took = time.perf_counter() - t0
+    levels = np.append(np.linspace(0.2 * force, 1.2 * force, 5), force)
+    ranged = excitation_diagram(motor, f, levels.max() * 1.02, asked=levels)
+    ranged_stable = sorted(o.velocity_amplitude for o in ranged.orbits_at(force) if o.stable)
+    same = len(ranged_stable) == len(stable) and np.allclose(
+        ranged_stable, sorted(o.velocity_amplitude for o in stable), rtol=1e-4)
+    seen, rows = [], []
+    for k, v, off in reference_attractors(motor, f, force, seed=1000 + i):
+        key = (k, round(v, 6), round(off, 7))
+        if any(s[0] == k and (k is None or abs(s[1] / v - 1) < 1e-3 and abs(s[2] - off) < 1e-6)
+               for s in seen):
+            continue
+        seen.append(key)
+        if k in (1, 2):
+            ok = any(o.period == k and abs(o.velocity_amplitude / v - 1) < 5e-3
+                     and abs(o.offset - off) < 1e-5 for o in stable)
+        else:
+            ok = any(r.period == k for r in others)
+        rows.append((k, v, off, ok))
+    return i, (f, spring, ratio, force), rows, same, took
+
+
+def main() -> None:
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 150
+    cases = draw_cases(n)
+    t0 = time.perf_counter()
+    counts, found, misses, not_same, times = Counter(), Counter(), [], [], []
+    workers = min(2, os.cpu_count() or 1)
+    with ProcessPoolExecutor(workers) as pool:
+        for done, (_i, case, rows, same, took) in enumerate(
+                pool.map(one_case, enumerate(cases)), 1):
+            times.append(took)
+            if not same:
+                not_same.append(case)
+            for k, v, off, ok in rows:
+                kind = "not periodic" if k is None else f"period {k}"
+                counts[kind] += 1
+                found[kind] += ok
+                if not ok:
+                    misses.append((case, kind, v, off))
+            if done % 10 == 0:
+                print(f"  {done}/{n} cases, {time.perf_counter() - t0:.0f} s", flush=True)
+    total, hit = sum(counts.values()), sum(found.values())
+    print(f"{n} cases, {total} attractors reached by scipy from {STARTS} starts each; "
+          f"{hit} reported, {total - hit} missed ({time.perf_counter() - t0:.0f} s)")
+    for kind in sorted(counts):
+        print(f"  {kind:<13} {counts[kind]:4d} reached, {found[kind]:4d} reported, "
+              f"{counts[kind] - found[kind]:3d} missed")
+    for (f, spring, ratio, force), kind, v, off in misses:
+        print(f"  MISSED {kind}: {f:.2f} Hz, {spring / 1e3:g} kN/m, preload {ratio:.3f}, "
+              f"{force * 1e3:.2f} mN: {v * 1e3:.2f} mm/s, offset {off * 1e3:+.3f} mm")
+    print(f"range independence: {n - len(not_same)} of {n} cases give the same stable set "
+          "alone and as a point of a range")
+    for f, spring, ratio, force in not_same:
+        print(f"  DIFFERS: {f:.2f} Hz, {spring / 1e3:g} kN/m, preload {ratio:.3f}, "
+              f"{force * 1e3:.2f} mN")
+    t = np.array(times)
+    print(f"time of one level asked alone, complete: median {np.median(t):.2f} s, "
+          f"max {t.max():.2f} s (target 1 s)")
+
+
+if __name__ == "__main__":
+    main()
