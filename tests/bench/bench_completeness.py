@@ -3,9 +3,10 @@
 Cases drawn at random (seeded) that no figure of the paper uses: frequencies 8-60 Hz, the four
 springs and a fifth (150 kN/m), preload ratios 0-1.3, levels 0.5-80 mN. For each, the level
 is asked alone as ``rig predict`` asks it (``excitation_diagram(..., asked=[F])``), and an
-independent reference integrates eq 4.10 with scipy's DOP853 (rtol 1e-8) from 30 random
+independent reference integrates eq 4.10 with scipy's ``solve_ivp`` (DOP853) from 30 random
 initial states (displacement and velocity spanning the wells and beyond the largest one-term
-amplitude, drawn apart from the census's own grid) over 320 periods. The last 12 strobes at
+amplitude, drawn apart from the census's own grid) over 320 periods: 296 at rtol 1e-4, the
+last 24 at rtol 1e-9 with dense output. The last 12 strobes at
 drive phase 0 tell each end state's period (1-6, or not periodic). Each distinct attractor
 scipy reaches must be reported:
 
@@ -17,7 +18,7 @@ scipy reaches must be reported:
 Prints the counts (attractors, found, missed, by kind) and every miss. Also asks each level
 as a point of a range (its level among five from 0.2x to 1.2x) and compares the stable sets.
 
-    python tests/bench/bench_completeness.py [CASES]     (default 150; ~10 min on 2 cores)
+    python tests/bench/bench_completeness.py [CASES]     (default 150; 25 min on 2 slow cores)
 """
 
 from __future__ import annotations
@@ -28,12 +29,17 @@ import sys
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # for tests.reference
 
 SPRINGS = (42.1e3, 99.8e3, 150e3, 337e3, 2370e3)
 STARTS = 30
 PERIODS = 320
+#: Periods of the transient, integrated at rtol 1e-4 (the last PERIODS - TRANSIENT at 1e-9).
+TRANSIENT = 296
 STROBES = 12
 
 
@@ -54,8 +60,10 @@ def _period(strobes: np.ndarray) -> int | None:
 
 def reference_attractors(motor, f, force, seed):
     """What scipy reaches from STARTS random states: [(period, v1 m/s, offset m)]."""
+    from scipy.integrate import solve_ivp
+
     from analysis.theory import Model, solve
-    from tests.reference import integrate_eq410
+    from tests.reference import eq410, integrate_eq410
 
     model = Model.of(motor)
     omega = motor.omega_from_hz(f)
@@ -65,12 +73,21 @@ def reference_attractors(motor, f, force, seed):
                        *(abs(sol.g0[i]) + abs(sol.g1[i]) for i in range(len(sol)))])
     rng = np.random.default_rng(seed)
     period_tau = 2 * math.pi / omega
+    c = motor.coefficients()
+    z = -motor.z_from_force(force)
     out = []
     for _ in range(STARTS):
         g0 = rng.uniform(-reach, reach)
         v0 = rng.uniform(-reach * omega, reach * omega)
-        tau_end = PERIODS * period_tau
-        r = integrate_eq410(motor, f, force, tau_end / motor.omega0, (g0, v0), rtol=1e-8)
+        # the transient at rtol 1e-4, then the last periods at 1e-9 with dense output
+        first = solve_ivp(eq410, (0.0, TRANSIENT * period_tau), [g0, v0],
+                          args=(c.eta, c.eta_a, c.a, c.b, z, omega), method="DOP853",
+                          rtol=1e-4, atol=1e-7)
+        if first.status != 0 or not np.all(np.isfinite(first.y[:, -1])):
+            continue
+        tau_end = (PERIODS - TRANSIENT) * period_tau
+        r = integrate_eq410(motor, f, force, tau_end / motor.omega0, tuple(first.y[:, -1]),
+                            rtol=1e-9)
         if r.status != 0:
             continue
         taus = tau_end - period_tau * np.arange(STROBES)[::-1]
