@@ -36,6 +36,9 @@ MAX_PERIOD = 6
 TOLERANCE = 1e-5
 #: Values of displacement and of velocity in the grid of starts (GRID**2 + 1 starts).
 GRID = 6
+#: A start whose sections still close in after ``periods`` is integrated at most this many
+#: times ``periods`` further.
+EXTEND = 3
 
 
 @njit(cache=True)
@@ -130,6 +133,7 @@ def census(model, z: float, omega: float, p: float, starts: np.ndarray | None = 
     peaks = np.zeros((s.shape[0], SECTIONS))
     _settle(s, model.eta, model.eta_a, model.a, model.b, z, omega, int(periods), STEPS,
             SECTIONS, sec, peaks)
+    _settle_slow(model, z, omega, int(periods), sec, peaks)
     groups: list[tuple[int | None, np.ndarray, list[int]]] = []
     for i, one in enumerate(sec):
         if not np.all(np.isfinite(one)):
@@ -152,6 +156,35 @@ def census(model, z: float, omega: float, p: float, starts: np.ndarray | None = 
                              (float(pk.min()), float(pk.max()))))
     out.sort(key=lambda a: -a.share)
     return Census(p, out, n)
+
+
+def _step_spread(one: np.ndarray) -> float:
+    """How far a start's sections are from repeating every period or every other one (0 on
+    an orbit of period 1 or 2)."""
+    return min(float(np.max(np.abs(one[j:] - one[:-j]))) for j in (1, 2))
+
+
+def _settle_slow(model, z, omega, periods, sec, peaks) -> None:
+    """Starts not yet on an orbit of period 1 or 2, integrated further (at most
+    :data:`EXTEND` times ``periods`` more) while their sections still close in: a lightly
+    damped spiral onto such an orbit, whose sections turn by about 1/k of a turn a period,
+    reads as period k (or not periodic) before it has settled."""
+    for i in range(sec.shape[0]):
+        one = sec[i]
+        if not np.all(np.isfinite(one)):
+            continue
+        size = max(float(np.max(np.abs(one))), 1e-9)
+        for _ in range(EXTEND):
+            if _period(one, size) in (1, 2):
+                break
+            more, pk = np.empty((1, SECTIONS, 2)), np.zeros((1, SECTIONS))
+            _settle(one[-1:].copy(), model.eta, model.eta_a, model.a, model.b, z, omega,
+                    periods, STEPS, SECTIONS, more, pk)
+            if not np.all(np.isfinite(more[0])) or \
+                    _step_spread(more[0]) > 0.5 * _step_spread(one):
+                break  # not closing in: what it reached (or it escaped)
+            sec[i], peaks[i] = more[0], pk[0]
+            one = sec[i]
 
 
 def _period(sec: np.ndarray, size: float) -> int | None:

@@ -41,6 +41,10 @@ PERIODS = 320
 #: Periods of the transient, integrated at rtol 1e-4 (the last PERIODS - TRANSIENT at 1e-9).
 TRANSIENT = 296
 STROBES = 12
+#: A start still closing in on an orbit of period 1 or 2 after PERIODS is integrated at most
+#: this many times PERIODS further (a lightly damped spiral reads as period 3-6 or not
+#: periodic first).
+EXTEND = 3
 
 
 def draw_cases(n: int, seed: int = 24) -> list[tuple[float, float, float, float]]:
@@ -48,6 +52,11 @@ def draw_cases(n: int, seed: int = 24) -> list[tuple[float, float, float, float]
     return [(float(rng.uniform(8, 60)), float(rng.choice(SPRINGS)),
              float(rng.uniform(0.0, 1.3)), float(rng.uniform(0.5e-3, 80e-3)))
             for _ in range(n)]
+
+
+def _spread(strobes: np.ndarray) -> float:
+    """How far the strobes are from repeating every period or every other one."""
+    return min(float(np.max(np.abs(strobes[j:] - strobes[:-j]))) for j in (1, 2))
 
 
 def _period(strobes: np.ndarray) -> int | None:
@@ -93,6 +102,18 @@ def reference_attractors(motor, f, force, seed):
         taus = tau_end - period_tau * np.arange(STROBES)[::-1]
         strobes = r.sol(taus).T
         k = _period(strobes)
+        for _ in range(EXTEND):  # still closing in on a period-1 or -2 orbit: further
+            if k in (1, 2):
+                break
+            more = integrate_eq410(motor, f, force, PERIODS * period_tau / motor.omega0,
+                                   tuple(r.sol(tau_end)), rtol=1e-8)
+            if more.status != 0:
+                break
+            later = more.sol(PERIODS * period_tau - period_tau * np.arange(STROBES)[::-1]).T
+            if _spread(later) > 0.5 * _spread(strobes):
+                break
+            r, tau_end, strobes = more, PERIODS * period_tau, later
+            k = _period(strobes)
         cycles = 12 if k is None else k * max(1, 12 // k)
         tau = np.linspace(tau_end - cycles * period_tau, tau_end, cycles * 128, endpoint=False)
         g, gp = r.sol(tau)

@@ -118,9 +118,11 @@ def _on_orbit(item: dict) -> str:
     lab = item.get("orbit")
     if lab is None:
         return ""
+    if lab["orbit"] is None and "attractors" in lab:
+        return ("; measured: not periodic, as the integrations at this level predict"
+                if lab["on_orbit"] else "; measured: not periodic, ON NO PREDICTED ATTRACTOR")
     if lab["orbit"] is None:
-        return "; measured: not periodic" if "attractors" in lab else \
-            "; measured: ON NO PREDICTED ORBIT"
+        return "; measured: ON NO PREDICTED ORBIT"
     o = lab["orbit"]
     head = "on the exact" if lab["on_orbit"] else "ON NO PREDICTED ORBIT, nearest"
     return (f"; measured: {head} {o['velocity_amplitude_mm_s']:.1f} mm/s {o['family']} orbit "
