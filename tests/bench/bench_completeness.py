@@ -18,7 +18,8 @@ scipy reaches must be reported:
 Prints the counts (attractors, found, missed, by kind) and every miss. Also asks each level
 as a point of a range (its level among five from 0.2x to 1.2x) and compares the stable sets.
 
-    python tests/bench/bench_completeness.py [CASES]     (default 150; 25 min on 2 slow cores)
+    python tests/bench/bench_completeness.py [CASES]     (default 150; 27 min on 2 slow cores)
+    python tests/bench/bench_completeness.py 150 --again OUTPUT   (only the cases OUTPUT flags)
 """
 
 from __future__ import annotations
@@ -155,15 +156,37 @@ def one_case(args):
     return i, (f, spring, ratio, force), rows, same, took
 
 
+def flagged(cases, path: str) -> list[int]:
+    """The indices of the cases an earlier output of this bench lists as MISSED or DIFFERS."""
+    import re
+
+    out = set()
+    for line in Path(path).read_text().splitlines():
+        m = re.search(r"(MISSED|DIFFERS)[^:]*: ([0-9.]+) Hz, ([0-9.]+) kN/m, preload ([0-9.]+), "
+                      r"([0-9.]+) mN", line)
+        if m:
+            f, k, r, lev = (float(m.group(i)) for i in range(2, 6))
+            out |= {i for i, (cf, ck, cr, cl) in enumerate(cases)
+                    if abs(cf - f) < 0.006 and abs(ck / 1e3 - k) < 0.06
+                    and abs(cr - r) < 6e-4 and abs(cl * 1e3 - lev) < 0.006}
+    return sorted(out)
+
+
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 150
     cases = draw_cases(n)
+    todo = list(enumerate(cases))  # each case keeps its index: its starts' seed
+    if len(sys.argv) > 2:  # --again OUTPUT: only the cases an earlier run flagged
+        keep = flagged(cases, sys.argv[-1])
+        print(f"{len(keep)} of {n} cases flagged in {sys.argv[-1]}: run again")
+        todo = [todo[i] for i in keep]
+        n = len(todo)
     t0 = time.perf_counter()
     counts, found, misses, not_same, times = Counter(), Counter(), [], [], []
     workers = min(2, os.cpu_count() or 1)
     with ProcessPoolExecutor(workers) as pool:
         for done, (_i, case, rows, same, took) in enumerate(
-                pool.map(one_case, enumerate(cases)), 1):
+                pool.map(one_case, todo), 1):
             times.append(took)
             if not same:
                 not_same.append(case)
