@@ -103,12 +103,17 @@ class Census:
     starts: int
 
 
+def well_bottom(model) -> float:
+    """|g| at the bottom of a well of a bistable beam (0 for a monostable one)."""
+    return math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
+
+
 def start_reach(model, z: float, omega: float) -> float:
     """How far the starts reach in displacement: beyond the wells and the largest one-term
     amplitude at (z, omega)."""
     from analysis.theory import solve
 
-    wells = math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
+    wells = well_bottom(model)
     sol = solve(model, abs(z), omega)
     reach = max([wells, *(abs(sol.g0[i]) + abs(sol.g1[i]) for i in range(len(sol)))],
                 default=wells)
@@ -117,7 +122,7 @@ def start_reach(model, z: float, omega: float) -> float:
 
 def start_grid(model, z: float, omega: float) -> np.ndarray:
     """Starts spanning the wells and beyond the largest one-term amplitude at (z, omega)."""
-    wells = math.sqrt(-model.a / model.b) if model.a < 0 else 0.0
+    wells = well_bottom(model)
     reach = start_reach(model, z, omega)
     speed = reach * max(omega, 1e-3)
     g = np.linspace(-reach, reach, GRID)

@@ -102,6 +102,11 @@ def report(d: ExactDiagram, c: Census) -> CensusReport:
     return CensusReport(value, c.starts, out)
 
 
+def _z_omega(d: ExactDiagram, p: float) -> tuple[float, float]:
+    """(signed z, omega) of eq 4.10 at the diagram's parameter value p (A8's sign)."""
+    return (-p, d.raw.fixed) if d.parameter == "excitation" else (-d.raw.fixed, p)
+
+
 def _match(sections: np.ndarray, period: int, orbits, scale) -> tuple | None:
     size = max(float(np.max(np.abs(sections))), 1e-9)
     match = None
@@ -120,7 +125,7 @@ def _further(d: ExactDiagram, x: np.ndarray, period: int, p: float) -> np.ndarra
     from ``x`` settles on, if of ``period``."""
     from analysis.attractors import census
 
-    z, omega = (-p, d.raw.fixed) if d.parameter == "excitation" else (-d.raw.fixed, p)
+    z, omega = _z_omega(d, p)
     c = census(Model.of(d.motor), z, omega, p, starts=np.reshape(x, (1, 2)),
                periods=FURTHER_PERIODS)
     return next((a.sections for a in c.attractors if a.period == period), None)
@@ -162,5 +167,5 @@ def census_at(d: ExactDiagram, value: float) -> CensusReport:
     for c in d.raw.censuses:
         if abs(c.p - p) <= 1e-9 * max(abs(p), 1e-12):
             return report(d, c)
-    z, omega = (-p, d.raw.fixed) if d.parameter == "excitation" else (-d.raw.fixed, p)
+    z, omega = _z_omega(d, p)
     return report(d, census(Model.of(m), z, omega, p))

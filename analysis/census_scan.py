@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from analysis.attractors import Census, census, start_reach
+from analysis.attractors import Census, census, start_reach, well_bottom
 from analysis.theory import Model
 from sim.motor import MotorParams
 
@@ -38,7 +38,7 @@ def scan_starts(model, z: float, omega: float, grid: int = GRID) -> np.ndarray:
     speed = reach * max(omega, 1e-3)
     edges = np.linspace(-1.0, 1.0, grid + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    wells = float(np.sqrt(-model.a / model.b)) if model.a < 0 else 0.0
+    wells = well_bottom(model)
     pts = [(x * reach, y * speed) for x in centres for y in centres]
     return np.array(pts + [(wells, 0.0), (-wells, 0.0)])
 

@@ -73,9 +73,9 @@ def _stable_between(d, i: int, b, p: np.ndarray, j: int, value: float) -> bool:
     if a == c:
         return a
     lo, hi = sorted((p[j], p[j + 1]))
-    at = [x.excitation if d.parameter == "excitation" else x.frequency_hz
-          for x in d.bifurcations if x.branch == i and lo <= (
-              x.excitation if d.parameter == "excitation" else x.frequency_hz) <= hi]
+    where = [x.excitation if d.parameter == "excitation" else x.frequency_hz
+             for x in d.bifurcations if x.branch == i]
+    at = [x for x in where if lo <= x <= hi]
     if not at:  # the change not located: the nearer point's stability
         return a if abs(value - p[j]) <= abs(value - p[j + 1]) else c
     edge = min(at, key=lambda x: abs(x - 0.5 * (lo + hi)))
@@ -132,8 +132,7 @@ def summary(labels: list[dict], values: np.ndarray, unit_scale: float, unit: str
         if stretches and stretches[-1]["last"] == i - 1:
             stretches[-1].update(last=i, to=x, count=stretches[-1]["count"] + 1)
         else:
-            stretches.append({"first": i, "last": i, "from": x, "to": x, "count": 1,
-                              "unstable": 0})
+            stretches.append({"last": i, "from": x, "to": x, "count": 1, "unstable": 0})
         stretches[-1]["unstable"] += "unstable_orbit" in labels[i]
     n = len(labels)
     return {"labelled": n, "on_predicted_orbit": len(on),
