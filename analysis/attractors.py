@@ -6,7 +6,10 @@ Each start state (``g, g'`` at drive phase 0, non-dimensional as in
 classical RK4 (:data:`STEPS` steps per period, with A8's sign of the drive). The states at the
 start of the last :data:`SECTIONS` periods (a Poincare section) tell what it reached: period
 ``k`` (1 to :data:`MAX_PERIOD`) when every section agrees with the one ``k`` periods before,
-else *not periodic* (chaotic, of a higher period, or not settled within ``periods``). Starts
+else *not periodic* (chaotic, of a higher period, or not settled within ``periods``). A start
+not yet on a period-1 orbit is tested by shooting (:mod:`analysis.closing_in`): sections that
+close in on a stable orbit of period 1 or 2 are put on it, before and after a start still
+closing in is integrated further (:data:`EXTEND`). Starts
 that reach the same attractor (the same set of section points) are counted together: each
 attractor carries the share of the starts that reach it, its section points (which shooting
 refines to an exact orbit) and the range of its velocity's fundamental amplitude over its
@@ -138,7 +141,9 @@ def census(model, z: float, omega: float, p: float, starts: np.ndarray | None = 
     peaks = np.zeros((s.shape[0], SECTIONS))
     _settle(s, model.eta, model.eta_a, model.a, model.b, z, omega, int(periods), STEPS,
             SECTIONS, sec, peaks)
+    _on_orbits(model, z, omega, sec, peaks)
     _settle_slow(model, z, omega, int(periods), sec, peaks)
+    _on_orbits(model, z, omega, sec, peaks)
     groups: list[tuple[int | None, np.ndarray, list[int]]] = []
     for i, one in enumerate(sec):
         if not np.all(np.isfinite(one)):
@@ -190,6 +195,29 @@ def _settle_slow(model, z, omega, periods, sec, peaks) -> None:
                 break  # not closing in: what it reached (or it escaped)
             sec[i], peaks[i] = more[0], pk[0]
             one = sec[i]
+
+
+def _on_orbits(model, z, omega, sec, peaks) -> None:
+    """Starts not yet on an orbit of period 1 whose sections close in on a stable one of
+    period 1 or 2 (:func:`analysis.closing_in.closing_in`, by shooting) are put on it: their
+    sections and peaks become the orbit's. (A spiral whose multiplier is near -1 alternates:
+    it repeats every other period to the tolerance before it repeats every period.)"""
+    from analysis.closing_in import closing_in
+    from analysis.periodic_map import PeriodMap
+
+    for i in range(sec.shape[0]):
+        one = sec[i]
+        if not np.all(np.isfinite(one)) or \
+                _period(one, max(float(np.max(np.abs(one))), 1e-9)) == 1:
+            continue
+        found = closing_in(model, z, omega, one)
+        if found is None:
+            continue
+        k, points = found
+        sec[i] = np.tile(points, (SECTIONS // k, 1))
+        _, gp = PeriodMap(model, "level", omega, k).sample(points[0], -z, STEPS * k)
+        per = np.abs(gp).reshape(k, STEPS).max(axis=1)
+        peaks[i] = np.tile(per, SECTIONS // k)
 
 
 def _period(sec: np.ndarray, size: float) -> int | None:

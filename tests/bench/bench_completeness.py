@@ -6,9 +6,15 @@ is asked alone as ``rig predict`` asks it (``excitation_diagram(..., asked=[F])`
 independent reference integrates eq 4.10 with scipy's ``solve_ivp`` (DOP853) from 30 random
 initial states (displacement and velocity spanning the wells and beyond the largest one-term
 amplitude, drawn apart from the census's own grid) over 320 periods: 296 at rtol 1e-4, the
-last 24 at rtol 1e-9 with dense output. The last 12 strobes at
-drive phase 0 tell each end state's period (1-6, or not periodic). Each distinct attractor
-scipy reaches must be reported:
+last 24 at rtol 1e-9 with dense output. The last 12 strobes at drive phase 0 tell each end
+state's period (1-6, or not periodic). A start not on a period-1 orbit there is tested by
+shooting (its own Newton's method, on DOP853's variational equations): strobes closing in on a
+stable orbit of period 1 or 2 (the fixed point shot from the last strobe; their distance to
+it, in the eigenbasis of its monodromy matrix, shrinking strobe by strobe, or all of them on
+it to the period test's tolerance) count as that orbit. Without the test, a start off the
+orbit by the transient's 1e-4 error, decaying by a multiplier near -0.9 (or turning by a third
+of a turn a period), reads as period 2 (or 3) at the tolerance. Each distinct attractor scipy
+reaches must be reported:
 
 - of period 1 or 2: a stable exact orbit of that period, fundamental velocity amplitude
   within 0.5% and mean displacement within 0.01 mm;
@@ -68,6 +74,54 @@ def _period(strobes: np.ndarray) -> int | None:
     return None
 
 
+def _shoot(args, omega, x0, k):
+    """(fixed point, monodromy matrix) of the k-period map from x0 by Newton's method, the map
+    and its Jacobian by DOP853 on the variational equations; None if it does not converge."""
+    from scipy.integrate import solve_ivp
+
+    from tests.reference import _variational
+
+    x = np.array(x0, float)
+    size = max(float(np.max(np.abs(x))), 1e-9)
+    for _ in range(15):
+        sol = solve_ivp(_variational, (0.0, 2 * math.pi * k / omega), [*x, 1.0, 0.0, 0.0, 1.0],
+                        args=args, method="DOP853", rtol=1e-11, atol=1e-14)
+        y = sol.y[:, -1]
+        mono = y[2:].reshape(2, 2)
+        step = np.linalg.solve(mono - np.eye(2), y[:2] - x)
+        big = float(np.max(np.abs(step)))
+        if not np.isfinite(big):
+            return None
+        if big < 1e-10 * size:
+            return x, mono
+        x = x - step * min(1.0, 0.3 * size / big)
+    return None
+
+
+def _closing_in(args, omega, strobes):
+    """(k, orbit point) if the strobes close in on a stable orbit of period k = 1 or 2: its
+    fixed point by shooting from the last strobe, and their distance to it in the eigenbasis
+    of its monodromy matrix shrinking from each strobe to the next of the same phase."""
+    for k in (1, 2):
+        shot = _shoot(args, omega, strobes[-1], k)
+        if shot is None:
+            continue
+        x, mono = shot
+        mu, vec = np.linalg.eig(mono)
+        if np.max(np.abs(mu)) >= 1.0:
+            continue
+        if k == 2 and _shoot(args, omega, x, 1) is not None:
+            continue  # the period-1 orbit again (k = 1 did not converge from the strobe)
+        inv = np.linalg.inv(vec)
+        phase = strobes[::-1][::k][::-1]
+        dist = [float(np.linalg.norm(inv @ (s - x))) for s in phase]
+        # closing in, or already on it to the period test's own tolerance
+        if all(np.diff(dist) < 0) or \
+                np.max(np.abs(phase - x)) < 1e-5 * np.max(np.abs(strobes)):
+            return k, x
+    return None
+
+
 def reference_attractors(motor, f, force, seed):
     """What scipy reaches from STARTS random states: [(period, v1 m/s, offset m)]."""
     from scipy.integrate import solve_ivp
@@ -85,7 +139,7 @@ def reference_attractors(motor, f, force, seed):
     period_tau = 2 * math.pi / omega
     c = motor.coefficients()
     z = -motor.z_from_force(force)
-    out = []
+    out, shots = [], Counter()
     for _ in range(STARTS):
         g0 = rng.uniform(-reach, reach)
         v0 = rng.uniform(-reach * omega, reach * omega)
@@ -115,12 +169,20 @@ def reference_attractors(motor, f, force, seed):
                 break
             r, tau_end, strobes = more, PERIODS * period_tau, later
             k = _period(strobes)
-        cycles = 12 if k is None else k * max(1, 12 // k)
+        args = (c.eta, c.eta_a, c.a, c.b, z, omega)
+        closing = None if k == 1 else _closing_in(args, omega, strobes)
+        if closing is not None:  # not settled, but closing in on an orbit: measure the orbit
+            k, x = closing
+            shots[k] += 1
+            tau_end = k * period_tau
+            r = solve_ivp(eq410, (0.0, tau_end), list(x), args=args, method="DOP853",
+                          rtol=1e-11, atol=1e-14, dense_output=True)
+        cycles = k if closing else 12 if k is None else k * max(1, 12 // k)
         tau = np.linspace(tau_end - cycles * period_tau, tau_end, cycles * 128, endpoint=False)
         g, gp = r.sol(tau)
         c1 = 2.0 / tau.size * np.sum(gp * np.exp(-1j * omega * tau))
         out.append((k, float(motor.velocity(abs(c1))), float(np.mean(g)) * motor.length))
-    return out
+    return out, shots
 
 
 def one_case(args):
@@ -141,7 +203,8 @@ def one_case(args):
     same = len(ranged_stable) == len(stable) and np.allclose(
         ranged_stable, sorted(o.velocity_amplitude for o in stable), rtol=1e-4)
     seen, rows = [], []
-    for k, v, off in reference_attractors(motor, f, force, seed=1000 + i):
+    reached, shots = reference_attractors(motor, f, force, seed=1000 + i)
+    for k, v, off in reached:
         key = (k, round(v, 6), round(off, 7))
         if any(s[0] == k and (k is None or abs(s[1] / v - 1) < 1e-3 and abs(s[2] - off) < 1e-6)
                for s in seen):
@@ -153,7 +216,7 @@ def one_case(args):
         else:
             ok = any(r.period == k for r in others)
         rows.append((k, v, off, ok))
-    return i, (f, spring, ratio, force), rows, same, took
+    return i, (f, spring, ratio, force), rows, same, took, shots
 
 
 def flagged(cases, path: str) -> list[int]:
@@ -183,11 +246,13 @@ def main() -> None:
         n = len(todo)
     t0 = time.perf_counter()
     counts, found, misses, not_same, times = Counter(), Counter(), [], [], []
+    shot = Counter()
     workers = min(2, os.cpu_count() or 1)
     with ProcessPoolExecutor(workers) as pool:
-        for done, (_i, case, rows, same, took) in enumerate(
+        for done, (_i, case, rows, same, took, shots) in enumerate(
                 pool.map(one_case, todo), 1):
             times.append(took)
+            shot.update(shots)
             if not same:
                 not_same.append(case)
             for k, v, off, ok in rows:
@@ -201,6 +266,10 @@ def main() -> None:
     total, hit = sum(counts.values()), sum(found.values())
     print(f"{n} cases, {total} attractors reached by scipy from {STARTS} starts each; "
           f"{hit} reported, {total - hit} missed ({time.perf_counter() - t0:.0f} s)")
+    print(f"  of the {STARTS * n} starts, {sum(shot.values())} had not settled at the end but "
+          "were closing in on a stable orbit (shooting from the last strobe, distance "
+          "shrinking in the orbit's eigenbasis): "
+          + ", ".join(f"{shot[k]} on period {k}" for k in sorted(shot)))
     for kind in sorted(counts):
         print(f"  {kind:<13} {counts[kind]:4d} reached, {found[kind]:4d} reported, "
               f"{counts[kind] - found[kind]:3d} missed")
