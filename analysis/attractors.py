@@ -8,7 +8,7 @@ start of the last :data:`SECTIONS` periods (a Poincare section) tell what it rea
 ``k`` (1 to :data:`MAX_PERIOD`) when every section agrees with the one ``k`` periods before,
 else *not periodic* (chaotic, of a higher period, or not settled within ``periods``). A start
 not yet on a period-1 orbit is tested by shooting (:mod:`analysis.closing_in`): sections that
-close in on a stable orbit of period 1 or 2 are put on it, before and after a start still
+close in on a stable orbit (of period 1 to 6) are put on it, before and after a start still
 closing in is integrated further (:data:`EXTEND`). Starts
 that reach the same attractor (the same set of section points) are counted together: each
 attractor carries the share of the starts that reach it, its section points (which shooting
@@ -198,9 +198,9 @@ def _settle_slow(model, z, omega, periods, sec, peaks) -> None:
 
 
 def _on_orbits(model, z, omega, sec, peaks) -> None:
-    """Starts not yet on an orbit of period 1 whose sections close in on a stable one of
-    period 1 or 2 (:func:`analysis.closing_in.closing_in`, by shooting) are put on it: their
-    sections and peaks become the orbit's. (A spiral whose multiplier is near -1 alternates:
+    """Starts not yet on an orbit of period 1 whose sections close in on a stable one
+    (:func:`analysis.closing_in.closing_in`, by shooting) are put on it: their sections and
+    peaks become the orbit's. (A spiral whose multiplier is near -1 alternates:
     it repeats every other period to the tolerance before it repeats every period.)"""
     from analysis.closing_in import closing_in
     from analysis.periodic_map import PeriodMap
@@ -213,11 +213,11 @@ def _on_orbits(model, z, omega, sec, peaks) -> None:
         found = closing_in(model, z, omega, one)
         if found is None:
             continue
-        k, points = found
-        sec[i] = np.tile(points, (SECTIONS // k, 1))
+        k, points = found  # points[-1] is the last section's orbit point
+        phase = (np.arange(SECTIONS) - SECTIONS) % k  # sections[j] is points[phase[j]]
+        sec[i] = points[phase]
         _, gp = PeriodMap(model, "level", omega, k).sample(points[0], -z, STEPS * k)
-        per = np.abs(gp).reshape(k, STEPS).max(axis=1)
-        peaks[i] = np.tile(per, SECTIONS // k)
+        peaks[i] = np.abs(gp).reshape(k, STEPS).max(axis=1)[phase]
 
 
 def _period(sec: np.ndarray, size: float) -> int | None:

@@ -9,7 +9,8 @@ bifurcations, and the period-2 branches born at its period doublings:
    range, each shot to an exact orbit: each orbit no branch passes through starts a branch,
    continued both ways (the high branch of a hardening resonance, the cross-well orbit of a
    bistable beam, an isola). Ranges left with no stable orbit are integrated again.
-2. **Continuation** (``analysis.continuation``) follows each through its folds, and ends
+2. **Continuation** (``analysis.continuation``) follows each through its folds, a quarter of
+   the range above it (``analysis.branch_clip`` cuts what is shown to the range), and ends
    it after a long unstable stretch.
 3. **Branch switching.** At a branch point of a symmetric branch (a symmetry-breaking
    pitchfork) both asymmetric branches are followed, along the null direction of
@@ -31,6 +32,8 @@ import numpy as np
 
 from analysis import diagram_starts as starts
 from analysis.attractors import Census, census
+from analysis.branch import ASYMMETRIC, PERIOD_2, SYMMETRIC, Bifurcation, Branch
+from analysis.branch_clip import clip
 from analysis.branch_ends import close_ends
 from analysis.branch_folds import with_folds
 from analysis.continuation import Continuation, Point, Trace, joined
@@ -49,48 +52,9 @@ PERIOD_2_POINTS = 400
 #: (analysis.diagram_starts) find any stable part beyond it.
 UNSTABLE_RUN = (400, 80)
 
-#: The three families, each continued on its own map: symmetric period-1 orbits on the
-#: half-period map, asymmetric period-1 orbits on the period map, period-2 orbits on the map
-#: over two periods.
-SYMMETRIC, ASYMMETRIC, PERIOD_2 = "symmetric", "asymmetric", "period-2"
-
-
-@dataclass(frozen=True)
-class Bifurcation:
-    kind: str  # "fold", "pitchfork", "branch-point", "period-doubling", "torus"
-    parameter: float
-    state: tuple[float, float]
-    multipliers: tuple[complex, complex]  # of the orbit's monodromy matrix
-    branch: int
-    period: int
-    g1: float  # the orbit's drive-frequency harmonic of g there
-    index: int  # between the branch's points index and index + 1
-
-
-@dataclass(frozen=True)
-class Branch:
-    """One branch, its points in order, non-dimensional."""
-
-    family: str  # SYMMETRIC, ASYMMETRIC or PERIOD_2
-    p: np.ndarray
-    x: np.ndarray  # (n, 2) state at drive phase 0
-    multipliers: np.ndarray  # (n, 2) complex, of the monodromy matrix over the orbit's period
-    stable: np.ndarray
-    g1: np.ndarray  # drive-frequency harmonic of g (amplitude)
-    g0: np.ndarray  # mean of g
-    gp_half_range: np.ndarray  # half the peak-to-peak of g'
-    subharmonic: np.ndarray  # half-frequency harmonic of g (period 2; 0 for period 1)
-    cross_well: np.ndarray  # g changes sign over the orbit (both wells of a bistable beam)
-    end: str  # why the continuation stopped
-
-    @property
-    def period(self) -> int:
-        return 2 if self.family == PERIOD_2 else 1
-
-    @property
-    def symmetric(self) -> bool:
-        return self.family == SYMMETRIC
-
+#: Branches are continued this far beyond the range (``_Builder._reach``: their folds and
+#: connections often lie just above it), then clipped to the range (analysis.branch_clip).
+BEYOND = 0.25
 
 @dataclass(frozen=True)
 class Diagram:
@@ -150,8 +114,7 @@ class _Builder:
                      ASYMMETRIC: PeriodMap(model, parameter, fixed, 1),
                      PERIOD_2: PeriodMap(model, parameter, fixed, 2)}
         xs = self._state_scale()
-        margin = 1e-9 * (hi - lo)
-        self.cont = {f: Continuation(m, (lo - margin, hi + margin), state_scale=xs,
+        self.cont = {f: Continuation(m, self._reach(), state_scale=xs,
                                      parameter_scale=hi - lo,
                                      max_points=PERIOD_2_POINTS if f == PERIOD_2 else 3000,
                                      unstable_run=UNSTABLE_RUN[f == PERIOD_2])
@@ -160,6 +123,18 @@ class _Builder:
         self.mirrors: set[int] = set()  # indices of traces made as mirror images
         self.censuses: list[Census] = []
         self._switched = 0
+
+    def _reach(self) -> tuple[float, float]:
+        """The range branches are continued over: :data:`BEYOND` past the top (of the width of
+        a level range; of the top itself for a frequency range), and as much below a level
+        range (not below zero). Not below a frequency range: superharmonic resonances crowd
+        there (continuing 2% below 5 Hz cost 19% more on a 99.8 kN/m spring)."""
+        lo, hi = self.bounds
+        margin = 1e-9 * (hi - lo)
+        if self.parameter == "omega":
+            return lo - margin, hi * (1.0 + BEYOND)
+        beyond = BEYOND * (hi - lo)
+        return (lo - margin if lo <= 0.0 else max(lo - beyond, 0.0)), hi + beyond
 
     def _state_scale(self) -> float:
         m = self.model
@@ -345,7 +320,7 @@ class _Builder:
     def _assemble(self) -> Diagram:
         close_ends(self.traces, {ASYMMETRIC: SYMMETRIC, PERIOD_2: ASYMMETRIC}, self.cont,
                    self.maps)  # (a pitchfork is the half map's "period-doubling")
-        branches, bifs = [], []
+        branches, bifs, sources = [], [], []
         pitchforks = [c.point.p for f, t in self.traces for c in t.crossings
                       if f == SYMMETRIC and c.kind == "period-doubling"]
         for family, trace in self.traces:
@@ -354,6 +329,7 @@ class _Builder:
             br = _measure(self.maps, trace, family)
             index = len(branches)
             branches.append(br)
+            sources.append((family, trace))
             for c in trace.crossings:
                 # lambda = -1 of the half map: mu = +1, the symmetry breaks
                 kind = "pitchfork" if (family, c.kind) == (SYMMETRIC, "period-doubling") \
@@ -368,8 +344,17 @@ class _Builder:
                                                           float(c.point.x[1])),
                                         (complex(mu[0]), complex(mu[1])), index, br.period,
                                         float(g1), c.index))
+        branches, bifs = clip(branches, bifs, self.bounds,
+                              lambda k, i, p: self._edge(*sources[k], i, p))
         return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
                        no_stable_ranges(branches, bifs, self.bounds), list(self.censuses))
+
+    def _edge(self, family: str, trace: Trace, i: int, p: float) -> Branch | None:
+        """The one-point branch of the orbit at p between points i and i + 1 of trace."""
+        a, b = trace.points[i], trace.points[i + 1]
+        w = 0.0 if b.p == a.p else (p - a.p) / (b.p - a.p)
+        pt = self.cont[family].correct_at((1 - w) * a.x + w * b.x, p)
+        return None if pt is None else _measure(self.maps, Trace([pt]), family)
 
 
 def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:

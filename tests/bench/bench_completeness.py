@@ -9,12 +9,14 @@ amplitude, drawn apart from the census's own grid) over 320 periods: 296 at rtol
 last 24 at rtol 1e-9 with dense output. The last 12 strobes at drive phase 0 tell each end
 state's period (1-6, or not periodic). A start not on a period-1 orbit there is tested by
 shooting (its own Newton's method, on DOP853's variational equations): strobes closing in on a
-stable orbit of period 1 or 2 (the fixed point shot from the last strobe; their distance to
+stable orbit of period 1, 2 or 3 (the fixed point shot from the last strobe; their distance to
 it, in the eigenbasis of its monodromy matrix, shrinking strobe by strobe, or all of them on
 it to the period test's tolerance) count as that orbit. Without the test, a start off the
 orbit by the transient's 1e-4 error, decaying by a multiplier near -0.9 (or turning by a third
 of a turn a period), reads as period 2 (or 3) at the tolerance. Each distinct attractor scipy
 reaches must be reported:
+
+The strobes it is tested on come from a further 12 periods at rtol 1e-11.
 
 - of period 1 or 2: a stable exact orbit of that period, fundamental velocity amplitude
   within 0.5% and mean displacement within 0.01 mm;
@@ -99,10 +101,13 @@ def _shoot(args, omega, x0, k):
 
 
 def _closing_in(args, omega, strobes):
-    """(k, orbit point) if the strobes close in on a stable orbit of period k = 1 or 2: its
-    fixed point by shooting from the last strobe, and their distance to it in the eigenbasis
-    of its monodromy matrix shrinking from each strobe to the next of the same phase."""
-    for k in (1, 2):
+    """(k, orbit point) if the strobes close in on a stable orbit of period k = 1, 2 or 3 (at
+    least 4 strobes of each phase): its fixed point by shooting from the last strobe, of no
+    lower period, and their distance to it in the eigenbasis of its monodromy matrix
+    shrinking from each strobe to the next of the same phase, from within a tenth of their
+    size (or all of them on it to the period test's tolerance)."""
+    size = float(np.max(np.abs(strobes)))
+    for k in (1, 2, 3):
         shot = _shoot(args, omega, strobes[-1], k)
         if shot is None:
             continue
@@ -110,14 +115,20 @@ def _closing_in(args, omega, strobes):
         mu, vec = np.linalg.eig(mono)
         if np.max(np.abs(mu)) >= 1.0:
             continue
-        if k == 2 and _shoot(args, omega, x, 1) is not None:
-            continue  # the period-1 orbit again (k = 1 did not converge from the strobe)
+        if k > 1:  # of no lower period (1 divides 2 and 3): P_1(x) is not x
+            from scipy.integrate import solve_ivp
+
+            from tests.reference import eq410
+
+            y = solve_ivp(eq410, (0.0, 2 * math.pi / omega), list(x), args=args,
+                          method="DOP853", rtol=1e-11, atol=1e-14).y[:, -1]
+            if np.max(np.abs(y - x)) < 1e-7 * size:
+                continue
         inv = np.linalg.inv(vec)
         phase = strobes[::-1][::k][::-1]
         dist = [float(np.linalg.norm(inv @ (s - x))) for s in phase]
-        # closing in, or already on it to the period test's own tolerance
-        if all(np.diff(dist) < 0) or \
-                np.max(np.abs(phase - x)) < 1e-5 * np.max(np.abs(strobes)):
+        off = float(np.max(np.abs(phase - x)))
+        if off < 1e-5 * size or (off < 0.1 * size and all(np.diff(dist) < 0)):
             return k, x
     return None
 
@@ -143,10 +154,11 @@ def reference_attractors(motor, f, force, seed):
     for _ in range(STARTS):
         g0 = rng.uniform(-reach, reach)
         v0 = rng.uniform(-reach * omega, reach * omega)
-        # the transient at rtol 1e-4, then the last periods at 1e-9 with dense output
+        # the transient at rtol 1e-4 (atol to the starts' size: a small orbit is resolved
+        # too), then the last periods at 1e-9 with dense output
         first = solve_ivp(eq410, (0.0, TRANSIENT * period_tau), [g0, v0],
                           args=(c.eta, c.eta_a, c.a, c.b, z, omega), method="DOP853",
-                          rtol=1e-4, atol=1e-7)
+                          rtol=1e-4, atol=1e-7 * reach)
         if first.status != 0 or not np.all(np.isfinite(first.y[:, -1])):
             continue
         tau_end = (PERIODS - TRANSIENT) * period_tau
@@ -170,7 +182,12 @@ def reference_attractors(motor, f, force, seed):
             r, tau_end, strobes = more, PERIODS * period_tau, later
             k = _period(strobes)
         args = (c.eta, c.eta_a, c.a, c.b, z, omega)
-        closing = None if k == 1 else _closing_in(args, omega, strobes)
+        closing = None
+        if k != 1:  # the shooting test on strobes of a finer integration (rtol 1e-11)
+            fine = solve_ivp(eq410, (0.0, STROBES * period_tau), list(r.sol(tau_end)),
+                             args=args, method="DOP853", rtol=1e-11, atol=1e-14 * reach,
+                             dense_output=True)
+            closing = _closing_in(args, omega, fine.sol(period_tau * np.arange(STROBES)).T)
         if closing is not None:  # not settled, but closing in on an orbit: measure the orbit
             k, x = closing
             shots[k] += 1

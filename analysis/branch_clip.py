@@ -1,0 +1,68 @@
+"""A diagram's branches clipped to the range asked.
+
+Branches are continued beyond the range (``analysis.diagram.BEYOND``): a branch that leaves
+it and turns back at a fold above it comes back as the same branch, and a connection that lies
+beyond it is followed instead of being left to a start of its own. What is shown and reported
+is the part inside the range: each branch is cut into its runs of points inside, each run
+ended by an exact orbit at the bound it crosses (interpolated between the points either side,
+corrected there), and the bifurcations outside the range are dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+import numpy as np
+
+#: A point within this share of the range beyond a bound is inside it.
+MARGIN = 1e-9
+
+
+def clip(branches: list, bifurcations: list, bounds: tuple[float, float], edge) -> tuple:
+    """(branches, bifurcations) inside ``bounds``; ``edge(k, i, p)`` is the one-point branch of
+    branch k's orbit at bound p between its points i and i + 1 (None if it cannot be had)."""
+    lo, hi = bounds
+    tol = MARGIN * (hi - lo)
+    out, where = [], {}  # where[(k, i)] = (new branch, new index of original point i)
+    for k, br in enumerate(branches):
+        inside = (br.p >= lo - tol) & (br.p <= hi + tol)
+        for s, e in _runs(inside):
+            head = _edge(edge, k, s - 1, br, lo, hi) if s > 0 else None
+            tail = _edge(edge, k, e, br, lo, hi) if e < br.p.size - 1 else None
+            parts = [b for b in (head, _slice(br, s, e + 1), tail) if b is not None]
+            shift = s - (head is not None)
+            for i in range(s - 1, e + 1):
+                where[(k, i)] = (len(out), i - shift)
+            out.append(_joined(parts))
+    bifs = []
+    for b in bifurcations:
+        if not lo - tol <= b.parameter <= hi + tol or (b.branch, b.index) not in where:
+            continue
+        new, index = where[(b.branch, b.index)]
+        bifs.append(replace(b, branch=new, index=max(index, 0)))
+    return out, bifs
+
+
+def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) indices of each run of True."""
+    d = np.diff(np.concatenate([[0], inside.astype(int), [0]]))
+    return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1, strict=True))
+
+
+def _edge(edge, k: int, i: int, br, lo: float, hi: float):
+    """The orbit where branch k crosses a bound between its points i and i + 1."""
+    a, b = br.p[i], br.p[i + 1]
+    bound = lo if min(a, b) < lo else hi
+    return edge(k, i, bound)
+
+
+def _slice(br, start: int, stop: int):
+    return replace(br, **{f.name: getattr(br, f.name)[start:stop] for f in fields(br)
+                          if isinstance(getattr(br, f.name), np.ndarray)})
+
+
+def _joined(parts: list):
+    first = parts[0]
+    return replace(first, **{f.name: np.concatenate([getattr(b, f.name) for b in parts])
+                             for f in fields(first)
+                             if isinstance(getattr(first, f.name), np.ndarray)})
