@@ -93,6 +93,11 @@ CONTROL_SCHEMA = {
         "drive_v": {"type": "number"},
         "gain_g_per_v": {"type": "number"},
         "status": {"type": "string"},
+        "saturated": {"type": "boolean", "description": "the drive at its limit"},
+        "distortion": {"type": ["number", "null"],
+                       "description": "the base acceleration's harmonics and noise over its "
+                                      "fundamental (rms ratio) in the block; null where not "
+                                      "measured"},
         "notch_db": {"type": "number",
                      "description": "how far the response limit lowered the target, dB"},
         "response": {"type": ["number", "null"],

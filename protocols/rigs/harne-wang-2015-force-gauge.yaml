@@ -87,6 +87,9 @@ limits:                         # hard limits: no protocol may go beyond
   drive: 2.5 V
   response_velocity: 3000 mm/s
   ramp_down: 1 s
+  drive_hold: 1 s                 # the drive at its limit this long aborts the run
+  distortion: 0.2                 # the control signal's harmonics and noise over its
+                                  # fundamental (rms ratio): an alarm, held an abort
 
 simulator:
   seed: 0

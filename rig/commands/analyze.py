@@ -10,6 +10,7 @@ def main(args) -> int:
     from analysis.recording import read
     from rig.errors import UsageError
     from rig.files.units import QuantityError, parse_quantity
+    from rig.offline import validity as valid
     from rig.offline.analyze import analyze, plot
     from rig.planning.steps import orbit_labels as labels
 
@@ -41,13 +42,17 @@ def main(args) -> int:
     print(f"# {rec.path}: {rec.outcome}" + ("" if rec.complete else " (crashed log)"))
     for r in results:
         print(f"\nstep {r.index + 1}: {r.kind}: {r.summary}" + (f"  [{r.note}]" if r.note else ""))
+        validity = r.extra.get("validity")
+        if validity and not validity["valid"]:
+            print(f"  {valid.text(validity)}")
         if r.windows:
             print("  velocity = fundamental-harmonic amplitude, beam relative to its supports")
             print(f"  {'dir':<5}{'F_m mN':>9}{'v mm/s':>10}{'offset mm':>11}")
             step = max(1, len(r.windows) // 40)
             for w in r.windows[::step]:
                 print(f"  {w['direction']:<5}{w['excitation_mN']:9.3f}"
-                      f"{w['velocity_amplitude_mm_s']:10.2f}{w['offset_mm']:11.3f}")
+                      f"{w['velocity_amplitude_mm_s']:10.2f}{w['offset_mm']:11.3f}"
+                      + (f"  NOT VALID: {w['invalid']}" if w.get("invalid") else ""))
             for j in r.jumps:
                 fold = (f"; exact fold at {j['exact_fold_mN']:.2f} mN, lag {j['lag_mN']:.2f} mN"
                         if "exact_fold_mN" in j else "")
@@ -60,8 +65,9 @@ def main(args) -> int:
                       f"{s['excitation_from_mN']:.2f} to {s['excitation_to_mN']:.2f} mN "
                       f"({s['windows']} windows): amplitudes there are not steady states")
         for item in r.results:
-            print("  " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                                   for k, v in item.items() if k != "orbit"))
+            print("  " + ("NOT VALID (" + item["invalid"] + "): " if item.get("invalid") else "")
+                  + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
+                              for k, v in item.items() if k not in ("orbit", "invalid", "valid")))
             if "orbit" in item:
                 print("    " + labels.text(item["orbit"]))
         if labels.KEY in r.extra:

@@ -9,7 +9,9 @@ flags. It returns a decision; the runner acts on it (an abort ramps the drive do
 - sensor overrange and sensor faults from the backend's per-channel flags;
 - alarm and abort bands (+- dB) around the target, held for a time before they trip, checked
   once the tracker's window is full and the target is measurable;
-- an open loop: drive going out and no acceleration coming back.
+- an open loop: drive going out and no acceleration coming back;
+- the drive at its limit (the loop cannot reach the target) and a distorted control signal
+  (its harmonics and noise against its fundamental): an alarm at once, an abort once held.
 """
 
 from __future__ import annotations
@@ -48,6 +50,11 @@ class SafetyLimits:
     min_target: float = 0.05  # m/s^2: below it the bands are not checked
     #: (channel name, peak limit in its SI unit): the rig file's limits on its channels
     channel_limits: tuple[tuple[str, float], ...] = ()
+    #: the drive at its limit this long is an abort ("drive limit reached")
+    drive_hold_s: float = 1.0
+    #: the control signal's distortion (rig.control.distortion) beyond this, for hold_s, is an
+    #: abort; beyond it at all, an alarm
+    distortion: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -75,6 +82,8 @@ class SafetyMonitor:
         self._beyond_abort = 0.0
         self._beyond_alarm = False
         self._open = 0.0
+        self._at_limit = 0.0
+        self._distorted = 0.0
         # the compiled check is loaded (or compiled) now, not on the run's first block
         _peaks(np.zeros((len(channels), 1)), np.zeros(len(channels), np.uint8), self._acc,
                self._vel)
@@ -83,6 +92,8 @@ class SafetyMonitor:
         self._beyond_abort = 0.0
         self._beyond_alarm = False
         self._open = 0.0
+        self._at_limit = 0.0
+        self._distorted = 0.0
 
     def check_block(self, block: Block) -> Decision:
         """Limits and flags on the raw samples of one block."""
@@ -139,7 +150,22 @@ class SafetyMonitor:
                        -limit, limit)
 
     def check_control(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
-        """Tolerance bands and open loop, once per controller update."""
+        """Open loop, the drive at its limit, distortion and the tolerance bands, once per
+        controller update. An abort while the drive is at its limit names the drive limit
+        first: the loop could not reach its target, and that is the cause of what tripped."""
+        held = self._held(state, block_s) if state.ready else Decision(OK)
+        bands = self._bands(state, block_s, nominal_gain)
+        d = next((x for x in (bands, held) if x.level == ABORT and x.code == "open_loop"),
+                 None) or next((x for x in (held, bands) if x.level == ABORT), None)
+        if d is None:
+            return held if held.level == ALARM else bands
+        if d.code in ("tolerance", "distortion") and self._at_limit > 0:
+            return Decision(ABORT, f"drive limit reached: the drive at its limit of "
+                            f"{self.limits.drive:.3g} V for {self._at_limit:.2f} s; "
+                            f"{d.reason}", "drive_limit")
+        return d
+
+    def _bands(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
         lim = self.limits
         if not state.ready:
             return Decision(OK)
@@ -173,6 +199,41 @@ class SafetyMonitor:
                                 f"{lim.alarm_band_db:g} dB)", "alarm")
         else:
             self._beyond_alarm = False
+        return Decision(OK)
+
+    def _held(self, state: ControlState, block_s: float) -> Decision:
+        """The drive at its limit, and a distorted control signal: an alarm on the first
+        block, an abort once held (the data taken meanwhile are not valid)."""
+        lim = self.limits
+        if state.saturated:
+            first = self._at_limit == 0.0
+            self._at_limit += block_s
+            if self._at_limit >= lim.drive_hold_s:
+                return Decision(ABORT, f"drive limit reached: the drive at its limit of "
+                                f"{lim.drive:.3g} V for {self._at_limit:.2f} s with "
+                                f"{state.measured / STANDARD_GRAVITY:.3g} g measured against "
+                                f"{state.target / STANDARD_GRAVITY:.3g} g (hold "
+                                f"{lim.drive_hold_s:g} s)", "drive_limit")
+            if first:
+                return Decision(ALARM, f"alarm: the drive at its limit of {lim.drive:.3g} V",
+                                "drive_limit")
+        else:
+            self._at_limit = 0.0
+        # judged on a measurable fundamental (an open loop's noise is the open loop's case)
+        if state.distortion > lim.distortion and state.measured >= lim.min_target:
+            first = self._distorted == 0.0
+            self._distorted += block_s
+            if self._distorted >= lim.hold_s:
+                return Decision(ABORT, f"distortion: the base acceleration's harmonics and "
+                                f"noise at {state.distortion:.0%} of its fundamental for "
+                                f"{self._distorted:.2f} s (limit {lim.distortion:.0%})",
+                                "distortion")
+            if first:
+                return Decision(ALARM, f"alarm: the base acceleration distorted, harmonics "
+                                f"and noise at {state.distortion:.0%} of its fundamental "
+                                f"(limit {lim.distortion:.0%})", "distortion")
+        else:
+            self._distorted = 0.0
         return Decision(OK)
 
 

@@ -68,6 +68,9 @@ class ControlState:
     gain: float  # m/s^2 per V, current estimate
     ready: bool  # the tracker has a full window
     saturated: bool
+    #: the base acceleration's harmonics and noise against its fundamental (rms ratio) over
+    #: the last block (rig.control.distortion); NaN where not measured
+    distortion: float = math.nan
 
     @property
     def error_db(self) -> float:

@@ -172,6 +172,11 @@ class Limits(Model):
     drive: Q("voltage", unit="V", gt=0, le=10) = "2.5 V"
     response_velocity: Q("velocity", unit="mm/s", gt=0) = "3000 mm/s"
     ramp_down: Q("time", unit="s", ge=0.1, le=10) = "1 s"
+    #: the drive at its limit this long aborts the run ("drive limit reached")
+    drive_hold: Q("time", unit="s", ge=0.05, le=60) = "1 s"
+    #: the control signal's harmonics and noise over its fundamental (rms ratio) beyond this
+    #: is an alarm, and held for the protocol's hold time an abort
+    distortion: Q("dimensionless", gt=0, le=10) = 0.2
 
 
 class Actual(Model):

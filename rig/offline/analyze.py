@@ -20,6 +20,7 @@ from drivers.base import Role
 from rig.files.config import RigConfig
 from rig.files.schema import validate
 from rig.files.yamlfile import load
+from rig.offline.validity import annotate
 from rig.planning.steps import StepRegistry
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
 from rig.run.programs import Envelope
@@ -116,6 +117,7 @@ def analyze(rec: Recording, steps: StepRegistry | None = None, *,
                                       f"({type(exc).__name__}: {str(exc)[:120]})")
         if note and not res.note:
             res.note = note
+        annotate(res, rec, data)
         res.data = data
         results.append(res)
     return results

@@ -121,3 +121,14 @@ def build_metadata(*, name: str, steps: tuple[PlannedStep, ...], info: BackendIn
 
 def _basename(path: str) -> str:
     return path.replace("\\", "/").rsplit("/", 1)[-1]
+
+
+def safety_record(limits) -> dict[str, str]:
+    """The ``safety`` metadata record of a run: the bounds its data are judged valid by
+    (``rig.offline.validity`` reads them back), from its ``SafetyLimits``."""
+    from drivers.base import STANDARD_GRAVITY
+
+    return {"drive_v": repr(limits.drive), "alarm_band_db": repr(limits.alarm_band_db),
+            "abort_band_db": repr(limits.abort_band_db), "hold_s": repr(limits.hold_s),
+            "drive_hold_s": repr(limits.drive_hold_s), "distortion": repr(limits.distortion),
+            "min_target_g": repr(limits.min_target / STANDARD_GRAVITY)}

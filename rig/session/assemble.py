@@ -25,7 +25,7 @@ from rig.control.sine import ControlSettings
 from rig.errors import UsageError
 from rig.planning.plan import Plan
 from rig.run.engine import Engine, RunResult
-from rig.run.metadata import build_metadata
+from rig.run.metadata import build_metadata, safety_record
 from rig.run.prompts import AutoConfirm, Prompter
 from rig.run.settings import EngineSettings
 from rig.run.signals import stop_on_signals
@@ -51,7 +51,8 @@ def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
             abort_band_db=ctl.abort_band, hold_s=ctl.hold,
             min_target=proto.acceleration(ctl.min_target),
             channel_limits=tuple((c.name, c.limit) for c in proto.rig.channels
-                                 if c.limit is not None)),
+                                 if c.limit is not None),
+            drive_hold_s=proto.rig.limits.drive_hold, distortion=proto.rig.limits.distortion),
         prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
         response_limit=ctl.response_limit.settings() if ctl.response_limit else None,
     )
@@ -69,7 +70,9 @@ def engine_for(plan: Plan, backend: Backend, *, subscribers=(), prompter: Prompt
     meta = build_metadata(name=proto.name, steps=plan.steps, info=backend.info,
                           motor=proto.motor(), backend_spec=backend_spec,
                           block_size=settings.block_size, queue_blocks=settings.queue_blocks,
-                          protocol=proto, extra=extra_metadata, clock=clock)
+                          protocol=proto, clock=clock,
+                          extra={"safety": safety_record(settings.safety),
+                                 **(extra_metadata or {})})
     subs = [*subscribers, *([LiveResponse()] if live_response else [])]
     return Engine(plan.steps, backend, settings, meta, subscribers=subs,
                   prompter=prompter or AutoConfirm(), handle_signals=handle_signals,

@@ -193,7 +193,9 @@ class LogEncoder:
             "target_g": st.target / STANDARD_GRAVITY,
             "measured_g": st.measured / STANDARD_GRAVITY, "error_db": st.error_db,
             "drive_v": st.drive, "gain_g_per_v": st.gain / STANDARD_GRAVITY,
-            "status": rec.status, "notch_db": rec.notch_db,
+            "status": rec.status, "saturated": st.saturated,
+            "distortion": None if math.isnan(st.distortion) else st.distortion,
+            "notch_db": rec.notch_db,
             "response": None if math.isnan(rec.response) else rec.response,
         })
 

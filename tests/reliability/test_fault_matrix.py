@@ -29,7 +29,7 @@ MATRIX = [
     ("vibrometer overrange", "sim", small_velocity_range, "aborted",
      "sensor overrange: vibrometer velocity", None),
     ("amplifier clipping", "sim:faults=amplifier_clip@5s=0.1", None, "aborted",
-     "out of tolerance", None),
+     "distortion: the base acceleration's harmonics", None),
     ("drive underflow (slow consumer)", "sim:faults=drive_underflow@5s", None, "error",
      "-200290", None),
     ("lost samples", "sim:faults=lost_samples@5s=300", None, "completed",

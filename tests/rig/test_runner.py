@@ -146,13 +146,17 @@ def test_velocity_limit_aborts(tmp_path):
     check_abort(result, backend, read(log), "response velocity")
 
 
-def test_drive_limit_holds_and_a_starved_loop_aborts_out_of_tolerance(tmp_path):
+def test_drive_limit_holds_and_a_starved_loop_aborts_at_the_drive_limit(tmp_path):
     # the amplifier clips at 0.1 V: the controller saturates at its drive limit, the
-    # acceleration cannot follow the target, and the abort band trips
+    # acceleration cannot follow the target: an alarm, then after the rig file's hold time
+    # (1 s by default) the abort, which names the drive limit
     text = protocol_text(DWELL, limits={"base_acceleration": "2 g", "drive": "0.3 V",
                                         "response_velocity": "2500 mm/s"})
     result, backend, rec, _ = run(tmp_path, text, spec="sim:faults=amplifier_clip@2.5s=0.1")
-    check_abort(result, backend, rec, "out of tolerance")
+    check_abort(result, backend, rec, "drive limit reached: the drive at its limit of 0.3 V")
+    assert any(e["kind"] == "alarm" and "at its limit" in e["message"] for e in rec.events)
+    at_limit = [c for c in rec.control if c.get("saturated")]
+    assert at_limit and rec.control[-1]["t"] - at_limit[0]["t"] >= 1.0 - 0.07  # a block
     assert np.max(np.abs(rec.drive)) <= 0.3 * (1 + 1e-6)  # the log keeps float32 volts
 
 
@@ -182,7 +186,8 @@ def test_open_loop_mid_run_aborts(tmp_path):
     result, backend, rec, _ = run(tmp_path, protocol_text(DWELL),
                                   spec="sim:faults=amplifier_clip@6s=0.00001")
     assert result.outcome == "aborted"
-    assert "loop open" in result.reason or "out of tolerance" in result.reason
+    assert any(w in result.reason for w in ("loop open", "out of tolerance",
+                                              "drive limit reached"))
     check_abort(result, backend, rec, result.reason.split(":")[0])
 
 

@@ -20,7 +20,8 @@ def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
                          first_index=first)
     a1 = base_acceleration_amplitude(seg.acceleration, rate, f, first_index=first,
                                      ac_coupling_hz=data.ac_coupling_hz)
-    item = {"frequency_hz": f, "excitation_mN": data.participation * a1 * 1e3,
+    item = {"frequency_hz": f, "t_start_s": float(seg.t[0]), "t_end_s": float(seg.t[-1]),
+            "excitation_mN": data.participation * a1 * 1e3,
             **{k: x for k, x in sr.as_report().items() if k != "frequency_hz"},
             "phase_deg": _phase_deg(data, seg, v)}
     item.update(further_channels(data, seg))

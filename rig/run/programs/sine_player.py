@@ -4,9 +4,12 @@ response limiter and the tolerance bands, driving whichever sine program plays
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from drivers.base import STANDARD_GRAVITY, Role
+from rig.control.distortion import distortion
 from rig.control.limiting import ResponseLimiter
 from rig.control.safety import ABORT, ALARM
 from rig.control.sine import SineController
@@ -110,6 +113,9 @@ class SinePlayer(Player):
             lim.observe(ctl, block)
             if lim.notch_db > 0.01:
                 status = "notched"
+        if controlling:
+            state = replace(state, distortion=distortion(
+                block.data[fam.acc_row], fam.ctx.rate, ctl.frequency_hz, block.index))
         if checks:
             if controlling and block.index >= fam.guard_until:
                 d = fam.ctx.safety.check_control(state, block.n / fam.ctx.rate,
