@@ -202,15 +202,19 @@ def _on_orbits(model, z, omega, sec, peaks) -> None:
     (:func:`analysis.closing_in.closing_in`, by shooting) are put on it: their sections and
     peaks become the orbit's. (A spiral whose multiplier is near -1 alternates:
     it repeats every other period to the tolerance before it repeats every period.)"""
-    from analysis.closing_in import closing_in
+    from analysis.closing_in import Shooter
     from analysis.periodic_map import PeriodMap
 
+    shooter = Shooter(model, z, omega)
     for i in range(sec.shape[0]):
         one = sec[i]
-        if not np.all(np.isfinite(one)) or \
-                _period(one, max(float(np.max(np.abs(one))), 1e-9)) == 1:
+        if not np.all(np.isfinite(one)):
             continue
-        found = closing_in(model, z, omega, one)
+        size = max(float(np.max(np.abs(one))), 1e-9)
+        period = _period(one, size)
+        if period == 1 or (period == 2 and np.max(np.abs(one[-1] - one[-2])) > 0.02 * size):
+            continue  # settled; a period-2 orbit this far from a period-1 one is no spiral
+        found = shooter(one)
         if found is None:
             continue
         k, points = found  # points[-1] is the last section's orbit point

@@ -19,16 +19,20 @@ MARGIN = 1e-9
 
 
 def clip(branches: list, bifurcations: list, bounds: tuple[float, float], edge) -> tuple:
-    """(branches, bifurcations) inside ``bounds``; ``edge(k, i, p)`` is the one-point branch of
-    branch k's orbit at bound p between its points i and i + 1 (None if it cannot be had)."""
+    """(branches, bifurcations) inside ``bounds``; ``edge(k, i, p, forward)`` is the one-point
+    branch of branch k's orbit at bound p between its points i and i + 1, reached from point i
+    (``forward``) or from point i + 1 (None if it cannot be had). A branch that goes beyond a
+    bound and back between two of its points (a fold just beyond it) is cut there too."""
     lo, hi = bounds
     tol = MARGIN * (hi - lo)
+    beyond = {(b.branch, b.index) for b in bifurcations
+              if b.kind == "fold" and not lo - tol <= b.parameter <= hi + tol}
     out, where = [], {}  # where[(k, i)] = (new branch, new index of original point i)
     for k, br in enumerate(branches):
         inside = (br.p >= lo - tol) & (br.p <= hi + tol)
-        for s, e in _runs(inside):
-            head = _edge(edge, k, s - 1, br, lo, hi) if s > 0 else None
-            tail = _edge(edge, k, e, br, lo, hi) if e < br.p.size - 1 else None
+        for s, e in _split(_runs(inside), {i for kk, i in beyond if kk == k}):
+            head = _edge(edge, k, s - 1, br, lo, hi, False) if s > 0 else None
+            tail = _edge(edge, k, e, br, lo, hi, True) if e < br.p.size - 1 else None
             parts = [b for b in (head, _slice(br, s, e + 1), tail) if b is not None]
             shift = s - (head is not None)
             for i in range(s - 1, e + 1):
@@ -49,11 +53,23 @@ def _runs(inside: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1, strict=True))
 
 
-def _edge(edge, k: int, i: int, br, lo: float, hi: float):
+def _split(runs, cuts: set[int]) -> list[tuple[int, int]]:
+    """The runs, each cut after every point i in ``cuts`` inside it."""
+    out = []
+    for s, e in runs:
+        for i in sorted(c for c in cuts if s <= c < e):
+            out.append((s, i))
+            s = i + 1
+        out.append((s, e))
+    return out
+
+
+def _edge(edge, k: int, i: int, br, lo: float, hi: float, forward: bool):
     """The orbit where branch k crosses a bound between its points i and i + 1."""
     a, b = br.p[i], br.p[i + 1]
-    bound = lo if min(a, b) < lo else hi
-    return edge(k, i, bound)
+    near_lo = min(a, b) < lo or (lo <= min(a, b) and max(a, b) <= hi and
+                                 min(a, b) - lo < hi - max(a, b))
+    return edge(k, i, lo if near_lo else hi, forward)
 
 
 def _slice(br, start: int, stop: int):

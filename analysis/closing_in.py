@@ -36,6 +36,44 @@ LINEAR = 0.1
 SAME_PHASE = 4
 
 
+class Shooter:
+    """:func:`closing_in` at one (z, omega), remembering the orbits it found: a start closing
+    in on one of them is told so by the distance test alone, without shooting again."""
+
+    def __init__(self, model, z: float, omega: float, max_period: int = 6):
+        self.model, self.z, self.omega, self.max_period = model, z, omega, max_period
+        self.known: list[tuple[np.ndarray, list[np.ndarray]]] = []  # (points, their E^-1)
+        #: boxes of sections that close in on nothing: sections whose box overlaps one are
+        #: not tried again (the members of one chaotic or higher-period attractor; a start
+        #: spiralling onto an orbit inside such a box stays what the integration read)
+        self.nothing: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def __call__(self, sections: np.ndarray) -> tuple[int, np.ndarray] | None:
+        sections = np.asarray(sections, float)
+        size = max(float(np.max(np.abs(sections))), 1e-9)
+        for points, invs in self.known:
+            k = points.shape[0]
+            same_phase = sections[::-1][::k][::-1]
+            for j, (q, inv) in enumerate(zip(points, invs, strict=True)):
+                if _shrinking(same_phase, q, inv, size):
+                    return k, np.roll(points, -(j + 1), axis=0)  # ending on q
+        lo, hi = sections.min(axis=0), sections.max(axis=0)
+        if any(np.all(lo <= b) and np.all(a <= hi) for a, b in self.nothing):
+            return None
+        found = closing_in(self.model, self.z, self.omega, sections, self.max_period)
+        if found is None:
+            self.nothing.append((lo, hi))
+        else:
+            from analysis.periodic_map import PeriodMap
+
+            k, points = found
+            pmap = PeriodMap(self.model, "level", self.omega, k)
+            invs = [np.linalg.inv(np.linalg.eig(pmap.evaluate(q, -self.z)[1])[1])
+                    for q in points]
+            self.known.append((points, invs))
+        return found
+
+
 def closing_in(model, z: float, omega: float, sections: np.ndarray,
                max_period: int = 6) -> tuple[int, np.ndarray] | None:
     """(k, the orbit's k section points in the order the sections end on) if ``sections``
@@ -60,13 +98,22 @@ def closing_in(model, z: float, omega: float, sections: np.ndarray,
             orbit.append(orbit[-1] + one.evaluate(orbit[-1], -z)[0])
         if any(np.max(np.abs(q - x)) < 1e-7 * size for q in orbit[1:]):
             continue  # an orbit of a lower period again (not converged on from here)
-        inv = np.linalg.inv(vec)
-        same_phase = sections[::-1][::k][::-1]  # ..., k periods before the last, the last
-        dist = [float(np.linalg.norm(inv @ (s - x))) for s in same_phase]
-        off = float(np.max(np.abs(same_phase - x)))
-        if off < NEAR * size or (off < LINEAR * size and all(np.diff(dist) < 0)):
+        if _shrinking(sections[::-1][::k][::-1], x, np.linalg.inv(vec), size):
             return k, np.array(orbit[1:] + [x])
     return None
+
+
+def _shrinking(same_phase: np.ndarray, x: np.ndarray, inv: np.ndarray, size: float) -> bool:
+    """Sections of one phase (in time order) on the orbit point x to the period test's
+    tolerance, or closing in on it from its linear neighbourhood: their distance in the
+    eigenbasis (``inv``: the inverse of the eigenvector matrix) shrinking at every period."""
+    off = float(np.max(np.abs(same_phase - x)))
+    if off < NEAR * size:
+        return True
+    if off >= LINEAR * size:
+        return False
+    dist = [float(np.linalg.norm(inv @ (s - x))) for s in same_phase]
+    return bool(np.all(np.diff(dist) < 0))
 
 
 def _newton(pmap, x0: np.ndarray, p: float, size: float):

@@ -163,6 +163,25 @@ class Continuation:
         t = self.tangent(pt.mono, pt.dp, direction)
         return Point(pt.x, pt.p, pt.mono, pt.dp, t)
 
+    def at_parameter(self, a: Point, p: float, s_max: float) -> Point | None:
+        """The point of the branch through ``a`` (along its tangent) where the parameter is
+        ``p``, within the arclength ``s_max`` (scaled), by Brent's method on the arclength,
+        each trial corrected on the plane normal to the tangent: well posed through a fold,
+        where Newton at fixed ``p`` is not."""
+        v0 = np.array([*a.x, a.p]) / self.scale
+
+        def at(s: float) -> Point:
+            pt = a if s == 0 else self.correct(v0 + s * a.tangent, a.tangent)
+            if pt is None:
+                raise _NoPointError
+            return pt
+
+        try:
+            s = brentq(lambda s: at(s).p - p, 0.0, s_max, xtol=1e-13, rtol=1e-12, maxiter=100)
+            return at(s)
+        except (_NoPointError, ValueError):
+            return None
+
     # ---- a branch ----------------------------------------------------------------------
 
     def run(self, first: Point, *, end_at: tuple[str, ...] = (), family_gap=None) -> Trace:

@@ -86,8 +86,11 @@ class Diagram:
                     # an asymmetric branch that ran on along the symmetric ones
                     family = SYMMETRIC
                     pt = b.cont[SYMMETRIC].correct_at(pt.x, p) or pt
-                if any(f == family and np.linalg.norm(x - pt.x) < SAME_ORBIT * xs
-                       for f, x, _ in found):
+                images = [pt.x]
+                if family == PERIOD_2:  # its other fixed point of P_2 is the same orbit
+                    images.append(pt.x + b.maps[ASYMMETRIC].evaluate(pt.x, p)[0])
+                if any(f == family and np.linalg.norm(x - im) < SAME_ORBIT * xs
+                       for f, x, _ in found for im in images):
                     continue
                 found.append((family, pt.x, Trace([pt], [], "point")))
         return [_measure(b.maps, t, f) for f, _, t in found]
@@ -189,7 +192,8 @@ class _Builder:
                     x = starts.settled(self.model, z, omega, p, x)
                     if x is not None:
                         self._from_state(x, p, ASYMMETRIC)
-        for p in starts.census_values(self.bounds, asked):
+        top = self._reach()[1]
+        for p in starts.census_values(self.bounds, asked, 0.5 * (self.bounds[1] + top)):
             self._census(p)
         d = self._built(switch)
         if any([self._census(0.5 * (a + b)) for a, b in d.unstable_ranges]):
@@ -345,16 +349,31 @@ class _Builder:
                                         (complex(mu[0]), complex(mu[1])), index, br.period,
                                         float(g1), c.index))
         branches, bifs = clip(branches, bifs, self.bounds,
-                              lambda k, i, p: self._edge(*sources[k], i, p))
+                              lambda k, i, p, fwd: self._edge(*sources[k], i, p, fwd))
         return Diagram(self.model, self.parameter, self.fixed, self.bounds, branches, bifs,
                        no_stable_ranges(branches, bifs, self.bounds), list(self.censuses))
 
-    def _edge(self, family: str, trace: Trace, i: int, p: float) -> Branch | None:
-        """The one-point branch of the orbit at p between points i and i + 1 of trace."""
+    def _edge(self, family: str, trace: Trace, i: int, p: float,
+              forward: bool) -> Branch | None:
+        """The one-point branch of the orbit at p between points i and i + 1 of trace,
+        reached from point i (``forward``) or from point i + 1."""
         a, b = trace.points[i], trace.points[i + 1]
-        w = 0.0 if b.p == a.p else (p - a.p) / (b.p - a.p)
-        pt = self.cont[family].correct_at((1 - w) * a.x + w * b.x, p)
-        return None if pt is None else _measure(self.maps, Trace([pt]), family)
+        cont = self.cont[family]
+        start = a if forward else Point(b.x, b.p, b.mono, b.dp, -b.tangent)
+        # as far as the other point, or as a fold between them (beyond the bound: the branch
+        # turns back there, and crosses the bound again on its way back)
+        ends = [c.point for c in trace.crossings if c.index == i and c.kind == "fold"]
+        ends.append(b if forward else a)
+        scaled = lambda q: np.array([*q.x, q.p]) / cont.scale  # noqa: E731
+        near = min(ends, key=lambda q: np.linalg.norm(scaled(q) - scaled(start)))
+        pt = cont.at_parameter(start, p, float(np.linalg.norm(scaled(near) - scaled(start))))
+        if pt is None:
+            w = 0.0 if b.p == a.p else (p - a.p) / (b.p - a.p)
+            pt = cont.correct_at((1 - w) * a.x + w * b.x, p)
+        if pt is None:
+            return None
+        pt = Point(pt.x, float(p), pt.mono, pt.dp, pt.tangent)  # on the bound (to 1e-13)
+        return _measure(self.maps, Trace([pt]), family)
 
 
 def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:

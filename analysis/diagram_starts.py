@@ -8,7 +8,8 @@ A branch is found only if some start reaches it. The starts, in order:
    integrated long and shot from where it settles;
 3. the attractors of long integrations from a grid of initial states
    (:mod:`analysis.attractors`) at every value asked (at most :data:`CENSUS_ASKED`, spread
-   over them) and at :data:`CENSUS_ACROSS` values across the range: each periodic attractor of
+   over them), at :data:`CENSUS_ACROSS` values across the range and at one above it, halfway
+   into the stretch the branches are continued over: each periodic attractor of
    period 1 or 2 that no branch passes through is shot to an exact orbit and starts a branch
    (an isola is found this way: it is continued until it closes on itself);
 4. after the branches are built, every range where none is stable is integrated again at its
@@ -41,14 +42,18 @@ def seed_values(bounds: tuple[float, float], asked) -> np.ndarray:
     return np.unique(np.concatenate([np.linspace(lo, hi, SEED_VALUES + 2)[1:-1], inside]))
 
 
-def census_values(bounds: tuple[float, float], asked) -> list[float]:
+def census_values(bounds: tuple[float, float], asked, beyond: float | None = None) -> list[float]:
+    """The values asked (at most :data:`CENSUS_ASKED`), :data:`CENSUS_ACROSS` across the
+    range and, if given, ``beyond`` (above the range, where the branches are continued: an
+    attractor whose basin is small at the top of the range can be larger there)."""
     lo, hi = bounds
     inside = sorted({float(p) for p in asked if lo <= p <= hi})
     if len(inside) > CENSUS_ASKED:
         inside = [inside[i] for i in np.linspace(0, len(inside) - 1, CENSUS_ASKED).round()
                   .astype(int)]
     across = list(np.linspace(lo, hi, CENSUS_ACROSS + 2)[1:-1])
-    return inside + [p for p in across if all(abs(p - q) > 1e-3 * (hi - lo) for q in inside)]
+    return inside + [p for p in across if all(abs(p - q) > 1e-3 * (hi - lo) for q in inside)] \
+        + ([float(beyond)] if beyond is not None else [])
 
 
 def one_term_states(model, z: float, omega: float):

@@ -22,7 +22,7 @@ FIG6 = MotorParams().with_spring(42.1e3).with_preload_ratio(0.95)
 def only_from_rest(monkeypatch):
     """No starts but the rest state's branch: what continuation alone reaches."""
     monkeypatch.setattr(diagram_starts, "seed_values", lambda bounds, asked: np.array([]))
-    monkeypatch.setattr(diagram_starts, "census_values", lambda bounds, asked: [])
+    monkeypatch.setattr(diagram_starts, "census_values", lambda *args: [])
 
 
 def _high_orbits(d, force):
