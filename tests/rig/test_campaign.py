@@ -160,6 +160,24 @@ def test_reanalyze_an_archive_with_damaged_logs(tmp_path):
     assert all(r["outcome"] == "damaged" for r in bad)
     ok = [r for r in rows if not r["error"]]
     assert len({round(r["velocity_mm_s"], 9) for r in ok}) == 1  # the same log, the same row
+    # the specimen of the protocol (42.1 kN/m, preload 0.95), on every row of a good log
+    assert {(r["spring_kN_m"], r["preload_ratio"]) for r in ok} == {(42.1, 0.95)}
+    # the step the rows name is the one rig analyze names, in its text and in its JSON
+    import contextlib
+    import io
+    import json
+
+    from rig.cli import main
+
+    text, js = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(text):
+        main(["analyze", str(good)])
+    with contextlib.redirect_stdout(js):
+        main(["analyze", str(good), "--json"])
+    dwell = [st for st in json.loads(js.getvalue())["steps"] if st["kind"] == "dwell"]
+    assert {r["step"] for r in ok} == {st["step"] for st in dwell} == {1}  # its only step
+    assert any(line.startswith("step 1: dwell") for line in text.getvalue().splitlines())
+    assert all(r["valid"] for r in ok)
 
 
 def _long_run(motor, frequency_hz, force, x0, v0, periods=300):

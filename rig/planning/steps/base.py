@@ -97,7 +97,8 @@ class StepResult:
     extra: dict = field(default_factory=dict)  # further results, as they go into the report
 
     def as_dict(self) -> dict:
-        d = {"index": self.index, "kind": self.kind, "summary": self.summary,
+        # "step" counts from 1, as the text, the result tables and the catalog do
+        d = {"step": self.index + 1, "kind": self.kind, "summary": self.summary,
              "frequency_hz": self.frequency_hz}
         if self.windows or self.kind == "level_sweep":
             d["windows"] = self.windows

@@ -39,6 +39,7 @@ COLUMNS: dict[str, str] = {
     "outcome": "string", "error": "string", "log": "string",
     "spring_kN_m": "float64", "preload_ratio": "float64", "frequency_hz": "float64",
     "step": "int64", "step_kind": "string", "window": "int64", "direction": "string",
+    "valid": "bool_", "invalid": "string",
     "excitation_mN": "float64", "velocity_mm_s": "float64", "offset_mm": "float64",
     "periodic": "bool_", "stable": "bool_", "period": "int64", "symmetric": "bool_",
     "x0_mm": "float64", "v0_mm_s": "float64", "attractor": "string", "details": "string",
@@ -127,22 +128,29 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
     shown = str(path.relative_to(relative_to)) if relative_to else str(path)
     base = {"log": shown, "outcome": rec.outcome,
             "error": "; ".join(rec.problems) or None}
+    if rec.specimen is not None:  # the specimen the log holds
+        base.update(spring_kN_m=rec.specimen.spring_stiffness_n_per_m / 1e3,
+                    preload_ratio=rec.specimen.preload_ratio)
     rows = []
     for r in analyze(rec):
-        step = {"step": r.index, "step_kind": r.kind, "frequency_hz": r.frequency_hz or None}
+        # steps count from 1, as in rig analyze's text and JSON
+        step = {"step": r.index + 1, "step_kind": r.kind,
+                "frequency_hz": r.frequency_hz or None}
         for k, w in enumerate(r.windows):
             rows.append(row(task, campaign, **base, **step, window=k,
                             direction=w["direction"], excitation_mN=w["excitation_mN"],
                             velocity_mm_s=w["velocity_amplitude_mm_s"],
                             offset_mm=w["offset_mm"], periodic=w["periodic"],
-                            symmetric=w["symmetric"]))
+                            symmetric=w["symmetric"], valid=w.get("valid"),
+                            invalid=w.get("invalid")))
         for k, item in enumerate(r.results):
             rows.append(row(task, campaign, **base, **{**step, "frequency_hz": item.get(
                 "frequency_hz", r.frequency_hz)}, window=k, direction=item.get("direction"),
                 excitation_mN=item.get("excitation_mN"),
                 velocity_mm_s=item.get("velocity_amplitude_mm_s"),
                 offset_mm=item.get("offset_mm"), periodic=item.get("periodic"),
-                symmetric=item.get("symmetric"), details=json.dumps(item, default=str)))
+                symmetric=item.get("symmetric"), valid=item.get("valid"),
+                invalid=item.get("invalid"), details=json.dumps(item, default=str)))
     return rows or [row(task, campaign, **base)]
 
 
