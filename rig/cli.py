@@ -93,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "points; built in: events, the events as JSON lines beside the log); "
                    "repeatable")
     s.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    s.add_argument("--strict", action="store_true",
+                   help="refuse to run on a sensor whose calibration is past due")
     s.set_defaults(verb="run")
 
     s = sub.add_parser("devices", help="list DAQ devices and VISA resources")
@@ -172,7 +174,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tolerance", default="2%", help="checks against the file's values")
     s.add_argument("--range", default="5 Hz:80 Hz", help="shaker: the sweep's range")
     s.add_argument("--plot", help="folder for the workflow's figure")
+    s.add_argument("--accept", action="store_true",
+                   help="make the new revision current: the next runs use it (without: it "
+                   "waits for rig accept)")
+    s.add_argument("--operator", default="", help="who accepts it (for the record)")
     s.set_defaults(verb="calibrate")
+
+    s = sub.add_parser("accept", help="make a rig file's revision current (after showing its "
+                       "changes): runs use it from then on")
+    s.add_argument("revision", help="the revision's file, e.g. rigs/harne-wang-2015.r2.yaml")
+    s.add_argument("--yes", action="store_true", help="accept without asking")
+    s.add_argument("--operator", default="", help="who accepts it (for the record)")
+    s.set_defaults(verb="accept")
 
     s = sub.add_parser("serve", help="replay a run log to Foxglove over its WebSocket protocol, "
                        "with playback control")

@@ -88,6 +88,14 @@ def main(args) -> int:
         for key, change in cal.changes.items():
             shown = "(table)" if isinstance(change, dict) else change
             say(f"  {'.'.join(key)} = {shown}", sys.stdout)
+        if args.accept:
+            from rig.files.current import accept
+
+            ptr = accept(new, by=args.operator)
+            say(f"accepted: the next runs use {new} ({ptr})", sys.stdout)
+        else:
+            say(f"not current yet: runs keep their revision until it is accepted "
+                f"(rig accept {new})", sys.stdout)
         return 0
     if not cal.ok:
         say("a check failed: no rig file was written", sys.stderr)

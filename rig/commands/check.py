@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import sys
+from datetime import UTC, datetime
 
 from drivers.base import STANDARD_GRAVITY
 from rig.commands.common import load
+from rig.files.channels import overdue_warnings
 
 
 def main(args) -> int:
@@ -16,6 +18,11 @@ def main(args) -> int:
     motor = proto.motor()
     print(f"protocol  {proto.name}  ({proto.doc.path})")
     print(f"rig       {proto.rig.name}  ({proto.rig_doc.path})")
+    if proto.resolved is not None:
+        for line in proto.resolved.lines()[1:]:  # a pinned or a waiting revision
+            print(f"          {line}")
+    for line in overdue_warnings(proto.rig.channels, datetime.now(UTC).date()):
+        print(f"          {line}")
     print(f"specimen  k_d {motor.spring_stiffness / 1e3:.4g} kN/m (kappa {motor.kappa:.4g}), "
           f"compression {motor.compression * 1e3:.4g} mm (preload ratio "
           f"{motor.preload_ratio:.3g}, {motor.stability_class})")
@@ -28,10 +35,9 @@ def main(args) -> int:
         print(f"notching  the target is lowered to hold the response at {s.shown(s.limit)} "
               f"({s.quantity}, at most {s.rate_db_s:g} dB/s), below the abort limit")
     rig = proto.rig
-    if rig.revision > 1 or rig.shaker.response is not None:
-        prior = "measured transfer function" if rig.shaker.response is not None else \
-            "shaker model (uncalibrated)"
-        print(f"rig file  revision {rig.revision}; the controller's prior: {prior}")
+    prior = "measured transfer function" if rig.shaker.response is not None else \
+        "shaker model (uncalibrated)"
+    print(f"rig file  revision {rig.revision}; the controller's prior: {prior}")
     print()
     print(f"{'#':>2}  {'step':<13}{'duration':>10}  {'peak accel':>10}  {'drive':>7}  "
           f"{'expected response':>19}  what")

@@ -20,7 +20,16 @@ def main(args) -> int:
     _line(f"log       {rec.path}")
     _line(f"run       {run.protocol} with {run.software}; backend "
           f"{run.backend_spec or run.backend}")
-    _line(f"rig       {rec.metadata.get('rig', {}).get('name', '?')}")
+    rig = rec.metadata.get("rig", {})
+    revision = rig.get("revision")
+    if revision is None and isinstance(rig.get("config"), dict):
+        revision = rig["config"].get("revision")
+    current = rig.get("current_revision")
+    _line(f"rig       {rig.get('name', '?')}"
+          + (f", file {rig['file']}" if rig.get("file") else "")
+          + (f", revision {revision}" if revision is not None else "")
+          + ("" if current is None or current == revision else
+             f" (NOT the current revision {current}: pinned by the protocol)"))
     sp = rec.specimen
     if sp is not None:
         _line(f"specimen  k_d {sp.spring_stiffness_n_per_m / 1e3:.4g} kN/m, kappa "

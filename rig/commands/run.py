@@ -40,6 +40,20 @@ def main(args) -> int:
     if not args.worker and (args.supervisor == "on" or args.supervisor == "auto" and
                             not args.backend.strip().lower().startswith("sim")):
         return _supervised(args, proto)
+    if proto.resolved is not None and not args.worker:
+        for line in proto.resolved.lines():
+            say(line, sys.stderr)
+    from datetime import UTC, datetime
+
+    from rig.files.channels import overdue_warnings
+
+    overdue = overdue_warnings(proto.rig.channels, datetime.now(UTC).date())
+    if overdue and getattr(args, "strict", False):
+        raise UsageError("; ".join(w.removeprefix("WARNING: ") for w in overdue)
+                         + ": refused with --strict (calibrate it, or run without --strict)")
+    if not args.worker:
+        for line in overdue:
+            say(line, sys.stderr)
     prompter = AutoConfirm() if args.yes else ConsolePrompter()
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
     live = _live_view(args.live) if args.live else None

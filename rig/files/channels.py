@@ -73,6 +73,30 @@ class ChannelSpec(Model):
     ac_coupling: Q("frequency", unit="Hz", ge=0, le=10) = "0 Hz"
     noise: Any = None
     limit: Any = None
+    #: the date of its last calibration and the date the next one is due (YYYY-MM-DD); a run
+    #: on a sensor past its due date warns, and is refused with ``rig run --strict``
+    calibrated: str | None = None
+    due: str | None = None
+
+    @field_validator("calibrated", "due", mode="before")
+    @classmethod
+    def _date(cls, v):
+        if v is None:
+            return v
+        import datetime as dt
+
+        text = v.isoformat() if isinstance(v, dt.date) else v
+        try:
+            dt.date.fromisoformat(text)
+        except (TypeError, ValueError):
+            raise ValueError(f"{v!r}: a date, YYYY-MM-DD") from None
+        return text
+
+    def overdue(self, today) -> bool:
+        """Whether its calibration was due before ``today`` (a datetime.date)."""
+        import datetime as dt
+
+        return self.due is not None and dt.date.fromisoformat(self.due) < today
 
     @field_validator("name", "role")
     @classmethod
@@ -190,3 +214,10 @@ ChannelList = list[ChannelSpec]
 __all__ = ["DEFAULT_CHANNELS", "ROLE_UNITS", "SHOWN", "UNITS", "ChannelList", "ChannelOf",
            "ChannelSpec",
            "from_legacy", "validate_list"]
+
+
+def overdue_warnings(channels, today) -> list[str]:
+    """A line for each channel whose calibration is past due on ``today`` (a date)."""
+    return [f"WARNING: channel {c.name}'s calibration was due on {c.due}"
+            + (f" (last calibrated {c.calibrated})" if c.calibrated else "")
+            for c in channels if c.overdue(today)]

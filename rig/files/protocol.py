@@ -35,6 +35,7 @@ from pydantic import Field, model_validator
 from drivers.base import STANDARD_GRAVITY
 from rig.control.limiting import ResponseLimitSettings
 from rig.files.config import RigConfig, check_spec, load_rig
+from rig.files.current import resolve
 from rig.files.printable import Name
 from rig.files.schema import Count, Level, Model, Q, validate
 from rig.files.yamlfile import Document, FileError, key_path, load
@@ -146,6 +147,8 @@ class Protocol:
         self.rig = rig
         self.doc = doc
         self.rig_doc = rig_doc
+        #: which revision of its rig file it got (rig.files.current); None: the built-in rig
+        self.resolved = None
 
     @property
     def name(self) -> str:
@@ -217,9 +220,12 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     if problems:
         raise FileError(doc.path, problems)
     rig_file = _rig_path(doc, head, rig_path)
-    rig, rig_doc = load_rig(rig_file)
+    resolved = None if rig_file is None else resolve(rig_file)  # the current revision
+    rig, rig_doc = load_rig(None if resolved is None else resolved.path)
     _check_limits(doc, head, rig)
-    return Protocol(head, parsed, rig, doc, rig_doc, registry)
+    proto = Protocol(head, parsed, rig, doc, rig_doc, registry)
+    proto.resolved = resolved
+    return proto
 
 
 #: Folders searched for rig files after the protocol's own (os.pathsep-separated).

@@ -102,7 +102,11 @@ def build_metadata(*, name: str, steps: tuple[PlannedStep, ...], info: BackendIn
     records: dict[str, Mapping[str, str]] = {}
     attachments: tuple[tuple[str, bytes, str], ...] = ()
     if protocol is not None:
-        records[META_RIG] = {"name": protocol.rig.name, "config": protocol.rig.model_dump_json()}
+        records[META_RIG] = {"name": protocol.rig.name, "config": protocol.rig.model_dump_json(),
+                             "file": _basename(protocol.rig_doc.path),
+                             "revision": str(protocol.rig.revision)}
+        if getattr(protocol, "resolved", None) is not None:
+            records[META_RIG]["current_revision"] = str(protocol.resolved.current)
         records[META_PROTOCOL] = {
             "name": protocol.name, "head": protocol.head.model_dump_json(),
             "steps": json.dumps([[t.name, s.model_dump()] for t, s in protocol.steps])}

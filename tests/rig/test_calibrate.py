@@ -169,7 +169,8 @@ def test_the_built_in_rig_is_calibrated_into_this_folder_not_the_package(tmp_pat
     args = argparse.Namespace(workflow="accelerometer", rig=None, backend="sim", out="logs",
                               rig_out=None, dry_run=False, yes=True, spring=None,
                               preload_ratio=0.0, level=None, reference="1 g@159.2 Hz",
-                              tolerance="2%", range="5 Hz:80 Hz", plot=None)
+                              tolerance="2%", range="5 Hz:80 Hz", plot=None, accept=False,
+                              operator="")
     assert main(args) == 0
     assert (tmp_path / "harne-wang-2015.r2.yaml").exists()
     assert builtin_rig_path().read_bytes() == before

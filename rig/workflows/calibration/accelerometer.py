@@ -12,6 +12,7 @@ value (the file's) within ``--tolerance`` of the measured one; the result replac
 from __future__ import annotations
 
 from dataclasses import replace
+from datetime import UTC, datetime, timedelta
 
 from drivers.base import STANDARD_GRAVITY, Role
 from rig.files.channels import ChannelOf
@@ -19,6 +20,8 @@ from rig.workflows.calibration.base import Calibration, Workflow
 from rig.workflows.calibration.phasors import segment_phasors
 
 RECORD_S = 5.0
+#: A sensor calibrated here is due again after this (a year, as calibration labs issue).
+CALIBRATION_INTERVAL = timedelta(days=365)
 PLAUSIBLE = 0.3
 
 
@@ -71,6 +74,9 @@ class Accelerometer(Workflow):
                            f"{dev * 100:+.1f}% from the sheet (refused beyond "
                            f"{PLAUSIBLE * 100:g}%: calibrator off, wrong channel?)"))
         cal.values["within_sheet_tolerance"] = float(abs(dev) <= opts.tolerance)
-        cal.changes = {("channels", ChannelOf(Role.BASE_ACCELERATION), "sensitivity"):
-                       f"{mv_g:.5g} mV/g"}
+        today = datetime.now(UTC).date()
+        acc = ChannelOf(Role.BASE_ACCELERATION)
+        cal.changes = {("channels", acc, "sensitivity"): f"{mv_g:.5g} mV/g",
+                       ("channels", acc, "calibrated"): today.isoformat(),
+                       ("channels", acc, "due"): (today + CALIBRATION_INTERVAL).isoformat()}
         return cal
