@@ -32,7 +32,15 @@ import numpy as np
 
 from analysis import diagram_starts as starts
 from analysis.attractors import Census, census
-from analysis.branch import ASYMMETRIC, PERIOD_2, SYMMETRIC, Bifurcation, Branch
+from analysis.branch import (
+    ASYMMETRIC,
+    PERIOD_2,
+    SYMMETRIC,
+    Bifurcation,
+    Branch,
+    measure,
+    multipliers,
+)
 from analysis.branch_clip import clip
 from analysis.branch_ends import close_ends
 from analysis.branch_folds import with_folds
@@ -44,7 +52,6 @@ from analysis.stability_gaps import no_stable_ranges
 SAME_ORBIT = 1e-4
 #: Scaled distances of the first point of a switched branch from the bifurcation, tried in turn.
 SWITCH_STEPS = (0.01, 0.003, 0.03)
-SAMPLES_PER_PERIOD = 256
 #: A period-2 branch is followed for at most this many points (in a period-doubling cascade it
 #: can wander for thousands of tiny steps between the cascade's branches: end "max-points").
 PERIOD_2_POINTS = 400
@@ -93,7 +100,7 @@ class Diagram:
                        for f, x, _ in found for im in images):
                     continue
                 found.append((family, pt.x, Trace([pt], [], "point")))
-        return [_measure(b.maps, t, f) for f, _, t in found]
+        return [measure(b.maps, t, f) for f, _, t in found]
 
 
 def compute(model, parameter: str, fixed: float, bounds: tuple[float, float], *,
@@ -330,7 +337,7 @@ class _Builder:
         for family, trace in self.traces:
             if family == PERIOD_2 and all(self._is_period_one(q) for q in trace.points):
                 continue  # a "period-2" branch that is the period-1 one twice
-            br = _measure(self.maps, trace, family)
+            br = measure(self.maps, trace, family)
             index = len(branches)
             branches.append(br)
             sources.append((family, trace))
@@ -342,8 +349,8 @@ class _Builder:
                         abs(c.point.p - q) < 1e-7 * abs(self.cont[family].scale[2])
                         for q in pitchforks):
                     continue  # the pitchfork, already reported on the symmetric branch
-                mu = _multipliers(family, c.point.mono)
-                g1 = _measure(self.maps, Trace([c.point]), family).g1[0]
+                mu = multipliers(family, c.point.mono)
+                g1 = measure(self.maps, Trace([c.point]), family).g1[0]
                 bifs.append(Bifurcation(kind, c.point.p, (float(c.point.x[0]),
                                                           float(c.point.x[1])),
                                         (complex(mu[0]), complex(mu[1])), index, br.period,
@@ -373,32 +380,4 @@ class _Builder:
         if pt is None:
             return None
         pt = Point(pt.x, float(p), pt.mono, pt.dp, pt.tangent)  # on the bound (to 1e-13)
-        return _measure(self.maps, Trace([pt]), family)
-
-
-def _multipliers(family: str, mono: np.ndarray) -> np.ndarray:
-    """Floquet multipliers over the orbit's period (for the half map, mu = lambda^2)."""
-    mu = np.linalg.eigvals(mono)
-    return mu * mu if family == SYMMETRIC else mu
-
-
-def _measure(maps, trace: Trace, family: str) -> Branch:
-    n = len(trace.points)
-    k = 2 if family == PERIOD_2 else 1
-    pmap = maps[PERIOD_2 if k == 2 else ASYMMETRIC]
-    samples = SAMPLES_PER_PERIOD * k
-    p = np.array([q.p for q in trace.points])
-    x = np.array([q.x for q in trace.points])
-    mult = np.array([_multipliers(family, q.mono) for q in trace.points])
-    g1, g0, vh, sub, cross = (np.empty(n) for _ in range(5))
-    for i, q in enumerate(trace.points):
-        g, gp = pmap.sample(q.x, q.p, samples)
-        spec = np.fft.rfft(g) / samples
-        g0[i] = spec[0].real
-        g1[i] = 2 * abs(spec[k])
-        sub[i] = 2 * abs(spec[1]) if k == 2 else 0.0
-        vh[i] = 0.5 * (gp.max() - gp.min())
-        cross[i] = g.min() < 0.0 < g.max()
-    # a bifurcation point (a multiplier on the unit circle) counts as stable: it bounds a range
-    stable = np.all(np.abs(mult) < 1.0 + 1e-6, axis=1)
-    return Branch(family, p, x, mult, stable, g1, g0, vh, sub, cross.astype(bool), trace.end)
+        return measure(self.maps, Trace([pt]), family)

@@ -95,6 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     s.add_argument("--strict", action="store_true",
                    help="refuse to run on a sensor whose calibration is past due")
+    s.add_argument("--operator", default="",
+                   help="who runs it, for the audit trail (default: the rig file's lab.operator)")
+    s.add_argument("--sample", default="",
+                   help="the sample (specimen) tested, for the audit trail (default: the rig "
+                   "file's lab.sample)")
     s.set_defaults(verb="run")
 
     s = sub.add_parser("devices", help="list DAQ devices and VISA resources")

@@ -50,6 +50,7 @@ def main(args) -> int:
               "copy)")
     for p in rec.problems:
         _line(f"problem   {p}")
+    _audit(rec)
     from rig.session.supervisor import sidecar
 
     note = sidecar(args.log)
@@ -61,3 +62,29 @@ def main(args) -> int:
             t = float(t) if isinstance(t, int | float) and not isinstance(t, bool) else math.nan
             _line(f"  {t:9.3f} s  {str(e.get('kind', ''))[:16]:<16} {str(e.get('message', ''))}")
     return 0 if rec.complete else 4
+
+
+def _utc(ns) -> str:
+    from datetime import UTC, datetime
+
+    if not isinstance(ns, int) or ns <= 0:
+        return "unknown"
+    return datetime.fromtimestamp(ns / 1e9, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+
+
+def _audit(rec) -> None:
+    """The audit trail: who, what sample, where, when (wall clock, UTC), each confirmation
+    and by whom, and the sensors' calibration dates."""
+    a = rec.metadata.get("audit", {})
+    end = rec.end_meta.finished_unix_ns if rec.end_meta is not None else 0
+    _line(f"when      {_utc(rec.run.start_unix_ns)} to {_utc(end)}")
+    if a:
+        _line(f"operator  {a.get('operator') or '(not given)'}; sample "
+              f"{a.get('sample') or '(not given)'}; host {a.get('host', '?')}"
+              + (f" (user {a['user']})" if a.get("user") else ""))
+        if a.get("sensors"):
+            _line(f"sensors   {a['sensors']}")
+    for e in rec.events:
+        if e.get("kind") == "prompt_confirmed":
+            _line(f"confirmed {e.get('wall_utc', 'at an unknown time')} by "
+                  f"{e.get('by', 'unknown')}: {str(e.get('message', ''))[:120]}")

@@ -59,7 +59,7 @@ def main(args) -> int:
     live = _live_view(args.live) if args.live else None
     res, path = run_protocol(pl, backend_spec=args.backend, out=args.out, prompter=prompter,
                              display=display, vibrometer=not args.no_vibrometer, live=live,
-                             plugins=args.plugins)
+                             plugins=args.plugins, operator=args.operator, sample=args.sample)
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
     say(next_steps(res.outcome, path), sys.stderr)

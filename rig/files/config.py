@@ -25,6 +25,7 @@ from rig.files.channels import (
     from_legacy,
     validate_list,
 )
+from rig.files.lab import Lab
 from rig.files.printable import Name
 from rig.files.schema import Count, Flag, Model, Q, validate
 from rig.files.yamlfile import Document, FileError, load
@@ -226,6 +227,7 @@ class RigConfig(Model):
     beam: Beam = Beam()
     springs: list[Q("stiffness", unit="kN/m", gt=0)] = Field(default_factory=list)
     limits: Limits = Limits()
+    lab: Lab = Lab()
     simulator: Simulator = Simulator()
 
     @field_validator("channels", mode="before")

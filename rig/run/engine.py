@@ -31,7 +31,7 @@ from rig.run.metadata import RunMetadata
 from rig.run.outcome import RunAbortError, RunResult
 from rig.run.programs import PlayContext, Player
 from rig.run.programs.sine_player import SineFamily
-from rig.run.prompts import AutoConfirm, Prompter
+from rig.run.prompts import AutoConfirm, Prompter, confirmation
 from rig.run.records import (
     DriveBlock,
     Event,
@@ -312,7 +312,7 @@ class Engine:
                 self._idle()  # nothing runs yet, or the simulated rig's clock stands still
         if not ans:
             raise RunAbortError(f"the operator declined the prompt: {text}", code="declined")
-        self._event("prompt_confirmed", text)
+        self._event("prompt_confirmed", text, **confirmation(self.prompter))
 
     # ---- the block loop ----------------------------------------------------------------------
 

@@ -136,3 +136,24 @@ def safety_record(limits) -> dict[str, str]:
             "abort_band_db": repr(limits.abort_band_db), "hold_s": repr(limits.hold_s),
             "drive_hold_s": repr(limits.drive_hold_s), "distortion": repr(limits.distortion),
             "min_target_g": repr(limits.min_target / STANDARD_GRAVITY)}
+
+
+def audit_record(protocol, operator: str = "", sample: str = "") -> dict[str, str]:
+    """The ``audit`` metadata record: who ran what on which sample, where, with what software,
+    and the calibration dates of the sensors (the operator and sample given, else the rig
+    file's ``lab`` defaults). The wall-clock start and end are the run and end records'."""
+    import getpass
+    import socket
+
+    lab = protocol.rig.lab
+    try:
+        user = getpass.getuser()
+    except (KeyError, OSError):  # no user name in this environment
+        user = ""
+    sensors = "; ".join(
+        f"{c.name}: calibrated {c.calibrated or 'unknown'}, due {c.due or 'unknown'}"
+        for c in protocol.rig.channels if c.calibrated or c.due or c.kind != "voltage")
+    return {"operator": operator or lab.operator, "sample": sample or lab.sample,
+            "host": socket.gethostname(), "user": user, "software": software_version(),
+            "rig_file": _basename(protocol.rig_doc.path),
+            "rig_revision": str(protocol.rig.revision), "sensors": sensors}

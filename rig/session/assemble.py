@@ -25,7 +25,7 @@ from rig.control.sine import ControlSettings
 from rig.errors import UsageError
 from rig.planning.plan import Plan
 from rig.run.engine import Engine, RunResult
-from rig.run.metadata import build_metadata, safety_record
+from rig.run.metadata import audit_record, build_metadata, safety_record
 from rig.run.prompts import AutoConfirm, Prompter
 from rig.run.settings import EngineSettings
 from rig.run.signals import stop_on_signals
@@ -170,7 +170,8 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
                  prompter: Prompter | None = None, display=None,
                  vibrometer: bool = True, live=None, setup=None,
                  chunk_seconds: float = CHUNK_SECONDS, subscribers: Sequence = (),
-                 plugins: Sequence[str] = ()) -> tuple[RunResult, Path]:
+                 plugins: Sequence[str] = (), operator: str = "",
+                 sample: str = "") -> tuple[RunResult, Path]:
     """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
 
     ``live`` is a started :class:`rig.subscribers.live_view.LiveView`, closed when the run ends;
@@ -178,10 +179,12 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     as :func:`open_backend`'s; ``chunk_seconds``: rig time between the log's chunk closes (a
     crash loses about this much); ``subscribers``: more subscribers for the run's records (see
     :mod:`rig.run.stream`), after the log and before the display; ``plugins``: names of installed
-    subscribers (:mod:`rig.subscribers.plugins`, ``rig run --with``), made once the log is named."""
+    subscribers (:mod:`rig.subscribers.plugins`, ``rig run --with``), made once the log is named;
+    ``operator`` and ``sample``: for the audit trail (the rig file's ``lab`` defaults else)."""
     stage = _SetUp()
     options = _RunOptions(backend_spec, out, prompter, display, vibrometer, live, setup,
-                          chunk_seconds, tuple(subscribers), tuple(plugins), stage)
+                          chunk_seconds, tuple(subscribers), tuple(plugins), stage,
+                          audit_record(plan.protocol, operator, sample))
     try:
         if options.plugins:
             from rig.subscribers.plugins import check_names
@@ -227,6 +230,7 @@ class _RunOptions:
     subscribers: tuple
     plugins: tuple[str, ...]
     stage: _SetUp
+    audit: dict
 
 
 def _run(plan: Plan, o: _RunOptions):
@@ -302,7 +306,7 @@ def _engine(plan, backend, o: _RunOptions, extra, path, file) -> Engine:
             *([o.display] if o.display is not None else []),
             *([o.live] if o.live is not None else [])]
     engine = engine_for(plan, backend, subscribers=subs, prompter=o.prompter,
-                        backend_spec=o.backend_spec, extra_metadata=extra)
+                        backend_spec=o.backend_spec, extra_metadata={"audit": o.audit, **extra})
     if o.live is not None:
         o.live.bind(engine.request_stop, engine.note)  # an abort during start-up: now
     return engine

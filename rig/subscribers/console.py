@@ -222,10 +222,13 @@ class LiveDisplay:
 class ConsolePrompter:
     """Asks on the terminal; a thread waits for the line so the drive keeps streaming."""
 
+    kind = "person"  # how its confirmations are logged
+
     def __init__(self, stream=sys.stderr) -> None:
         self._stream = stream
         self._result: bool | None = None
         self._thread: threading.Thread | None = None
+        self.answered_at: float | None = None  # wall clock of the answer
 
     def ask(self, text: str) -> None:
         self._result = None
@@ -241,6 +244,7 @@ class ConsolePrompter:
                 line = sys.stdin.readline()
             except (OSError, ValueError):
                 line = "no"
+            self.answered_at = time.time()
             self._result = line.strip().lower() not in ("n", "no", "q", "quit", "stop") and \
                 line != ""
 
