@@ -44,9 +44,11 @@ def response_figure(
     title: str = "",
     show_unstable: bool = True,
     off_orbit: np.ndarray | None = None,
+    invalid: np.ndarray | None = None,
 ) -> Figure:
     """Velocity amplitude (mm/s) against excitation force (mN). ``off_orbit``: per window of
-    ``curve``, steady but on no predicted stable orbit (drawn filled, in red)."""
+    ``curve``, steady but on no predicted stable orbit (drawn filled, in red); ``invalid``:
+    per window, taken while the record was not valid (crossed out in black)."""
     fig = Figure(figsize=(7.6, 4.4))
     ax = fig.add_subplot()
     kinds = set()
@@ -80,6 +82,9 @@ def response_figure(
         if off_orbit is not None and off_orbit.any():
             ax.plot(f[off_orbit], v[off_orbit], "o", ms=4, color="#d32f2f", zorder=5,
                     label="measured, steady, on no predicted stable orbit")
+        if invalid is not None and invalid.any():
+            ax.plot(f[invalid], v[invalid], "x", ms=5, color="black", zorder=6,
+                    label="NOT VALID: drive at its limit, out of tolerance or distorted")
     legend = {"symmetric": ("-", SYM_COLOUR, "theory, symmetric (stable)"),
               "asymmetric": ("-", ASYM_COLOUR, "theory, asymmetric (stable)"),
               "unstable": ("--", "grey", "theory, unstable"),

@@ -10,9 +10,9 @@ def main(args) -> int:
     from analysis.recording import read
     from rig.errors import UsageError
     from rig.files.units import QuantityError, parse_quantity
-    from rig.offline import validity as valid
     from rig.offline.analyze import analyze, plot
     from rig.planning.steps import orbit_labels as labels
+    from rig.planning.steps import validity as valid
 
     try:
         bandwidth = parse_quantity(getattr(args, "bandwidth", "1 Hz"), "frequency").value

@@ -20,9 +20,9 @@ from drivers.base import Role
 from rig.files.config import RigConfig
 from rig.files.schema import validate
 from rig.files.yamlfile import load
-from rig.offline.validity import annotate
 from rig.planning.steps import StepRegistry
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
+from rig.planning.steps.validity import annotate
 from rig.run.programs import Envelope
 from sim.motor import MotorParams
 
@@ -83,7 +83,8 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 channel_info=info))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
-                        run.participation_kg, motor, dict(options or {}))
+                        run.participation_kg, motor, dict(options or {}),
+                        Path(rec.path).name.removesuffix(".mcap"))
         out.append((data, note))
     return out
 

@@ -129,7 +129,7 @@ def _basename(path: str) -> str:
 
 def safety_record(limits) -> dict[str, str]:
     """The ``safety`` metadata record of a run: the bounds its data are judged valid by
-    (``rig.offline.validity`` reads them back), from its ``SafetyLimits``."""
+    (``rig.planning.steps.validity`` reads them back), from its ``SafetyLimits``."""
     from drivers.base import STANDARD_GRAVITY
 
     return {"drive_v": repr(limits.drive), "alarm_band_db": repr(limits.alarm_band_db),

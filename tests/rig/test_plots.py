@@ -1,6 +1,8 @@
 """A plot for every step type, its content checked from the figure itself: axes and units,
 the title naming the specimen, and the series drawn from the analysed data."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -110,9 +112,10 @@ def test_level_sweep_plot_legend_lists_only_what_is_drawn_and_sits_outside(analy
 def test_rig_analyze_writes_and_names_a_plot_for_every_step(analysed):
     rec, results, tmp = analysed
     written = plot(rec, list(results.values()), tmp / "out")
+    stem = Path(rec.path).name.removesuffix(".mcap")  # named after the log: never overwritten
     assert sorted(p.name for p in written) == [
-        "step01-dwell.png", "step02-stepped_sine.png", "step03-ring_down.png",
-        "step04-level_sweep.png"]
+        f"{stem}-step01-dwell.png", f"{stem}-step02-stepped_sine.png",
+        f"{stem}-step03-ring_down.png", f"{stem}-step04-level_sweep.png"]
 
 
 def test_dwell_and_stepped_sine_are_labelled_with_the_exact_orbits_they_sit_on(analysed):

@@ -83,3 +83,23 @@ def test_the_distortion_of_a_known_signal():
     assert abs(distortion(third, rate, f, 0) - 0.1) < 0.01
     square = np.sign(np.sin(2 * np.pi * f * np.arange(4096) / rate))
     assert abs(distortion(square, rate, f, 0) - np.sqrt(np.pi**2 / 8 - 1)) < 0.01
+
+
+def test_the_figure_says_so_and_is_named_after_its_log(clipped_and_clean, tmp_path):
+    from rig.offline.analyze import analyze, plot
+
+    (_, clipped), (_, clean) = clipped_and_clean
+    titles = {}
+    for log in (clipped, clean):
+        rec = read(log)
+        results = analyze(rec)
+        [png] = [p for p in plot(rec, results, tmp_path) if p.name.endswith("dwell.png")]
+        assert png.name.startswith(log.stem + "-step")
+        from rig.planning.steps import StepRegistry
+
+        dwell = next(r for r in results if r.kind == "dwell")
+        fig = StepRegistry.default().get("dwell").figure(dwell, dwell.data)
+        titles[log.stem] = fig._suptitle.get_text() if fig._suptitle else \
+            fig.axes[0].get_title()
+    assert "RECORD NOT VALID" in titles["clipped"]
+    assert "RECORD NOT VALID" not in titles["clean"]

@@ -77,6 +77,7 @@ class StepData:
     participation: float
     motor: Any  # callable -> sim.motor.MotorParams of the logged specimen
     options: dict = field(default_factory=dict)  # the analysis' settings (rig analyze options)
+    log: str = ""  # the log's file name without .mcap: the figures are named after it
 
 
 @dataclass
@@ -163,4 +164,6 @@ class StepType(ABC):
             return []
         from analysis.plots import save
 
-        return [save(fig, Path(folder) / f"step{result.index + 1:02d}-{result.kind}.png")]
+        # named after the log: the figures of two logs in one folder never overwrite each other
+        stem = f"{data.log}-" if data.log else ""
+        return [save(fig, Path(folder) / f"{stem}step{result.index + 1:02d}-{result.kind}.png")]

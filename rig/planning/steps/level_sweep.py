@@ -106,6 +106,7 @@ class LevelSweep(StepType):
     def figure(self, result, data):
         from analysis.plots import response_figure
         from analysis.step_figures import specimen_title
+        from rig.planning.steps.validity import validity_suffix
 
         curve = result.curve
         if curve is None or not len(curve):
@@ -115,9 +116,12 @@ class LevelSweep(StepType):
         branches = result.theory.branches if result.theory is not None else None
         off = np.array([bool(w.get("steady")) and not w.get("orbit", {}).get("on_orbit", True)
                         for w in result.windows]) if result.windows else None
-        return response_figure(branches, curve, off_orbit=off, title=specimen_title(
-            data.motor(), f"{result.frequency_hz:g} Hz",
-            "level sweep, measured and exact theory"))
+        invalid = np.array([w.get("valid") is False for w in result.windows]) \
+            if result.windows else None
+        return response_figure(branches, curve, off_orbit=off, invalid=invalid,
+                               title=specimen_title(data.motor(), f"{result.frequency_hz:g} Hz",
+                                                    "level sweep, measured and exact theory")
+                               + validity_suffix(result))
 
 
 def _exact_diagram(data, frequency_hz, curve):

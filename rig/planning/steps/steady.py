@@ -92,6 +92,7 @@ def dwell_plot(result: StepResult, data: StepData):
 
     from analysis.prediction import predict_levels
     from analysis.step_figures import dwell_figure, specimen_title
+    from rig.planning.steps.validity import validity_suffix
 
     s = result.series
     if s is None or "displacement" not in s or not result.results:
@@ -111,7 +112,7 @@ def dwell_plot(result: StepResult, data: StepData):
     return dwell_figure(t[keep], s["displacement"][keep], s["velocity"][keep], orbits,
                         title=specimen_title(motor, f"{f:g} Hz, {force * 1e3:.3g} mN",
                                              "dwell, last 0.5 s, with the predicted orbits"
-                                             + _on_orbit(item)))
+                                             + _on_orbit(item)) + validity_suffix(result))
 
 
 def _on_orbit(item: dict) -> str:

@@ -100,6 +100,12 @@ def text(summary: dict) -> str:
     return f"RECORD NOT VALID: {summary['reason']}"
 
 
+def validity_suffix(res) -> str:
+    """What a figure's title adds for a step whose record is not valid (else nothing)."""
+    summary = res.extra.get("validity")
+    return "" if not summary or summary["valid"] else f"\n{text(summary)}"
+
+
 def _key(cause: str) -> str:
     return {DRIVE: "drive_at_limit_s", TOLERANCE: "out_of_tolerance_s",
             DISTORTION: "distorted_s"}[cause]
