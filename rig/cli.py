@@ -192,6 +192,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--operator", default="", help="who accepts it (for the record)")
     s.set_defaults(verb="accept")
 
+    s = sub.add_parser("catalog", help="index a folder tree of logs into a SQLite catalog and "
+                       "search it by metadata")
+    s.add_argument("archive", help="the folder of logs (searched recursively)")
+    s.add_argument("--db", help="the catalog file (default ARCHIVE/catalog.sqlite)")
+    s.add_argument("--query", nargs="+", metavar="KEY=VALUE",
+                   help="runs matching every term: protocol, outcome, operator, sample, "
+                   "spring (kN/m), preload, since, before (ISO dates), valid, rig, kind "
+                   "(a step kind the run reached)")
+    s.add_argument("--sql", help="plain SQL on the tables runs and steps (read-only)")
+    s.add_argument("--reindex", action="store_true",
+                   help="index before the query (a query alone reads the catalog as it is)")
+    s.add_argument("--json", action="store_true", help="the rows as JSON")
+    s.set_defaults(verb="catalog")
+
     s = sub.add_parser("serve", help="replay a run log to Foxglove over its WebSocket protocol, "
                        "with playback control")
     s.add_argument("log")
