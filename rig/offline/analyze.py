@@ -22,7 +22,7 @@ from rig.files.schema import validate
 from rig.files.yamlfile import load
 from rig.planning.steps import StepRegistry
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
-from rig.planning.steps.validity import annotate
+from rig.planning.steps.validity import annotate, bounds_of
 from rig.run.programs import Envelope
 from sim.motor import MotorParams
 
@@ -55,6 +55,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     motor = cache(lambda: motor_of(rec))
     info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
     out = []
+    bounds = bounds_of(rec)
     for step in rec.plan.steps if rec.plan is not None else ():
         mine = [s for s in rec.segments if s.step == step.index]
         note = "not reached: the run ended before this step" if not mine and \
@@ -84,7 +85,8 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
                         run.participation_kg, motor, dict(options or {}),
-                        Path(rec.path).name.removesuffix(".mcap"))
+                        Path(rec.path).name.removesuffix(".mcap"),
+                        [c for c in rec.control if c.get("step") == step.index], bounds)
         out.append((data, note))
     return out
 

@@ -113,9 +113,29 @@ def test_rig_analyze_writes_and_names_a_plot_for_every_step(analysed):
     rec, results, tmp = analysed
     written = plot(rec, list(results.values()), tmp / "out")
     stem = Path(rec.path).name.removesuffix(".mcap")  # named after the log: never overwritten
-    assert sorted(p.name for p in written) == [
-        f"{stem}-step01-dwell.png", f"{stem}-step02-stepped_sine.png",
-        f"{stem}-step03-ring_down.png", f"{stem}-step04-level_sweep.png"]
+    steps = ["step01-dwell", "step02-stepped_sine", "step03-ring_down", "step04-level_sweep"]
+    # and each sine step's control plot
+    assert sorted(p.name for p in written) == sorted(
+        [f"{stem}-{s}.png" for s in steps] + [f"{stem}-{s}-control.png" for s in steps])
+
+
+def test_the_control_plot_draws_the_measured_level_against_its_target_and_bands(analysed):
+    from rig.planning.steps.base import control_plot
+
+    _, results, _ = analysed
+    r = results["dwell"]
+    fig = control_plot(r, r.data)
+    top, bottom = fig.axes
+    lines = {ln.get_label(): ln for ln in top.lines}
+    measured = [c["measured_g"] for c in r.data.control if (c.get("frequency_hz") or 0) > 0]
+    np.testing.assert_allclose(lines["measured (control)"].get_ydata(), measured)
+    target = np.array([c["target_g"] for c in r.data.control if (c.get("frequency_hz") or 0)])
+    alarm = lines["alarm lines (+-1 dB)"].get_ydata()
+    ok = target > 0
+    np.testing.assert_allclose(alarm[ok], target[ok] * 10 ** (1 / 20))
+    assert top.get_yscale() == "log"
+    limit = next(ln for ln in bottom.lines if ln.get_label().startswith("drive limit"))
+    assert limit.get_ydata()[0] == r.data.bounds.drive_v
 
 
 def test_dwell_and_stepped_sine_are_labelled_with_the_exact_orbits_they_sit_on(analysed):

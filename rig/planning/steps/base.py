@@ -78,6 +78,8 @@ class StepData:
     motor: Any  # callable -> sim.motor.MotorParams of the logged specimen
     options: dict = field(default_factory=dict)  # the analysis' settings (rig analyze options)
     log: str = ""  # the log's file name without .mcap: the figures are named after it
+    control: list = field(default_factory=list)  # the step's /control records
+    bounds: Any = None  # the run's validity bounds (rig.planning.steps.validity.Bounds)
 
 
 @dataclass
@@ -158,12 +160,36 @@ class StepType(ABC):
         return None
 
     def plot(self, result: StepResult, data: StepData, folder: Path) -> list[Path]:
-        """Write :meth:`figure` into ``folder``; returns the files written."""
-        fig = self.figure(result, data)
-        if fig is None:
-            return []
+        """Write :meth:`figure`, and for a sine step its control plot, into ``folder``;
+        returns the files written."""
         from analysis.plots import save
 
         # named after the log: the figures of two logs in one folder never overwrite each other
-        stem = f"{data.log}-" if data.log else ""
-        return [save(fig, Path(folder) / f"{stem}step{result.index + 1:02d}-{result.kind}.png")]
+        name = f"{data.log}-" if data.log else ""
+        name += f"step{result.index + 1:02d}-{result.kind}"
+        out = []
+        fig = self.figure(result, data)
+        if fig is not None:
+            out.append(save(fig, Path(folder) / f"{name}.png"))
+        control = control_plot(result, data)
+        if control is not None:
+            out.append(save(control, Path(folder) / f"{name}-control.png"))
+        return out
+
+
+def control_plot(result: StepResult, data: StepData):
+    """The control plot of a sine step (analysis.control_figure), or None."""
+    if not data.control or data.bounds is None:
+        return None
+    import numpy as np
+
+    from analysis.control_figure import control_figure
+    from rig.planning.steps.validity import causes, validity_suffix
+
+    b = data.bounds
+    invalid = np.array([bool(causes(r, b)) for r in data.control
+                        if (r.get("frequency_hz") or 0) > 0])
+    return control_figure(data.control, alarm_db=b.alarm_band_db, abort_db=b.abort_band_db,
+                          drive_limit=b.drive_v, invalid=invalid,
+                          title=f"step {result.index + 1}: {result.kind}: {result.summary}: "
+                                "control, measured against target" + validity_suffix(result))

@@ -32,6 +32,7 @@ class Bounds:
     alarm_band_db: float
     distortion: float  # rms ratio; inf where the log does not say
     min_target_g: float
+    abort_band_db: float = 3.0
 
 
 def bounds_of(rec) -> Bounds | None:
@@ -39,7 +40,7 @@ def bounds_of(rec) -> Bounds | None:
     m = rec.metadata.get("safety")
     if m:
         return Bounds(float(m["drive_v"]), float(m["alarm_band_db"]), float(m["distortion"]),
-                      float(m["min_target_g"]))
+                      float(m["min_target_g"]), float(m.get("abort_band_db", 3.0)))
     head, rig = rec.metadata.get("protocol", {}).get("head"), \
         rec.metadata.get("rig", {}).get("config")
     if not head or not rig:
@@ -47,7 +48,8 @@ def bounds_of(rec) -> Bounds | None:
     head = head if isinstance(head, dict) else json.loads(head)
     rig = rig if isinstance(rig, dict) else json.loads(rig)
     ctl, lim = head.get("control", {}), head.get("limits") or rig.get("limits", {})
-    return Bounds(float(lim["drive"]), float(ctl.get("alarm_band", 1.0)), math.inf, 0.0)
+    return Bounds(float(lim["drive"]), float(ctl.get("alarm_band", 1.0)), math.inf, 0.0,
+                  float(ctl.get("abort_band", 3.0)))
 
 
 def causes(record: dict, b: Bounds) -> tuple[str, ...]:
