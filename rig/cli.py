@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     s.add_argument("--strict", action="store_true",
                    help="refuse to run on a sensor whose calibration is past due")
+    s.add_argument("--report", action="store_true",
+                   help="write the run's test report beside its log (LOG.html)")
     s.add_argument("--operator", default="",
                    help="who runs it, for the audit trail (default: the rig file's lab.operator)")
     s.add_argument("--sample", default="",
@@ -191,6 +193,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--yes", action="store_true", help="accept without asking")
     s.add_argument("--operator", default="", help="who accepts it (for the record)")
     s.set_defaults(verb="accept")
+
+    s = sub.add_parser("report", help="the run's test report: one self-contained HTML page")
+    s.add_argument("log")
+    s.add_argument("--out", help="the page to write (default: LOG with .html)")
+    s.set_defaults(verb="report")
 
     s = sub.add_parser("catalog", help="index a folder tree of logs into a SQLite catalog and "
                        "search it by metadata")

@@ -7,6 +7,7 @@ the screen: :data:`EXIT_CODES`.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from rig.commands.common import load
 from rig.errors import UsageError
@@ -62,6 +63,13 @@ def main(args) -> int:
                              plugins=args.plugins, operator=args.operator, sample=args.sample)
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
+    if getattr(args, "report", False):
+        from analysis.recording import read
+        from rig.offline.analyze import analyze
+        from rig.offline.report import write
+
+        rec = read(path)
+        say(f"report: {write(rec, analyze(rec), Path(path).with_suffix('.html'))}", sys.stdout)
     say(next_steps(res.outcome, path), sys.stderr)
     return EXIT_CODES.get(res.outcome, 3)
 

@@ -103,3 +103,36 @@ def test_the_figure_says_so_and_is_named_after_its_log(clipped_and_clean, tmp_pa
             fig.axes[0].get_title()
     assert "RECORD NOT VALID" in titles["clipped"]
     assert "RECORD NOT VALID" not in titles["clean"]
+
+
+def test_the_test_report_gives_each_steps_verdict_and_opens_whole_in_a_browser(
+        clipped_and_clean, tmp_path):
+    import re
+
+    from rig.offline.report import FAIL, PASS
+    from tests.browser import chromium, inspect_page
+
+    (_, clipped), (_, clean) = clipped_and_clean
+    pages = {}
+    for log in (clipped, clean):
+        code = main(["report", str(log), "--out", str(tmp_path / f"{log.stem}.html")])
+        assert code == 0
+        pages[log.stem] = (tmp_path / f"{log.stem}.html").read_text()
+    for stem, text in pages.items():
+        rec = read(clipped if stem == "clipped" else clean)
+        want = PASS if rec.outcome == "completed" else FAIL  # the log's own outcome
+        verdict = re.search(r"<p id='verdict' class='\w+'>(\w+): (\w+)", text)
+        assert verdict.groups() == (want, rec.outcome)
+        for section in ("protocol", "specimen", "equipment", "audit", "steps", "step3"):
+            assert f"id='{section}'" in text
+        assert "<script" not in text and "src='data:image/png;base64," in text
+    step3 = pages["clipped"].split("id='step3'")[1]
+    assert re.search(r"class='fail verdict'>FAIL: the run ended in it: aborted", step3)
+    assert "alarm at " in step3
+    assert "class='pass verdict'>PASS" in pages["clean"].split("id='step3'")[1]
+    if chromium() is None:
+        pytest.skip("no chromium: install Debian's chromium package to check the page")
+    seen = inspect_page((tmp_path / "clipped.html").resolve().as_uri(), tmp_path / "page.png")
+    assert seen["broken_images"] == [] and seen["console_errors"] == []
+    assert seen["failed_requests"] == []
+    assert seen["images"] == pages["clipped"].count("<img ") and seen["tables"] >= 5
