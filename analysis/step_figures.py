@@ -1,8 +1,8 @@
 """Figures of the steps ``rig analyze --plot`` draws, besides the sweep's response curve
 (:func:`analysis.plots.response_figure`): matplotlib's object API, no pyplot state.
 
-- :func:`frequency_response_figure`: a stepped sine's amplitude and phase against frequency,
-  measured points over the theory's curve;
+- :func:`frequency_response_figure`: a stepped sine's amplitude (log axis) and unwrapped phase
+  against frequency, measured points over the theory's curve;
 - :func:`dwell_figure`: a dwell's displacement and velocity against time and its phase
   portrait, with the predicted orbits drawn over the measured one;
 - :func:`ring_down_figure`: a free decay with the fitted exponential envelope.
@@ -44,11 +44,36 @@ def frequency_response_figure(frequency_hz: Sequence[float], velocity: Sequence[
         off = np.asarray(off_orbit, bool)
         a1.plot(np.asarray(frequency_hz)[off], np.asarray(velocity)[off] * 1e3, "X",
                 color="#d32f2f", ms=8, zorder=5, label="measured, on no predicted stable orbit")
-    a2.plot(frequency_hz, phase_deg, "o-", color=MEASURED, ms=5, lw=0.8, label="measured")
+    order = np.argsort(np.asarray(frequency_hz, float))
+    unwrapped = np.full(len(order), np.nan)  # in frequency order, no jumps of 360 degrees
+    unwrapped[order] = np.degrees(np.unwrap(np.radians(np.asarray(phase_deg, float)[order])))
+    a2.plot(np.asarray(frequency_hz)[order], unwrapped[order], "o-", color=MEASURED, ms=5,
+            lw=0.8, label="measured")
     a1.set_ylabel("velocity amplitude (mm/s)")
-    a2.set_ylabel("phase to base accel. (deg)")
+    a2.set_ylabel("phase to base accel. (deg)\nunwrapped")
     a2.set_xlabel("drive frequency (Hz)")
-    return finish_stacked(fig, (a1, a2), title)
+    fig = finish_stacked(fig, (a1, a2), title)
+    log_amplitude(a1)
+    return fig
+
+
+def log_amplitude(ax) -> None:
+    """An amplitude axis on a log scale (an FRF's), labelled at 1-2-5 steps: a narrow range
+    keeps more than one label."""
+    from matplotlib.ticker import LogLocator, ScalarFormatter
+
+    lo, hi = ax.get_ylim()
+    ax.set_yscale("log")
+    if lo <= 0:
+        data = np.concatenate([ln.get_ydata() for ln in ax.lines if len(ln.get_ydata())])
+        data = data[np.isfinite(data) & (data > 0)]
+        lo = float(data.min()) / 1.5 if data.size else 1e-3
+    ax.set_ylim(lo, hi * 1.2)
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(ScalarFormatter())
+    ax.yaxis.set_minor_formatter(ScalarFormatter())
+    ax.yaxis.set_minor_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.get_minor_formatter().set_scientific(False)
 
 
 def dwell_figure(t_s: np.ndarray, displacement: np.ndarray, velocity: np.ndarray,
@@ -61,9 +86,14 @@ def dwell_figure(t_s: np.ndarray, displacement: np.ndarray, velocity: np.ndarray
     a1.plot(t_s, displacement * 1e3, lw=0.9, color=MEASURED)
     a1.set_xlabel("time (s)")
     a1.set_ylabel("displacement (mm)")
-    a2.plot(displacement * 1e3, velocity * 1e3, lw=0.9, color=MEASURED, label="measured")
-    for label, x, v in orbits:
-        a2.plot(np.asarray(x) * 1e3, np.asarray(v) * 1e3, "--", lw=1.2, label=label)
+    # the measured orbit thick, the predictions thin and dashed over it, in colours of their
+    # own: each stays visible where they coincide
+    a2.plot(displacement * 1e3, velocity * 1e3, lw=2.0, color=MEASURED, label="measured",
+            zorder=3)
+    for (label, x, v), colour in zip(orbits, ("#ef6c00", "#6a1b9a", "#00838f", "#5d4037"),
+                                     strict=False):
+        a2.plot(np.asarray(x) * 1e3, np.asarray(v) * 1e3, "--", lw=1.0, color=colour,
+                label=label, zorder=4)
     a2.set_xlabel("displacement (mm)")
     a2.set_ylabel("velocity (mm/s)")
     a2.legend(fontsize=6, loc="upper right")

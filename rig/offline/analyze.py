@@ -86,9 +86,21 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
                         run.participation_kg, motor, dict(options or {}),
                         Path(rec.path).name.removesuffix(".mcap"),
-                        [c for c in rec.control if c.get("step") == step.index], bounds)
+                        [c for c in rec.control if c.get("step") == step.index], bounds,
+                        response_limit(rec))
         out.append((data, note))
     return out
+
+
+def response_limit(rec: Recording) -> float | None:
+    """The protocol's response velocity limit (m/s), from the log's protocol record."""
+    import json
+
+    head = rec.metadata.get("protocol", {}).get("head")
+    head = json.loads(head) if isinstance(head, str) else head or {}
+    limit = (head.get("control") or {}).get("response_limit") or {}
+    v = limit.get("velocity") if isinstance(limit, dict) else None
+    return float(v) if isinstance(v, int | float) else None
 
 
 def drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:

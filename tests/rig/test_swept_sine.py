@@ -117,6 +117,23 @@ def test_response_limit_notches_through_a_resonance(tmp_path):
     assert deepest > 5.0
     notched = [c for c in rec.control if c["notch_db"] > 0.1]
     assert notched and all(c["status"] == "notched" for c in notched)
+    # its figure draws the limit and where the level was lowered, the amplitude on a log axis
+    # and the phase unwrapped; the theory over it is said to be the unnotched level's
+    from rig.planning.steps import StepRegistry
+
+    [res] = analyze(rec)
+    fig = StepRegistry.default().get(res.kind).figure(res, res.data)
+    a1, a2 = fig.axes[:2]
+    labels = [ln.get_label() for ln in a1.lines]
+    assert "response limit (9.3 mm/s)" in labels
+    assert any("at the unnotched level" in lab for lab in labels)
+    spans = [p for p in a1.patches if str(p.get_label()).startswith("notched")]
+    assert spans and a1.get_yscale() == "log"
+    f_notched = [c["frequency_hz"] for c in notched]
+    lo, hi = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
+    assert lo <= min(f_notched) + 1e-9 or hi >= max(f_notched) - 1e-9
+    for ln in a2.lines:
+        assert np.max(np.abs(np.diff(ln.get_ydata()))) < 180  # no wrap
 
 
 def test_response_limit_must_stay_below_the_abort_limit(tmp_path):

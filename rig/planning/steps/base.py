@@ -80,6 +80,7 @@ class StepData:
     log: str = ""  # the log's file name without .mcap: the figures are named after it
     control: list = field(default_factory=list)  # the step's /control records
     bounds: Any = None  # the run's validity bounds (rig.planning.steps.validity.Bounds)
+    response_limit: float | None = None  # the protocol's response velocity limit, m/s
 
 
 @dataclass

@@ -100,4 +100,20 @@ def sweep_figure(result: StepResult, data: StepData):
         theory = None
     return swept_figure(responses, s["fits"], theory, title=specimen_title(
         motor, f"{f.min():.3g}-{f.max():.3g} Hz at {acc / STANDARD_GRAVITY:.3g} g",
-        "swept sine"))
+        "swept sine"), response_limit=data.response_limit, notched=_notched(data.control))
+
+
+def _notched(control: list[dict]) -> list[tuple[float, float]]:
+    """The frequency ranges (Hz) over which the response limiter lowered the level."""
+    out, start, last = [], None, None
+    for c in control:
+        f, on = c.get("frequency_hz") or 0.0, (c.get("notch_db") or 0.0) > 0.01
+        if on and start is None:
+            start = f
+        elif not on and start is not None:
+            out.append((min(start, last), max(start, last)))
+            start = None
+        last = f
+    if start is not None:
+        out.append((min(start, last), max(start, last)))
+    return out
