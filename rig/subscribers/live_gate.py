@@ -66,6 +66,34 @@ def quiet_sdk_logs() -> None:
         sdk.addHandler(logging.NullHandler())
 
 
+class SdkLogRelay(logging.Handler):
+    """The SDK's own log messages into the run's log (as ``live_view_sdk`` events, through
+    the engine's thread-safe note), not onto the operator's terminal: at most :attr:`LIMIT`
+    of them, then one event that counts what was left out (a client can flood them)."""
+
+    LIMIT = 20
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.note = None  # the engine's note, once bound
+        self.sent = self.dropped = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        note = self.note
+        if note is None:
+            return
+        if self.sent < self.LIMIT:
+            self.sent += 1
+            note("live_view_sdk", f"{record.levelname.lower()}: {record.getMessage()[:300]}")
+        else:
+            self.dropped += 1
+
+    def close(self) -> None:
+        if self.dropped and self.note is not None:
+            self.note("live_view_sdk", f"{self.dropped} more messages of the SDK not logged")
+        super().close()
+
+
 def new_token() -> str:
     return secrets.token_urlsafe(12)
 

@@ -23,6 +23,7 @@ other must be given explicitly and is warned about by the command.
 from __future__ import annotations
 
 import json
+import logging
 import threading
 from collections.abc import Callable
 
@@ -109,6 +110,8 @@ class LiveView:
         before (during start-up) is passed on at once."""
         with self._lock:
             self._stop_fn, self._note_fn = stop, note
+            if getattr(self, "_relay", None) is not None:
+                self._relay.note = note
             pending, self._pending = self._pending, None
             noted = list(self.commands)
         if note is not None:
@@ -122,9 +125,11 @@ class LiveView:
         import foxglove
         from foxglove import Capability, Channel, Context, Schema, Service, ServiceSchema
 
-        from rig.subscribers.live_gate import LiveGate, quiet_sdk_logs
+        from rig.subscribers.live_gate import LiveGate, SdkLogRelay, quiet_sdk_logs
 
         quiet_sdk_logs()
+        self._relay = SdkLogRelay()
+        logging.getLogger("foxglove").addHandler(self._relay)
         ctx = self._ctx = Context()  # this run's own: nothing process-wide (kept alive)
         self._open(topic_specs(self._encoder.proto))
         self._channels[TOPIC_STATUS] = Channel(
@@ -229,6 +234,11 @@ class LiveView:
         if self._server is not None:
             done = stop_within(self._server.stop) and done
             self._server = None
+        relay = getattr(self, "_relay", None)
+        if relay is not None:  # what the SDK logged is the run's; its logger is left as found
+            logging.getLogger("foxglove").removeHandler(relay)
+            relay.close()
+            self._relay = None
         return done
 
 

@@ -161,3 +161,26 @@ def test_a_client_that_never_reads_cannot_slow_the_control_loop(tmp_path):
     assert busy.max() < 0.5 * period
     # the client got messages (it was subscribed and served) and no more than was published
     assert 0 < received <= busy.size * (1 + 16 + 1 + 1 + 2) + 100
+
+
+def test_the_sdks_own_messages_go_to_the_runs_log_not_the_terminal(capsys):
+    import logging
+
+    from rig.subscribers.live_gate import SdkLogRelay
+
+    live = LiveView("127.0.0.1", 0).start()
+    noted = []
+    try:
+        live.bind(lambda reason: None, lambda kind, message, **f: noted.append((kind, message)))
+        sdk = logging.getLogger("foxglove.websocket")  # the SDK's server logs under foxglove
+        sdk.error("client 1.2.3.4 sent a malformed message")
+        for k in range(SdkLogRelay.LIMIT + 5):  # a flood is capped
+            sdk.warning("slow client dropped %d", k)
+    finally:
+        live.close()
+    assert noted[0] == ("live_view_sdk", "error: client 1.2.3.4 sent a malformed message")
+    assert len([n for n in noted if n[0] == "live_view_sdk"]) == SdkLogRelay.LIMIT + 1
+    assert noted[-1][1] == "6 more messages of the SDK not logged"
+    captured = capsys.readouterr()
+    assert "malformed" not in captured.err and "slow client" not in captured.err
+    assert not any(isinstance(h, SdkLogRelay) for h in logging.getLogger("foxglove").handlers)
