@@ -56,6 +56,10 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
     out = []
     bounds = bounds_of(rec)
+    from datetime import UTC, datetime
+
+    run_date = datetime.fromtimestamp(rec.run.start_unix_ns / 1e9, UTC).strftime(
+        "%Y-%m-%d %H:%M UTC") if rec.run.start_unix_ns > 0 else ""
     for step in rec.plan.steps if rec.plan is not None else ():
         mine = [s for s in rec.segments if s.step == step.index]
         note = "not reached: the run ended before this step" if not mine and \
@@ -87,7 +91,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                         run.participation_kg, motor, dict(options or {}),
                         Path(rec.path).name.removesuffix(".mcap"),
                         [c for c in rec.control if c.get("step") == step.index], bounds,
-                        response_limit(rec))
+                        response_limit(rec), run_date)
         out.append((data, note))
     return out
 

@@ -96,11 +96,17 @@ def test_the_figure_says_so_and_is_named_after_its_log(clipped_and_clean, tmp_pa
         [png] = [p for p in plot(rec, results, tmp_path) if p.name.endswith("dwell.png")]
         assert png.name.startswith(log.stem + "-step")
         from rig.planning.steps import StepRegistry
+        from rig.planning.steps.base import stamp
 
         dwell = next(r for r in results if r.kind == "dwell")
         fig = StepRegistry.default().get("dwell").figure(dwell, dwell.data)
+        stamp(fig, dwell.data)  # as plot() does: the log and the run's date under the title
         titles[log.stem] = fig._suptitle.get_text() if fig._suptitle else \
             fig.axes[0].get_title()
+        from datetime import UTC, datetime
+
+        day = datetime.fromtimestamp(rec.run.start_unix_ns / 1e9, UTC).strftime("%Y-%m-%d")
+        assert f"{log.stem}.mcap, {day} " in titles[log.stem]
     assert "RECORD NOT VALID" in titles["clipped"]
     assert "RECORD NOT VALID" not in titles["clean"]
 

@@ -81,6 +81,7 @@ class StepData:
     control: list = field(default_factory=list)  # the step's /control records
     bounds: Any = None  # the run's validity bounds (rig.planning.steps.validity.Bounds)
     response_limit: float | None = None  # the protocol's response velocity limit, m/s
+    run_date: str = ""  # the run's wall-clock start, UTC, for the figures' titles
 
 
 @dataclass
@@ -169,12 +170,11 @@ class StepType(ABC):
         name = f"{data.log}-" if data.log else ""
         name += f"step{result.index + 1:02d}-{result.kind}"
         out = []
-        fig = self.figure(result, data)
-        if fig is not None:
-            out.append(save(fig, Path(folder) / f"{name}.png"))
-        control = control_plot(result, data)
-        if control is not None:
-            out.append(save(control, Path(folder) / f"{name}-control.png"))
+        for fig, suffix in ((self.figure(result, data), ""),
+                            (control_plot(result, data), "-control")):
+            if fig is not None:
+                stamp(fig, data)
+                out.append(save(fig, Path(folder) / f"{name}{suffix}.png"))
         return out
 
 
@@ -194,3 +194,18 @@ def control_plot(result: StepResult, data: StepData):
                           drive_limit=b.drive_v, invalid=invalid,
                           title=f"step {result.index + 1}: {result.kind}: {result.summary}: "
                                 "control, measured against target" + validity_suffix(result))
+
+
+def stamp(fig, data: StepData) -> None:
+    """The log's name and the run's date under a figure's title: a figure on its own still
+    says which run it is of."""
+    if not data.log:
+        return
+    line = f"{data.log}.mcap, {data.run_date}" if data.run_date else f"{data.log}.mcap"
+    title = fig._suptitle
+    if title is not None:
+        title.set_text(f"{title.get_text()}\n{line}")
+    elif fig.axes:
+        ax = fig.axes[0]
+        ax.set_title(f"{ax.get_title()}\n{line}" if ax.get_title() else line, fontsize=9)
+    fig.tight_layout()
