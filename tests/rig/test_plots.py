@@ -48,11 +48,13 @@ def test_dwell_plot_time_series_and_portrait_with_the_predicted_orbit(analysed):
     measured = a2.lines[0]
     n = measured.get_xdata().size
     np.testing.assert_allclose(measured.get_ydata(), r.series["velocity"][-n:] * 1e3)
-    theory = [ln for ln in a2.lines[1:] if ln.get_label().startswith("theory")]
-    assert theory
-    # the predicted orbit's velocity amplitude is the measured one within 5%
+    theory = [ln for ln in a2.lines[1:] if ln.get_label().startswith("exact")]
+    assert theory  # the exact orbits (a closed curve over one period), not one-term ellipses
+    # one predicted orbit's peak velocity is the measured amplitude within 5%
     measured_amp = r.results[0]["velocity_amplitude_mm_s"]
-    assert np.max(np.abs(theory[0].get_ydata())) == pytest.approx(measured_amp, rel=0.05)
+    assert min(abs(np.max(np.abs(t.get_ydata())) / measured_amp - 1) for t in theory) < 0.05
+    for t in theory:
+        assert t.get_xdata()[0] == pytest.approx(t.get_xdata()[-1])  # closed
 
 
 def test_stepped_sine_plot_amplitude_and_phase_against_frequency_with_theory(analysed):

@@ -77,6 +77,8 @@ def label_steady(res, data) -> None:
         f, force = item["frequency_hz"], item["excitation_mN"] * 1e-3
         d = shared or excitation_diagram(motor, f, max(force * 1.05, 1e-4), asked=[force])
         at = f if shared else force
+        if len(items) == 1:
+            res.theory = d  # a dwell's figure draws its exact orbits
         if not item.get("periodic", False):
             # not periodic: is a motion of a higher period, or not periodic, predicted here?
             others = census_at(d, at).others

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
 
 #: The time-series plot of a steady step shows its last this many seconds.
@@ -102,13 +104,18 @@ def dwell_plot(result: StepResult, data: StepData):
     item = result.results[-1]
     f, force = item["frequency_hz"], item["excitation_mN"] * 1e-3
     motor = data.motor()
-    w = 2 * np.pi * f
-    th = np.linspace(0, 2 * np.pi, 200)
-    orbits = [(f"theory {p.velocity_amplitude * 1e3:.1f} mm/s"
-               + ("" if p.symmetric else f", offset {p.offset * 1e3:+.2f} mm"),
-               p.offset + p.velocity_amplitude / w * np.cos(th), -p.velocity_amplitude *
-               np.sin(th)) for p in predict_levels(motor, f, np.array([force]), exact=False)
-              if p.stable]
+    if result.theory is not None:  # the exact stable orbits at the measured level
+        orbits = [(f"exact {o.velocity_amplitude * 1e3:.1f} mm/s"
+                   + ("" if o.symmetric else f", offset {o.offset * 1e3:+.2f} mm"),
+                   *exact_orbit(motor, o)) for o in result.theory.orbits_at(force) if o.stable]
+    else:  # no diagram: the one-term solutions, said so
+        w = 2 * np.pi * f
+        th = np.linspace(0, 2 * np.pi, 200)
+        orbits = [(f"one-term theory {p.velocity_amplitude * 1e3:.1f} mm/s"
+                   + ("" if p.symmetric else f", offset {p.offset * 1e3:+.2f} mm"),
+                   p.offset + p.velocity_amplitude / w * np.cos(th), -p.velocity_amplitude *
+                   np.sin(th)) for p in predict_levels(motor, f, np.array([force]), exact=False)
+                  if p.stable]
     return dwell_figure(t[keep], s["displacement"][keep], s["velocity"][keep], orbits,
                         title=specimen_title(motor, f"{f:g} Hz, {force * 1e3:.3g} mN",
                                              "dwell, last 0.5 s, with the predicted orbits"
@@ -157,3 +164,16 @@ def frequency_response_plot(result: StepResult, data: StepData):
         off_orbit=[not r.get("orbit", {}).get("on_orbit", True) for r in items],
         title=specimen_title(motor, f"{freqs.min():g}-{freqs.max():g} Hz at "
                              f"{force * 1e3:.3g} mN", "stepped sine"))
+
+
+def exact_orbit(motor, orbit, samples: int = 256):
+    """(displacement m, velocity m/s) over one period of an exact orbit (analysis.exact), the
+    beam relative to its supports, from its start at drive phase 0."""
+    from analysis.periodic_map import PeriodMap
+    from analysis.theory import Model
+
+    k = orbit.period
+    pmap = PeriodMap(Model.of(motor), "level", motor.omega_from_hz(orbit.frequency_hz), k)
+    g, gp = pmap.sample(motor.nondim_state(*orbit.start), motor.z_from_force(orbit.excitation),
+                        samples * k)
+    return motor.displacement(np.append(g, g[0])), motor.velocity(np.append(gp, gp[0]))
