@@ -238,7 +238,7 @@ def test_a_closed_progress_pipe_does_not_end_the_run(tmp_path):
     first = p.stdout.readline()
     p.stdout.close()
     assert p.wait(timeout=300) == 0
-    assert b"running" in first
+    assert first.startswith(b"rig file ")  # the first line it says: the rig file's revision
     (log,) = tmp_path.glob("*.mcap")
     rec = read(log)
     assert rec.complete and rec.outcome == "completed" and rec.duration_s > 40
