@@ -97,7 +97,13 @@ def current(path: Path) -> tuple[int, Path] | None:
         from rig.files.yamlfile import FileError
 
         raise FileError(str(ptr), [(1, "revision", "expected 'revision: N' and 'file: NAME'")])
-    return rev, ptr.with_name(Path(name).name)
+    target = ptr.with_name(Path(name).name)
+    if not target.is_file():
+        from rig.files.yamlfile import FileError
+
+        raise FileError(str(ptr), [(doc.line_of(("file",)), "file",
+                                    f"{target} is not there: the current revision is missing")])
+    return rev, target
 
 
 def resolve(path: Path) -> Resolved:

@@ -137,3 +137,10 @@ def test_a_calibration_dates_its_sensor_and_an_overdue_one_is_warned_of(lab):
     assert code == 2 and "refused with --strict" in out and not (lab / "strict.mcap").exists()
     code, out = _cli("run", "old.yaml", "--yes", "--quiet", "--out", "warned.mcap")
     assert code == 0 and "was due on 2020-01-01" in out
+
+
+def test_a_pointer_to_a_missing_revision_is_a_clear_error(lab):
+    (lab / "lab-rig.current").write_text("revision: 2\nfile: lab-rig.r2.yaml\n")
+    code, out = _cli("check", "dwell.yaml")
+    assert code == 2
+    assert "lab-rig.current:2: file: " in out and "the current revision is missing" in out
