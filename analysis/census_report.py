@@ -20,8 +20,6 @@ from analysis.theory import Model
 
 #: A section point and an orbit's start are the same state to this, relative to its size.
 MATCH = 1e-3
-#: Newton steps that refine an attractor's section points before it is called a miss.
-NEWTON_STEPS = 12
 #: Periods integrated further from an attractor that shooting did not converge from.
 FURTHER_PERIODS = 600
 
@@ -133,30 +131,23 @@ def _further(d: ExactDiagram, x: np.ndarray, period: int, p: float) -> np.ndarra
 
 def _shot(d: ExactDiagram, sections: np.ndarray, period: int, p: float) -> np.ndarray | None:
     """Each section point refined by Newton's method on ``P_k(x) = x``; None if it does not
-    converge (in at most :data:`NEWTON_STEPS` steps, to 1e-10 of the orbit's size) or
+    converge (in at most ``analysis.closing_in.NEWTON_STEPS`` steps, to 1e-10 of the orbit's
+    size) or
     converges on an unstable orbit (not what an integration settles on)."""
+    from analysis.closing_in import newton
     from analysis.periodic_map import PeriodMap
 
     pmap = PeriodMap(Model.of(d.motor), "level" if d.parameter == "excitation" else "omega",
                      d.raw.fixed, period)
     size = max(float(np.max(np.abs(sections))), 1e-9)
     out = []
-    for x in sections:
-        x = np.array(x, float)
-        for _ in range(NEWTON_STEPS):
-            residual, mono, _ = pmap.evaluate(x, p)
-            try:
-                step = np.linalg.solve(mono - np.eye(2), residual)
-            except np.linalg.LinAlgError:
-                return None
-            x = x - step
-            if float(np.max(np.abs(step))) < 1e-10 * size:
-                break
-        else:
+    for x0 in sections:
+        shot = newton(pmap, x0, p, size, max_step=None)  # undamped, as the sections are near
+        if shot is None:
             return None
-        if float(np.max(np.abs(np.linalg.eigvals(pmap.evaluate(x, p)[1])))) >= 1.0:
+        if float(np.max(np.abs(np.linalg.eigvals(shot[1])))) >= 1.0:
             return None
-        out.append(x)
+        out.append(shot[0])
     return np.array(out)
 
 

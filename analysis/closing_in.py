@@ -86,7 +86,7 @@ def closing_in(model, z: float, omega: float, sections: np.ndarray,
     size = max(float(np.max(np.abs(sections))), 1e-9)
     one = PeriodMap(model, "level", omega, 1)
     for k in range(1, min(max_period, sections.shape[0] // SAME_PHASE) + 1):
-        shot = _newton(PeriodMap(model, "level", omega, k), sections[-1], -z, size)
+        shot = newton(PeriodMap(model, "level", omega, k), sections[-1], -z, size)
         if shot is None:
             continue
         x, mono = shot
@@ -116,8 +116,10 @@ def _shrinking(same_phase: np.ndarray, x: np.ndarray, inv: np.ndarray, size: flo
     return bool(np.all(np.diff(dist) < 0))
 
 
-def _newton(pmap, x0: np.ndarray, p: float, size: float):
-    """(fixed point, monodromy matrix) of ``pmap`` from x0, or None."""
+def newton(pmap, x0: np.ndarray, p: float, size: float, max_step: float | None = MAX_STEP):
+    """(fixed point, monodromy matrix) of ``pmap`` from x0 by Newton's method (at most
+    :data:`NEWTON_STEPS` steps, to :data:`TOLERANCE` of ``size``; a step longer than
+    ``max_step`` times ``size`` is shortened, None: never), or None."""
     x = np.array(x0, float)
     for _ in range(NEWTON_STEPS):
         residual, mono, _ = pmap.evaluate(x, p)
@@ -128,8 +130,8 @@ def _newton(pmap, x0: np.ndarray, p: float, size: float):
         big = float(np.max(np.abs(step)))
         if not np.isfinite(big):
             return None
-        if big > MAX_STEP * size:  # damped: a long step is shortened, not taken whole
-            step *= MAX_STEP * size / big
+        if max_step is not None and big > max_step * size:  # damped: shortened, not whole
+            step *= max_step * size / big
         x = x - step
         if big < TOLERANCE * size:
             return x, pmap.evaluate(x, p)[1]

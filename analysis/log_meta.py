@@ -1,4 +1,5 @@
-"""The base of the log's typed metadata records, and the error every reader raises."""
+"""The base of the log's typed metadata records, the error every reader raises, and how a
+log's wall-clock times are written for people."""
 
 from __future__ import annotations
 
@@ -6,6 +7,19 @@ import json
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError
+
+#: A log's wall-clock time as people read it, and as a catalog keeps it (ISO 8601).
+SHOWN_UTC, ISO_UTC = "%Y-%m-%d %H:%M:%S UTC", "%Y-%m-%dT%H:%M:%SZ"
+
+
+def utc(ns, fmt: str = SHOWN_UTC) -> str | None:
+    """A wall-clock time of a log (ns since the epoch, as the run and end records hold it) as
+    UTC text; None where the log has none (0, or not a number)."""
+    from datetime import UTC, datetime
+
+    if not isinstance(ns, int) or isinstance(ns, bool) or ns <= 0:
+        return None
+    return datetime.fromtimestamp(ns / 1e9, UTC).strftime(fmt)
 
 
 class LogError(ValueError):

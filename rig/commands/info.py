@@ -64,20 +64,14 @@ def main(args) -> int:
     return 0 if rec.complete else 4
 
 
-def _utc(ns) -> str:
-    from datetime import UTC, datetime
-
-    if not isinstance(ns, int) or ns <= 0:
-        return "unknown"
-    return datetime.fromtimestamp(ns / 1e9, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-
-
 def _audit(rec) -> None:
     """The audit trail: who, what sample, where, when (wall clock, UTC), each confirmation
     and by whom, and the sensors' calibration dates."""
+    from analysis.log_meta import utc
+
     a = rec.metadata.get("audit", {})
     end = rec.end_meta.finished_unix_ns if rec.end_meta is not None else 0
-    _line(f"when      {_utc(rec.run.start_unix_ns)} to {_utc(end)}")
+    _line(f"when      {utc(rec.run.start_unix_ns) or 'unknown'} to {utc(end) or 'unknown'}")
     if a:
         _line(f"operator  {a.get('operator') or '(not given)'}; sample "
               f"{a.get('sample') or '(not given)'}; host {a.get('host', '?')}"

@@ -4,17 +4,11 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 
 def main(args) -> int:
-    from analysis.recording import read
-    from rig.offline.analyze import analyze
-    from rig.offline.report import write
+    from rig.offline.report import report_log
     from rig.session.assemble import say
 
-    rec = read(args.log)
-    out = Path(args.out) if args.out else Path(args.log).with_suffix(".html")
-    path = write(rec, analyze(rec), out)
-    say(f"report: {path}", sys.stdout)
+    say(f"report: {report_log(args.log, args.out)}", sys.stdout)
     return 0

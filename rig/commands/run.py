@@ -7,7 +7,6 @@ the screen: :data:`EXIT_CODES`.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from rig.commands.common import load
 from rig.errors import UsageError
@@ -64,12 +63,9 @@ def main(args) -> int:
     say(f"{res.outcome}: {res.reason}", sys.stderr)
     say(f"log: {path}", sys.stdout)
     if getattr(args, "report", False):
-        from analysis.recording import read
-        from rig.offline.analyze import analyze
-        from rig.offline.report import write
+        from rig.offline.report import report_log
 
-        rec = read(path)
-        say(f"report: {write(rec, analyze(rec), Path(path).with_suffix('.html'))}", sys.stdout)
+        say(f"report: {report_log(path)}", sys.stdout)
     say(next_steps(res.outcome, path), sys.stderr)
     return EXIT_CODES.get(res.outcome, 3)
 

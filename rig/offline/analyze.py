@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.chirp import SweepLaw
+from analysis.log_meta import utc
 from analysis.recording import Recording
 from drivers.base import Role
 from rig.files.config import RigConfig
@@ -56,10 +57,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
     out = []
     bounds = bounds_of(rec)
-    from datetime import UTC, datetime
-
-    run_date = datetime.fromtimestamp(rec.run.start_unix_ns / 1e9, UTC).strftime(
-        "%Y-%m-%d %H:%M UTC") if rec.run.start_unix_ns > 0 else ""
+    run_date = utc(rec.run.start_unix_ns, "%Y-%m-%d %H:%M UTC") or ""
     for step in rec.plan.steps if rec.plan is not None else ():
         mine = [s for s in rec.segments if s.step == step.index]
         note = "not reached: the run ended before this step" if not mine and \

@@ -28,8 +28,9 @@ from __future__ import annotations
 import sqlite3
 from collections.abc import Iterator
 from dataclasses import dataclass
-from datetime import UTC, datetime
 from pathlib import Path
+
+from analysis.log_meta import ISO_UTC, utc
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -139,12 +140,6 @@ def _typed(key: str, value: str):
     return value
 
 
-def _utc(ns) -> str | None:
-    if not isinstance(ns, int) or ns <= 0:
-        return None
-    return datetime.fromtimestamp(ns / 1e9, UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
 def _rows(path: Path, name: str, st) -> tuple[dict, list[dict]]:
     from analysis.recording import read
 
@@ -159,8 +154,8 @@ def _rows(path: Path, name: str, st) -> tuple[dict, list[dict]]:
     sp = rec.specimen
     run = {**base, "protocol": rec.run.protocol, "outcome": rec.outcome,
            "reason": rec.end_meta.reason if rec.end_meta else None,
-           "start_utc": _utc(rec.run.start_unix_ns),
-           "end_utc": _utc(rec.end_meta.finished_unix_ns) if rec.end_meta else None,
+           "start_utc": utc(rec.run.start_unix_ns, ISO_UTC),
+           "end_utc": utc(rec.end_meta.finished_unix_ns, ISO_UTC) if rec.end_meta else None,
            "operator": audit.get("operator"), "sample": audit.get("sample"),
            "host": audit.get("host"), "software": rec.run.software, "rig": rig.get("name"),
            "rig_revision": rig.get("revision"),
@@ -172,22 +167,19 @@ def _rows(path: Path, name: str, st) -> tuple[dict, list[dict]]:
 
 
 def _steps(rec, name: str) -> Iterator[dict]:
-    from rig.planning.steps.validity import CAUSES, bounds_of, causes
+    from rig.planning.steps.validity import CAUSES, bounds_of, flagged
 
     b = bounds_of(rec)
-    block_s = rec.run.block_size / rec.sample_rate_hz if rec.sample_rate_hz else 0.0
     for step in rec.plan.steps if rec.plan is not None else ():
         mine = [s for s in rec.segments if s.step == step.index]
         spans = [((s.drive_index + rec.run.ai_latency_samples) / rec.sample_rate_hz,
                   (s.drive_index + rec.run.ai_latency_samples + s.samples) / rec.sample_rate_hz)
                  for s in mine if s.segment.record and s.segment.kind != "check"]
-        control = [c for c in rec.control if c.get("step") == step.index and
-                   (c.get("frequency_hz") or 0) > 0]
+        found = flagged(rec, b, step.index, spans) if b is not None and spans else None
         valid, why = None, None
-        if b is not None and control and spans:
-            bad = {cause for c in control for cause in causes(c, b)
-                   if any(c["t"] < t1 and c["t"] + block_s > t0 for t0, t1 in spans)}
-            valid, why = int(not bad), ", ".join(c for c in CAUSES if c in bad) or None
+        if found is not None:
+            bad = [c for c in CAUSES if found[0][c] > 0]
+            valid, why = int(not bad), ", ".join(bad) or None
         resp = [r for r in rec.response if r.get("step") == step.index]
         yield {"log": name, "step": step.index + 1, "kind": step.kind, "summary": step.summary,
                "frequency_hz": step.frequency_hz or None, "reached": int(bool(mine)),

@@ -21,6 +21,8 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
+from analysis.log_meta import utc
+
 STYLE = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
 color:#222}h1{font-size:1.45em}h2{font-size:1.2em;margin-top:1.8em;border-bottom:1px solid #ccc}
 h3{font-size:1.05em;margin-top:1.4em}table{border-collapse:collapse;font-size:0.85em;
@@ -51,6 +53,16 @@ def verdicts(rec, results) -> list[tuple[str, str]]:
             out.append((PASS, "ran to its end, its record valid" if validity else
                         "ran to its end"))
     return out
+
+
+def report_log(log: str | Path, out: str | Path | None = None) -> Path:
+    """Read and analyse the log ``log`` and write its report to ``out`` (default: the log's
+    path with ``.html``); returns the page written."""
+    from analysis.recording import read
+    from rig.offline.analyze import analyze
+
+    rec = read(log)
+    return write(rec, analyze(rec), Path(out) if out else Path(log).with_suffix(".html"))
 
 
 def write(rec, results, path: Path) -> Path:
@@ -131,12 +143,6 @@ def _shown(v) -> str:
     return str(v)
 
 
-def _utc(ns) -> str:
-    if not isinstance(ns, int) or ns <= 0:
-        return "unknown"
-    return datetime.fromtimestamp(ns / 1e9, UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-
-
 def _plan_rows(rec, steps) -> list[tuple[str, str]]:
     rows = [("name", rec.run.protocol),
             ("file", next((n for n in rec.attachments if n.startswith("protocol/")), "-"))]
@@ -176,7 +182,8 @@ def _audit_rows(rec) -> list[tuple[str, str]]:
             ("sample", a.get("sample") or "(not given)"),
             ("host", f"{a.get('host', '?')} (user {a.get('user') or '?'})"),
             ("software", rec.run.software),
-            ("started", _utc(rec.run.start_unix_ns)), ("ended", _utc(end))]
+            ("started", utc(rec.run.start_unix_ns) or "unknown"),
+            ("ended", utc(end) or "unknown")]
     for ev in rec.events:
         if ev.get("kind") == "prompt_confirmed":
             rows.append(("confirmed", f"{ev.get('wall_utc', '?')} by {ev.get('by', '?')}: "

@@ -89,3 +89,16 @@ class WrappedBackend:
     @property
     def output_voltage(self):
         return self._b.output_voltage
+
+
+def cli(*argv) -> tuple[int, str]:
+    """``rig ARGV`` in this process: (exit status, what it printed on stdout and stderr)."""
+    import contextlib
+    import io
+
+    from rig.cli import main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        code = main(list(argv))
+    return code, out.getvalue()

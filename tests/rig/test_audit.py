@@ -4,14 +4,11 @@ dates, in the log and in ``rig info``."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import socket
 from datetime import datetime
 
 from analysis.recording import read
-from rig.cli import main
-from tests.rig.helpers import RIG
+from tests.rig.helpers import RIG, cli
 
 PROTOCOL = """spec: 1
 name: audited
@@ -23,12 +20,6 @@ steps:
   - dwell: {frequency: 26 Hz, excitation: 5 mN, settle: 1 s, record: 1 s}
 """
 
-
-def _cli(*argv) -> tuple[int, str]:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = main(list(argv))
-    return code, out.getvalue()
 
 
 def _lab(tmp_path, lab: str = ""):
@@ -42,7 +33,7 @@ def _lab(tmp_path, lab: str = ""):
 def test_a_run_logs_its_audit_trail_and_rig_info_shows_it(tmp_path):
     _lab(tmp_path)
     log = tmp_path / "run.mcap"
-    code, _ = _cli("run", str(tmp_path / "p.yaml"), "--yes", "--quiet", "--operator",
+    code, _ = cli("run", str(tmp_path / "p.yaml"), "--yes", "--quiet", "--operator",
                    "A. Tester", "--sample", "beam 7", "--out", str(log))
     assert code == 0
     rec = read(log)
@@ -56,7 +47,7 @@ def test_a_run_logs_its_audit_trail_and_rig_info_shows_it(tmp_path):
     assert ok["by"] == "--yes"
     when = datetime.fromisoformat(ok["wall_utc"].replace("Z", "+00:00")).timestamp() * 1e9
     assert rec.run.start_unix_ns <= when <= rec.end_meta.finished_unix_ns
-    code, out = _cli("info", str(log))
+    code, out = cli("info", str(log))
     assert "operator  A. Tester; sample beam 7" in out
     assert f"confirmed {ok['wall_utc']} by --yes: Mount the beam." in out
     assert "UTC to " in out and "revision 1" in out
@@ -65,7 +56,7 @@ def test_a_run_logs_its_audit_trail_and_rig_info_shows_it(tmp_path):
 def test_the_rig_files_lab_defaults_fill_what_the_options_do_not_give(tmp_path):
     _lab(tmp_path, "lab: {operator: Night shift, sample: beam 12}\n")
     log = tmp_path / "run.mcap"
-    assert _cli("run", str(tmp_path / "p.yaml"), "--yes", "--quiet", "--sample", "beam 13",
+    assert cli("run", str(tmp_path / "p.yaml"), "--yes", "--quiet", "--sample", "beam 13",
                 "--out", str(log))[0] == 0
     a = read(log).metadata["audit"]
     assert (a["operator"], a["sample"]) == ("Night shift", "beam 13")

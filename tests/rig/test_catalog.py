@@ -4,8 +4,6 @@ made since."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import shutil
@@ -14,8 +12,7 @@ from pathlib import Path
 import pytest
 
 from analysis.recording import read
-from rig.cli import main
-from tests.rig.helpers import RIG
+from tests.rig.helpers import RIG, cli
 
 PROTOCOL = """spec: 1
 name: {name}
@@ -30,18 +27,12 @@ SWEEP = ("level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, to: 4 mN}, "
          "modulation_frequency: 0.2 Hz}")
 
 
-def _cli(*argv) -> tuple[int, str]:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = main(list(argv))
-    return code, out.getvalue()
-
 
 def _run(tmp: Path, name: str, spring: str, preload: float, step: str, operator: str) -> Path:
     p = tmp / f"{name}.yaml"
     p.write_text(PROTOCOL.format(name=name, rig=RIG, spring=spring, preload=preload, step=step))
     log = tmp / f"{name}.mcap"
-    code, out = _cli("run", str(p), "--yes", "--quiet", "--operator", operator, "--out",
+    code, out = cli("run", str(p), "--yes", "--quiet", "--operator", operator, "--out",
                      str(log))
     assert code == 0, out
     return log
@@ -77,13 +68,13 @@ def _meta(path: Path) -> dict | None:
 
 def test_thirty_logs_indexed_queried_and_indexed_again_incrementally(archive):
     arc, made, tmp = archive
-    code, out = _cli("catalog", str(arc))
+    code, out = cli("catalog", str(arc))
     assert code == 0 and "30 logs read (new or changed; 3 damaged), 0 unchanged" in out
     truth = {str(p.relative_to(arc)): _meta(p) for p in sorted(arc.rglob("*.mcap"))}
     assert sum(m is None for m in truth.values()) == 3
 
     def logs(*argv) -> set[str]:
-        code, out = _cli("catalog", str(arc), *argv, "--json")
+        code, out = cli("catalog", str(arc), *argv, "--json")
         assert code == 0, out
         return {r["log"] for r in json.loads(out[out.index("["):out.rindex("]") + 1])}
 
@@ -107,11 +98,11 @@ def test_thirty_logs_indexed_queried_and_indexed_again_incrementally(archive):
     # one more log, made after the first indexing: only it is read
     new = _run(tmp, "dwell-c", "337 kN/m", 1.1, DWELL, "Cy")
     shutil.copy(new, arc / "day0" / "new.mcap")
-    code, out = _cli("catalog", str(arc))
+    code, out = cli("catalog", str(arc))
     assert "1 logs read (new or changed; 0 damaged), 30 unchanged, 0 gone" in out
     assert logs("--query", "operator=Cy") == {"day0/new.mcap"}
     # the steps table numbers steps as rig analyze does (from 1), with their validity
-    code, out = _cli("catalog", str(arc), "--sql",
+    code, out = cli("catalog", str(arc), "--sql",
                      "SELECT DISTINCT step, kind, valid FROM steps WHERE log = 'day0/new.mcap'",
                      "--json")
     rows = json.loads(out[out.index("["):out.rindex("]") + 1])
@@ -120,8 +111,8 @@ def test_thirty_logs_indexed_queried_and_indexed_again_incrementally(archive):
 
 def test_a_bad_query_is_refused_with_the_keys(archive):
     arc, _, _ = archive
-    _cli("catalog", str(arc))
-    code, out = _cli("catalog", str(arc), "--query", "colour=red")
+    cli("catalog", str(arc))
+    code, out = cli("catalog", str(arc), "--query", "colour=red")
     assert code == 2 and "KEY one of" in out
-    code, out = _cli("catalog", str(arc), "--sql", "DELETE FROM runs")
+    code, out = cli("catalog", str(arc), "--sql", "DELETE FROM runs")
     assert code == 2 and "the query failed" in out

@@ -12,8 +12,6 @@ is the accelerometer's, and is itself corrected.)
 
 from __future__ import annotations
 
-import contextlib
-import io
 import re
 
 import numpy as np
@@ -21,9 +19,8 @@ import pytest
 
 from analysis.recording import read
 from drivers.base import STANDARD_GRAVITY, Role
-from rig.cli import main
 from rig.files.config import load_rig
-from tests.rig.helpers import RIG
+from tests.rig.helpers import RIG, cli
 
 HIDDEN = "  actual: {sensitivity: 97.2 mV/g}\n"
 PROTOCOL = """spec: 1
@@ -35,12 +32,6 @@ steps:
   - dwell: {frequency: 26 Hz, excitation: 2 mN, settle: 2 s, record: 2 s}
 """
 
-
-def _cli(*argv) -> tuple[int, str]:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = main(list(argv))
-    return code, out.getvalue()
 
 
 def _steady(log) -> tuple[float, float, dict]:
@@ -73,7 +64,7 @@ def lab(tmp_path, monkeypatch):
 
 
 def test_a_revision_waits_until_accepted_and_is_then_what_runs_use(lab):
-    code, out = _cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes",
+    code, out = cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes",
                      "--out", "logs")
     assert code == 0 and "not current yet" in out
     new = lab / "lab-rig.r2.yaml"
@@ -82,45 +73,45 @@ def test_a_revision_waits_until_accepted_and_is_then_what_runs_use(lab):
     assert s_new * STANDARD_GRAVITY == pytest.approx(0.0972, rel=0.01)
 
     # not accepted: nothing changes, and rig check says a revision waits
-    code, out = _cli("check", "dwell.yaml")
+    code, out = cli("check", "dwell.yaml")
     assert code == 0 and re.search(r"revision 2 waits to be accepted", out)
-    assert _cli("run", "dwell.yaml", "--yes", "--quiet", "--out", "before.mcap")[0] == 0
+    assert cli("run", "dwell.yaml", "--yes", "--quiet", "--out", "before.mcap")[0] == 0
     drive1, v1, meta1 = _steady(lab / "before.mcap")
     assert meta1["sensitivity"] == pytest.approx(s_old) and meta1["rig"]["revision"] == 1
 
-    code, out = _cli("accept", str(new), "--yes", "--operator", "A. Tester")
+    code, out = cli("accept", str(new), "--yes", "--operator", "A. Tester")
     assert code == 0 and "accepted" in out
-    code, out = _cli("check", "dwell.yaml")
+    code, out = cli("check", "dwell.yaml")
     assert "waits" not in out and "revision 2" in out
-    code, out = _cli("run", "dwell.yaml", "--yes", "--quiet", "--out", "after.mcap")
+    code, out = cli("run", "dwell.yaml", "--yes", "--quiet", "--out", "after.mcap")
     assert code == 0 and "(revision 2, current)" in out
     drive2, v2, meta2 = _steady(lab / "after.mcap")
     assert meta2["sensitivity"] == pytest.approx(s_new) and meta2["rig"]["revision"] == 2
     factor = s_new / s_old  # the true acceleration's change
     assert drive2 / drive1 == pytest.approx(factor, rel=0.003)
     assert v2 / v1 == pytest.approx(factor, rel=0.01)
-    code, out = _cli("info", "after.mcap")
+    code, out = cli("info", "after.mcap")
     assert "revision 2" in out
 
 
 def test_a_protocol_pinned_to_an_older_revision_is_warned_of(lab):
-    assert _cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes", "--accept",
+    assert cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes", "--accept",
                 "--out", "logs")[0] == 0
     pinned = PROTOCOL.replace("rig: lab-rig.yaml", "rig: lab-rig.r1.yaml")
     (lab / "lab-rig.r1.yaml").write_text((lab / "lab-rig.yaml").read_text())
     (lab / "pinned.yaml").write_text(pinned)
-    code, out = _cli("check", "pinned.yaml")
+    code, out = cli("check", "pinned.yaml")
     assert code == 0
     assert "WARNING: revision 1 is pinned; the current revision is 2" in out
-    code, out = _cli("run", "pinned.yaml", "--yes", "--quiet", "--out", "pinned.mcap")
+    code, out = cli("run", "pinned.yaml", "--yes", "--quiet", "--out", "pinned.mcap")
     assert code == 0 and "WARNING: revision 1 is pinned" in out
-    assert "NOT the current revision 2" in _cli("info", "pinned.mcap")[1]
+    assert "NOT the current revision 2" in cli("info", "pinned.mcap")[1]
 
 
 def test_a_calibration_dates_its_sensor_and_an_overdue_one_is_warned_of(lab):
     import datetime as dt
 
-    assert _cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes", "--accept",
+    assert cli("calibrate", "accelerometer", "--rig", "lab-rig.yaml", "--yes", "--accept",
                 "--out", "logs")[0] == 0
     acc = load_rig(lab / "lab-rig.r2.yaml")[0].channel("base_acceleration")
     today = dt.datetime.now(dt.UTC).date()
@@ -131,16 +122,16 @@ def test_a_calibration_dates_its_sensor_and_an_overdue_one_is_warned_of(lab):
         "    sensitivity: 100 mV/g", "    due: 2020-01-01\n    sensitivity: 100 mV/g", 1)
     (lab / "old-rig.yaml").write_text(text)
     (lab / "old.yaml").write_text(PROTOCOL.replace("rig: lab-rig.yaml", "rig: old-rig.yaml"))
-    code, out = _cli("check", "old.yaml")
+    code, out = cli("check", "old.yaml")
     assert code == 0 and "channel acceleration's calibration was due on 2020-01-01" in out
-    code, out = _cli("run", "old.yaml", "--yes", "--quiet", "--strict", "--out", "strict.mcap")
+    code, out = cli("run", "old.yaml", "--yes", "--quiet", "--strict", "--out", "strict.mcap")
     assert code == 2 and "refused with --strict" in out and not (lab / "strict.mcap").exists()
-    code, out = _cli("run", "old.yaml", "--yes", "--quiet", "--out", "warned.mcap")
+    code, out = cli("run", "old.yaml", "--yes", "--quiet", "--out", "warned.mcap")
     assert code == 0 and "was due on 2020-01-01" in out
 
 
 def test_a_pointer_to_a_missing_revision_is_a_clear_error(lab):
     (lab / "lab-rig.current").write_text("revision: 2\nfile: lab-rig.r2.yaml\n")
-    code, out = _cli("check", "dwell.yaml")
+    code, out = cli("check", "dwell.yaml")
     assert code == 2
     assert "lab-rig.current:2: file: " in out and "the current revision is missing" in out

@@ -69,20 +69,31 @@ def causes(record: dict, b: Bounds) -> tuple[str, ...]:
     return tuple(out)
 
 
+def flagged(rec, b: Bounds, index: int, spans) -> tuple[dict[str, float], list] | None:
+    """For step ``index`` of ``rec`` over its recorded ``spans`` (s from the run's start):
+    (seconds of each cause within the spans, the blocks not valid as (t0, t1, causes)); None
+    for a step without sine control records."""
+    mine = [c for c in rec.control if c.get("step") == index and
+            (c.get("frequency_hz") or 0) > 0]
+    if not mine:
+        return None
+    block_s = rec.run.block_size / rec.sample_rate_hz
+    bad = [(c["t"], c["t"] + block_s, why) for c in mine if (why := causes(c, b))]
+    held = {cause: sum(_overlap(t0, t1, spans) for t0, t1, why in bad if cause in why)
+            for cause in CAUSES}
+    return held, bad
+
+
 def annotate(res, rec, data) -> None:
     """Mark the step result ``res`` (of ``data``, from ``rec``): its windows, its results and
     its ``validity`` summary. Steps without sine control records are left as they are."""
     b = bounds_of(rec)
-    mine = [c for c in rec.control if c.get("step") == data.index and
-            (c.get("frequency_hz") or 0) > 0]
-    if b is None or not mine or not data.segments:
-        return
-    block_s = rec.run.block_size / rec.sample_rate_hz
     spans = [(float(s.t[0]), float(s.t[-1])) for s in data.segments if s.t.size]
-    bad = [(c["t"], c["t"] + block_s, why) for c in mine if (why := causes(c, b))]
+    found = None if b is None or not data.segments else flagged(rec, b, data.index, spans)
+    if found is None:
+        return
+    held, bad = found
     recorded = sum(t1 - t0 for t0, t1 in spans)
-    held = {cause: sum(_overlap(t0, t1, spans) for t0, t1, why in bad if cause in why)
-            for cause in CAUSES}
     summary = {"valid": not any(v > 0 for v in held.values()), "recorded_s": recorded,
                **{_key(c): held[c] for c in CAUSES}}
     if not summary["valid"]:
