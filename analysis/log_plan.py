@@ -113,3 +113,8 @@ class SegmentEvent(_Meta):
     drive_index: int
     samples: int
     segment: SegmentMeta
+    #: filled by the reader from the run's events, not logged in the segment event itself:
+    #: the operator's holds, ``(drive index, samples held)`` (``samples`` above includes them),
+    #: and level steps, ``(drive index, offset dB, ramp samples)``
+    holds: tuple[tuple[int, int], ...] = ()
+    levels: tuple[tuple[int, float, int], ...] = ()

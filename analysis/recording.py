@@ -226,6 +226,46 @@ def _segments(events: list[dict], problems: list[str]) -> list[SegmentEvent]:
             out.append(SegmentEvent.model_validate(e))
         except ValueError:
             problems.append(f"a segment event at sample {e.get('index')} is damaged; left out")
+    return _played(out, events)
+
+
+def _played(segments: list[SegmentEvent], events: list[dict]) -> list[SegmentEvent]:
+    """Each segment as it was played: the operator's holds (``resume`` events; one cut by the
+    run's end lasts to the end) lengthen it, and the level steps of its step (``level``
+    events: an offset holds to the step's end) go with it (see
+    :mod:`rig.run.operator_requests`)."""
+    holds: dict[int, list] = {}
+    levels: dict[int, list] = {}
+    open_hold = None
+    for e in events:
+        kind = e.get("kind")
+        if kind not in ("hold", "resume", "level"):
+            continue
+        try:
+            at = int(e["drive_index"])
+            seg = next((i for i, s in reversed(list(enumerate(segments)))
+                        if s.drive_index <= at), None)
+            if seg is None:
+                continue
+            if kind == "hold":
+                open_hold = (seg, at)
+            elif kind == "resume":
+                holds.setdefault(seg, []).append((int(e["held_from"]), int(e["held_samples"])))
+                open_hold = None
+            else:
+                levels.setdefault(segments[seg].step, []).append(
+                    (at, float(e["offset_db"]), int(e["ramp_samples"])))
+        except (KeyError, TypeError, ValueError):
+            continue
+    if open_hold is not None:  # the run ended while held: the hold lasts to its end
+        holds.setdefault(open_hold[0], []).append((open_hold[1], 1 << 62))
+    out = []
+    for i, s in enumerate(segments):
+        if i in holds or s.step in levels:
+            h = tuple(holds.get(i, ()))
+            s = s.model_copy(update={"holds": h, "levels": tuple(levels.get(s.step, ())),
+                                     "samples": s.samples + sum(n for _, n in h)})
+        out.append(s)
     return out
 
 

@@ -34,9 +34,11 @@ def main(args) -> int:
                 print(f"step {s.index + 1} ({s.kind}): {v}", file=sys.stderr)
         raise UsageError("the protocol would exceed its limits (see rig check); nothing was run")
     prompts = [s for s in pl.steps if any(g.kind == "prompt" for g in s.segments)]
-    if prompts and not args.yes and not sys.stdin.isatty():
+    terminal = sys.stdin.isatty()
+    if prompts and not args.yes and not terminal and not args.live:
         raise UsageError(f"the protocol has {len(prompts)} prompt(s) and there is no terminal "
-                         "to answer them: use --yes for unattended runs (nothing was opened)")
+                         "to answer them: use --yes for unattended runs, or --live to answer "
+                         "them from the live view (nothing was opened)")
     if not args.worker and (args.supervisor == "on" or args.supervisor == "auto" and
                             not args.backend.strip().lower().startswith("sim")):
         return _supervised(args, proto)
@@ -54,9 +56,12 @@ def main(args) -> int:
     if not args.worker:
         for line in overdue:
             say(line, sys.stderr)
-    prompter = AutoConfirm() if args.yes else ConsolePrompter()
+    prompter = AutoConfirm() if args.yes else ConsolePrompter() if terminal or not args.live \
+        else None  # no terminal: the live view alone answers
     display = LiveDisplay(every_s=max(10.0, pl.duration_s / 10)) if not args.quiet else None
     live = _live_view(args.live) if args.live else None
+    if live is not None:  # its prompts are answered from the live view too
+        prompter = live.prompter(prompter)
     res, path = run_protocol(pl, backend_spec=args.backend, out=args.out, prompter=prompter,
                              display=display, vibrometer=not args.no_vibrometer, live=live,
                              plugins=args.plugins, operator=args.operator, sample=args.sample)
@@ -87,8 +92,8 @@ def _live_view(address: str):
     except Exception as exc:  # noqa: BLE001 - the SDK raises its own errors for a busy port
         raise UsageError(f"--live {address}: cannot listen there ({exc})") from None
     say(f"live view: {live.address} (Foxglove: Open connection > Foxglove WebSocket); to "
-        f"command it too (the 'abort' service ramps the run down): {live.command_address}",
-        sys.stderr)
+        f"command it too (abort, confirm or decline a prompt, hold, resume, level_up, "
+        f"level_down): {live.command_address}", sys.stderr)
     return live
 
 

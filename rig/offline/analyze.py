@@ -81,7 +81,7 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
                 displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
                 drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
-                sweep=sweep, program=dict(seg.program.fields),
+                sweep=sweep, program=dict(seg.program.fields), holds=s.holds, levels=s.levels,
                 channels={name: rec.data[i, span] for i, name in enumerate(rec.channels)},
                 channel_info=info))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,

@@ -28,10 +28,11 @@ from drivers.base import Backend, BackendError, Block, PlayOut
 from rig.control.safety import ABORT, SafetyMonitor
 from rig.planning.plan import PlannedStep, Segment
 from rig.run.metadata import RunMetadata
+from rig.run.operator_requests import Requests
 from rig.run.outcome import RunAbortError, RunResult
 from rig.run.programs import PlayContext, Player
 from rig.run.programs.sine_player import SineFamily
-from rig.run.prompts import AutoConfirm, Prompter, confirmation
+from rig.run.prompts import AutoConfirm, Prompter, ask
 from rig.run.records import (
     DriveBlock,
     Event,
@@ -94,8 +95,10 @@ class Engine:
         self._segment: Segment | None = None
         self._steps_done = 0
         self._step_index = -1  # the step records belong to (-1: outside every step)
+        #: the operator's hold, resume and level steps (the live view's services)
+        self.requests = Requests()
         self._ctx = PlayContext(info, self.n, self.queue_blocks * self.n, settings, self.safety,
-                                self._event, self.stream.publish)
+                                self._event, self.stream.publish, requests=self.requests)
         #: what is playing (or played last): the engine fades it out on every exit path
         self._playing: Player | None = None
 
@@ -103,11 +106,6 @@ class Engine:
     def controller(self):
         """The sine programs' controller (:class:`rig.control.sine.SineController`)."""
         return SineFamily.of(self._ctx).controller
-
-    @property
-    def limiter(self):
-        """The sine programs' response limiter, or None."""
-        return SineFamily.of(self._ctx).limiter
 
     # ---- entry point -------------------------------------------------------------------------
 
@@ -171,6 +169,7 @@ class Engine:
 
     def _shutdown(self, outcome: str, reason: str) -> tuple[str, str]:
         if self._segment is not None:  # cut short: the live analysis stops here
+            self.requests.segment_end(self.w, self._event)
             self._end_segment()
         if self._started and self._backend_failed:
             queued = self.w - self.r
@@ -265,6 +264,7 @@ class Engine:
         for seg in step.segments:
             self._run_segment(step, seg)
         self._fade_out(self.settings.step_ramp_s)
+        self.requests.step_end(self.w, self._event)
         self._event("step_end", f"step {step.index + 1} done", step=step.index)
         self._step_index = -1
 
@@ -286,10 +286,15 @@ class Engine:
         self._events.append(self._event_dict(self.r, "segment", f"{step.kind}: {seg.label}",
                                              {"step": step.index, "label": seg.label}))
         self.stream.publish(start)
-        for _ in range(blocks):
-            t0 = (self.w - seg_start) / self.rate
-            t1 = (self.w + self.n - seg_start) / self.rate
-            self._pump(player.block(self.w, self.n, t0, t1))
+        self.requests.playing(program, True)
+        done = 0  # blocks of the schedule played: a hold plays blocks that do not advance it
+        while done < blocks:
+            self.requests.apply(self.w, self.rate, self._event)
+            held = self.requests.held_since is not None
+            t0 = done * self.n / self.rate
+            self._pump(player.block(self.w, self.n, t0, (done + (not held)) * self.n / self.rate))
+            done += not held
+        self.requests.playing(None, False)
         player.end(self.w)
         self._end_segment()
         player.after()
@@ -299,25 +304,20 @@ class Engine:
         self.stream.publish(SegmentEnd(self.r, self._step.index if self._step else -1, seg))
 
     def _prompt(self, text: str) -> None:
-        self._event("prompt", text)
-        self.prompter.ask(text)
-        while True:
-            ans = self.prompter.answer()
-            if ans is not None:
-                break
-            self._check_stop()
-            if self._started and not self.backend.info.virtual_clock:
-                self._pump(np.zeros(self.n))  # keep the running output fed at 0 V
-            else:
-                self._idle()  # nothing runs yet, or the simulated rig's clock stands still
-        if not ans:
-            raise RunAbortError(f"the operator declined the prompt: {text}", code="declined")
-        self._event("prompt_confirmed", text, **confirmation(self.prompter))
+        ask(self.prompter, text, self._event, self._check_stop, self._wait_a_moment)
+
+    def _wait_a_moment(self) -> None:
+        if self._started and not self.backend.info.virtual_clock:
+            self._pump(np.zeros(self.n))  # keep the running output fed at 0 V
+        else:
+            self._idle()  # nothing runs yet, or the simulated rig's clock stands still
 
     # ---- the block loop ----------------------------------------------------------------------
 
     def _check_stop(self) -> None:
         self._publish_notes()
+        if self._segment is None:  # in a segment, its loop applies them block by block
+            self.requests.apply(self.w, self.rate, self._event)
         if self._stop is not None:
             raise self._stop
         fatal = self.stream.fatal

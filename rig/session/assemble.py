@@ -308,5 +308,5 @@ def _engine(plan, backend, o: _RunOptions, extra, path, file) -> Engine:
     engine = engine_for(plan, backend, subscribers=subs, prompter=o.prompter,
                         backend_spec=o.backend_spec, extra_metadata={"audit": o.audit, **extra})
     if o.live is not None:
-        o.live.bind(engine.request_stop, engine.note)  # an abort during start-up: now
+        o.live.bind(engine.request_stop, engine.note, engine.requests.ask)  # an early abort: now
     return engine

@@ -8,6 +8,7 @@ fails is detached and the run goes on). It turns the records into a :class:`Prog
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
 import sys
@@ -77,6 +78,10 @@ class ProgressTracker:
             frequency_hz=st.frequency_hz if st else 0.0, target=st.target if st else 0.0,
             measured=st.measured if st else 0.0, drive=st.drive if st else 0.0,
             response=self._response, participation=self._participation, outcome=outcome)
+
+    def now(self) -> Progress:
+        """Where the run is, as last seen (for a status asked out of turn)."""
+        return self._progress()
 
     def __call__(self, record) -> None:
         if isinstance(record, InputBlock):
@@ -220,13 +225,16 @@ class LiveDisplay:
 
 
 class ConsolePrompter:
-    """Asks on the terminal; a thread waits for the line so the drive keeps streaming."""
+    """Asks on the terminal; a thread waits for the line so the drive keeps streaming. A prompt
+    answered elsewhere (the live view) is withdrawn: the line still waited for then answers
+    the next prompt, if one is asked before it comes, and is dropped otherwise."""
 
     kind = "person"  # how its confirmations are logged
 
     def __init__(self, stream=sys.stderr) -> None:
         self._stream = stream
         self._result: bool | None = None
+        self._asking = False
         self._thread: threading.Thread | None = None
         self.answered_at: float | None = None  # wall clock of the answer
 
@@ -238,12 +246,18 @@ class ConsolePrompter:
         except (OSError, ValueError):  # nobody can see the question: it is not confirmed
             self._result = False
             return
+        self._asking = True
+        if self._thread is not None and self._thread.is_alive():
+            return  # a line is already awaited: it answers this prompt
 
         def wait() -> None:
             try:
                 line = sys.stdin.readline()
             except (OSError, ValueError):
                 line = "no"
+            if not self._asking:
+                return  # answered elsewhere, and nothing asked since
+            self._asking = False
             self.answered_at = time.time()
             self._result = line.strip().lower() not in ("n", "no", "q", "quit", "stop") and \
                 line != ""
@@ -253,3 +267,9 @@ class ConsolePrompter:
 
     def answer(self) -> bool | None:
         return self._result
+
+    def withdraw(self, answer: bool, by: str) -> None:
+        self._asking = False
+        with contextlib.suppress(OSError, ValueError):
+            print(f"    {'confirmed' if answer else 'declined'} ({by})", file=self._stream,
+                  flush=True)

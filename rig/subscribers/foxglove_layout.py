@@ -2,10 +2,14 @@
 layout classes, written by ``rig layout FILE`` and shipped as ``rig/defaults/foxglove-layout.json``.
 
 Left, the signals against time from ``/signals`` (100 Hz low-passed, every 16th sample): base
-acceleration (g), beam velocity (mm/s), beam displacement (mm), drive (V). Right, the control
+acceleration (g), beam velocity (mm/s), beam displacement (mm), drive (V). Middle, the control
 loop (target and measured acceleration from ``/control``), the response amplitude against the
 excitation from ``/response`` (the sweep's curve, as Figs 5 and 7), and the run's events in the
-Log panel (``/log``).
+Log panel (``/log``). Right, the operator's column: the status (``/status``: step, segment,
+time left, a hold, the level offset, the outcome), the prompt waiting (``/prompt``) with its
+confirm and decline buttons, hold and resume, level -1 dB and +1 dB, and the abort (red). The
+buttons call the live view's services; they act only with the run's token in the address
+(``rig run --live`` prints it), and each call is logged.
 """
 
 from __future__ import annotations
@@ -20,6 +24,10 @@ def layout_json() -> str:
         PlotPanel,
         PlotSeries,
         PlotXAxisPath,
+        RawMessagesConfig,
+        RawMessagesPanel,
+        ServiceCallConfig,
+        ServiceCallPanel,
         SplitContainer,
         SplitItem,
     )
@@ -50,6 +58,30 @@ def layout_json() -> str:
         response,
         SplitItem(content=LogPanel(title="events", config=LogConfig(topic_to_render="/log"))),
     ])
+    def raw(title: str, topic: str, proportion: float) -> SplitItem:
+        return SplitItem(proportion=proportion, content=RawMessagesPanel(
+            title=title, config=RawMessagesConfig(topic_path=topic, expansion="all")))
+
+    def button(service: str, text: str, tip: str, color: str | None = None) -> SplitItem:
+        return SplitItem(content=ServiceCallPanel(title=text, config=ServiceCallConfig(
+            service_name=service, request_payload="{}", button_text=text, button_tooltip=tip,
+            button_color=color, editing_mode=False, timeout_seconds=10)))
+
+    def row(*items: SplitItem) -> SplitItem:
+        return SplitItem(content=SplitContainer(direction="row", items=list(items)))
+
+    operator = SplitContainer(direction="column", items=[
+        raw("status", "/status", 3),
+        raw("prompt", "/prompt", 2),
+        row(button("confirm", "confirm", "answer the prompt waiting: go on"),
+            button("decline", "decline", "answer the prompt waiting: stop the run")),
+        row(button("hold", "hold", "hold the schedule (level and frequency) where it is"),
+            button("resume", "resume", "go on with the schedule")),
+        row(button("level_down", "level -1 dB", "lower the target by 1 dB"),
+            button("level_up", "level +1 dB", "raise the target by 1 dB")),
+        button("abort", "ABORT", "ramp the drive down to 0 V and end the run", "#d32f2f"),
+    ])
     layout = Layout(content=SplitContainer(direction="row", items=[
-        SplitItem(proportion=3, content=signals), SplitItem(proportion=2, content=control)]))
+        SplitItem(proportion=3, content=signals), SplitItem(proportion=2, content=control),
+        SplitItem(proportion=1, content=operator)]))
     return layout.to_json()

@@ -16,6 +16,10 @@ is this gate's, a relay written with the ``websockets`` package:
 - **Bounds**: at most ``max_clients`` clients (more get 503); a client with more than
   ``max_queued_bytes`` waiting to be sent loses data messages (the newest are dropped, as the
   SDK drops the oldest), and one that does not take even its control messages is dropped.
+- **Latching**: a client that subscribes to a topic the view latches (``latched()``: its last
+  message by topic) gets that message at once, sent by the gate for its subscription, so a
+  viewer that connects late sees the status, the metadata and a prompt waiting without waiting
+  for the next one (the SDK has no latching of its own).
 - **Bounded end**: :meth:`close` drops every connection at once, without waiting for any close
   handshake, so the SDK's server has no client left to wait for.
 
@@ -33,6 +37,7 @@ import logging
 import secrets
 import struct
 import threading
+import time
 from collections.abc import Callable
 from urllib.parse import parse_qs, urlsplit
 
@@ -40,7 +45,7 @@ from urllib.parse import parse_qs, urlsplit
 FOXGLOVE_ORIGINS = ("https://app.foxglove.dev", "https://studio.foxglove.dev",
                     "https://embed.foxglove.dev")
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
-OP_SERVICE_CALL, OP_SERVICE_RESPONSE = 0x02, 0x03
+OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE = 0x01, 0x02, 0x03
 MAX_CLIENTS = 16
 MAX_QUEUED_BYTES = 4 * 1024 * 1024
 #: The largest message a client may send (commands and subscriptions are small).
@@ -54,6 +59,8 @@ _QUIET = logging.Logger("rig.live_gate", level=logging.CRITICAL + 1)
 
 #: What a command handler answers: ``(ok, message)``.
 Command = Callable[[str, str, bool], tuple[bool, str]]
+#: The latched messages: ``{topic: (payload, log time ns or None)}``.
+Latched = Callable[[], dict]
 
 
 def quiet_sdk_logs() -> None:
@@ -107,12 +114,14 @@ class LiveGate:
     """
 
     def __init__(self, host: str, port: int, upstream_port: int, *, token: str | None,
-                 on_command: Command | None = None, max_clients: int = MAX_CLIENTS,
+                 on_command: Command | None = None, latched: Latched | None = None,
+                 max_clients: int = MAX_CLIENTS,
                  max_queued_bytes: int = MAX_QUEUED_BYTES,
                  origins: tuple[str, ...] = FOXGLOVE_ORIGINS):
         self.host, self.port, self.upstream_port = host, port, upstream_port
         self.token = token
         self.on_command = on_command
+        self.latched = latched
         self.max_clients, self.max_queued_bytes = max_clients, max_queued_bytes
         self.origins = origins
         self.refused = 0  # handshakes refused (origin, client cap)
@@ -220,14 +229,15 @@ class LiveGate:
         authorised = self._authorised(conn)
         self._clients.add(conn)
         services: dict[int, str] = {}
+        topics: dict[int, str] = {}  # channel id -> topic, as the SDK advertised them
         try:
             async with connect(f"ws://127.0.0.1:{self.upstream_port}",
                                subprotocols=[conn.subprotocol] if conn.subprotocol else None,
                                max_size=None, max_queue=None, ping_interval=None,
                                compression=None, close_timeout=1.0, logger=_QUIET) as up:
-                down = asyncio.create_task(self._downstream(up, conn, services))
+                down = asyncio.create_task(self._downstream(up, conn, services, topics))
                 try:
-                    await self._upstream(conn, up, services, address, authorised)
+                    await self._upstream(conn, up, services, topics, address, authorised)
                 finally:
                     down.cancel()
                     with contextlib.suppress(asyncio.CancelledError, Exception):
@@ -238,13 +248,14 @@ class LiveGate:
             self._clients.discard(conn)
             conn.transport.abort()
 
-    async def _downstream(self, up, conn, services: dict[int, str]) -> None:
+    async def _downstream(self, up, conn, services: dict[int, str],
+                          topics: dict[int, str]) -> None:
         """The SDK's messages to the client; data messages are dropped while too many bytes
         wait for it, and a client that cannot take a control message in time is dropped."""
         try:
             async for msg in up:
                 if isinstance(msg, str):
-                    _note_services(msg, services)
+                    _note_services(msg, services, topics)
                     await asyncio.wait_for(conn.send(msg), timeout=5.0)
                 elif conn.transport.get_write_buffer_size() > self.max_queued_bytes:
                     self.dropped_messages += 1
@@ -253,13 +264,18 @@ class LiveGate:
         finally:  # the server or this client is gone: so is the connection
             conn.transport.abort()
 
-    async def _upstream(self, conn, up, services, address: str, authorised: bool) -> None:
-        """The client's messages to the SDK; service calls are answered here."""
+    async def _upstream(self, conn, up, services, topics, address: str,
+                        authorised: bool) -> None:
+        """The client's messages to the SDK; service calls are answered here, and a new
+        subscription to a latched topic gets its last message."""
         async for msg in conn:
             if isinstance(msg, bytes) and msg[:1] == bytes([OP_SERVICE_CALL]):
                 await conn.send(self._call(msg, services, address, authorised))
                 continue
             await up.send(msg)
+            if isinstance(msg, str) and self.latched is not None and '"subscribe"' in msg:
+                for frame in _latched_frames(msg, topics, self.latched()):
+                    await asyncio.wait_for(conn.send(frame), timeout=5.0)
 
     def _call(self, msg: bytes, services: dict[int, str], address: str, authorised: bool):
         try:
@@ -279,10 +295,34 @@ class LiveGate:
                 + b"json" + body)
 
 
-def _note_services(text: str, services: dict[int, str]) -> None:
-    """Keep the names of the services the SDK advertises (to name a client's calls)."""
-    if '"advertiseServices"' not in text:
+def _note_services(text: str, services: dict[int, str], topics: dict[int, str]) -> None:
+    """Keep the names of the services and the topics of the channels the SDK advertises (to
+    name a client's calls, and to know what it subscribes to)."""
+    if '"advertise' not in text:
         return
     with contextlib.suppress(ValueError, TypeError, KeyError, AttributeError):
-        for s in json.loads(text)["services"]:
-            services[int(s["id"])] = str(s["name"])
+        op = json.loads(text)
+        if op["op"] == "advertiseServices":
+            for s in op["services"]:
+                services[int(s["id"])] = str(s["name"])
+        elif op["op"] == "advertise":
+            for c in op["channels"]:
+                topics[int(c["id"])] = str(c["topic"])
+
+
+def _latched_frames(text: str, topics: dict[int, str], latched: dict) -> list[bytes]:
+    """The message-data frames a ``subscribe`` earns: the last message of each latched topic,
+    for the client's subscription id."""
+    frames = []
+    with contextlib.suppress(ValueError, TypeError, KeyError, AttributeError):
+        op = json.loads(text)
+        if op.get("op") != "subscribe":
+            return []
+        for sub in op["subscriptions"]:
+            last = latched.get(topics.get(int(sub["channelId"]), ""))
+            if last is not None:
+                payload, log_time = last
+                frames.append(bytes([OP_MESSAGE_DATA]) + struct.pack(
+                    "<IQ", int(sub["id"]), log_time if log_time is not None else time.time_ns())
+                    + payload)
+    return frames

@@ -2,19 +2,29 @@
 
 A subscriber (not essential: if it fails, the run goes on) that publishes the messages of
 :class:`rig.subscribers.log_encoder.LogEncoder`, the same as the log, on the same topics, plus
-``/status``
-(the step, the segment, the time elapsed and remaining, the control values, the outcome at the
-end). The server is the Foxglove SDK's (``foxglove-sdk``): it keeps a bounded queue per client
-and drops a slow client's oldest messages when it fills, so no client can slow or stop the
-control loop; publishing is a non-blocking hand-over to the server's own threads.
+``/status`` (the step, the segment, the time elapsed and remaining, the control values, a hold,
+the operator's level offset, a prompt waiting, the outcome at the end), ``/metadata`` (the
+protocol, the specimen, the plan, the audit trail and the rig file's revision) and ``/prompt``
+(the protocol's prompt while it waits, and how it was answered). These three are **latched**:
+a viewer that connects late gets the last of each at once. The server is the Foxglove SDK's
+(``foxglove-sdk``): it keeps a bounded queue per client and drops a slow client's oldest
+messages when it fills, so no client can slow or stop the control loop; publishing is a
+non-blocking hand-over to the server's own threads.
 
-The viewer can abort the run: the service ``abort`` (Foxglove's Service Call panel, any request)
-asks the engine to ramp down and end as interrupted, as Ctrl-C does; an abort that comes before
-the engine exists (during start-up) is kept and stops the run before anything is driven, and one
-after the run's end is answered that it came too late (never "ok" without effect). Clients
-connect through :class:`rig.subscribers.live_gate.LiveGate` (Foxglove's origins only; commands
-need the run's token; bounded clients, queues and end); every command, accepted or refused, is
-noted with the client's address in the run's events (``live_command``).
+The viewer commands the run through services (Foxglove's Service Call panel, any request):
+
+- ``abort`` asks the engine to ramp down and end as interrupted, as Ctrl-C does; an abort that
+  comes before the engine exists (during start-up) is kept and stops the run before anything
+  is driven;
+- ``confirm`` and ``decline`` answer the prompt waiting (``rig.subscribers.live_prompt``; the
+  log says ``by: remote`` with the client's address);
+- ``hold``, ``resume``, ``level_up`` and ``level_down`` (:mod:`rig.run.operator_requests`).
+
+A command after the run's end is answered that it came too late, one that cannot apply now
+with the reason (never "ok" without effect). Clients connect through
+:class:`rig.subscribers.live_gate.LiveGate` (Foxglove's origins only; commands need the run's
+token; bounded clients, queues and end); every command, accepted or refused, is noted with the
+client's address in the run's events (``live_command``).
 
 Nothing listens unless asked (``rig run --live``); the default address is 127.0.0.1, and any
 other must be given explicitly and is warned about by the command.
@@ -28,8 +38,10 @@ import threading
 from collections.abc import Callable
 
 from drivers.base import STANDARD_GRAVITY
-from rig.run.records import RunEnd, RunStart
+from rig.run.operator_requests import REQUESTS
+from rig.run.records import Event, RunEnd, RunStart
 from rig.subscribers.console import ProgressTracker
+from rig.subscribers.live_prompt import PROMPT_SCHEMA, TOPIC_PROMPT, RemotePrompter
 from rig.subscribers.log_encoder import LogEncoder, topic_specs
 
 TOPIC_STATUS = "/status"
@@ -41,10 +53,19 @@ STATUS_SCHEMA = {
         "elapsed_s": {"type": "number"}, "remaining_s": {"type": "number"},
         "frequency_hz": {"type": "number"}, "target_g": {"type": "number"},
         "measured_g": {"type": "number"}, "drive_v": {"type": "number"},
+        "held": {"type": "boolean", "description": "the operator holds the schedule"},
+        "level_db": {"type": "number", "description": "the operator's level offset"},
+        "prompt": {"type": "string", "description": "the prompt waiting (empty: none)"},
         "outcome": {"type": "string", "description": "empty while the run goes"},
     },
 }
+TOPIC_METADATA = "/metadata"
+METADATA_SCHEMA = {"type": "object", "description": "the run's metadata, as the log's records"}
+#: Topics whose last message a viewer that connects late gets at once.
+LATCHED = (TOPIC_STATUS, TOPIC_METADATA, TOPIC_PROMPT)
 ABORT_SERVICE = "abort"
+PROMPT_SERVICES = ("confirm", "decline")
+SERVICES = (ABORT_SERVICE, *PROMPT_SERVICES, *REQUESTS)
 #: Messages buffered per client before its oldest are dropped.
 BACKLOG = 1024
 DEFAULT_PORT = 8765
@@ -86,8 +107,13 @@ class LiveView:
         self._lock = threading.Lock()
         self._stop_fn = on_abort
         self._note_fn: Callable[..., None] | None = None
+        self._request_fn: Callable[[str, str], tuple[bool, str]] | None = None
         self._pending: str | None = None
         self._ended: str | None = None
+        self._latched: dict[str, tuple[bytes, int | None]] = {}
+        self._held, self._level_db, self._prompt = False, 0.0, ""
+        #: answers the protocol's prompts from the live view (asked beside the terminal)
+        self.remote = RemotePrompter(self._publish_prompt)
         self._encoder = LogEncoder()
         self._tracker = ProgressTracker(self._status, every_s=0.25)
         self._server = None
@@ -105,11 +131,13 @@ class LiveView:
         """Where to watch and command: the address with the run's token."""
         return self._gate.command_url if self._gate is not None else self.address
 
-    def bind(self, stop: Callable[[str], None], note: Callable[..., None] | None = None) -> None:
-        """The engine's stop (and its thread-safe event note) from now on; an abort that came
-        before (during start-up) is passed on at once."""
+    def bind(self, stop: Callable[[str], None], note: Callable[..., None] | None = None,
+             request: Callable[[str, str], tuple[bool, str]] | None = None) -> None:
+        """The engine's stop, its thread-safe event note and its operator requests
+        (``Engine.requests.ask``) from now on; an abort that came before (during start-up) is
+        passed on at once."""
         with self._lock:
-            self._stop_fn, self._note_fn = stop, note
+            self._stop_fn, self._note_fn, self._request_fn = stop, note, request
             if getattr(self, "_relay", None) is not None:
                 self._relay.note = note
             pending, self._pending = self._pending, None
@@ -120,6 +148,13 @@ class LiveView:
                      service=service, accepted=accepted)
         if pending is not None:
             stop(pending)
+
+    def prompter(self, local=None):
+        """The prompter of a run with this view: ``local`` (the terminal, ``--yes``; None: no
+        terminal) and this view's :attr:`remote`; the first to answer answers."""
+        from rig.run.prompts import FirstAnswer
+
+        return FirstAnswer(*([local] if local is not None else []), self.remote)
 
     def start(self) -> LiveView:
         import foxglove
@@ -132,20 +167,22 @@ class LiveView:
         logging.getLogger("foxglove").addHandler(self._relay)
         ctx = self._ctx = Context()  # this run's own: nothing process-wide (kept alive)
         self._open(topic_specs(self._encoder.proto))
-        self._channels[TOPIC_STATUS] = Channel(
-            TOPIC_STATUS, message_encoding="json", context=ctx,
-            schema=Schema(name="rig.Status", encoding="jsonschema",
-                          data=json.dumps(STATUS_SCHEMA).encode()))
-        # advertised so the viewer's panel offers it; the gate answers every call itself
-        abort = Service(ABORT_SERVICE, schema=ServiceSchema(ABORT_SERVICE),
-                        handler=_around_the_gate)
+        for topic, name, schema in ((TOPIC_STATUS, "rig.Status", STATUS_SCHEMA),
+                                    (TOPIC_METADATA, "rig.Metadata", METADATA_SCHEMA),
+                                    (TOPIC_PROMPT, "rig.Prompt", PROMPT_SCHEMA)):
+            self._channels[topic] = Channel(
+                topic, message_encoding="json", context=ctx,
+                schema=Schema(name=name, encoding="jsonschema", data=json.dumps(schema).encode()))
+        # advertised so the viewer's panel offers them; the gate answers every call itself
+        services = [Service(name, schema=ServiceSchema(name), handler=_around_the_gate)
+                    for name in SERVICES]
         self._server = foxglove.start_server(
             name="shaker rig", host="127.0.0.1", port=0, context=ctx,
-            capabilities=[Capability.Services], services=[abort],
+            capabilities=[Capability.Services], services=services,
             supported_encodings=["json"], message_backlog_size=self.backlog)
         try:
             self._gate = LiveGate(self.host, self.port, self._server.port, token=self.token,
-                                  on_command=self._command,
+                                  on_command=self._command, latched=self.latched,
                                   max_clients=self.max_clients).start()
         except BaseException:
             self._server.stop()
@@ -169,28 +206,55 @@ class LiveView:
     def _command(self, address: str, service: str, authorised: bool) -> tuple[bool, str]:
         """A client's service call (from the gate's thread): ``(accepted, answer)``."""
         with self._lock:
-            if service != ABORT_SERVICE:
-                ok, answer = False, f"no service {service!r}"
+            ok, answer = False, ""
+            if service not in SERVICES:
+                answer = f"no service {service!r}"
             elif not authorised:
-                ok, answer = False, ("commands need the run's token: connect with the address "
-                                     "printed on the operator's console")
+                answer = ("commands need the run's token: connect with the address printed on "
+                          "the operator's console")
             elif self._ended is not None:
-                ok, answer = False, f"the run has already ended ({self._ended})"
-            else:
+                answer = f"the run has already ended ({self._ended})"
+            elif service == ABORT_SERVICE:
                 ok, self.aborts = True, self.aborts + 1
                 answer = ("ramping down" if self._stop_fn is not None else
                           "the run will stop before it drives")
+            stop, note, request = self._stop_fn, self._note_fn, self._request_fn
+        if not answer:  # the prompt's and the engine's own answers, outside the view's lock
+            if service in PROMPT_SERVICES:
+                ok, answer = self.remote.reply(address, service == "confirm")
+            elif request is None:
+                answer = "the run has not started yet"
+            else:
+                ok, answer = request(service, address)
+        reason = f"an abort from the live view (client {address})"
+        with self._lock:
             self.commands.append((address, service, ok, answer))
-            stop, note = self._stop_fn, self._note_fn
-            reason = f"an abort from the live view (client {address})"
-            if ok and stop is None and self._pending is None:
+            if ok and service == ABORT_SERVICE and stop is None and self._pending is None:
                 self._pending = reason
         if note is not None:
             note("live_command", f"{service} from {address}: {answer}", client=address,
                  service=service, accepted=ok)
-        if ok and stop is not None:
+        if ok and service == ABORT_SERVICE and stop is not None:
             stop(reason)
         return ok, answer
+
+    # ---- latched topics ------------------------------------------------------------------
+
+    def _log_latched(self, topic: str, data: bytes, log_time: int | None) -> None:
+        with self._lock:
+            self._latched[topic] = (data, log_time)
+        self._channels[topic].log(data, log_time=log_time)
+
+    def latched(self) -> dict[str, tuple[bytes, int | None]]:
+        """The last message of each latched topic (the gate sends them to a new subscriber)."""
+        with self._lock:
+            return dict(self._latched)
+
+    def _publish_prompt(self, state: dict) -> None:
+        self._prompt = state["text"] if state["waiting"] else ""
+        if self._server is not None:
+            self._log_latched(TOPIC_PROMPT, json.dumps(state).encode(), None)
+            self._status_again()
 
     def __call__(self, record) -> None:
         if self._server is None:
@@ -201,9 +265,17 @@ class LiveView:
             if self._encoder.proto is not before:
                 self._open([t for t in topic_specs(self._encoder.proto)
                             if t.message_encoding == "protobuf"])
+            self._log_latched(TOPIC_METADATA, metadata_json(record), None)
         for m in self._encoder.encode(record):
             self._channels[m.topic].log(m.data, log_time=m.log_time)
         self._tracker(record)
+        if isinstance(record, Event) and record.kind in ("hold", "resume", "level",
+                                                         "step_start"):
+            if record.kind == "level":
+                self._level_db = float(record.fields.get("offset_db", 0.0))
+            elif record.kind != "step_start":
+                self._held = record.kind == "hold"
+            self._status_again()
         if isinstance(record, RunEnd):
             from foxglove import StatusLevel
 
@@ -215,13 +287,20 @@ class LiveView:
 
     def _status(self, p) -> None:
         rate = self._encoder.rate
-        self._channels[TOPIC_STATUS].log(json.dumps({
+        self._log_latched(TOPIC_STATUS, json.dumps({
             "step": p.step, "steps": p.steps, "kind": p.kind, "segment": p.segment,
             "elapsed_s": p.elapsed_s, "remaining_s": p.remaining_s,
             "frequency_hz": p.frequency_hz, "target_g": p.target / STANDARD_GRAVITY,
             "measured_g": p.measured / STANDARD_GRAVITY, "drive_v": p.drive,
+            "held": self._held, "level_db": self._level_db, "prompt": self._prompt,
             "outcome": p.outcome,
-        }).encode(), log_time=self._encoder.time_ns(int(p.elapsed_s * rate)) if rate else None)
+        }).encode(), self._encoder.time_ns(int(p.elapsed_s * rate)) if rate else None)
+
+    def _status_again(self) -> None:
+        """The status at once (a hold, a level step, a prompt: no control update comes while
+        a prompt waits)."""
+        if self._server is not None and self._encoder.rate:
+            self._status(self._tracker.now())
 
     def close(self) -> bool:
         """Stop serving within a bounded time, whatever the clients do: the gate drops every
@@ -249,6 +328,19 @@ def stop_within(stop: Callable[[], None], timeout: float = 2.0) -> bool:
     t.start()
     t.join(timeout)
     return not t.is_alive()
+
+
+def metadata_json(start: RunStart) -> bytes:
+    """``/metadata``: what the log's metadata records say of the run, as one JSON message."""
+    m = start.metadata
+    return json.dumps({
+        "run": m.run.model_dump(mode="json"), "specimen": m.specimen.model_dump(mode="json"),
+        "plan": [{"step": s.index + 1, "kind": s.kind, "summary": s.summary,
+                  "duration_s": s.duration_s} for s in m.plan.steps],
+        "channels": {k: c.model_dump(mode="json") for k, c in m.channels.items()},
+        **{name: dict(rec) for name, rec in m.records.items()
+           if name in ("audit", "rig", "safety")},
+    }, default=str).encode()
 
 
 def _around_the_gate(_request) -> bytes:

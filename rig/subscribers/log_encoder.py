@@ -221,7 +221,7 @@ class LogEncoder:
         message = f"{rec.step_kind}: {rec.segment.label}"
         self._json(TOPIC_EVENTS, rec.index, {
             "index": rec.index, "kind": EVENT_SEGMENT, "message": message,
-            **fields.model_dump(mode="json")})
+            **fields.model_dump(mode="json", exclude={"holds", "levels"})})
         self._log(rec.index, EVENT_SEGMENT, message, LOG_INFO)
 
     # ---- encodings -----------------------------------------------------------------------

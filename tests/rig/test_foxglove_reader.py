@@ -125,3 +125,29 @@ def test_the_shipped_layout_is_the_sdk_built_one_and_plots_topics_that_exist(fre
     for p in paths:
         topic, field = p.split(".", 1)
         assert field in fields[topic], p
+
+
+def test_the_layouts_operator_column_calls_the_live_views_services_and_shows_its_topics():
+    from rig.subscribers.foxglove_layout import layout_json
+    from rig.subscribers.live_view import LATCHED, SERVICES
+
+    panels = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            if node.get("type") == "panel":
+                panels.append(node)
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+
+    walk(json.loads(layout_json()))
+    called = {p["config"]["serviceName"] for p in panels if p["panelType"] == "ServiceCall"}
+    assert called == set(SERVICES)  # every service has its button, and no button is dead
+    abort = next(p for p in panels if p["panelType"] == "ServiceCall" and
+                 p["config"]["serviceName"] == "abort")
+    assert abort["config"]["buttonText"] == "ABORT" and abort["config"]["buttonColor"]
+    shown = {p["config"]["topicPath"] for p in panels if p["panelType"] == "RawMessages"}
+    assert shown == {"/status", "/prompt"} and shown <= set(LATCHED)

@@ -23,7 +23,8 @@ from rig.subscribers.live_view import LiveView
 from tests.foxglove_client import OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE, client
 from tests.rig.helpers import WrappedBackend, make_run, protocol_text
 
-TOPICS = {"/raw", "/drive", "/signals", "/control", "/response", "/events", "/log", "/status"}
+TOPICS = {"/raw", "/drive", "/signals", "/control", "/response", "/events", "/log", "/status",
+          "/metadata"}  # (/prompt: only while a prompt waits; this run has none)
 _connect = client
 
 

@@ -50,14 +50,30 @@ class RecordedSegment:
     #: each channel's (role, SI unit), by name
     channel_info: dict[str, tuple[str, str]] = field(default_factory=dict)
 
+    #: the operator's holds ``(drive index, samples)`` and level steps ``(drive index, dB,
+    #: ramp samples)`` in it (rig.run.operator_requests), as the log's reader found them
+    holds: tuple = ()
+    levels: tuple = ()
+
     def further(self) -> list[str]:
         """The channels beyond the paper's three (a force gauge, a second accelerometer)."""
         known = ("base_acceleration", "beam_velocity", "beam_displacement")
         return [n for n, (role, _) in self.channel_info.items() if role not in known]
 
     def target(self, latency: int, rate: float) -> np.ndarray:
-        """The target envelope at each column's drive time (inputs lag by the latency)."""
-        return self.envelope(self.t - (latency + self.drive_index) / rate)
+        """The target at each column's drive time (inputs lag by the latency): the envelope at
+        the schedule's time (which stood still while the operator held it), times the
+        operator's level offset."""
+        if not self.holds and not self.levels:
+            return self.envelope(self.t - (latency + self.drive_index) / rate)
+        from rig.run.operator_requests import offset_db
+
+        drive = np.rint(self.t * rate) - latency  # the drive index each column answers
+        played = drive - self.drive_index
+        for at, n in self.holds:
+            played -= np.clip(drive - at, 0, n)
+        target = self.envelope(played / rate)
+        return target * 10.0 ** (offset_db(drive, self.levels) / 20.0) if self.levels else target
 
 
 @dataclass

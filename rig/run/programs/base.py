@@ -57,6 +57,9 @@ class PlayContext:
     event: Callable[..., None]
     publish: Callable[[Any], None]
     shared: dict = dataclasses.field(default_factory=dict)
+    #: the operator's requests (rig.run.operator_requests.Requests): its level offset scales
+    #: closed-loop targets
+    requests: Any = None
     #: the engine's counters, kept up to date by it: the next drive index to write and the
     #: next input index expected
     w: int = 0

@@ -89,6 +89,9 @@ class SinePlayer(Player):
         if p.kind == "open":
             return ctl.fixed_block(start, n, env.a)
         lo, hi = env.at(t0), env.at(t1)
+        req = self.fam.ctx.requests
+        if req is not None and p.kind == "control":  # the operator's level step (x1.0 else)
+            lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
         lim = self.fam.limiter
         if lim is not None and p.kind == "control":
             lo, hi, change = lim.notched(lo, hi, n, self.fam.ctx.r, ctl.frequency_hz)
