@@ -48,6 +48,13 @@ class SweptResponse:
         """Base-acceleration-to-relative-velocity transfer function, s."""
         return self.velocity / self.acceleration
 
+    @property
+    def transmissibility(self) -> np.ndarray:
+        """The beam's absolute displacement over the base's, ``1 + j omega V / A``: the base
+        moves ``X_b = -A / omega^2``, the beam relative to it ``X_r = V / (j omega)``, so
+        ``(X_b + X_r) / X_b = 1 + j omega V / A``."""
+        return 1.0 + 2j * np.pi * self.frequency_hz * self.mobility
+
 
 def swept_response(law: SweepLaw, drive_index: int, first_index: int, acceleration, velocity,
                    displacement, drive, sample_rate_hz: float, *, latency: float,

@@ -1,6 +1,7 @@
 """The swept sine's figure: the response amplitude and phase against frequency, up and down,
-over the theory's exact frequency response and the fitted linear mode; the drive-to-acceleration
-gain below (matplotlib's object API, no pyplot state)."""
+over the theory's exact frequency response and the fitted linear mode; the transmissibility
+(the beam's absolute motion over the base's, dB) and the drive-to-acceleration gain below
+(matplotlib's object API, no pyplot state)."""
 
 from __future__ import annotations
 
@@ -25,8 +26,8 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
     ``response_limit`` (m/s) and the ``notched`` frequency ranges (Hz) where the limiter
     lowered the level: drawn, and the theory then labelled as the unnotched level's. The
     amplitude is on a log axis, the phase unwrapped along each sweep."""
-    fig = Figure(figsize=(8.0, 7.4))
-    a1, a2, a3 = fig.subplots(3, 1, sharex=True)
+    fig = Figure(figsize=(8.0, 9.4))
+    a1, a2, at, a3 = fig.subplots(4, 1, sharex=True, height_ratios=(1.3, 1, 0.9, 0.8))
     if theory is not None:
         labelled = set()
         for br in theory.branches:
@@ -47,6 +48,8 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
                 label=f"measured, sweep {r.direction}")
         a2.plot(r.frequency_hz, _unwrapped_deg(r.frequency_hz, r.mobility), "-", color=c,
                 lw=1.1)
+        at.plot(r.frequency_hz, 20 * np.log10(np.abs(r.transmissibility)), "-", color=c,
+                lw=1.1)
         a3.plot(r.frequency_hz, np.abs(r.drive_gain) / constants.g, "-", color=c, lw=1.1)
     for direction, fit in fits:
         f = np.concatenate([r.frequency_hz for r in responses])
@@ -63,6 +66,8 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
                    label="notched: the level lowered to hold the limit" if k == 0 else None)
     a1.set_ylabel("velocity amplitude (mm/s)\nrelative to supports")
     a2.set_ylabel("phase, velocity to\nbase acceleration\n(deg, unwrapped)")
+    at.axhline(0.0, color="0.5", lw=0.8)
+    at.set_ylabel("transmissibility,\nbeam to base (dB)")
     a3.set_ylabel("drive gain (g/V)")
     a3.set_xlabel("drive frequency (Hz)")
     a3.set_xscale("log")
@@ -71,7 +76,7 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
     ticks = _ticks(f_all.min(), f_all.max())
     a3.set_xticks(ticks, [f"{x:g}" for x in ticks])
     a3.set_xticks([], minor=True)
-    fig = finish_stacked(fig, (a1, a2, a3), title)
+    fig = finish_stacked(fig, (a1, a2, at, a3), title)
     log_amplitude(a1)
     return fig
 

@@ -12,6 +12,7 @@ def main(args) -> int:
     from rig.files.units import QuantityError, parse_quantity
     from rig.offline.analyze import analyze, plot
     from rig.planning.steps import orbit_labels as labels
+    from rig.planning.steps import resolution
     from rig.planning.steps import validity as valid
 
     try:
@@ -66,8 +67,8 @@ def main(args) -> int:
                       f"({s['windows']} windows): amplitudes there are not steady states")
         for item in r.results:
             print("  " + ("NOT VALID (" + item["invalid"] + "): " if item.get("invalid") else "")
-                  + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}"
-                              for k, v in item.items() if k not in ("orbit", "invalid", "valid")))
+                  + ", ".join(f"{k} {resolution.shown(k, v, item)}" for k, v in item.items()
+                              if k not in ("orbit", "invalid", "valid", resolution.KEY)))
             if "orbit" in item:
                 print("    " + labels.text(item["orbit"]))
         if labels.KEY in r.extra:

@@ -21,7 +21,7 @@ from drivers.base import Role
 from rig.files.config import RigConfig
 from rig.files.schema import validate
 from rig.files.yamlfile import load
-from rig.planning.steps import StepRegistry
+from rig.planning.steps import StepRegistry, resolution
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
 from rig.planning.steps.validity import annotate, bounds_of
 from rig.run.programs import Envelope
@@ -135,6 +135,7 @@ def analyze(rec: Recording, steps: StepRegistry | None = None, *,
         if note and not res.note:
             res.note = note
         annotate(res, rec, data)
+        resolution.annotate(res, rec, data)
         res.data = data
         results.append(res)
     return results

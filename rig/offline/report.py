@@ -125,22 +125,19 @@ def _section(anchor: str, title: str, rows: list[tuple[str, str]]) -> list[str]:
 
 def _table(rows: list[dict]) -> list[str]:
     e = html.escape
+    from rig.planning.steps.resolution import shown
+
+    full = rows
     rows = [{k: v for k, v in r.items() if not isinstance(v, dict | list)} for r in rows]
     if not rows:
         return []
     cols = list(dict.fromkeys(k for r in rows for k in r))
     out = ["<table><tr>" + "".join(f"<th>{e(c)}</th>" for c in cols) + "</tr>"]
-    for r in rows:
-        out.append("<tr>" + "".join(f"<td>{e(_shown(r.get(c)))}</td>" for c in cols) + "</tr>")
+    for r, item in zip(rows, full, strict=True):  # a value below resolution: "< floor"
+        out.append("<tr>" + "".join(
+            f"<td>{e('' if r.get(c) is None else shown(c, r[c], item))}</td>" for c in cols)
+            + "</tr>")
     return out + ["</table>"]
-
-
-def _shown(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
 
 
 def _plan_rows(rec, steps) -> list[tuple[str, str]]:

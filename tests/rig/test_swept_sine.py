@@ -68,6 +68,21 @@ def test_swept_sine_finds_table_1_mode(tmp_path):
     for m in modes.values():
         assert m["natural_frequency_hz"] == pytest.approx(48.2, rel=0.006)
         assert m["eta"] == pytest.approx(0.04, rel=0.05)
+    # transmissibility (beam over base, absolute motion): 0 dB well below the mode, its peak
+    # at the mode, and each row's value what its own amplitude and phase columns give
+    # (X_r / X_b = j omega V / A for base motion X_b = -A / omega^2)
+    for r in res.results:
+        w = 2 * math.pi * r["frequency_hz"]
+        ratio = w * r["velocity_amplitude_mm_s"] * 1e-3 / (r["base_acceleration_g"] * 9.80665)
+        expected = abs(1 + 1j * ratio * np.exp(1j * math.radians(r["velocity_phase_deg"])))
+        assert r["transmissibility_db"] == pytest.approx(20 * math.log10(expected), abs=1e-6)
+    low = [r["transmissibility_db"] for r in res.results if r["frequency_hz"] < 6]
+    assert low and max(abs(x) for x in low) < 0.2
+    from rig.planning.steps.swept_analysis import sweep_responses
+
+    for r in sweep_responses(res.data):  # along each sweep (the rows are 1/6 octave apart)
+        peak = r.frequency_hz[int(np.argmax(np.abs(r.transmissibility)))]
+        assert peak == pytest.approx(modes[r.direction]["natural_frequency_hz"], rel=0.01)
     # the base acceleration was held on its target along the whole sweep
     rows = [r for r in res.results if 6 < r["frequency_hz"] < 78]
     assert max(abs(20 * math.log10(r["base_acceleration_g"] / 0.02)) for r in rows) < 0.5

@@ -126,7 +126,8 @@ def _on_orbit(item: dict) -> str:
     """The dwell's label for its figure's title."""
     lab = item.get("orbit")
     if lab is None:
-        return ""
+        return "" if item.get("periodic", True) else \
+            "; measured: NOT PERIODIC at the drive frequency"
     if lab["orbit"] is None and "attractors" in lab:
         return ("; measured: not periodic, as the integrations at this level predict"
                 if lab["on_orbit"] else "; measured: not periodic, ON NO PREDICTED ATTRACTOR")

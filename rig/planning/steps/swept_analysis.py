@@ -43,6 +43,7 @@ def _rows(r) -> list[dict]:
     for g in grid:
         k = int(np.argmin(np.abs(f - g)))
         a, v, d, u = r.acceleration[k], r.velocity[k], r.displacement[k], r.drive[k]
+        tr = r.transmissibility[k]
         rows.append({
             "direction": r.direction, "frequency_hz": float(f[k]),
             "base_acceleration_g": float(abs(a) / STANDARD_GRAVITY),
@@ -53,6 +54,7 @@ def _rows(r) -> list[dict]:
             "velocity_phase_deg": float(np.degrees(np.angle(v / a))),
             "displacement_amplitude_mm": float(abs(d) * 1e3),
             "displacement_phase_deg": float(np.degrees(np.angle(d / a))),
+            "transmissibility_db": float(20 * np.log10(abs(tr))),
         })
     return rows
 

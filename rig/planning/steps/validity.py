@@ -100,7 +100,7 @@ def annotate(res, rec, data) -> None:
         summary["reason"] = "; ".join(f"{c} for {held[c]:.2f} s" for c in CAUSES if held[c])
         summary["reason"] += f" of {recorded:.2f} s recorded"
     res.extra["validity"] = summary
-    half = _half_window(res.windows)
+    half = half_window(res.windows)
     for w in res.windows:
         _mark(w, w["time_s"] - half, w["time_s"] + half, bad)
     for item in res.results:
@@ -128,7 +128,7 @@ def _overlap(t0: float, t1: float, spans) -> float:
     return sum(max(0.0, min(t1, b) - max(t0, a)) for a, b in spans)
 
 
-def _half_window(windows: list[dict]) -> float:
+def half_window(windows: list[dict]) -> float:
     """Half a window's length: windows overlap by half, so it is their spacing."""
     if len(windows) < 2:
         return 0.0
