@@ -39,7 +39,7 @@ COLUMNS: dict[str, str] = {
     "outcome": "string", "error": "string", "log": "string",
     "spring_kN_m": "float64", "preload_ratio": "float64", "frequency_hz": "float64",
     "step": "int64", "step_kind": "string", "window": "int64", "direction": "string",
-    "valid": "bool_", "invalid": "string",
+    "valid": "bool_", "invalid": "string", "below_resolution": "string",
     "excitation_mN": "float64", "velocity_mm_s": "float64", "offset_mm": "float64",
     "periodic": "bool_", "stable": "bool_", "period": "int64", "symmetric": "bool_",
     "x0_mm": "float64", "v0_mm_s": "float64", "attractor": "string", "details": "string",
@@ -142,7 +142,7 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
                             velocity_mm_s=w["velocity_amplitude_mm_s"],
                             offset_mm=w["offset_mm"], periodic=w["periodic"],
                             symmetric=w["symmetric"], valid=w.get("valid"),
-                            invalid=w.get("invalid")))
+                            invalid=w.get("invalid"), below_resolution=_below(w)))
         for k, item in enumerate(r.results):
             rows.append(row(task, campaign, **base, **{**step, "frequency_hz": item.get(
                 "frequency_hz", r.frequency_hz)}, window=k, direction=item.get("direction"),
@@ -150,8 +150,15 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
                 velocity_mm_s=item.get("velocity_amplitude_mm_s"),
                 offset_mm=item.get("offset_mm"), periodic=item.get("periodic"),
                 symmetric=item.get("symmetric"), valid=item.get("valid"),
-                invalid=item.get("invalid"), details=json.dumps(item, default=str)))
+                invalid=item.get("invalid"), below_resolution=_below(item),
+                details=json.dumps(item, default=str)))
     return rows or [row(task, campaign, **base)]
+
+
+def _below(item: dict) -> str | None:
+    """The keys of a result below the instruments' resolution (rig.planning.steps.resolution),
+    as one text column."""
+    return ", ".join(sorted(item.get("below_resolution", {}))) or None
 
 
 def _reanalyze(task: Task, campaign: str, folder: Path) -> list[dict]:
