@@ -8,15 +8,20 @@ The streaming filter runs scipy's recurrence (direct form II transposed, scipy's
 in a compiled loop: ``scipy.signal.sosfilt`` spends about 70 us a call checking and moving
 axes for about 5 us of arithmetic on a block of 4 x 256 samples, and the log filters every
 block (the plotted ``/signals``). It is tested against ``sosfilt`` of the whole record.
+
+The design is the textbook one, written out in numpy (:func:`lowpass_sos`: the analogue
+Butterworth poles, pre-warped, through the bilinear transform, paired into sections), so that a
+run, which filters from its first block, does not import ``scipy.signal`` (1.3 s of start-up);
+it is tested against ``scipy.signal.butter``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from scipy import signal
 
 ORDER = 6
 CUTOFF_HZ = 100.0
@@ -26,7 +31,21 @@ def lowpass_sos(sample_rate_hz: float, *, order: int = ORDER, cutoff_hz: float =
     """Second-order sections of the Butterworth low-pass (-3 dB at ``cutoff_hz``)."""
     if not 0 < cutoff_hz < sample_rate_hz / 2:
         raise ValueError(f"cut-off {cutoff_hz:g} Hz must be below Nyquist ({sample_rate_hz / 2:g})")
-    return signal.butter(order, cutoff_hz, btype="low", fs=sample_rate_hz, output="sos")
+    fs = float(sample_rate_hz)
+    warped = 2.0 * fs * math.tan(math.pi * cutoff_hz / fs)  # the analogue cut-off, pre-warped
+    k = np.arange(order)
+    analogue = warped * np.exp(1j * math.pi * (2 * k + order + 1) / (2 * order))
+    poles = (1 + analogue / (2 * fs)) / (1 - analogue / (2 * fs))  # bilinear transform
+    pairs = sorted((p for p in poles if p.imag > 1e-12), key=abs)  # unit circle's nearest last
+    sections = []
+    if order % 2:  # the real pole: a first-order section, zero at z = -1
+        r = float(poles[np.argmin(np.abs(poles.imag))].real)
+        sections.append([(1 - r) / 2, (1 - r) / 2, 0.0, 1.0, -r, 0.0])
+    for p in pairs:  # each a conjugate pair, double zero at z = -1, unit gain at DC
+        a1, a2 = -2.0 * p.real, abs(p) ** 2
+        g = (1.0 + a1 + a2) / 4.0
+        sections.append([g, 2.0 * g, g, 1.0, a1, a2])
+    return np.array(sections)
 
 
 @dataclass
@@ -88,5 +107,7 @@ def zero_phase_lowpass(
     x: np.ndarray, sample_rate_hz: float, *, order: int = ORDER, cutoff_hz: float = CUTOFF_HZ
 ) -> np.ndarray:
     """Forward-backward filtering along the last axis: no phase shift, squared magnitude."""
+    from scipy import signal  # offline only
+
     sos = lowpass_sos(sample_rate_hz, order=order, cutoff_hz=cutoff_hz)
     return signal.sosfiltfilt(sos, x, axis=-1)

@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 WINDOW_KINDS = ("rect", "hann", "flattop")
 MIN_CYCLES = {"rect": 1.0, "hann": 4.0, "flattop": 8.0}
@@ -73,6 +72,8 @@ class WindowSpec:
 def window_weights(kind: str, n: int) -> np.ndarray:
     if kind == "rect":
         return np.ones(n)
+    from scipy import signal  # the tapered windows of the analysis (a run uses "rect")
+
     return signal.get_window(kind, n, fftbins=False)
 
 

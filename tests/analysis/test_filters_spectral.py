@@ -130,3 +130,16 @@ def test_one_windows_phasors_are_the_sliding_windows_first(spec):
     assert offset[0] == pytest.approx(0.2, abs=1e-3)
     with pytest.raises(ValueError, match="shorter than one window"):
         window_phasors(x[:, :n - 1], rate, f, spec)
+
+
+@pytest.mark.parametrize("rate", [1000.0, 4096.0, 4266.666666666667, 51200.0])
+@pytest.mark.parametrize("order", [1, 2, 5, 6])
+def test_the_numpy_butterworth_is_scipys(rate, order):
+    """The design written out in numpy (so a run imports no scipy.signal) has the frequency
+    response of scipy.signal.butter's, to rounding."""
+    mine = lowpass_sos(rate, order=order, cutoff_hz=100.0)
+    ref = signal.butter(order, 100.0, btype="low", fs=rate, output="sos")
+    _, h_mine = signal.sosfreqz(mine, worN=4096, fs=rate)
+    _, h_ref = signal.sosfreqz(ref, worN=4096, fs=rate)
+    assert np.max(np.abs(h_mine - h_ref)) < 1e-11
+    assert abs(h_mine[0]) == pytest.approx(1.0, abs=1e-12)  # unit gain at DC
