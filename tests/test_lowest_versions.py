@@ -26,6 +26,7 @@ def _uv() -> str:
     return found
 
 
+@pytest.mark.slow
 def test_the_lowest_declared_versions_run_the_product(tmp_path):
     uv = _uv()
     env_dir = tmp_path / "lowest"

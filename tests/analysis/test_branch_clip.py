@@ -29,6 +29,7 @@ def _high_orbits(d, force):
     return [o for o in d.orbits_at(force) if o.stable and o.velocity_amplitude > 0.06]
 
 
+@pytest.mark.slow
 def test_a_branch_turning_back_above_the_range_brings_its_high_orbit_into_it(only_from_rest):
     # 0-8 mN: the low branch leaves the range, folds at 9.39 mN (above it) and comes back
     # along the unstable middle branch to the high one, all from the rest state
@@ -46,6 +47,7 @@ def test_without_the_continuation_beyond_it_that_orbit_is_not_reached(only_from_
     assert _high_orbits(excitation_diagram(FIG6, 16.0, 8e-3), 8e-3) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["level", "frequency"])
 def test_what_is_shown_lies_in_the_range_and_ends_on_exact_orbits_at_its_bounds(kind):
     if kind == "level":

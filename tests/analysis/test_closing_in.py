@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from analysis.attractors import census
 from analysis.closing_in import closing_in
@@ -31,6 +32,7 @@ def _motor(spring, ratio):
     return MotorParams().with_spring(spring).with_preload_ratio(ratio)
 
 
+@pytest.mark.slow
 def test_a_spiral_is_put_on_the_orbit_a_long_integration_settles_on():
     f, spring, ratio, force = SPIRAL
     motor = _motor(spring, ratio)
@@ -45,6 +47,7 @@ def test_a_spiral_is_put_on_the_orbit_a_long_integration_settles_on():
     assert np.max(np.abs(found[1][0] - late)) < 1e-7 * np.max(np.abs(late))
 
 
+@pytest.mark.slow
 def test_a_settled_period_2_orbit_is_not_called_period_1():
     motor = _motor(42.1e3, 1.10)
     force, f = 25.0e-3, 26.0
@@ -60,6 +63,7 @@ def test_a_settled_period_2_orbit_is_not_called_period_1():
     assert found is None or found[0] == 2
 
 
+@pytest.mark.slow
 def test_the_census_reads_the_spiral_case_as_its_one_orbit():
     f, spring, ratio, force = SPIRAL
     motor = _motor(spring, ratio)

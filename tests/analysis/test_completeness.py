@@ -41,6 +41,7 @@ def has(amplitudes, want, rel):
     return any(abs(a / want - 1) < rel for a in amplitudes)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "f", "k", "pr", "force", "want"), CASES, ids=IDS)
 def test_the_missing_stable_orbit_is_found_alone_in_a_range_and_in_a_frequency_response(
         name, f, k, pr, force, want):
@@ -64,6 +65,7 @@ def test_the_missing_stable_orbit_is_found_alone_in_a_range_and_in_a_frequency_r
         assert np.allclose(s, sets[0], rtol=1e-6), sets
 
 
+@pytest.mark.slow
 def test_fig7d_fold_of_the_high_branch_where_the_check_found_it():
     m = motor(42.1e3, 1.10)
     d = excitation_diagram(m, 26.0, 40e-3, asked=[30.4e-3])
@@ -77,6 +79,7 @@ def test_fig7d_fold_of_the_high_branch_where_the_check_found_it():
 SCIPY_PERIODS = {"fig6": 160, "fig7d": 320, "30hz": 320}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "f", "k", "pr", "force", "want"), CASES, ids=IDS)
 def test_every_attractor_scipy_reaches_from_the_census_starts_is_reported(
         name, f, k, pr, force, want):
@@ -107,6 +110,7 @@ def test_every_attractor_scipy_reaches_from_the_census_starts_is_reported(
         assert census_at(d, force).others, "scipy found motion that is not of period 1"
 
 
+@pytest.mark.slow
 def test_the_census_groups_starts_as_scipy_does():
     # Fig 6: two coexisting stable orbits; each start's own scipy integration tells which one
     # it reaches, and the census's share of each must be that count
@@ -139,6 +143,7 @@ def test_the_period_of_a_section_is_told_up_to_six_and_beyond_is_not_periodic():
     assert _period(rng.normal(size=(12, 2)), 1.0) is None
 
 
+@pytest.mark.slow
 def test_a_no_stable_orbit_range_is_printed_with_what_the_integrations_reach(capsys):
     # Fig 7d's specimen at 28.5 mN: no stable orbit of period 1 or 2 (the high branch's fold
     # is at 28.53 mN); the census says what the motion is instead, from its share of starts

@@ -25,6 +25,7 @@ def diagram_10hz():
     return excitation_diagram(MOTOR_10HZ, 10.0, 21e-3)
 
 
+@pytest.mark.slow
 def test_ten_hertz_example_asymmetric_pair_stable_symmetric_unstable(diagram_10hz):
     orbits = [o for o in diagram_10hz.orbits_at(20e-3) if o.period == 1]
     sym = [o for o in orbits if o.symmetric]
@@ -56,6 +57,7 @@ def test_orbits_are_periodic_with_their_multipliers_by_an_independent_integratio
         _check_orbit(MOTOR_10HZ, 10.0, 20e-3, o)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spring,ratio,f", [(42.1e3, 0.95, 16.0), (337e3, 1.10, 16.0),
                                             (42.1e3, 1.10, 26.0), (337e3, 1.10, 10.0)])
 def test_bifurcations_are_where_a_multiplier_crosses_the_unit_circle(spring, ratio, f):
@@ -84,6 +86,7 @@ def test_folds_of_the_sweep_in_the_issue():
     assert 5.4e-3 < folds[0] < 5.9e-3 and 9.1e-3 < folds[1] < 9.6e-3
 
 
+@pytest.mark.slow
 def test_high_branch_exists_below_the_one_term_fold():
     # 26 Hz, 42.1 kN/m, preload 1.10: the one-term high branch starts at 29.1 mN; the exact
     # one exists below it, and a long integration started on it stays there
@@ -97,6 +100,7 @@ def test_high_branch_exists_below_the_one_term_fold():
     assert v == pytest.approx(top.velocity_amplitude, rel=5e-3)
 
 
+@pytest.mark.slow
 def test_linear_frequency_response_and_natural_frequency():
     # at 0.05 mN the unloaded beam is linear: g1 = z / |a - omega^2 + i eta omega| and the
     # velocity resonance is at the natural frequency (Table 1: 48.2 Hz for 42.1 kN/m)
@@ -120,6 +124,7 @@ GRID = [(s, r, f, force) for s, r in ((42.1e3, 0.95), (99.8e3, 1.10), (337e3, 1.
         for f in (16.0, 40.0) for force in (5e-3, 30e-3)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spring,ratio,f,force", GRID)
 def test_orbits_confirmed_by_long_integration(spring, ratio, f, force):
     """A small grid in CI (the full 300-case grid is tests/bench/bench_exact_grid.py)."""
@@ -133,6 +138,7 @@ def test_orbits_confirmed_by_long_integration(spring, ratio, f, force):
     assert counts["stable_confirmed"] >= 1 or chaotic
 
 
+@pytest.mark.slow
 def test_no_stable_orbit_ranges_are_reported():
     # 10 Hz, 337 kN/m, 1.10: between the fold at 11.7 mN... the asymmetric orbits period-double
     # and no stable orbit of period 1 or 2 remains until the fold of the other asymmetric pair

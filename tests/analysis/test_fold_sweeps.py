@@ -67,6 +67,7 @@ def _folds(motor, f):
     return folds
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spring,ratio,f", [
     # four specimens at 16 Hz and four at 26 Hz, each with a fold on both ends of a hysteresis
     (42.1e3, 0.95, 16.0), (99.8e3, 0.95, 16.0), (42.1e3, 1.0, 16.0), (99.8e3, 1.0, 16.0),
@@ -85,6 +86,7 @@ def test_sweeps_jump_just_past_the_exact_folds(spring, ratio, f):
     assert 0.0 <= fold_down - down[0] < 0.05e-3
 
 
+@pytest.mark.slow
 def test_the_lag_shrinks_with_the_rate():
     motor = paper_motor(spring_stiffness=42.1e3, preload_ratio=0.95)
     fold_down, fold_up = _folds(motor, 16.0)

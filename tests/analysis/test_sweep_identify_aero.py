@@ -89,6 +89,7 @@ def test_sweep_recovers_up_and_down_branches_and_the_jumps(paper_sweep):
     assert np.all(curve.symmetric[curve.excitation > 2e-3])
 
 
+@pytest.mark.slow
 def test_sweep_points_agree_with_time_integration(paper_sweep):
     # spot checks of the quasi-static sweep against steady states of eq 4.10 (independent)
     up = paper_sweep.part("up")
@@ -160,6 +161,7 @@ def test_ring_down_recovers_eta_within_2_percent():
                                             rel=0.005)
 
 
+@pytest.mark.slow
 def test_eta_a_fit_recovers_the_papers_value():
     # "measured" points: steady states of eq 4.10 with eta_a = 1.0 (time integration) at the
     # uncompressed motor's resonance, where the drag matters and the response is harmonic
@@ -220,6 +222,7 @@ def test_plots_are_written(tmp_path, paper_sweep):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_rig_predict_json_and_notes(capsys, tmp_path):
     code = rig_main(["predict", "--frequency", "26Hz", "--kappa", "0.0426", "--preload-ratio",
                      "1.10", "--excitation", "30.4mN", "--json"])

@@ -116,6 +116,7 @@ def _old_branch(diagram, jump, fold):
     return v
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["sweep-16hz-k42.1kN-p0.95.yaml", "sweep-16hz-k99.8kN-p0.95.yaml"])
 def test_jump_levels_agree_with_an_independent_integration_of_the_logged_sweep(tmp_path, name):
     rec, sweep = _run(tmp_path, name)
@@ -132,6 +133,7 @@ def test_jump_levels_agree_with_an_independent_integration_of_the_logged_sweep(t
             j["excitation_mN"], abs=0.3)
 
 
+@pytest.mark.slow
 def test_the_bistable_sweep_reports_its_non_periodic_stretch(tmp_path):
     _, sweep = _run(tmp_path, "sweep-16hz-k337kN-p1.10.yaml")
     down = [s for s in sweep.aperiodic if s["direction"] == "down"]

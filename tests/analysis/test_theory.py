@@ -45,6 +45,7 @@ def test_grid_is_large_enough():
     assert min(c[3] for c in GRID) == 5e-3 and max(c[3] for c in GRID) == 50e-3
 
 
+@pytest.mark.slow
 def test_harmonic_balance_against_time_integration(capsys):
     rows, checked = [], 0
     for f, k, p, force in GRID:
@@ -87,6 +88,7 @@ def _integrate_periods(m, z, omega, y0, periods):
     return sol.y.T
 
 
+@pytest.mark.slow
 def test_floquet_verdicts_hold_in_time_integration():
     """Perturb each exact orbit; a stable one keeps the perturbation shrinking, an unstable one
     is left. Includes the bistable cases where the slow flow gets stability wrong."""

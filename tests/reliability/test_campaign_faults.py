@@ -62,6 +62,7 @@ def _table(out: Path):
     return pq.read_table(out / "results.parquet").to_pylist()
 
 
+@pytest.mark.slow
 def test_a_task_touches_only_the_files_it_creates(tmp_path):
     """Two attempts of one run task in one folder (as two campaigns, or a resumed one, would
     make them): each writes its own log, and a file of the same task's name that it did not
@@ -82,6 +83,7 @@ def test_a_task_touches_only_the_files_it_creates(tmp_path):
     assert all(p.read_bytes() == b"another campaign's log" for p in theirs)
 
 
+@pytest.mark.slow
 def test_a_second_campaign_on_a_folder_is_refused_while_the_first_holds_it(tmp_path):
     path = _write(tmp_path, PREDICTIONS)
     out = tmp_path / "out"
@@ -106,6 +108,7 @@ def test_a_second_campaign_on_a_folder_is_refused_while_the_first_holds_it(tmp_p
     assert {r["outcome"] for r in _table(out)} == {"completed"}
 
 
+@pytest.mark.slow
 def test_a_failed_task_runs_again_on_resume_and_counts_in_the_exit_status(tmp_path):
     """The store as a crashed attempt and a thrice-failed task leave it: the first runs again
     and completes; the second is not run again, and the campaign exits 4 saying so."""
@@ -138,6 +141,7 @@ def _mount_tmpfs(where: Path, size: str) -> None:
         pytest.skip(f"a small file system for a real full disk needs mount (root): {exc}")
 
 
+@pytest.mark.slow
 def test_a_campaign_on_a_full_disk_is_a_clean_error_and_resumes(tmp_path):
     """A real ENOSPC: the campaign's folder on a 700 KiB tmpfs, which its 8 run logs outgrow.
     The campaign ends with exit 4 and no traceback, no half-written file in its store; the
@@ -204,6 +208,7 @@ HOSTILE = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(HOSTILE))
 def test_a_hostile_campaign_file_is_refused_before_anything_is_built(tmp_path, case):
     body, says, key = HOSTILE[case]

@@ -27,6 +27,7 @@ KILLS = sorted({0.3, 0.8, *(round(x, 2) for x in random.Random(2026).sample(
 LOSSES: list[float] = []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_at", KILLS)
 def test_sigkill_loses_at_most_the_last_chunk(tmp_path, kill_at, capsys):
     proto = tmp_path / "p.yaml"

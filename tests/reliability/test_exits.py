@@ -108,6 +108,7 @@ def _number(sig: str) -> int:
 
 # the first five were caught before; SIGXCPU, SIGALRM, SIGPWR, SIGVTALRM and the real-time
 # signals ended the run with no ramp until the set came from the platform
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", ["SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2", "SIGTERM", "SIGXCPU",
                                  "SIGALRM", "SIGPWR", "SIGVTALRM", "SIGRTMIN", "SIGRTMIN+5",
                                  "SIGRTMAX"])
@@ -131,6 +132,7 @@ def test_each_catchable_signal_ramps_down_and_marks_the_log_interrupted(tmp_path
 # ---- logs are never overwritten ---------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_eight_runs_started_together_into_one_folder_keep_eight_logs(tmp_path):
     path = write_protocol(tmp_path, "    - dwell: {frequency: 16 Hz, excitation: 5 mN, "
                                     "settle: 0.5 s, record: 1 s}\n")
@@ -228,6 +230,7 @@ def test_disk_full_during_the_ramp_does_not_cut_it_short(tmp_path):
     assert_drive_ramped(backend.drive, backend.info.sample_rate_hz)
 
 
+@pytest.mark.slow
 def test_a_closed_progress_pipe_does_not_end_the_run(tmp_path):
     """``rig run --yes 2>&1 | head -1``: the pipe closes after the first line."""
     path = write_protocol(tmp_path, "    - dwell: {frequency: 16 Hz, excitation: 5 mN, "

@@ -132,6 +132,7 @@ def _rss_mb() -> float:
     return psutil.Process().memory_info().rss / 2**20
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:connect\\(\\) must be used as a context manager")
 def test_fuzzing_the_live_view_changes_neither_the_runs_timing_nor_its_outcome(tmp_path):
     live = LiveView("127.0.0.1", 0).start()

@@ -67,6 +67,7 @@ def mutated(good: bytes, cut: float, flips) -> bytes:
     return bytes(data)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(cut=st.floats(0.5, 1), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)),
                                               min_size=1, max_size=8))
@@ -134,6 +135,7 @@ CRAFTED = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CRAFTED))
 def test_crafted_metadata_is_a_clean_error_naming_what_is_damaged(tmp_path, capsys, good_log,
                                                                   name):
@@ -222,6 +224,7 @@ def test_recover_refuses_junk_and_unwritable_outputs(tmp_path, good_log, capsys)
     assert "not a run log" in err and "cannot create" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_rig_info_of_a_good_log_is_json_consistent(tmp_path, good_log, capsys):
     path = tmp_path / "g.mcap"
     path.write_bytes(good_log)

@@ -20,6 +20,7 @@ from tests.reliability.hostile_inputs import CASES, expected_words, write_case
 MAX_BYTES = 200 * 2**20
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 def test_a_hostile_file_is_refused_clearly(tmp_path, name, capsys):
     path = write_case(tmp_path, name)

@@ -87,6 +87,7 @@ def test_an_abort_during_start_up_stops_the_run_before_it_drives(tmp_path):
     assert commands[0]["client"].startswith("127.0.0.1:")
 
 
+@pytest.mark.slow
 def test_an_abort_as_soon_as_the_port_accepts_ends_the_run_interrupted(tmp_path):
     """End to end, as the operator's console gives it: whatever the engine was doing when the
     abort came, the run ends interrupted (130), and if it had not started, nothing was
@@ -181,6 +182,7 @@ def _stalled(port):
             ws.socket.close()
 
 
+@pytest.mark.slow
 def test_a_stalled_viewer_neither_holds_the_run_at_its_end_nor_blocks_ctrl_c(tmp_path):
     """Two runs, each with a viewer that stopped reading: one ends by itself, one is
     interrupted with SIGINT (Ctrl-C); each prints its outcome and exits with its status

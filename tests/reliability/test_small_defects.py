@@ -23,6 +23,7 @@ PREDICTIONS = ("spec: 1\nname: lin\nkind: predictions\ngrid: {springs: [2370 kN/
                "[0], frequencies: [30 Hz], levels: [1 mN]}\n")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("attempt", range(3))
 def test_a_stop_signal_while_the_run_is_put_together_leaves_no_empty_log(tmp_path, attempt):
     """SIGTERM the moment the log file exists (before its first byte): the command ends as
@@ -50,6 +51,7 @@ def test_a_stop_signal_while_the_run_is_put_together_leaves_no_empty_log(tmp_pat
         assert "nothing was driven" in err or "interrupted" in err, err
 
 
+@pytest.mark.slow
 def test_a_dangling_link_in_an_archive_is_a_row_not_a_stop(tmp_path, capsys):
     archive = tmp_path / "archive"
     archive.mkdir()
@@ -69,6 +71,7 @@ def test_a_dangling_link_in_an_archive_is_a_row_not_a_stop(tmp_path, capsys):
     assert rows["good.mcap"]["outcome"] == "completed"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("address", ["nonsense", "inproc://x", "http://127.0.0.1:8787",
                                      "tcp://127.0.0.1:99999"])
 def test_a_bad_scheduler_address_is_a_clean_error(tmp_path, capsys, address):

@@ -5,6 +5,8 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 from analysis.recording import read
 from drivers.daq import zero_output
 from rig.cli import main as rig_main
@@ -18,6 +20,7 @@ CHILD = Path(__file__).with_name("supervised_child.py")
 DWELL = "    - dwell: {frequency: 16 Hz, excitation: 20 mN, settle: 2 s, record: 20 s}\n"
 
 
+@pytest.mark.slow
 def test_the_supervisor_zeros_the_ni_output_after_a_sigkill(tmp_path, capsys):
     proto = tmp_path / "p.yaml"
     proto.write_text(protocol_text(DWELL))
@@ -47,6 +50,7 @@ def test_the_supervisor_zeros_the_ni_output_after_a_sigkill(tmp_path, capsys):
     assert fixed.complete and "supervisor set the output to 0 V" in fixed.end["reason"]
 
 
+@pytest.mark.slow
 def test_the_simulated_rig_under_the_supervisor(tmp_path, capsys):
     """The simulator's equivalent: its output is part of the worker and dies with it; the
     supervisor says so, the exit status is an error, the log is recovered."""
@@ -67,6 +71,7 @@ def test_the_simulated_rig_under_the_supervisor(tmp_path, capsys):
     assert rig_main(["recover", str(log), "--out", str(tmp_path / "fixed.mcap")]) == 0
 
 
+@pytest.mark.slow
 def test_a_clean_end_under_the_supervisor_keeps_its_outcome(tmp_path, capsys):
     proto = tmp_path / "p.yaml"
     proto.write_text(protocol_text("    - dwell: {frequency: 16 Hz, excitation: 5 mN, "

@@ -88,6 +88,7 @@ def test_a_logs_metadata_and_events_are_printed_escaped(tmp_path, capsys):
     assert "\\x1b[2K" in out
 
 
+@pytest.mark.slow
 def test_a_prompt_from_the_protocol_reaches_the_operator_escaped(tmp_path):
     path = tmp_path / "p.yaml"
     path.write_text(protocol_text(f'- prompt: "{FORGED.encode("unicode_escape").decode()}"\n'

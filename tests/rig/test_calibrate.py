@@ -114,6 +114,7 @@ def closed_form_gain(rig, motor, f):
     return -(w**2) * x
 
 
+@pytest.mark.slow
 def test_shaker_transfer_function_and_the_first_drive(tmp_path):
     from rig.workflows.calibration.base import specimen_spring
     from tests.rig.helpers import protocol_text
@@ -205,6 +206,7 @@ def test_a_calibration_that_does_not_complete_exits_as_its_run_did(tmp_path, cap
     assert not (tmp_path / "lab-rig.r2.yaml").exists()
 
 
+@pytest.mark.slow
 def test_an_interrupted_calibration_exits_130(tmp_path):
     import signal
     import subprocess

@@ -73,6 +73,7 @@ def run(tmp_path, text, out, workers):
     return s, table(out)
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_table_one_worker_gives(tmp_path):
     import duckdb
     import polars
@@ -98,6 +99,7 @@ def test_two_workers_give_the_table_one_worker_gives(tmp_path):
     basin_map_shows_both_wells(b2)
 
 
+@pytest.mark.slow
 def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
     campaign(tmp_path, GRID)
     out = tmp_path / "out"
@@ -130,6 +132,7 @@ def test_a_killed_campaign_completes_without_redoing_its_tasks(tmp_path):
     assert len(t) == 8 and set(t.outcome) == {"completed"}
 
 
+@pytest.mark.slow
 def test_reanalyze_an_archive_with_damaged_logs(tmp_path):
     from rig.commands.reanalyze import logs_of
     from rig.workflows.campaign.tasks import Task
@@ -222,6 +225,7 @@ def basin_map_shows_both_wells(t):
     assert {np.sign(x) for x in t.offset_mm.unique()} == {-1.0, 1.0}  # the two wells
 
 
+@pytest.mark.slow
 def test_predictions_against_the_linear_closed_form(tmp_path):
     text = """spec: 1
 name: linear
@@ -257,6 +261,7 @@ def _chunk_spans(log: Path) -> list[float]:
     return [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks]
 
 
+@pytest.mark.slow
 def test_a_run_task_logs_in_one_second_chunks_and_rig_run_in_quarter_seconds(tmp_path):
     """A killed task runs again from the start, so its log's chunks can be longer than
     ``rig run``'s (whose chunks bound what a crash loses)."""

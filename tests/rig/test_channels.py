@@ -79,6 +79,7 @@ def test_the_fourth_channel_is_logged_with_the_coils_force(force_run):
     assert abs(phase) < 0.3
 
 
+@pytest.mark.slow
 def test_the_fourth_channel_is_in_rig_analyze(force_run):
     result, backend, rec, _ = force_run
     [dwell] = analyze(rec)
@@ -116,6 +117,7 @@ def test_the_fourth_channel_is_limited(tmp_path):
     assert any(e["kind"] == "ramp_down" for e in rec.events)
 
 
+@pytest.mark.slow
 def test_a_random_step_gives_the_fourth_channels_psd(tmp_path):
     steps = """\
         - random:

@@ -52,6 +52,7 @@ def test_errors_are_one_line(args, message, capsys):
     assert message in err and "Traceback" not in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_entry_point_runs():
     out = subprocess.run([sys.executable, "-m", "rig.cli", "simulate", "--frequency", "26Hz",
                           "--excitation", "30.4mN", "--kappa", "0.0426", "--preload-ratio", "1.10",
@@ -59,6 +60,7 @@ def test_entry_point_runs():
     assert json.loads(out.stdout)["periodic"] is True
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("force_mn", [1.7, 5.0])
 def test_small_responses_are_periodic_and_agree_with_eq_4_10(capsys, force_mn):
     """0.5 and 1.5 mm/s: the periodicity verdict works on the low-passed velocity (the sensor

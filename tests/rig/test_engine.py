@@ -196,6 +196,7 @@ class ExtraChannel(WrappedBackend):
         return Block(blk.index, data, np.append(blk.flags[list(self.order)], 0))
 
 
+@pytest.mark.slow
 def test_a_backend_with_a_fourth_channel_in_another_order_needs_no_engine_edits(tmp_path):
     text = protocol_text(DWELL, spring="337 kN/m", preload="0.75")
     (tmp_path / "ref").mkdir()

@@ -130,6 +130,7 @@ def test_bad_rig_files(tmp_path, change, key, words):
     assert re.search(r":\d+: ", msg), msg
 
 
+@pytest.mark.slow
 def test_every_shipped_protocol_is_valid_and_within_its_limits():
     from rig.planning.plan import plan
 
@@ -166,6 +167,7 @@ def test_a_yaml_boolean_as_the_name_gets_a_hint(tmp_path):
     assert ":2: name:" in str(err.value)
 
 
+@pytest.mark.slow
 def test_a_protocol_without_prompts_runs_without_a_terminal(tmp_path, capsys):
     import subprocess
     import sys

@@ -87,6 +87,7 @@ def _call_bytes(service_id: int, call_id: int) -> bytes:
     return bytes([0x02]) + struct.pack("<III", service_id, call_id, 4) + b"json" + b"{}"
 
 
+@pytest.mark.slow
 def test_prompt_hold_resume_and_level_from_the_live_view_and_latching(tmp_path):
     proto = tmp_path / "dwell.yaml"
     proto.write_text(protocol_text(f"""\

@@ -35,6 +35,7 @@ def _decode(topic: str, encoding: str, payload: bytes, proto: LogMessages):
     return cls[topic].FromString(payload)
 
 
+@pytest.mark.slow
 def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
     proto_path = tmp_path / "dwell.yaml"
     proto_path.write_text(protocol_text("""\
@@ -129,6 +130,7 @@ class Timed(WrappedBackend):
         return blk
 
 
+@pytest.mark.slow
 def test_a_client_that_never_reads_cannot_slow_the_control_loop(tmp_path):
     live = LiveView("127.0.0.1", 0, backlog=64).start()
     try:

@@ -118,6 +118,7 @@ def test_not_a_log_is_a_clear_error(tmp_path, garbage):
         read(p)
 
 
+@pytest.mark.slow
 def test_cli_run_check_info_analyze(tmp_path, capsys):
     proto = tmp_path / "p.yaml"
     proto.write_text(protocol_text(SHORT))
@@ -165,6 +166,7 @@ def test_default_job_entry_point(tmp_path):
     assert out.returncode == 0 and "level_sweep" in out.stdout
 
 
+@pytest.mark.slow
 def test_rig_run_on_nidaq_without_the_driver_fails_cleanly_and_touches_nothing(tmp_path):
     out = tmp_path / "runs"
     res = subprocess.run([sys.executable, "-m", "rig.cli", "run", "--yes", "--backend",

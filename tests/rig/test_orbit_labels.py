@@ -39,6 +39,7 @@ def sweep_of(rec):
     return sweep
 
 
+@pytest.mark.slow
 def test_every_steady_window_of_a_shipped_sweep_sits_on_a_predicted_stable_orbit(sweep_log):
     sweep = sweep_of(sweep_log)
     s = sweep.extra[KEY]
@@ -57,6 +58,7 @@ def test_every_steady_window_of_a_shipped_sweep_sits_on_a_predicted_stable_orbit
             assert np.sign(o["offset_mm"]) == np.sign(w["offset_mm"])
 
 
+@pytest.mark.slow
 def test_a_specimen_unlike_its_declared_one_is_seen_at_once(sweep_log, monkeypatch):
     # the same log analysed as if its preload ratio were 0.75: the measured windows sit on
     # the orbits of the real specimen, not on the declared one's
@@ -67,6 +69,7 @@ def test_a_specimen_unlike_its_declared_one_is_seen_at_once(sweep_log, monkeypat
     assert sum(o["share"] for o in s["off_orbit"]) > 0.5
 
 
+@pytest.mark.slow
 def test_interpolated_orbits_are_the_orbits_newton_finds_at_the_level():
     m = MotorParams().with_spring(42.1e3).with_preload_ratio(1.10)
     d = excitation_diagram(m, 26.0, 40e-3)
@@ -87,6 +90,7 @@ def test_interpolated_orbits_are_the_orbits_newton_finds_at_the_level():
         assert len(orbits_at(d, force)) >= len(mine)
 
 
+@pytest.mark.slow
 def test_a_window_past_a_loss_of_stability_is_said_to_be_on_the_unstable_orbit():
     # Fig 7d's specimen: the asymmetric orbit loses stability by period doubling at 24.83 mN;
     # a window on it just above is on no stable orbit, on the unstable one

@@ -38,6 +38,7 @@ def assert_specimen_title(text):
     assert "k_d 2370 kN/m" in text and "kappa" in text and "preload ratio 0," in text
 
 
+@pytest.mark.slow
 def test_dwell_plot_time_series_and_portrait_with_the_predicted_orbit(analysed):
     _, results, _ = analysed
     fig, r = figure_of(results, "dwell")
@@ -111,6 +112,7 @@ def test_level_sweep_plot_legend_lists_only_what_is_drawn_and_sits_outside(analy
     np.testing.assert_allclose(up.get_ydata(), r.curve.velocity_amplitude[sel] * 1e3)
 
 
+@pytest.mark.slow
 def test_rig_analyze_writes_and_names_a_plot_for_every_step(analysed):
     rec, results, tmp = analysed
     written = plot(rec, list(results.values()), tmp / "out")

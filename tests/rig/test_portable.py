@@ -28,6 +28,7 @@ def test_the_shipped_rig_file_is_the_packages_default():
         (ROOT / "rig" / "defaults" / "harne-wang-2015.yaml").read_bytes()
 
 
+@pytest.mark.slow
 def test_every_shipped_protocol_checks_from_a_clone_without_symlinks(tmp_path):
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "-q", "-c", "core.symlinks=false", str(ROOT), str(clone)],
@@ -40,6 +41,7 @@ def test_every_shipped_protocol_checks_from_a_clone_without_symlinks(tmp_path):
         assert Path(proto.rig_doc.path).resolve().is_relative_to(clone.resolve())
 
 
+@pytest.mark.slow
 def test_a_copied_protocols_folder_finds_the_packages_rig(tmp_path):
     for p in SHIPPED:
         shutil.copy(p, tmp_path / p.name)  # no rigs/ beside them

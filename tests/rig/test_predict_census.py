@@ -23,6 +23,7 @@ def census_lines(out: str) -> list[str]:
     return out[start:].splitlines()
 
 
+@pytest.mark.slow
 def test_fig6_both_stable_orbits_are_reached_and_the_continuation_has_them(capsys):
     code = main([*FIG6, "--excitation", "5.82mN", "--census"])
     out = capsys.readouterr().out
@@ -36,6 +37,7 @@ def test_fig6_both_stable_orbits_are_reached_and_the_continuation_has_them(capsy
     assert lines[-1].endswith("0 MISSED")
 
 
+@pytest.mark.slow
 def test_an_orbit_the_continuation_lacks_is_a_miss_and_exit_status_1(capsys, monkeypatch):
     # the continuation made blind to the large response (as it was before it was checked):
     # the scan still reaches it, and says so
@@ -51,6 +53,7 @@ def test_an_orbit_the_continuation_lacks_is_a_miss_and_exit_status_1(capsys, mon
     assert census_lines(out)[-1].endswith("1 MISSED")
 
 
+@pytest.mark.slow
 def test_the_scan_on_dask_is_the_scan_in_process(capsys):
     args = [*FIG6, "--excitation", "5.82mN:6.5mN:2", "--census", "--json"]
     assert main(args) == 0
@@ -63,6 +66,7 @@ def test_the_scan_on_dask_is_the_scan_in_process(capsys):
     assert not any(r["missed"] for c in here for r in c["reached"])
 
 
+@pytest.mark.slow
 def test_a_frequency_response_is_scanned_at_its_count_of_frequencies(capsys):
     # 16.1 Hz is 3e-5 Hz below the high branch's fold: the stable orbit there lies between
     # the fold and the continuation's last point before it (the scan found it missing once)

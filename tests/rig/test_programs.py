@@ -199,6 +199,7 @@ def test_the_controller_settings_clamp_still_holds_as_a_second_line():
 # ---- logs of the format before -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_log_of_the_format_before_reads_and_analyses():
     """A golden log written by the software before drive programs (rig-log-3: a 26 Hz dwell at
     10 mN after a prompt; segments as sine fields)."""

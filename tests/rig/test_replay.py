@@ -41,6 +41,7 @@ def _request(command, seek=None, speed=1.0):
                            request_id="r1")
 
 
+@pytest.mark.slow
 def test_replay_publishes_by_the_logs_time_with_pause_seek_and_end(log):
     clock = Clock()
     replay = Replay(log, "127.0.0.1", 0, clock=clock).start()

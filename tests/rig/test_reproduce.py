@@ -15,6 +15,7 @@ from tests.browser import chromium, inspect_page
 ARTEFACTS = Path(__file__).resolve().parents[1] / "artefacts"
 
 
+@pytest.mark.slow
 def test_the_report_opens_whole_in_a_browser(tmp_path):
     from rig.commands.reproduce import main
 

@@ -54,6 +54,7 @@ def test_a_mean_below_half_the_least_step_is_not_resolved_however_long_the_recor
     assert floors({"offset_mm": 1e-5}, quiet, 1e9) == {}
 
 
+@pytest.mark.slow
 def test_a_stepped_sines_nanometre_offsets_print_as_below_resolution(tmp_path):
     from tests.rig.helpers import cli, protocol_text, run
 

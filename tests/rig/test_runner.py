@@ -51,6 +51,7 @@ def paper_sweep_run(tmp_path_factory):
     return run(tmp, text)
 
 
+@pytest.mark.slow
 def test_sweep_holds_the_target_within_half_a_db(paper_sweep_run):
     result, backend, rec, _ = paper_sweep_run
     assert result.outcome == "completed" and rec.complete and rec.outcome == "completed"
@@ -61,6 +62,7 @@ def test_sweep_holds_the_target_within_half_a_db(paper_sweep_run):
     assert_ramped_to_zero(rec, backend)
 
 
+@pytest.mark.slow
 def test_analyze_agrees_with_predict_on_the_stable_branches(paper_sweep_run):
     _, _, rec, _ = paper_sweep_run
     steps = analyze(rec)
@@ -98,6 +100,7 @@ def test_analyze_agrees_with_predict_on_the_stable_branches(paper_sweep_run):
     assert checked > 1000
 
 
+@pytest.mark.slow
 def test_dwell_reaches_its_target_within_the_settle_time_and_holds(tmp_path):
     text = protocol_text("""\
         - dwell: {frequency: 26 Hz, excitation: 30.4 mN, settle: 3 s, record: 5 s}
@@ -274,6 +277,7 @@ def test_a_declined_prompt_stops_before_any_drive(tmp_path):
     assert np.all(rec.drive == 0.0)
 
 
+@pytest.mark.slow
 def test_stepped_sine_and_ring_down(tmp_path):
     text = protocol_text("""\
         - stepped_sine: {frequencies: [16 Hz, 20 Hz], excitation: 5 mN, settle: 2 s,

@@ -50,6 +50,7 @@ def _sweep_text(steps, **kw):
                                                  "response_velocity": "1000 mm/s"}, **kw)
 
 
+@pytest.mark.slow
 def test_swept_sine_finds_table_1_mode(tmp_path):
     """5-80 Hz up and down at 1 oct/min at 0.02 g on the uncompressed beam (linear at this
     level): the fitted linear mode against Table 1 (48.2 Hz, eta 0.04)."""
@@ -105,6 +106,7 @@ def _logged_response(rec):
     return out
 
 
+@pytest.mark.slow
 def test_response_limit_notches_through_a_resonance(tmp_path):
     """Unlimited, the response passes 18.6 mm/s; limited to 9.3 mm/s (6 dB below) it stays
     within 1 dB of the limit while notched, and the run never aborts."""

@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 TMUX = shutil.which("tmux")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(TMUX is None, reason="tmux is not installed (apt-get install tmux)")
 def test_rig_run_in_an_80_column_terminal(tmp_path):
     proto = tmp_path / "p.yaml"

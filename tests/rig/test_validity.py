@@ -48,6 +48,7 @@ def test_the_clipping_rehearsal_ends_naming_the_drive_limit(clipped_and_clean):
     assert any(e["kind"] == "alarm" and "distorted" in e["message"] for e in rec.events)
 
 
+@pytest.mark.slow
 def test_analyze_marks_the_clipped_record_not_valid_and_the_clean_one_valid(clipped_and_clean,
                                                                             capsys):
     (_, clipped), (code, clean) = clipped_and_clean
@@ -85,6 +86,7 @@ def test_the_distortion_of_a_known_signal():
     assert abs(distortion(square, rate, f, 0) - np.sqrt(np.pi**2 / 8 - 1)) < 0.01
 
 
+@pytest.mark.slow
 def test_the_figure_says_so_and_is_named_after_its_log(clipped_and_clean, tmp_path):
     from rig.offline.analyze import analyze, plot
 
@@ -111,6 +113,7 @@ def test_the_figure_says_so_and_is_named_after_its_log(clipped_and_clean, tmp_pa
     assert "RECORD NOT VALID" not in titles["clean"]
 
 
+@pytest.mark.slow
 def test_the_test_report_gives_each_steps_verdict_and_opens_whole_in_a_browser(
         clipped_and_clean, tmp_path):
     import re

@@ -9,6 +9,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 SCRIPT = """
 import json, os, sys, tempfile
 from analysis import filters, wire
@@ -49,6 +51,7 @@ print(json.dumps({"before": before, "at_start": at_start, "after": after,
 """
 
 
+@pytest.mark.slow
 def test_the_compiled_kernels_are_loaded_before_the_output_starts():
     out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
                          timeout=120, check=True)

@@ -31,6 +31,7 @@ def chain(motor, frequency_hz, force, *, x0=None, v0=0.0, duration=20.0, frame="
                          **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ratio", [0.75, 0.95])
 def test_fig6_monostable_from_rest(ratio):
     m = paper_motor(kappa=0.0053, preload_ratio=ratio)
@@ -46,6 +47,7 @@ def test_fig6_monostable_from_rest(ratio):
 FIG6_BISTABLE_STARTS = [(-0.06, -0.06), (-0.06, -0.04), (-0.06, 0.04), (-0.06, 0.06)]
 
 
+@pytest.mark.slow
 def test_fig6_bistable_coexisting_asymmetric_responses():
     m = paper_motor(kappa=0.0053, preload_ratio=1.10)
     found = []
@@ -64,6 +66,7 @@ def test_fig6_bistable_coexisting_asymmetric_responses():
     assert sorted(found) == sorted({(a, s) for a in amplitudes for s in (-1.0, 1.0)})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spring", TABLE1_SPRINGS_N_PER_M[2:])
 def test_fig4_stiff_springs_from_rest(spring):
     m = paper_motor(spring_stiffness=spring, preload_ratio=1.10)
@@ -79,6 +82,7 @@ def test_fig4_stiff_springs_from_rest(spring):
 FIG4_SOFT_START = (-0.06, -0.04)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spring", TABLE1_SPRINGS_N_PER_M[:2])
 def test_fig4_soft_springs(spring, capsys):
     m = paper_motor(spring_stiffness=spring, preload_ratio=1.10)
@@ -101,6 +105,7 @@ def test_fig4_soft_springs(spring, capsys):
     assert res.velocity_amplitude == pytest.approx(ref.velocity, rel=0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("frequency", [16.0, 26.0, 40.0])
 def test_uncompressed_small_amplitude_is_the_linear_closed_form(frequency):
     # eta_a = 0 so that the linear closed form is exact but for the (negligible) cubic term

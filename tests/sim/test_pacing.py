@@ -71,6 +71,7 @@ def test_a_reader_far_behind_overflows_the_input_buffer():
     assert isinstance(pc.check(512, 12 * RATE, 90 * RATE, 256, 10.0), InputOverflowError)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pace", [1, 5, 20, 50])
 def test_paced_rehearsals_run_to_completion(tmp_path, pace, capsys):
     path = tmp_path / "p.yaml"

@@ -62,6 +62,7 @@ def kernel_final_state(motor, shaker, drive, x0, substeps):
     return state[:4]
 
 
+@pytest.mark.slow
 def test_rk4_converges_at_fourth_order():
     motor = paper_motor(kappa=0.0053, preload_ratio=1.10)
     shaker = ShakerParams()
