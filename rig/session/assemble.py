@@ -7,6 +7,7 @@ engine for a plan and a backend with the subscribers they choose.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
@@ -16,6 +17,8 @@ from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
+
+from threadpoolctl import threadpool_limits
 
 from analysis.logformat import META_VIBROMETER
 from drivers.base import Backend, BackendError, BackendSpecError
@@ -282,10 +285,13 @@ def _run_on(plan, backend, o: _RunOptions, extra):
         path.unlink(missing_ok=True)
         raise
     o.stage.engine_started = True  # its own handlers ramp down from here
-    if o.display is not None:
-        with o.display:
-            result = engine.run()
-    else:
+    with contextlib.ExitStack() as stack:
+        # one BLAS thread: the controller's dot products are a few hundred samples, and at
+        # high sample rates BLAS split them over threads that waited on each other (a
+        # 51.2 kS/s run took 7.5x as long)
+        stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
+        if o.display is not None:
+            stack.enter_context(o.display)
         result = engine.run()
     return result, path
 
