@@ -106,8 +106,39 @@ def _sosfilt_rows(sos, y, state):  # pragma: no cover - compiled
 def zero_phase_lowpass(
     x: np.ndarray, sample_rate_hz: float, *, order: int = ORDER, cutoff_hz: float = CUTOFF_HZ
 ) -> np.ndarray:
-    """Forward-backward filtering along the last axis: no phase shift, squared magnitude."""
-    from scipy import signal  # offline only
+    """Forward-backward filtering along the last axis: no phase shift, squared magnitude.
 
+    ``scipy.signal.sosfiltfilt``'s method (tested against it): the record is extended at each
+    end by its odd reflection (``3 (2 S + 1)`` samples for ``S`` sections), each pass starts
+    from the filter's steady state for its first sample, and the extension is cut off again.
+    Run by the compiled loop of the streaming filter, so that ``rig analyze`` does not import
+    ``scipy.signal`` (1.3 s) for it."""
     sos = lowpass_sos(sample_rate_hz, order=order, cutoff_hz=cutoff_hz)
-    return signal.sosfiltfilt(sos, x, axis=-1)
+    y = np.array(np.atleast_2d(x), dtype=np.float64)
+    pad = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                          int((sos[:, 5] == 0).sum())))
+    if y.shape[-1] <= pad:
+        raise ValueError(f"a record of {y.shape[-1]} samples is too short to filter both ways "
+                         f"(more than {pad} needed)")
+    y = np.concatenate([2 * y[:, :1] - y[:, pad:0:-1], y,
+                        2 * y[:, -1:] - y[:, -2:-pad - 2:-1]], axis=1)
+    zi = _steady_state(sos)
+    for _ in range(2):  # forward, then backward over the reversed output
+        _sosfilt_rows(sos, y, zi[:, None, :] * y[None, :, 0, None])
+        y = np.ascontiguousarray(y[:, ::-1])
+    out = y[:, pad:-pad]
+    return out if np.ndim(x) == 2 else out[0]
+
+
+def _steady_state(sos: np.ndarray) -> np.ndarray:
+    """Each section's state (S, 2) once a unit step has settled (``scipy.signal.sosfilt_zi``):
+    for ``y = b0 x + z0``, ``z0' = b1 x - a1 y + z1``, ``z1' = b2 x - a2 y`` at rest with
+    ``x = u`` and ``y = g u`` (``g`` the section's DC gain); ``u`` is the gain before it."""
+    zi = np.zeros((sos.shape[0], 2))
+    u = 1.0
+    for k, (b0, b1, b2, _, a1, a2) in enumerate(sos):
+        g = (b0 + b1 + b2) / (1.0 + a1 + a2)
+        z1 = (b2 - a2 * g) * u
+        zi[k] = ((b1 - a1 * g) * u + z1, z1)
+        u *= g
+    return zi

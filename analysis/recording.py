@@ -135,8 +135,10 @@ def _decode(value: str):
         return value
 
 
-def read(path: str | Path) -> Recording:
-    """Load a run log. Reads crashed (truncated) logs as far as they are intact."""
+def read(path: str | Path, *, samples: bool = True) -> Recording:
+    """Load a run log. Reads crashed (truncated) logs as far as they are intact. With
+    ``samples=False`` the samples (``/raw``, ``/drive``) are skipped unread: the metadata, the
+    events and the control and response records only (``rig info``: a third of the time)."""
     path = str(path)
     fh = open_log(path)
     ends = Ends()
@@ -148,8 +150,8 @@ def read(path: str | Path) -> Recording:
         channels: dict[int, str] = {}
         raw_meta: dict[str, dict[str, str]] = {}
         attachments: dict[str, bytes] = {}
-        messages: dict[str, list[bytes]] = {t: [] for t in (TOPIC_RAW, TOPIC_DRIVE,
-                                                            *JSON_TOPICS)}
+        messages: dict[str, list[bytes]] = {
+            t: [] for t in ((TOPIC_RAW, TOPIC_DRIVE) if samples else ()) + tuple(JSON_TOPICS)}
         problems: list[str] = []
         try:
             # the channels of /signals (most of the records, plotted and never read) are
@@ -166,11 +168,11 @@ def read(path: str | Path) -> Recording:
                 elif isinstance(rec, Attachment):
                     attachments[rec.name] = bytes(rec.data)
         except (McapError, EOFError, struct.error, ValueError, OSError, MemoryError) as exc:
-            problems.append(f"the log ends early or is damaged after "
-                            f"{len(messages[TOPIC_RAW])} blocks ({type(exc).__name__}: {exc}); "
-                            "everything before is kept")
+            blocks = len(messages.get(TOPIC_RAW, ()))
+            problems.append(f"the log ends early or is damaged after {blocks} blocks "
+                            f"({type(exc).__name__}: {exc}); everything before is kept")
         except Exception as exc:  # noqa: BLE001 - the stream reader fails in many ways on damage
-            problems.append(f"the log is damaged after {len(messages[TOPIC_RAW])} blocks "
+            problems.append(f"the log is damaged after {len(messages.get(TOPIC_RAW, ()))} blocks "
                             f"({type(exc).__name__}); everything before is kept")
     if META_RUN not in raw_meta or META_CHANNELS not in raw_meta:
         raise LogError(f"{path}: not a run log of this software (no '{META_RUN}' and "
@@ -194,8 +196,8 @@ def read(path: str | Path) -> Recording:
     rate = run.sample_rate_hz
     names = list(chans)
     proto = LogMessages()
-    index, data, bidx, flags = _raw(proto, messages[TOPIC_RAW], len(names), problems)
-    didx, dval = _drive(proto, messages[TOPIC_DRIVE], problems)
+    index, data, bidx, flags = _raw(proto, messages.get(TOPIC_RAW, []), len(names), problems)
+    didx, dval = _drive(proto, messages.get(TOPIC_DRIVE, []), problems)
     decoded = {t: _jsonl(messages[t], t, problems) for t in JSON_TOPICS}
     segments = _segments(decoded[TOPIC_EVENTS], problems)
     complete = end is not None and ends.data_end and ends.footer

@@ -15,7 +15,9 @@ def _line(text: str) -> None:
 def main(args) -> int:
     from analysis.recording import read
 
-    rec = read(args.log)
+    rec = read(args.log, samples=False)  # the end record counts them
+    if not rec.complete or rec.end_meta is None:  # a crashed log: what is there, counted
+        rec = read(args.log)
     run = rec.run
     _line(f"log       {rec.path}")
     _line(f"run       {run.protocol} with {run.software}; backend "
@@ -39,8 +41,9 @@ def main(args) -> int:
     chans = ", ".join(f"{n} [{rec.channel_meta[n].unit}, {rec.channel_meta[n].role}]"
                       for n in rec.channels)
     _line(f"channels  {chans}")
-    _line(f"data      {rec.index.size} samples = {rec.duration_s:.2f} s; {len(rec.events)} "
-          f"events, {len(rec.response)} response windows")
+    samples = rec.index.size if rec.index.size else rec.end_meta.samples
+    _line(f"data      {samples} samples = {samples / rec.sample_rate_hz:.2f} s; "
+          f"{len(rec.events)} events, {len(rec.response)} response windows")
     if rec.end_meta is not None:
         _line(f"outcome   {rec.outcome}: {rec.end_meta.reason}")
         for f in rec.end_meta.failures:

@@ -143,3 +143,14 @@ def test_the_numpy_butterworth_is_scipys(rate, order):
     _, h_ref = signal.sosfreqz(ref, worN=4096, fs=rate)
     assert np.max(np.abs(h_mine - h_ref)) < 1e-11
     assert abs(h_mine[0]) == pytest.approx(1.0, abs=1e-12)  # unit gain at DC
+
+
+@pytest.mark.parametrize("shape", [(5000,), (3, 20000)])
+def test_the_zero_phase_filter_is_scipys_sosfiltfilt(shape):
+    """Forward-backward on the compiled loop (no scipy.signal at analysis time) against
+    scipy.signal.sosfiltfilt itself: odd extension, steady-state start, both ways."""
+    rng = np.random.default_rng(3)
+    rate = 4266.666666666667
+    x = rng.normal(size=shape) + np.linspace(0, 5, shape[-1]) + 2.0  # an offset and a drift
+    ref = signal.sosfiltfilt(lowpass_sos(rate), x, axis=-1)
+    assert np.max(np.abs(zero_phase_lowpass(x, rate) - ref)) < 1e-10
