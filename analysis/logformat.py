@@ -78,6 +78,8 @@ FLAG_OVERRANGE, FLAG_FAULT = 1, 2
 META_RUN, META_CHANNELS, META_SPECIMEN, META_PLAN = "run", "channels", "specimen", "plan"
 META_RIG, META_PROTOCOL, META_CALIBRATION, META_END = "rig", "protocol", "calibration", "end"
 META_VIBROMETER = "vibrometer"
+#: A summary log's record: ``samples: none`` (no /raw, /drive or /signals were written).
+META_LOG = "log"
 
 CONTROL_SCHEMA = {
     "type": "object",

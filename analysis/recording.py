@@ -27,6 +27,7 @@ from analysis.logformat import (
     JSON_TOPICS,
     META_CHANNELS,
     META_END,
+    META_LOG,
     META_PLAN,
     META_RUN,
     META_SPECIMEN,
@@ -105,6 +106,12 @@ class Recording:
     @property
     def duration_s(self) -> float:
         return float(self.index[-1] + 1) / self.sample_rate_hz if self.index.size else 0.0
+
+    @property
+    def summary(self) -> bool:
+        """A summary log (a campaign's choice): no samples were written, only the control,
+        response and event records."""
+        return self.metadata.get(META_LOG, {}).get("samples") == "none"
 
     @property
     def end(self) -> dict[str, Any]:

@@ -26,6 +26,10 @@ def main(args) -> int:
 
         output_folder(args.plot, "--plot")  # known before the log is read
     rec = read(args.log)
+    if rec.summary:
+        raise UsageError(f"{args.log} is a summary log (a campaign's choice): no samples were "
+                         "written, so there is nothing to analyse; its live response windows "
+                         "are in the campaign's table, and rig info shows the run")
     results = analyze(rec, options={"bandwidth_hz": bandwidth})
     if args.plot:
         try:

@@ -174,7 +174,7 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
                  vibrometer: bool = True, live=None, setup=None,
                  chunk_seconds: float = CHUNK_SECONDS, subscribers: Sequence = (),
                  plugins: Sequence[str] = (), operator: str = "",
-                 sample: str = "") -> tuple[RunResult, Path]:
+                 sample: str = "", summary_log: bool = False) -> tuple[RunResult, Path]:
     """Run a planned protocol as ``rig run`` does; returns the result and the log's path.
 
     ``live`` is a started :class:`rig.subscribers.live_view.LiveView`, closed when the run ends;
@@ -183,11 +183,12 @@ def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = Non
     crash loses about this much); ``subscribers``: more subscribers for the run's records (see
     :mod:`rig.run.stream`), after the log and before the display; ``plugins``: names of installed
     subscribers (:mod:`rig.subscribers.plugins`, ``rig run --with``), made once the log is named;
-    ``operator`` and ``sample``: for the audit trail (the rig file's ``lab`` defaults else)."""
+    ``operator`` and ``sample``: for the audit trail (the rig file's ``lab`` defaults else);
+    ``summary_log``: a log without the samples (a campaign's choice)."""
     stage = _SetUp()
     options = _RunOptions(backend_spec, out, prompter, display, vibrometer, live, setup,
                           chunk_seconds, tuple(subscribers), tuple(plugins), stage,
-                          audit_record(plan.protocol, operator, sample))
+                          audit_record(plan.protocol, operator, sample), summary_log)
     try:
         if options.plugins:
             from rig.subscribers.plugins import check_names
@@ -234,6 +235,7 @@ class _RunOptions:
     plugins: tuple[str, ...]
     stage: _SetUp
     audit: dict
+    summary_log: bool = False
 
 
 def _run(plan: Plan, o: _RunOptions):
@@ -307,7 +309,7 @@ def _engine(plan, backend, o: _RunOptions, extra, path, file) -> Engine:
         from rig.subscribers.plugins import RunContext, subscribers
 
         plugged = subscribers(o.plugins, RunContext(plan, path, o.backend_spec))
-    recorder = Recorder(path, file=file, chunk_seconds=o.chunk_seconds)
+    recorder = Recorder(path, file=file, chunk_seconds=o.chunk_seconds, summary=o.summary_log)
     subs = [recorder, *o.subscribers, *plugged,
             *([o.display] if o.display is not None else []),
             *([o.live] if o.live is not None else [])]

@@ -105,8 +105,11 @@ def signal_fields_of(channels) -> tuple[tuple[int, str, float], ...]:
 class LogEncoder:
     """Encodes one run's records; ``encode(record)`` returns the messages it makes."""
 
-    def __init__(self, messages: LogMessages | None = None) -> None:
+    def __init__(self, messages: LogMessages | None = None, *, samples: bool = True) -> None:
+        """``samples=False``: a summary log's encoder, which makes no ``/raw``, ``/drive`` or
+        ``/signals`` (the control, response and event records only)."""
         self.proto = messages or LogMessages()
+        self.samples = samples
         self.rate = 0.0
         self.start_ns = 0
         self._raw_wire: RawBlockWire | None = None
@@ -161,6 +164,8 @@ class LogEncoder:
         self._flush_signals()
 
     def _raw(self, rec: InputBlock) -> None:
+        if not self.samples:
+            return
         block = rec.block
         self._flush_signals()  # the last block's, all before this block's first sample
         self._now = block.index
@@ -168,6 +173,8 @@ class LogEncoder:
         self._pending = self._signals.block(block.index, block.data)
 
     def _drive(self, rec: DriveBlock) -> None:
+        if not self.samples:
+            return
         self._add(TOPIC_DRIVE, drive_wire(rec.index, rec.samples))
         self._signals.drive(rec.index, rec.samples)
 

@@ -33,6 +33,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions, MCAPWriter
 from analysis.logformat import (
     META_CHANNELS,
     META_END,
+    META_LOG,
     META_PLAN,
     META_RUN,
     META_SPECIMEN,
@@ -71,7 +72,7 @@ class Recorder:
 
     def __init__(self, path: str | Path, *, file: BinaryIO | None = None,
                  chunk_seconds: float = CHUNK_SECONDS,
-                 clock: Callable[[], float] = time.time) -> None:
+                 clock: Callable[[], float] = time.time, summary: bool = False) -> None:
         self.path = Path(path)
         self._opened = file
         self.chunk_seconds = chunk_seconds
@@ -80,7 +81,10 @@ class Recorder:
         self._sink: _File | None = None
         self._context: Context | None = None
         self._writer: MCAPWriter | None = None
-        self._encoder = LogEncoder()
+        #: a summary log: no samples (/raw, /drive, /signals), the rest as always; its
+        #: ``log`` metadata record says so (``samples: none``)
+        self.summary = summary
+        self._encoder = LogEncoder(samples=not summary)
         self._ch: dict[str, Channel] = {}
         #: each topic's ``Channel.base.log`` (data, log time, sink): the bytes go straight to
         #: the Rust channel (``Channel.log`` first checks the message's type: a run logs about
@@ -136,7 +140,9 @@ class Recorder:
         written = {META_RUN: meta.run.to_record(),
                    META_CHANNELS: channels_record(meta.channels),
                    META_SPECIMEN: meta.specimen.to_record(), META_PLAN: meta.plan.to_record(),
-                   **{name: dict(fields) for name, fields in meta.records.items()}}
+                   **{name: dict(fields) for name, fields in meta.records.items()},
+                   **({META_LOG: {"samples": "none", "why": "a summary log: the control, "
+                                  "response and event records only"}} if self.summary else {})}
         with self._file_errors():
             for name, fields in written.items():
                 w.write_metadata(name, fields)

@@ -26,7 +26,7 @@ from rig.workflows.campaign.build import tasks_of
 from rig.workflows.campaign.executor import run_tasks
 from rig.workflows.campaign.spec import load_campaign
 from rig.workflows.campaign.store import ResultStore
-from tests.rig.helpers import RIG
+from tests.rig.helpers import RIG, cli
 
 DWELL = f"""spec: 1
 name: short-dwell
@@ -285,3 +285,53 @@ def test_a_run_task_logs_in_one_second_chunks_and_rig_run_in_quarter_seconds(tmp
     quarter = _chunk_spans(path)
     assert len(quarter) >= 3 * len(spans)
     assert all(0.25 - 2 * block <= s <= 0.25 + block for s in quarter[1:-1]), quarter
+
+
+def test_a_summary_log_keeps_the_records_without_the_samples(tmp_path):
+    """A campaign's ``log: summary``: the same run, its log without /raw, /drive and /signals
+    (read back topic by topic with the mcap library itself), its rows the live response windows,
+    which are the full log's own, and which the offline analysis of the full log's samples
+    agrees with (a second method)."""
+    from mcap.reader import make_reader
+
+    from analysis.recording import read
+    from rig.workflows.campaign.build import run_task
+    from rig.workflows.campaign.tasks import execute
+
+    dwell = "- dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 1 s}"
+    assert dwell in DWELL
+    sweep = DWELL.replace(dwell, "- level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, "
+                          "to: 4 mN}, modulation_frequency: 0.1 Hz}")
+    (tmp_path / "sweep.yaml").write_text(sweep)
+    full = execute(run_task(tmp_path / "sweep.yaml", sweep, "sim", "s"), "c", str(tmp_path / "f"))
+    summ = execute(run_task(tmp_path / "sweep.yaml", sweep, "sim", "s", "summary"), "c",
+                   str(tmp_path / "s"))
+    [full_log] = {tmp_path / "f" / r["log"] for r in full}
+    [summ_log] = {tmp_path / "s" / r["log"] for r in summ}
+
+    def topics(path):
+        with open(path, "rb") as f:
+            return Counter(ch.topic for _, ch, _ in make_reader(f).iter_messages())
+
+    t_full, t_summ = topics(full_log), topics(summ_log)
+    assert {"/raw", "/drive", "/signals"} <= set(t_full)
+    assert not {"/raw", "/drive", "/signals"} & set(t_summ)
+    for topic in ("/control", "/response", "/events"):
+        assert t_summ[topic] == t_full[topic] > 0, topic
+    assert summ_log.stat().st_size < 0.15 * full_log.stat().st_size
+    rec_s, rec_f = read(summ_log), read(full_log)
+    assert rec_s.summary and not rec_f.summary and rec_s.index.size == 0
+    # the rows: one per live response window, the full log's own windows
+    assert [r["velocity_mm_s"] for r in summ] == \
+        [w["velocity_amplitude_mm_s"] for w in rec_f.response]
+    assert {r["step_kind"] for r in summ} == {"level_sweep"}
+    # the offline analysis of the full log's samples reads the same response, window by window
+    offline = [r for r in full if r["velocity_mm_s"] is not None]
+    live = np.interp([r["excitation_mN"] for r in offline],
+                     *zip(*sorted((r["excitation_mN"], r["velocity_mm_s"]) for r in summ
+                                  if r["direction"] == "up"), strict=True))
+    up = [k for k, r in enumerate(offline) if r["direction"] == "up" and r["excitation_mN"] > 1]
+    assert up and max(abs(live[k] - offline[k]["velocity_mm_s"]) /
+                      offline[k]["velocity_mm_s"] for k in up) < 0.05
+    code, out = cli("analyze", str(summ_log))
+    assert code == 2 and "summary log" in out

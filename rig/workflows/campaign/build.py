@@ -22,15 +22,19 @@ def _level_text(level: tuple[float, str]) -> str:
     return f"{value * 1e3:.6g} mN" if kind == "force" else f"{value:.6g} m/s^2"
 
 
-def run_task(path: Path, text: str, backend: str, label: str) -> Task:
-    """The task that runs one protocol (``text``, read as from ``path``), validated first."""
+def run_task(path: Path, text: str, backend: str, label: str, log: str = "full") -> Task:
+    """The task that runs one protocol (``text``, read as from ``path``), validated first;
+    ``log``: ``full`` or ``summary`` (no samples)."""
     from rig.files.protocol import load_protocol
     from rig.files.yamlfile import read_text_file
 
     proto = load_protocol(path, text=text)  # its errors name the file, line and key
     rig = Path(proto.rig_doc.path)
-    return Task("run", label, as_json({"protocol_text": text, "protocol_name": path.name,
-                                       "rig_text": read_text_file(rig), "backend": backend}))
+    inputs = {"protocol_text": text, "protocol_name": path.name,
+              "rig_text": read_text_file(rig), "backend": backend}
+    if log != "full":  # (a full log's task keeps the key it always had)
+        inputs["log"] = log
+    return Task("run", label, as_json(inputs))
 
 
 def _grid_protocols(c: CampaignFile, here: Path) -> list[tuple[Path, str, str]]:
@@ -105,8 +109,8 @@ def tasks_of(c: CampaignFile, doc: Document) -> list[Task]:
                                                 "protocol files: refused")])
             # each read as every file is (a regular file, at most 1 MiB): a FIFO or a device
             # that a glob matches is refused, not read
-            return [run_task(p, read_text_file(p), c.backend, p.stem) for p in paths]
-        return [run_task(path, text, c.backend, f"{path.stem} {label}")
+            return [run_task(p, read_text_file(p), c.backend, p.stem, c.log) for p in paths]
+        return [run_task(path, text, c.backend, f"{path.stem} {label}", c.log)
                 for path, text, label in _grid_protocols(c, here)]
     rig_path = (here / c.rig) if c.rig else builtin_rig_path()
     rig_text = read_text_file(rig_path)

@@ -4,6 +4,7 @@
     name: fig5-16hz
     kind: runs                      # runs | predictions | basins
     backend: sim
+    log: full                       # full | summary: no samples, for parameter studies
     protocols: [../protocols/sweep-16hz-*.yaml]      # paths or globs, from this file's folder
     # or a grid over a template protocol:
     grid:
@@ -70,6 +71,10 @@ class CampaignFile(Model):
     kind: Literal["runs", "predictions", "basins"] = "runs"
     rig: str | None = None  # predictions and basins: the rig file (default: the paper's)
     backend: str = "sim"
+    #: a run's log: ``full`` (every sample), or ``summary``: the control, response and event
+    #: records without /raw, /drive and /signals (a tenth of the size; its rows are the live
+    #: response windows, and ``rig analyze`` has no samples to read in it)
+    log: Literal["full", "summary"] = "full"
     protocols: list[str] = Field(default_factory=list, max_length=10000)
     grid: Grid | None = None
     basins: Basins | None = None

@@ -107,7 +107,8 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             res, path = run_protocol(pl, backend_spec=i["backend"], out=str(log),
                                      prompter=AutoConfirm(),  # its lines are the run's: quiet
-                                     chunk_seconds=TASK_CHUNK_SECONDS)
+                                     chunk_seconds=TASK_CHUNK_SECONDS,
+                                     summary_log=i.get("log") == "summary")
     motor = proto.motor()
     rows = log_rows(task, campaign, path, relative_to=folder)
     for r in rows:
@@ -131,6 +132,8 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
     if rec.specimen is not None:  # the specimen the log holds
         base.update(spring_kN_m=rec.specimen.spring_stiffness_n_per_m / 1e3,
                     preload_ratio=rec.specimen.preload_ratio)
+    if rec.summary:  # no samples: the live response windows are the rows
+        return _summary_rows(task, campaign, rec, base) or [row(task, campaign, **base)]
     rows = []
     for r in analyze(rec):
         # steps count from 1, as in rig analyze's text and JSON
@@ -153,6 +156,23 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
                 invalid=item.get("invalid"), below_resolution=_below(item),
                 details=json.dumps(item, default=str)))
     return rows or [row(task, campaign, **base)]
+
+
+def _summary_rows(task: Task, campaign: str, rec, base: dict) -> list[dict]:
+    """A summary log's rows: one per live response window (the run's own analysis of each
+    window as it went; ``rig.subscribers.live_response``), steps counted from 1."""
+    kinds = {s.index: s.kind for s in rec.plan.steps} if rec.plan is not None else {}
+    out = []
+    windows: dict[int, int] = {}
+    for w in rec.response:
+        step = int(w.get("step", -1))
+        k = windows[step] = windows.get(step, -1) + 1
+        out.append(row(task, campaign, **base, step=step + 1, step_kind=kinds.get(step),
+                       frequency_hz=w.get("frequency_hz"), window=k,
+                       direction=w.get("direction"), excitation_mN=w.get("excitation_mN"),
+                       velocity_mm_s=w.get("velocity_amplitude_mm_s"),
+                       offset_mm=w.get("offset_mm"), details="live response window"))
+    return out
 
 
 def _below(item: dict) -> str | None:
