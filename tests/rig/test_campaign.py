@@ -287,6 +287,7 @@ def test_a_run_task_logs_in_one_second_chunks_and_rig_run_in_quarter_seconds(tmp
     assert all(0.25 - 2 * block <= s <= 0.25 + block for s in quarter[1:-1]), quarter
 
 
+@pytest.mark.slow
 def test_a_summary_log_keeps_the_records_without_the_samples(tmp_path):
     """A campaign's ``log: summary``: the same run, its log without /raw, /drive and /signals
     (read back topic by topic with the mcap library itself), its rows the live response windows,
