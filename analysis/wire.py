@@ -83,9 +83,13 @@ class RawBlockWire:
         if self._buf.size < need:
             self._codes = np.empty((c, 5 * n), np.uint8)
             self._buf = np.empty(need, np.uint8)
-        size = _raw_message(int(index), np.ascontiguousarray(data, dtype=np.float64),
-                            np.asarray(flags, dtype=np.int64), self._res, self._names,
-                            self._name_at, self._codes, self._buf)
+        data = np.ascontiguousarray(data, dtype="<f8")
+        # the doubles' bytes are viewed here, not in the compiled code: a view there compiles
+        # numba's shape-error formatting (3 s of a fresh clone's first run)
+        size = _raw_message(int(index), data, data.view(np.uint8),
+                            np.asarray(flags, dtype=np.int64), self._res,
+                            self._res.view(np.uint8), self._names, self._name_at, self._codes,
+                            self._buf)
         return self._buf[:size].tobytes()
 
 
@@ -130,29 +134,26 @@ class SignalsWire:
                              f"and {m} messages")
         if self._out.shape[0] != m:
             self._out = np.empty((m, self.record_size), np.uint8)
-        _signals_records(np.ascontiguousarray(t_s, np.float64),
-                         np.ascontiguousarray(values, np.float64), self.numbers, self._out)
+        t = np.ascontiguousarray(t_s, "<f8")
+        v = np.ascontiguousarray(values, "<f4")  # the fields are floats
+        _signals_records(t.view(np.uint8), v.view(np.uint8), self.numbers, self._out)
         raw, size = self._out.tobytes(), self.record_size
         return [raw[k:k + size] for k in range(0, len(raw), size)]
 
 
 @numba.njit(cache=True)
-def _signals_records(t_s, values, numbers, out):  # pragma: no cover - compiled
-    """Row j of ``out``: the ``t_s`` field (a double) and one float field per row of
-    ``values`` (field ``numbers[i]``), tag byte then little-endian value each."""
-    t = np.empty(1, np.float64)
-    t_bytes = t.view(np.uint8)
-    v = np.empty(1, np.float32)
-    v_bytes = v.view(np.uint8)
-    for j in range(t_s.shape[0]):
+def _signals_records(t_bytes, value_bytes, numbers, out):  # pragma: no cover - compiled
+    """Row j of ``out``: the ``t_s`` field (a double) and one float field per row of values
+    (field ``numbers[i]``), tag byte then little-endian value each. ``t_bytes``: the times as
+    little-endian doubles' bytes (8 a message); ``value_bytes``: a row of float32 bytes per
+    field (4 a message)."""
+    for j in range(t_bytes.shape[0] // 8):
         out[j, 0] = 1 << 3 | 1  # t_s: field 1, 64-bit
-        t[0] = t_s[j]
-        out[j, 1:9] = t_bytes
-        for i in range(values.shape[0]):
+        out[j, 1:9] = t_bytes[8 * j:8 * j + 8]
+        for i in range(value_bytes.shape[0]):
             at = 9 + 5 * i
             out[j, at] = numbers[i] << 3 | 5  # 32-bit
-            v[0] = values[i, j]
-            out[j, at + 1:at + 5] = v_bytes
+            out[j, at + 1:at + 5] = value_bytes[i, 4 * j:4 * j + 4]
 
 
 @numba.njit(cache=True, inline="always")
@@ -194,8 +195,10 @@ def _pack_codes(row, step, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _raw_message(index, data, flags, res, names, name_at, codes, buf):  # pragma: no cover
-    """A whole ``RawBlock`` into ``buf``; returns its size. ``names``: the channels' name
+def _raw_message(index, data, data_bytes, flags, res, res_bytes, names, name_at, codes,
+                 buf):  # pragma: no cover - compiled
+    """A whole ``RawBlock`` into ``buf``; returns its size. ``data_bytes`` and ``res_bytes``:
+    the bytes of ``data`` (rows) and ``res`` (little-endian doubles). ``names``: the channels' name
     fields one after another, channel i's from ``name_at[i]`` to ``name_at[i + 1]``. The field
     numbers are those of ``MESSAGES`` (written out here; the tests compare with protobuf)."""
     c, n = data.shape
@@ -227,7 +230,7 @@ def _raw_message(index, data, flags, res, names, name_at, codes, buf):  # pragma
             pos = _put_varint(buf, pos + 1, flags[i])
         if k >= 0:
             buf[pos] = 3 << 3 | 1  # resolution, a little-endian double
-            buf[pos + 1:pos + 9] = res[i:i + 1].view(np.uint8)
+            buf[pos + 1:pos + 9] = res_bytes[8 * i:8 * i + 8]
             pos += 9
             if n:
                 buf[pos] = 4 << 3 | 2  # codes
@@ -237,6 +240,6 @@ def _raw_message(index, data, flags, res, names, name_at, codes, buf):  # pragma
         elif n:
             buf[pos] = 5 << 3 | 2  # values, little-endian doubles
             pos = _put_varint(buf, pos + 1, 8 * n)
-            buf[pos:pos + 8 * n] = data[i].view(np.uint8)
+            buf[pos:pos + 8 * n] = data_bytes[i]
             pos += 8 * n
     return pos
