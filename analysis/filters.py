@@ -92,7 +92,8 @@ def _sosfilt_rows(sos, y, state):  # pragma: no cover - compiled
     for s in range(sos.shape[0]):
         b0, b1, b2 = sos[s, 0], sos[s, 1], sos[s, 2]
         a1, a2 = sos[s, 4], sos[s, 5]  # a0 is 1
-        z[:, :] = state[s]
+        for r in range(rows):  # element by element (a slice assignment compiles numba's
+            z[r, 0], z[r, 1] = state[s, r, 0], state[s, r, 1]  # shape-error formatting)
         for k in range(n):
             for r in range(rows):
                 x = y[r, k]
@@ -100,7 +101,8 @@ def _sosfilt_rows(sos, y, state):  # pragma: no cover - compiled
                 z[r, 0] = b1 * x - a1 * out + z[r, 1]
                 z[r, 1] = b2 * x - a2 * out
                 y[r, k] = out
-        state[s] = z
+        for r in range(rows):
+            state[s, r, 0], state[s, r, 1] = z[r, 0], z[r, 1]
 
 
 def zero_phase_lowpass(

@@ -149,11 +149,13 @@ def _signals_records(t_bytes, value_bytes, numbers, out):  # pragma: no cover - 
     field (4 a message)."""
     for j in range(t_bytes.shape[0] // 8):
         out[j, 0] = 1 << 3 | 1  # t_s: field 1, 64-bit
-        out[j, 1:9] = t_bytes[8 * j:8 * j + 8]
+        for b in range(8):  # element by element: a slice assignment compiles numba's
+            out[j, 1 + b] = t_bytes[8 * j + b]  # shape-error formatting (seconds, once)
         for i in range(value_bytes.shape[0]):
             at = 9 + 5 * i
             out[j, at] = numbers[i] << 3 | 5  # 32-bit
-            out[j, at + 1:at + 5] = value_bytes[i, 4 * j:4 * j + 4]
+            for b in range(4):
+                out[j, at + 1 + b] = value_bytes[i, 4 * j + b]
 
 
 @numba.njit(cache=True, inline="always")
@@ -164,6 +166,14 @@ def _put_varint(buf, pos, n):  # pragma: no cover - compiled
         pos += 1
     buf[pos] = n
     return pos + 1
+
+
+@numba.njit(cache=True, inline="always")
+def _copy(dst, at, src, start, count):  # pragma: no cover - compiled
+    """``dst[at:at + count] = src[start:start + count]``, element by element: numba's slice
+    assignment compiles its shape-error formatting (seconds of a first run's compile)."""
+    for b in range(count):
+        dst[at + b] = src[start + b]
 
 
 @numba.njit(cache=True, inline="always")
@@ -223,23 +233,23 @@ def _raw_message(index, data, data_bytes, flags, res, res_bytes, names, name_at,
             size += 1 + _varint_size(8 * n) + 8 * n
         buf[pos] = 3 << 3 | 2  # channels
         pos = _put_varint(buf, pos + 1, size)
-        buf[pos:pos + name_size] = names[name_at[i]:name_at[i + 1]]
+        _copy(buf, pos, names, name_at[i], name_size)
         pos += name_size
         if flags[i]:
             buf[pos] = 2 << 3 | 0  # flags
             pos = _put_varint(buf, pos + 1, flags[i])
         if k >= 0:
             buf[pos] = 3 << 3 | 1  # resolution, a little-endian double
-            buf[pos + 1:pos + 9] = res_bytes[8 * i:8 * i + 8]
+            _copy(buf, pos + 1, res_bytes, 8 * i, 8)
             pos += 9
             if n:
                 buf[pos] = 4 << 3 | 2  # codes
                 pos = _put_varint(buf, pos + 1, k)
-                buf[pos:pos + k] = codes[i, :k]
+                _copy(buf, pos, codes[i], 0, k)
                 pos += k
         elif n:
             buf[pos] = 5 << 3 | 2  # values, little-endian doubles
             pos = _put_varint(buf, pos + 1, 8 * n)
-            buf[pos:pos + 8 * n] = data_bytes[i]
+            _copy(buf, pos, data_bytes[i], 0, 8 * n)
             pos += 8 * n
     return pos
