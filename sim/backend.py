@@ -197,8 +197,13 @@ class SimBackend:
         lat = self._ring.shape[1]
         if lat:
             rest = self._rest_phys(lat)
+            # given as acquire gives it (a slice of a wider array): sense compiles once for
+            # both calls, not once more for a contiguous one (0.7 s of a fresh clone's run)
+            sliced = np.empty((rest.shape[0], lat + 1))[:, :lat]
+            sliced[:] = rest
             flags = np.zeros((3, lat), dtype=np.uint8)
-            sense(rest, self._noise.next(lat), self._sensors, self._sstate, 0, self._ring, flags)
+            sense(sliced, self._noise.next(lat), self._sensors, self._sstate, 0, self._ring,
+                  flags)
             self._ring_flags[:] = flags
         if self.config.pace > 0:
             self._warm_up()  # a paced rig's clock starts now: no compilation after this
