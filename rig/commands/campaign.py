@@ -22,9 +22,9 @@ def run_and_report(tasks, folder: Path, name: str, args) -> int:
     with store.locked():  # a second campaign on this folder: refused (exit 4)
         s = run_tasks(tasks, store, name, address=scheduler_address(args.scheduler),
                       workers=args.workers, progress=progress)
-        rows = store.rows([t.key for t in {t.key: t for t in tasks}.values()])
-        table = store.write_table(rows)
-    say(s.text(len(rows)), sys.stderr)
+        # written task by task: the campaign's rows are never all in memory at once
+        table, n_rows = store.write_table_of([t.key for t in {t.key: t for t in tasks}.values()])
+    say(s.text(n_rows), sys.stderr)
     say(f"table: {table}", sys.stdout)
     return 0 if not s.failed else 4
 

@@ -336,3 +336,38 @@ def test_a_summary_log_keeps_the_records_without_the_samples(tmp_path):
                       offline[k]["velocity_mm_s"] for k in up) < 0.05
     code, out = cli("analyze", str(summ_log))
     assert code == 2 and "summary log" in out
+
+
+@pytest.mark.slow
+def test_the_table_is_written_task_by_task_in_memory_that_does_not_grow(tmp_path):
+    """write_table_of gives the table write_table gives from every row at once, and its peak
+    memory (tracemalloc) for 400 tasks is that for 40: one task's rows at a time."""
+    import tracemalloc
+
+    from rig.workflows.campaign.tasks import Task, row
+
+    def store_of(folder, n_tasks):
+        store = ResultStore(folder)
+        keys = []
+        for k in range(n_tasks):
+            t = Task("predict", f"t{k}", {"k": k})
+            store.put(t.key, [row(t, "c", outcome="completed", window=w, excitation_mN=w * 0.1,
+                                  velocity_mm_s=k + w / 1000) for w in range(200)])
+            keys.append(t.key)
+        return store, keys
+
+    small, small_keys = store_of(tmp_path / "small", 40)
+    path, n = small.write_table_of(small_keys)
+    whole = small.write_table(small.rows(small_keys), name="whole.parquet")
+    assert n == 40 * 200 and pq.read_table(path).equals(pq.read_table(whole))
+    big, big_keys = store_of(tmp_path / "big", 400)
+
+    def peak(store, keys):
+        tracemalloc.start()
+        store.write_table_of(keys)
+        out = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return out
+
+    assert peak(big, big_keys) < 1.5 * peak(small, small_keys)
+    assert pq.read_table(tmp_path / "big" / "results.parquet").num_rows == 400 * 200

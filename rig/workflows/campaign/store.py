@@ -141,6 +141,33 @@ class ResultStore:
                 out += json.loads(self._path(k, failed=True).read_text())["rows"]
         return out
 
+    def write_table_of(self, keys, name: str = TABLE) -> tuple[Path, int]:
+        """The table of the tasks ``keys`` (as :meth:`rows` orders them), written task by task:
+        one task's rows are in memory at a time, whatever the campaign's size. Returns the
+        table's path and its row count."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        schema = pa.schema([(c, getattr(pa, t)()) for c, t in COLUMNS.items()])
+        path = self.folder / name
+        tmp = path.with_name(f".{name}.{os.getpid()}.tmp")
+        count = 0
+        try:
+            with pq.ParquetWriter(tmp, schema) as writer:
+                for key in keys:
+                    rows = self.rows([key])
+                    if rows:
+                        writer.write_table(pa.Table.from_pylist(
+                            [{c: r.get(c) for c in COLUMNS} for r in rows], schema=schema))
+                        count += len(rows)
+                if not count:  # an empty table still has its columns
+                    writer.write_table(schema.empty_table())
+            os.replace(tmp, path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise StoreError(_cannot(self.folder, exc)) from None
+        return path, count
+
     def write_table(self, rows: list[dict], name: str = TABLE) -> Path:
         import pyarrow as pa
         import pyarrow.parquet as pq
