@@ -288,9 +288,9 @@ def _run_on(plan, backend, o: _RunOptions, extra):
         raise
     o.stage.engine_started = True  # its own handlers ramp down from here
     with contextlib.ExitStack() as stack:
-        # one BLAS thread: the controller's dot products are a few hundred samples, and at
-        # high sample rates BLAS split them over threads that waited on each other (a
-        # 51.2 kS/s run took 7.5x as long)
+        # one BLAS thread: the controller's dot products are short, and BLAS splitting them
+        # over threads that wait on each other was reported to make a 51.2 kS/s run 7.5x
+        # slower (not reproduced here: tests/bench/bench_rate.py)
         stack.enter_context(threadpool_limits(limits=1, user_api="blas"))
         if o.display is not None:
             stack.enter_context(o.display)
