@@ -11,6 +11,8 @@ the stretches that are not periodic at the drive frequency, and plots them over 
 
 from __future__ import annotations
 
+import functools
+import math
 from typing import Literal
 
 from pydantic import Field, model_validator
@@ -129,9 +131,23 @@ def _exact_diagram(data, frequency_hz, curve):
     motor = data.motor()
     if motor is None or not len(curve):
         return None
+    # the range rounded up to 0.1 mN: an archive's logs of one specimen and drive share it,
+    # and the diagram is computed once per process (rig reanalyze, a campaign's worker)
+    top = math.ceil(float(curve.excitation.max()) * 1.05 / DIAGRAM_STEP_N) * DIAGRAM_STEP_N
+    return _diagram(motor, float(frequency_hz), top)
+
+
+#: The grid the exact diagram's range is rounded up to, N.
+DIAGRAM_STEP_N = 1e-4
+
+
+@functools.lru_cache(maxsize=8)
+def _diagram(motor, frequency_hz: float, force_max: float):
+    """The exact diagram, kept for the next log of the same specimen, drive and range: it is
+    computed from these alone (deterministic), and nothing changes it once made."""
     from analysis.exact import excitation_diagram
 
-    return excitation_diagram(motor, frequency_hz, float(curve.excitation.max()) * 1.05)
+    return excitation_diagram(motor, frequency_hz, force_max)
 
 
 def _jump_row(j, theory) -> dict:
