@@ -68,3 +68,17 @@ def call_and_wait(ws, service_id: int, call_id: int = 7, timeout: float = 20):
             if op["op"] == "serviceCallFailure" and op["callId"] == call_id:
                 return False, op["message"]
     raise TimeoutError("no answer to the service call")
+
+
+def live_address(stderr) -> tuple[int, str, str]:
+    """Wait for ``rig run --live``'s line naming its address (reading the process's stderr):
+    ``(port, token, the line)``; a failure if it never comes."""
+    import pytest
+
+    for line in stderr:  # the server listens once the command says so
+        if "live view: ws://" in line:
+            break
+    else:
+        pytest.fail("rig run never said where the live view is")
+    port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
+    return port, line.rsplit("?token=", 1)[1].split()[0], line

@@ -7,11 +7,11 @@ vibrometer measures them, and the drive (V) at that sample, all four through the
 100 Hz low-pass (so they share its delay, about 3 ms at 16 Hz). It is for looking at; the
 analysis reads ``/raw``.
 
-A block's scaling, filtering, decimation, wire records and log times are one compiled call
-(:func:`_block_records`): as a dozen numpy calls they were about 50 us of every block, a
-fifth of a simulated run's time. The tests compare it with the two parts it is made of,
-:class:`~analysis.filters.StreamingLowpass` and :class:`~analysis.wire.SignalsWire`, each
-tested against scipy and protobuf.
+A block's scaling, filtering, decimation and log times are one compiled call
+(:func:`_block_samples`), its wire records another (:func:`analysis.wire._signals_records`): as
+a dozen numpy calls they were about 50 us of every block, a fifth of a simulated run's time. The
+tests compare it with the two parts it is made of, :class:`~analysis.filters.StreamingLowpass`
+and :class:`~analysis.wire.SignalsWire`, each tested against scipy and protobuf.
 """
 
 from __future__ import annotations
@@ -63,6 +63,8 @@ class PlotSignals:
         self._x = np.empty((len(self._rows) + 1, 0))
         self._out = np.empty((0, self._wire.record_size), np.uint8)
         self._times = np.empty(0, np.int64)
+        self._t = np.empty(0)
+        self._values = np.empty((len(self._rows) + 1, 0))
         # the compiled call is loaded (or compiled) now, not on a run's first block
         self._call(0, np.zeros((len(roles), 1)), self._filter.state.copy())
 
@@ -94,23 +96,30 @@ class PlotSignals:
             self._x = np.empty((len(self._rows) + 1, n))
             self._out = np.empty((m, self._wire.record_size), np.uint8)
             self._times = np.empty(m, np.int64)
+            self._t = np.empty(m)
+            self._values = np.empty((len(self._rows) + 1, m))
         if data.dtype != np.float64 or not data.flags.c_contiguous:
             data = np.ascontiguousarray(data, dtype=np.float64)
-        return _block_records(data, self._row_index, self._scale, self._drive,
-                              index - self._drive_first, self._filter.sos, state, index,
-                              SIGNALS_DECIMATION, self._rate, self._start_ns,
-                              self._numbers, self._x, self._out, self._times)
+        m = _block_samples(data, self._row_index, self._scale, self._drive,
+                           index - self._drive_first, self._filter.sos, state, index,
+                           SIGNALS_DECIMATION, self._rate, self._start_ns, self._x, self._t,
+                           self._values, self._times)
+        # the records: their bytes viewed here, not in compiled code (see analysis.wire)
+        t = np.ascontiguousarray(self._t[:m], "<f8")
+        values = np.ascontiguousarray(self._values[:, :m], "<f4")
+        _signals_records(t.view(np.uint8), values.view(np.uint8), self._numbers, self._out[:m])
+        return m
 
 
 @numba.njit(cache=True)
-def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, rate, start_ns,
-                   numbers, x, out, times):  # pragma: no cover - compiled
+def _block_samples(data, rows, scale, drive, lo, sos, state, index, decimation, rate, start_ns,
+                   x, t_s, values, times):  # pragma: no cover - compiled
     """Scale the ``rows`` of ``data`` (c, n) and add the drive from ``drive[lo]`` (zeros
     where it has none) as the last row of ``x``; low-pass all of them (``state`` carried);
-    write the records of every ``decimation``-th sample into ``out`` and their log times
-    (``start_ns + rint(i * 1e9 / rate)``, the encoder's integer rule) into ``times``; return
-    the count. ``x``: (c + 1, n) scratch. The arithmetic of the streaming low-pass and the
-    wire records, in their order (the tests compare them)."""
+    put every ``decimation``-th sample's time (s) into ``t_s``, its values into the columns
+    of ``values`` and its log time (``start_ns + rint(i * 1e9 / rate)``, the encoder's integer
+    rule) into ``times``; return their count. ``x``: (c + 1, n) scratch. The arithmetic of the
+    streaming low-pass, in its order (the tests compare them)."""
     c = rows.shape[0]
     n = data.shape[1]
     for i in range(c):
@@ -123,8 +132,6 @@ def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, 
     _sosfilt_rows(sos, x, state)
     first = (-index) % decimation
     m = (n - first + decimation - 1) // decimation if n > first else 0
-    t_s = np.empty(m)
-    values = np.empty((c + 1, m))
     for q in range(m):
         k = first + q * decimation
         at = index + k
@@ -132,5 +139,4 @@ def _block_records(data, rows, scale, drive, lo, sos, state, index, decimation, 
         times[q] = start_ns + np.int64(np.rint(at * 1e9 / rate))
         for i in range(c + 1):
             values[i, q] = x[i, k]
-    _signals_records(t_s, values, numbers, out[:m])
     return m

@@ -1,10 +1,11 @@
-"""Benchmark (issue 26): the block size's trade-off, measured. The rig file's
-``daq.block_size`` sets it (256 samples by default). A larger block costs the loop less per
-second of rig time (fewer records, fewer controller updates, fewer log messages), and makes
-the controller slower to answer (an update per block) and the drive's reaction later (the
-queue is ``queue_blocks`` blocks, at most 0.5 s: 4 blocks up to 512 samples, 2 of 1024). The full 336 s sweep on the simulated rig, in-process, log
-included, for each size: the best of ``--runs`` (3), the log's size, the update interval and
-the drive's queue latency. Run: ``python tests/bench/bench_block_size.py``. Not a timed test.
+"""Benchmark (issue 26): the block size's trade-off, measured. The rig file's ``daq.block_size``
+sets it (256 samples by default). A larger block costs the loop less per second of rig time
+(fewer records, fewer controller updates, fewer log messages), and makes the controller slower
+to answer (an update per block) and the drive's reaction later (the queue is ``queue_blocks``
+blocks, at most 0.5 s: 4 blocks up to 512 samples, 2 of 1024). The full 336 s sweep on the
+simulated rig, in-process, log included, for each size: the best of ``--runs`` (3), the log's
+size, the update interval and the drive's queue latency. Run: ``python
+tests/bench/bench_block_size.py``. Not a timed test.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ import time
 import pytest
 
 from analysis.recording import read
-from tests.foxglove_client import OP_MESSAGE_DATA, client
+from tests.foxglove_client import OP_MESSAGE_DATA, client, live_address
 from tests.rig.helpers import protocol_text
 
 PROMPT = "mount the 42.1 kN/m spring, then confirm"
@@ -102,13 +102,7 @@ def test_prompt_hold_resume_and_level_from_the_live_view_and_latching(tmp_path):
         stderr=subprocess.PIPE, text=True)
     viewers = []
     try:
-        for line in run.stderr:
-            if "live view: ws://" in line:
-                break
-        else:
-            pytest.fail("rig run never said where the live view is")
-        port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
-        token = line.rsplit("?token=", 1)[1].split()[0]
+        port, token, _ = live_address(run.stderr)
         a = Viewer(port, token)
         viewers.append(a)
         # the prompt waits (nothing runs): it is on /prompt, in /status, and the metadata too

@@ -20,7 +20,13 @@ from websockets.exceptions import WebSocketException
 from analysis.log_messages import LogMessages
 from analysis.recording import read
 from rig.subscribers.live_view import LiveView
-from tests.foxglove_client import OP_MESSAGE_DATA, OP_SERVICE_CALL, OP_SERVICE_RESPONSE, client
+from tests.foxglove_client import (
+    OP_MESSAGE_DATA,
+    OP_SERVICE_CALL,
+    OP_SERVICE_RESPONSE,
+    client,
+    live_address,
+)
 from tests.rig.helpers import WrappedBackend, make_run, protocol_text
 
 TOPICS = {"/raw", "/drive", "/signals", "/control", "/response", "/events", "/log", "/status",
@@ -48,13 +54,7 @@ def test_run_live_serves_every_topic_and_its_abort_ramps_down(tmp_path):
          "--live", "127.0.0.1:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     try:
-        for line in run.stderr:  # the server listens once the command says so
-            if "live view: ws://" in line:
-                break
-        else:
-            pytest.fail("rig run never said where the live view is")
-        port = int(line.split("ws://127.0.0.1:", 1)[1].split()[0])
-        token = line.rsplit("?token=", 1)[1].split()[0]
+        port, token, line = live_address(run.stderr)
         decoded = _watch_then_abort(port, token)
         out, rest = run.communicate(timeout=60)
         err = line + rest

@@ -23,7 +23,7 @@ from rig.files.protocol import load_protocol
 from rig.subscribers.recorder import Recorder
 from rig.session.assemble import engine_for
 
-kernels = {"log": wire._raw_message, "signals": plot_signals._block_records,
+kernels = {"log": wire._raw_message, "signals": plot_signals._block_samples,
            "low-pass": filters._sosfilt_rows, "safety": safety._peaks}
 proto = load_protocol()
 backend = BackendRegistry.from_entry_points().open("sim", proto.rig.backend_request(
