@@ -26,8 +26,7 @@ from rig.files.channels import (
     validate_list,
 )
 from rig.files.lab import Lab
-from rig.files.printable import Name
-from rig.files.schema import Count, Flag, Model, Q, validate
+from rig.files.schema import Count, Flag, Model, Name, Q, validate
 from rig.files.yamlfile import Document, FileError, load
 from sim.motor import MotorParams, specimen_motor
 

@@ -13,9 +13,6 @@ applies it to everything the command line prints (``rig.cli`` wraps stdout and s
 from __future__ import annotations
 
 import re
-from typing import Annotated
-
-from pydantic import AfterValidator
 
 _UNSAFE = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 _UNSAFE_LINE = re.compile("[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
@@ -51,13 +48,11 @@ def raw_stream(stream):
     return getattr(stream, "raw", stream) if isinstance(stream, SafeStream) else stream
 
 
-def _no_control(value: str) -> str:
+def no_control(value: str) -> str:
+    """``value`` if it holds no control character (a name printed on terminals), else a
+    ValueError saying where (``rig.files.schema.Name`` validates with it)."""
     m = _UNSAFE_LINE.search(value)
     if m:
         raise ValueError(f"control character {_escape(m)} at position {m.start()}: a name is "
                          "printed on terminals; use plain text")
     return value
-
-
-#: A name that is printed on terminals (a protocol's, a campaign's): no control characters.
-Name = Annotated[str, AfterValidator(_no_control)]

@@ -36,8 +36,7 @@ from drivers.base import STANDARD_GRAVITY
 from rig.control.limiting import ResponseLimitSettings
 from rig.files.config import RigConfig, check_spec, load_rig
 from rig.files.current import resolve
-from rig.files.printable import Name
-from rig.files.schema import Count, Level, Model, Q, validate
+from rig.files.schema import Count, Level, Model, Name, Q, validate
 from rig.files.yamlfile import Document, FileError, key_path, load
 from rig.planning.steps import StepRegistry, StepType
 

@@ -12,11 +12,22 @@ import math
 import re
 from typing import Annotated, Any
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Strict, ValidationError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Strict,
+    ValidationError,
+)
 
 from drivers.base import STANDARD_GRAVITY
+from rig.files.printable import no_control
 from rig.files.units import QuantityError, parse_quantity, registry
 from rig.files.yamlfile import Document, FileError, key_path
+
+#: A name that is printed on terminals (a protocol's, a campaign's): no control characters.
+Name = Annotated[str, AfterValidator(no_control)]
 
 
 class Model(BaseModel):

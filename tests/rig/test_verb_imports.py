@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "rig-log-3-dwell.mcap"
 HEAVY = ("numpy", "scipy", "scipy.signal", "scipy.optimize", "numba", "matplotlib", "dask",
-         "distributed", "pyarrow", "foxglove")
+         "distributed", "pyarrow", "foxglove", "pydantic")
 SCRIPT = f"""
 import contextlib, io, json, sys
 HEAVY = {HEAVY!r}
@@ -37,7 +37,7 @@ def _loaded(*argv: str, cwd: Path) -> tuple[int, set[str]]:
 
 
 @pytest.mark.parametrize(("argv", "forbidden"), [
-    (("--help",), {"numpy", "scipy", "numba", "matplotlib"}),
+    (("--help",), {"numpy", "scipy", "numba", "matplotlib", "pydantic"}),
     (("check", "protocols/sweep-16hz-k42.1kN-p0.95.yaml"),
      {"numba", "scipy.signal", "matplotlib", "dask", "foxglove"}),
     (("info", str(GOLDEN)), {"numba", "scipy", "matplotlib", "dask"}),

@@ -29,8 +29,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from rig.files.printable import Name
-from rig.files.schema import Count, Frequency, Level, Model, Q
+from rig.files.schema import Count, Frequency, Level, Model, Name, Q
 from rig.files.yamlfile import Document, FileError, load
 
 #: The most tasks a campaign file may ask for, and the most results they may hold, checked
