@@ -86,20 +86,24 @@ def main() -> None:
             ratio = f"{statistics.median(xs) / target:.2f}" if target else "-"
             print(f"{name:<28}{stats(xs):>28}{target or '-':>10}{ratio:>15}")
         if args.fresh:
-            fresh(work)
+            fresh(work, args.runs)
 
 
-def fresh(work: Path) -> None:
-    """A fresh clone, no compiled cache: its first ``rig run --yes`` and its second."""
-    clone = work / "clone"
-    subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
-    env = {**__import__("os").environ, "PYTHONPATH": str(clone)}
-    first = timed(["run", "--yes", "--quiet", "--out", str(work / "c1.mcap")], cwd=clone,
-                  env=env)
-    second = timed(["run", "--yes", "--quiet", "--out", str(work / "c2.mcap")], cwd=clone,
-                   env=env)
-    print(f"fresh clone, no compiled cache: first rig run --yes {first:.2f} s (target 10), "
-          f"second {second:.2f} s (target 2)")
+def fresh(work: Path, runs: int) -> None:
+    """Fresh clones, no compiled cache: each one's first ``rig run --yes`` and its second."""
+    import os
+
+    firsts, seconds = [], []
+    for k in range(runs):
+        clone = work / f"clone{k}"
+        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+        env = {**os.environ, "PYTHONPATH": str(clone)}
+        firsts.append(timed(["run", "--yes", "--quiet", "--out", str(work / f"c{k}a.mcap")],
+                            cwd=clone, env=env))
+        seconds.append(timed(["run", "--yes", "--quiet", "--out", str(work / f"c{k}b.mcap")],
+                             cwd=clone, env=env))
+    print(f"fresh clone, no compiled cache: first rig run --yes {stats(firsts)} (target 10 s), "
+          f"second {stats(seconds)} (target 2 s)")
 
 
 if __name__ == "__main__":
