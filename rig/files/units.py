@@ -100,15 +100,20 @@ class Quantity:
 
 
 def _dimension_of(q: pint.Quantity) -> str:
-    ureg = registry()
-    for name, unit in DIMENSIONS.items():
-        if name in ("rate", "decibel", "slope", "dimensionless"):
-            continue
-        if q.dimensionality == ureg.Quantity(1, unit).dimensionality:
+    for name, dimensionality in _dimensionalities().items():
+        if q.dimensionality == dimensionality:
             return name
     if q.dimensionless:
         return "dimensionless"
     return str(q.dimensionality).replace("[", "").replace("]", "")
+
+
+@functools.cache
+def _dimensionalities() -> dict:
+    """Each named dimension's pint dimensionality (the registry is made once per process)."""
+    ureg = registry()
+    return {name: ureg.Quantity(1, unit).dimensionality for name, unit in DIMENSIONS.items()
+            if name not in ("rate", "decibel", "slope", "dimensionless")}
 
 
 def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
@@ -136,6 +141,15 @@ def parse_quantity(text: str | float | int, *expected: str) -> Quantity:
     raw = text.strip()
     if len(raw) > MAX_CHARS:
         raise QuantityError(f"{raw[:MAX_CHARS]!r}...: too long for a quantity")
+    return _parse_text(raw, tuple(expected))
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_text(raw: str, expected: tuple[str, ...]) -> Quantity:
+    """``parse_quantity`` of a stripped text, remembered: a rig file's revisions are read
+    together and repeat their quantities, and pint takes about 1 ms a parse (a Quantity is
+    frozen: the same object serves every caller)."""
+    allowed = " or ".join(expected)
     m = _QUANTITY.fullmatch(raw)
     if m is None:
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): write a number and "
