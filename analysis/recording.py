@@ -29,6 +29,7 @@ from analysis.logformat import (
     META_END,
     META_LOG,
     META_PLAN,
+    META_RIG,
     META_RUN,
     META_SPECIMEN,
     READABLE_FORMATS,
@@ -116,6 +117,15 @@ class Recording:
     @property
     def end(self) -> dict[str, Any]:
         return self.metadata.get(META_END, {})
+
+    @property
+    def rig_config(self) -> dict[str, Any]:
+        """The rig file the run used, as the log's ``rig`` record holds it (decoded; empty
+        when the log has none)."""
+        config = self.metadata.get(META_RIG, {}).get("config")
+        if isinstance(config, str):
+            config = _decode(config)
+        return config if isinstance(config, dict) else {}
 
     def row(self, role: str) -> int:
         """The row of ``data`` holding the channel with this role (``drivers.base.Role``)."""

@@ -24,8 +24,8 @@ def main(args) -> int:
           f"{run.backend_spec or run.backend}")
     rig = rec.metadata.get("rig", {})
     revision = rig.get("revision")
-    if revision is None and isinstance(rig.get("config"), dict):
-        revision = rig["config"].get("revision")
+    if revision is None:
+        revision = rec.rig_config.get("revision")
     current = rig.get("current_revision")
     _line(f"rig       {rig.get('name', '?')}"
           + (f", file {rig['file']}" if rig.get("file") else "")

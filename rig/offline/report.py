@@ -164,8 +164,7 @@ def _equipment_rows(rec) -> list[tuple[str, str]]:
                     f"{rig.get('revision', '?')}"),
             ("backend", rec.run.backend_spec or rec.run.backend),
             ("sample rate", f"{rec.sample_rate_hz:.6g} S/s")]
-    config = rig.get("config") if isinstance(rig.get("config"), dict) else {}
-    for c in config.get("channels", []):
+    for c in rec.rig_config.get("channels", []):
         rows.append((f"channel {c.get('name')}",
                      f"{c.get('role')}, {c.get('model') or c.get('kind', '')}; calibrated "
                      f"{c.get('calibrated') or 'unknown'}, due {c.get('due') or 'unknown'}"))

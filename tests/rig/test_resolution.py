@@ -61,6 +61,12 @@ def test_a_stepped_sines_nanometre_offsets_print_as_below_resolution(tmp_path):
     _, _, rec, _ = run(tmp_path, protocol_text(
         "- stepped_sine: {frequencies: [20 Hz, 24 Hz], excitation: 10 mN, settle: 2 s, "
         "record: 4 s}\n"))
+    # the floors use the noise the rig file states (0.15 mg, 0.2 mm/s), read from the log
+    from rig.planning.steps.resolution import noise_by_role
+
+    noise = noise_by_role(rec)
+    assert noise[Role.BEAM_VELOCITY][0] == pytest.approx(0.2e-3)
+    assert noise[Role.BASE_ACCELERATION][0] == pytest.approx(0.15e-3 * 9.80665)
     code, out = cli("analyze", str(rec.path), "--json")
     assert code == 0
     items = [i for s in json.loads(out)["steps"] for i in s.get("results", ())]

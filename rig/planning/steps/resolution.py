@@ -19,7 +19,6 @@ result its record, and a swept-sine row its tracking filter's bandwidth (``N = r
 
 from __future__ import annotations
 
-import json
 import math
 
 from drivers.base import STANDARD_GRAVITY, Role
@@ -46,15 +45,10 @@ SIGMAS = 3.0
 def noise_by_role(rec) -> dict[Role, tuple[float, float]]:
     """Each role's ``(noise rms, least step)`` (SI): the rig record's stated noise, at least the
     quantisation's."""
-    stated: dict[str, float] = {}
-    try:
-        config = json.loads(rec.metadata.get("rig", {}).get("config", "{}"))
-        for c in config.get("channels", ()):
-            if c.get("noise"):
-                stated[c["name"]] = float(c["noise"])
-        vib = config.get("vibrometer") or {}
-    except (TypeError, ValueError, AttributeError):
-        vib = {}
+    config = rec.rig_config
+    stated = {c["name"]: float(c["noise"]) for c in config.get("channels", ())
+              if isinstance(c, dict) and c.get("noise") and "name" in c}
+    vib = config.get("vibrometer") or {}
     out: dict[Role, tuple[float, float]] = {}
     for name, meta in rec.channel_meta.items():
         role = Role(meta.role) if meta.role in Role._value2member_map_ else None

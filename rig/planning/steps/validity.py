@@ -41,12 +41,10 @@ def bounds_of(rec) -> Bounds | None:
     if m:
         return Bounds(float(m["drive_v"]), float(m["alarm_band_db"]), float(m["distortion"]),
                       float(m["min_target_g"]), float(m.get("abort_band_db", 3.0)))
-    head, rig = rec.metadata.get("protocol", {}).get("head"), \
-        rec.metadata.get("rig", {}).get("config")
+    head, rig = rec.metadata.get("protocol", {}).get("head"), rec.rig_config
     if not head or not rig:
         return None
     head = head if isinstance(head, dict) else json.loads(head)
-    rig = rig if isinstance(rig, dict) else json.loads(rig)
     ctl, lim = head.get("control", {}), head.get("limits") or rig.get("limits", {})
     return Bounds(float(lim["drive"]), float(ctl.get("alarm_band", 1.0)), math.inf, 0.0,
                   float(ctl.get("abort_band", 3.0)))
