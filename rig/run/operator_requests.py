@@ -59,6 +59,12 @@ class LevelOffset:
     def factor(self, index: int) -> float:
         return 10.0 ** (self.db_at(index) / 20.0)
 
+    def db_over(self, index: np.ndarray) -> np.ndarray:
+        """:meth:`db_at` for an array of drive indices (the analysis' form; the engine asks
+        two a block, where numpy's call costs more than the arithmetic)."""
+        x = np.clip((np.asarray(index, dtype=float) - self._at) / self._ramp, 0.0, 1.0)
+        return self._from_db + (self.db - self._from_db) * x
+
 
 def offset_db(index: np.ndarray, levels) -> np.ndarray:
     """The offset (dB) at each drive index, replaying a log's ``level`` events
@@ -70,15 +76,15 @@ def offset_db(index: np.ndarray, levels) -> np.ndarray:
     for (at, db, ramp), end in zip(levels, ends, strict=True):
         off.set(db, at, ramp)
         m = (index >= at) & (index < end)
-        x = np.clip((index[m] - at) / off._ramp, 0.0, 1.0)
-        out[m] = off._from_db + (db - off._from_db) * x
+        out[m] = off.db_over(index[m])
     return out
 
 
 class Requests:
     """The queue between whoever asks (another thread) and the engine, which applies them at
-    its next block through :meth:`apply`. ``state()`` answers a request's feasibility at once
-    (from what the engine last said it plays: a snapshot, re-checked when applied)."""
+    its next block through :meth:`apply`. :meth:`ask` answers a request's feasibility at once
+    (from what the engine last said it plays, :meth:`playing`: a snapshot, re-checked when
+    applied)."""
 
     def __init__(self, limits: LevelLimits = LevelLimits()) -> None:
         self.limits = limits

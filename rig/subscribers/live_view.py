@@ -112,6 +112,7 @@ class LiveView:
         self._ended: str | None = None
         self._latched: dict[str, tuple[bytes, int | None]] = {}
         self._held, self._level_db, self._prompt = False, 0.0, ""
+        self._relay = None  # the SDK's log messages into the run's log, while serving
         #: answers the protocol's prompts from the live view (asked beside the terminal)
         self.remote = RemotePrompter(self._publish_prompt)
         self._encoder = LogEncoder()
@@ -138,7 +139,7 @@ class LiveView:
         passed on at once."""
         with self._lock:
             self._stop_fn, self._note_fn, self._request_fn = stop, note, request
-            if getattr(self, "_relay", None) is not None:
+            if self._relay is not None:
                 self._relay.note = note
             pending, self._pending = self._pending, None
             noted = list(self.commands)
@@ -313,7 +314,7 @@ class LiveView:
         if self._server is not None:
             done = stop_within(self._server.stop) and done
             self._server = None
-        relay = getattr(self, "_relay", None)
+        relay = self._relay
         if relay is not None:  # what the SDK logged is the run's; its logger is left as found
             logging.getLogger("foxglove").removeHandler(relay)
             relay.close()

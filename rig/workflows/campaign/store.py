@@ -145,6 +145,14 @@ class ResultStore:
         """The table of the tasks ``keys`` (as :meth:`rows` orders them), written task by task:
         one task's rows are in memory at a time, whatever the campaign's size. Returns the
         table's path and its row count."""
+        return self._write_parquet((self.rows([key]) for key in keys), name)
+
+    def write_table(self, rows: list[dict], name: str = TABLE) -> Path:
+        return self._write_parquet([rows], name)[0]
+
+    def _write_parquet(self, batches, name: str) -> tuple[Path, int]:
+        """Each batch of rows as a row group of one Parquet file, written beside and moved into
+        place (a reader never sees half a table)."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -154,8 +162,7 @@ class ResultStore:
         count = 0
         try:
             with pq.ParquetWriter(tmp, schema) as writer:
-                for key in keys:
-                    rows = self.rows([key])
+                for rows in batches:
                     if rows:
                         writer.write_table(pa.Table.from_pylist(
                             [{c: r.get(c) for c in COLUMNS} for r in rows], schema=schema))
@@ -167,23 +174,6 @@ class ResultStore:
             tmp.unlink(missing_ok=True)
             raise StoreError(_cannot(self.folder, exc)) from None
         return path, count
-
-    def write_table(self, rows: list[dict], name: str = TABLE) -> Path:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        schema = pa.schema([(c, getattr(pa, t)()) for c, t in COLUMNS.items()])
-        table = pa.Table.from_pylist([{c: r.get(c) for c in COLUMNS} for r in rows],
-                                     schema=schema)
-        path = self.folder / name
-        tmp = path.with_name(f".{name}.{os.getpid()}.tmp")
-        try:
-            pq.write_table(table, tmp)
-            os.replace(tmp, path)
-        except OSError as exc:
-            tmp.unlink(missing_ok=True)
-            raise StoreError(_cannot(self.folder, exc)) from None
-        return path
 
     def _write(self, path: Path, text: str) -> None:
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
