@@ -105,6 +105,12 @@ CONTROL_SCHEMA = {
         "response": {"type": ["number", "null"],
                      "description": "the limited response amplitude, SI (m/s or m); null "
                                     "without a response limit"},
+        "phase_deg": {"type": ["number", "null"],
+                      "description": "phase_lock only: the beam displacement's phase against "
+                                     "the modal force at the drive frequency; null until "
+                                     "measured"},
+        "phase_target_deg": {"type": "number", "description": "phase_lock only: its target"},
+        "locked": {"type": "boolean", "description": "phase_lock only: the lock holds"},
     },
 }
 RESPONSE_SCHEMA = {

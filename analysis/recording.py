@@ -249,24 +249,28 @@ def _segments(events: list[dict], problems: list[str]) -> list[SegmentEvent]:
 
 
 def _played(segments: list[SegmentEvent], events: list[dict]) -> list[SegmentEvent]:
-    """Each segment as it was played: the operator's holds (``resume`` events; one cut by the
-    run's end lasts to the end) lengthen it, and the level steps of its step (``level``
-    events: an offset holds to the step's end) go with it (see
-    :mod:`rig.run.operator_requests`)."""
+    """Each segment as it was played: a ``segment_done`` event ends it early, the operator's
+    holds (``resume`` events; one cut by the run's end lasts to the end) lengthen it, and the
+    level steps of its step (``level`` events: an offset holds to the step's end) go with it
+    (see :mod:`rig.run.operator_requests`)."""
     holds: dict[int, list] = {}
     levels: dict[int, list] = {}
+    ended: dict[int, int] = {}
     open_hold = None
     for e in events:
         kind = e.get("kind")
-        if kind not in ("hold", "resume", "level"):
+        if kind not in ("hold", "resume", "level", "segment_done"):
             continue
         try:
             at = int(e["drive_index"])
             seg = next((i for i, s in reversed(list(enumerate(segments)))
-                        if s.drive_index <= at), None)
+                        if s.drive_index < at or (s.drive_index == at and kind != "segment_done")),
+                       None)
             if seg is None:
                 continue
-            if kind == "hold":
+            if kind == "segment_done":
+                ended[seg] = int(e["samples"])
+            elif kind == "hold":
                 open_hold = (seg, at)
             elif kind == "resume":
                 holds.setdefault(seg, []).append((int(e["held_from"]), int(e["held_samples"])))
@@ -280,6 +284,8 @@ def _played(segments: list[SegmentEvent], events: list[dict]) -> list[SegmentEve
         holds.setdefault(open_hold[0], []).append((open_hold[1], 1 << 62))
     out = []
     for i, s in enumerate(segments):
+        if i in ended:  # it ended early (a phase lock that had settled)
+            s = s.model_copy(update={"samples": ended[i]})
         if i in holds or s.step in levels:
             h = tuple(holds.get(i, ()))
             s = s.model_copy(update={"holds": h, "levels": tuple(levels.get(s.step, ())),

@@ -69,7 +69,8 @@ def main(args) -> int:
                 print(f"  not periodic at the drive frequency ({s['direction']}) from "
                       f"{s['excitation_from_mN']:.2f} to {s['excitation_to_mN']:.2f} mN "
                       f"({s['windows']} windows): amplitudes there are not steady states")
-        for item in r.results:
+        table = r.extra.get("table")
+        for item in r.results if not (table and table.get("of_results")) else ():
             print("  " + ("NOT VALID (" + item["invalid"] + "): " if item.get("invalid") else "")
                   + ", ".join(f"{k} {resolution.shown(k, v, item)}" for k, v in item.items()
                               if k not in ("orbit", "invalid", "valid", resolution.KEY)))
@@ -79,11 +80,17 @@ def main(args) -> int:
             unit = "mN" if r.windows else "Hz"
             for line in labels.summary_text(r.extra[labels.KEY], unit):
                 print(line)
-        table = r.extra.get("table")
         if table:
-            print("  " + "".join(f"{c:>16}" for c in table["columns"]))
+            width = table.get("width", 16)
+            for line in table.get("notes", ()):
+                print(f"  {line}")
+            print("  " + "".join(f"{c:>{width}}" for c in table["columns"]))
             for row in table["rows"]:
-                print("  " + "".join(f"{v:16.4g}" for v in row))
+                print("  " + "".join(f"{v:>{width}}" if isinstance(v, str) else
+                                     f"{v:{width}.4g}" for v in row))
+            for item in r.results if table.get("of_results") else ():
+                if item.get("invalid"):
+                    print(f"  NOT VALID ({item['invalid']}): {item.get('point', '')}")
         for m in r.extra.get("modes", ()):
             print(f"  linear mode fitted ({m['direction']}): {m['natural_frequency_hz']:.3f} Hz, "
                   f"eta {m['eta']:.4f} ({m['points']} points, {m['rms_error'] * 100:.1f}% rms)")

@@ -153,6 +153,15 @@ class SineController:
     def sweeping(self) -> bool:
         return self._sweep is not None
 
+    @property
+    def sweep_law(self):
+        """The law the frequency follows now (a SweepLaw or a FrequencyPath), or None."""
+        return None if self._sweep is None else self._sweep[0]
+
+    def sweep_time(self, index) -> float:
+        """Seconds from the start of the sweep (or path) in progress to drive index ``index``."""
+        return (index - self._sweep[1]) / self.rate if self._sweep is not None else 0.0
+
     def frequency_at(self, index) -> np.ndarray | float:
         """The drive frequency at drive index ``index`` (Hz)."""
         if self._sweep is None:
@@ -173,8 +182,9 @@ class SineController:
 
     def new_tracker(self) -> ReferenceTracker:
         """A tracker of another channel against this drive's phase (see :meth:`track`)."""
-        lowest = self.frequency_hz if self._sweep is None else \
-            min(self._sweep[0].f_start, self._sweep[0].f_end)
+        law = None if self._sweep is None else self._sweep[0]
+        lowest = self.frequency_hz if law is None else \
+            getattr(law, "f_lowest", min(law.f_start, law.f_end))
         return ReferenceTracker(math.ceil(self.settings.tracker_cycles * self.rate / lowest) + 1)
 
     def track(self, tracker: ReferenceTracker, x: np.ndarray, first_index: int) -> complex:

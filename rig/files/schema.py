@@ -220,6 +220,23 @@ def _sweep_rate(value: Any) -> tuple[float, str]:
     return number, "log" if m.group(2) == "oct" else "linear"
 
 
+_PHASE = re.compile(r"\s*([-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+))\s*(deg|rad)\s*")
+
+
+def _phase(value: Any) -> float:
+    m = _PHASE.fullmatch(value) if isinstance(value, str) else None
+    if m is None:
+        raise ValueError(f"{value!r} is not a phase: write it in degrees ('-90 deg') or "
+                         "radians ('-1.571 rad')")
+    v = float(m.group(1))
+    v = math.radians(v) if m.group(2) == "deg" else v
+    if not -2 * math.pi <= v <= 2 * math.pi:
+        raise ValueError(f"{value!r} is out of range: allowed from -360 deg to 360 deg")
+    return v
+
+
+#: A phase angle, stored in radians.
+Phase = Annotated[float, BeforeValidator(_phase)]
 #: A sweep rate: (octaves per second, "log") or (Hz per second, "linear").
 SweepRate = Annotated[tuple[float, str], BeforeValidator(_sweep_rate)]
 #: An excitation level: (value in N or m/s^2, "force" or "acceleration").

@@ -29,7 +29,7 @@ from rig.control.safety import ABORT, SafetyMonitor
 from rig.planning.plan import PlannedStep, Segment
 from rig.run.metadata import RunMetadata
 from rig.run.operator_requests import Requests
-from rig.run.outcome import RunAbortError, RunResult
+from rig.run.outcome import RunAbortError, RunResult, with_failures
 from rig.run.programs import PlayContext, Player
 from rig.run.programs.sine_player import SineFamily
 from rig.run.prompts import AutoConfirm, Prompter, ask
@@ -185,34 +185,24 @@ class Engine:
                     outcome = "error" if outcome == "completed" else outcome
         except BackendError as exc:
             reason = f"{reason}; during the ramp-down: {exc}"
-            if outcome == "completed":
-                outcome = "error"
+            outcome = "error" if outcome == "completed" else outcome
         except Exception as exc:  # noqa: BLE001 - the backend is stopped below whatever happens
             reason = f"{reason}; the ramp-down failed ({type(exc).__name__}: {exc}), the " \
                      "output was stopped instead"
-            if outcome == "completed":
-                outcome = "error"
+            outcome = "error" if outcome == "completed" else outcome
         finally:
             try:
                 self.backend.stop()
             finally:
-                outcome, reason = self._with_failures(outcome, reason)
+                outcome, reason = with_failures(self.stream.fatal, outcome, reason)
                 self._publish_notes()
                 self._event("run_end", f"{outcome}: {reason}", outcome=outcome)
                 self.stream.publish(RunEnd(
                     self.r, outcome, reason, self.r, self.r / self.rate, self._steps_done,
                     len(self.steps), tuple(str(f) for f in self.stream.failures)))
                 # the end record itself may not have been kept
-                outcome, reason = self._with_failures(outcome, reason)
+                outcome, reason = with_failures(self.stream.fatal, outcome, reason)
         return outcome, reason
-
-    def _with_failures(self, outcome: str, reason: str) -> tuple[str, str]:
-        """An essential subscriber's failure is part of how the run ended: said in the reason,
-        and a run that would have completed ended as an error."""
-        fatal = self.stream.fatal
-        if fatal is None or str(fatal) in reason:
-            return outcome, reason
-        return ("error" if outcome == "completed" else outcome), f"{reason}; then {fatal}"
 
     def _ramp_down(self) -> BackendError | None:
         """Fade whatever is playing to 0 V over the ramp-down time, then flush the queue. If
@@ -263,6 +253,11 @@ class Engine:
                     f"({step.summary})", step=step.index, step_kind=step.kind)
         for seg in step.segments:
             self._run_segment(step, seg)
+            if self._playing is not None and self._playing.stop_step:  # said once, then cleared
+                stop, self._playing.stop_step = self._playing.stop_step, ""
+                self._event("step_stopped", f"step {step.index + 1}: {stop}; the rest of it is "
+                            "not played", step=step.index)
+                break
         self._fade_out(self.settings.step_ramp_s)
         self.requests.step_end(self.w, self._event)
         self._event("step_end", f"step {step.index + 1} done", step=step.index)
@@ -294,6 +289,11 @@ class Engine:
             t0 = done * self.n / self.rate
             self._pump(player.block(self.w, self.n, t0, (done + (not held)) * self.n / self.rate))
             done += not held
+            if done < blocks and player.done():  # it has what it waited for (settled)
+                self._event("segment_done", f"{seg.label}: done after "
+                            f"{done * self.n / self.rate:.3g} s", drive_index=self.w,
+                            samples=self.w - seg_start)
+                break
         self.requests.playing(None, False)
         player.end(self.w)
         self._end_segment()

@@ -27,3 +27,11 @@ class RunResult:
 
 
 __all__ = ["RunAbortError", "RunResult"]
+
+
+def with_failures(fatal, outcome: str, reason: str) -> tuple[str, str]:
+    """An essential subscriber's failure (``fatal``, or None) is part of how the run ended:
+    said in the reason, and a run that would have completed ended as an error."""
+    if fatal is None or str(fatal) in reason:
+        return outcome, reason
+    return ("error" if outcome == "completed" else outcome), f"{reason}; then {fatal}"

@@ -71,6 +71,11 @@ class ControlUpdate:
     status: str  # ok | alarm | saturated | notched
     notch_db: float = 0.0  # how far the response limit lowered the target, dB
     response: float = float("nan")  # the limited response amplitude, SI (nan: no limit)
+    #: a phase-locked drive's measured phase and its target (rad: the beam displacement's
+    #: against the modal force; nan: no phase lock), and whether the lock holds
+    phase: float = float("nan")
+    phase_target: float = float("nan")
+    locked: bool | None = None
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ Each step type is one class in one module (a :class:`~rig.planning.steps.base.St
 its
 schema, its segments, its ``rig check`` summary, its expected levels and what ``rig analyze``
 makes of its data. The built-in ones: ``prompt``, ``loop_check``, ``dwell``, ``level_sweep``,
-``stepped_sine``, ``swept_sine``, ``ring_down``, ``record``, ``random``.
+``stepped_sine``, ``swept_sine``, ``ring_down``, ``record``, ``random``, and the phase-locked
+``resonance_dwell``, ``backbone`` and ``phase_sweep`` (:mod:`rig.planning.steps.phase_plan`).
 
 Adding a step type
 ------------------
@@ -41,20 +42,23 @@ from __future__ import annotations
 
 import importlib.metadata
 
+from rig.planning.steps.backbone import Backbone
 from rig.planning.steps.base import StepType
 from rig.planning.steps.dwell import Dwell
 from rig.planning.steps.level_sweep import LevelSweep
 from rig.planning.steps.loop_check import LoopCheck
+from rig.planning.steps.phase_sweep import PhaseSweep
 from rig.planning.steps.prompt import Prompt
 from rig.planning.steps.random import Random
 from rig.planning.steps.record import Record
+from rig.planning.steps.resonance_dwell import ResonanceDwell
 from rig.planning.steps.ring_down import RingDown
 from rig.planning.steps.stepped_sine import SteppedSine
 from rig.planning.steps.swept_sine import SweptSine
 
 ENTRY_POINT_GROUP = "rig.steps"
 BUILTIN = (Prompt, LoopCheck, LevelSweep, Dwell, SteppedSine, SweptSine, RingDown, Record,
-           Random)
+           Random, ResonanceDwell, Backbone, PhaseSweep)
 
 
 class StepRegistry:

@@ -8,7 +8,8 @@ the safety monitor check every block. The planner checks the limits against what
 says it will reach (:meth:`~rig.run.programs.base.DriveProgram.peaks`), not against kind names.
 
 The built-in programs: ``check``, ``control``, ``free``, ``open`` (:mod:`rig.run.programs.sine`),
-``random`` (:mod:`rig.run.programs.random`) and ``prompt``. A package adds one under the
+``phase_lock`` (:mod:`rig.run.programs.phase_lock`), ``random``
+(:mod:`rig.run.programs.random`) and ``prompt``. A package adds one under the
 ``rig.programs`` entry-point group (``name = "pkg.module:Class"``). An unknown kind is an
 error where it is met (planning, or reading a log), never a default.
 """
@@ -20,12 +21,14 @@ from typing import Any
 
 from rig.run.programs.base import DriveProgram, Peaks, PlayContext, Player
 from rig.run.programs.envelope import Envelope
+from rig.run.programs.phase_lock import PhaseLock
 from rig.run.programs.prompt import PromptProgram
 from rig.run.programs.random import RandomProgram
 from rig.run.programs.sine import SINE_PROGRAMS, SineCheck, SineControl, SineFree, SineOpen
 
 ENTRY_POINT_GROUP = "rig.programs"
-BUILTIN: tuple[type[DriveProgram], ...] = (*SINE_PROGRAMS, RandomProgram, PromptProgram)
+BUILTIN: tuple[type[DriveProgram], ...] = (*SINE_PROGRAMS, PhaseLock, RandomProgram,
+                                           PromptProgram)
 
 
 class UnknownProgramError(ValueError):
@@ -80,6 +83,6 @@ class ProgramRegistry:
         return reg
 
 
-__all__ = ["DriveProgram", "Envelope", "Peaks", "PlayContext", "Player", "ProgramRegistry",
-           "PromptProgram", "RandomProgram", "SineCheck", "SineControl", "SineFree", "SineOpen",
-           "UnknownProgramError"]
+__all__ = ["DriveProgram", "Envelope", "PhaseLock", "Peaks", "PlayContext", "Player",
+           "ProgramRegistry", "PromptProgram", "RandomProgram", "SineCheck", "SineControl",
+           "SineFree", "SineOpen", "UnknownProgramError"]

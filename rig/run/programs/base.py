@@ -82,6 +82,9 @@ class Player(ABC):
 
     #: The program it plays.
     program: DriveProgram
+    #: Set (to the reason) when the rest of the step is not to be played (a backbone's stop
+    #: criterion was met); the engine reads it after each segment.
+    stop_step: str = ""
 
     def begin(self, at_index: int) -> None:  # noqa: B027 - optional hook
         """The segment starts: its first drive sample will be ``at_index``."""
@@ -107,6 +110,11 @@ class Player(ABC):
     def observe(self, block: Block, checks: bool, step: int, segment) -> None:  # noqa: B027
         """Measure one input block (``segment`` is the segment in progress, or None between
         segments); raise :class:`rig.run.outcome.RunAbortError` to abort when ``checks``."""
+
+    def done(self) -> bool:
+        """Whether the segment may end now, before its duration (a phase lock that has
+        settled); the engine asks after each block and logs a ``segment_done`` event."""
+        return False
 
     def continues_into(self, program: DriveProgram) -> bool:
         """Whether ``program`` can take over the drive as it is now, without a fade."""

@@ -64,7 +64,9 @@ class SinePlayer(Player):
         return self.ctl.amplitude
 
     def continues_into(self, program: DriveProgram) -> bool:
-        return program.kind in SINE_KINDS and program.frequency_hz == self.ctl.frequency_hz
+        # a phase lock takes the drive over as it is, from the frequency it holds
+        return program.kind in (*SINE_KINDS, "phase_lock") and \
+            program.frequency_hz == self.ctl.frequency_hz and not self.ctl.sweeping
 
     def begin(self, at_index: int) -> None:
         p, ctl, fam = self.program, self.ctl, self.fam

@@ -1,0 +1,137 @@
+"""What the phase-locked step types (``resonance_dwell``, ``backbone``, ``phase_sweep``) share in
+planning: their common keys, the approach (loop check and ramp up at the start frequency), and
+the ``phase_lock`` programs with their gains in closed form.
+
+The gains (:func:`rig.control.phase_lock.gains`, scheduled for the target phase by
+:func:`rig.control.phase_lock.schedule`) come from the mode's decay time and the
+loop's delay. The decay time is the rig file's identified mode where ``rig calibrate`` wrote
+one (``mode: {natural_frequency, damping_ratio}``), else the specimen's model: eq 4.10's
+linear damping ``eta g'`` decays at ``eta omega_0 / 2`` whatever the compression, so
+``tau = 2 / (eta omega_0)``. The delay is the rig's: drive queued, AO-to-AI latency, half a block
+and half the estimator's window at the start frequency.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import Field, model_validator
+
+from rig.files.schema import MAX_STEP_S, Frequency, Model, Phase, Q
+from rig.planning.plan import Segment
+from rig.run.programs import Envelope, PhaseLock
+
+#: The frequencies checked for the peaks and the predicted response of a phase-locked step.
+CHECK_POINTS = 16
+#: The default range of the frequency about the start frequency (a factor each way).
+DEFAULT_RANGE = 1.5
+
+
+class FrequencyRange(Model):
+    from_: Frequency = Field(alias="from")
+    to: Frequency
+
+    model_config = Model.model_config | {"populate_by_name": True}
+
+    @model_validator(mode="after")
+    def _order(self):
+        if not self.from_ < self.to:
+            raise ValueError(f"the range's 'from' ({self.from_:g} Hz) must be below its 'to' "
+                             f"({self.to:g} Hz)")
+        return self
+
+
+class LockKeys(Model):
+    """Keys every phase-locked step has (people's units in the file, SI here)."""
+
+    frequency: Frequency | None = None  # the start; default: the specimen's linear resonance
+    range: FrequencyRange | None = None  # where the frequency may go
+    band: Phase = "10 deg"  # the lock band
+    loss_hold: Q("time", unit="s", gt=0, le=60) = "1 s"
+    settle: Q("time", unit="s", gt=0, le=3600) = "20 s"  # the longest wait for a settled point
+    settle_cycles: int = Field(16, ge=4, le=10000)
+    settle_band: Phase = "0.5 deg"
+    rate: Q("frequency", unit="Hz", gt=0, le=50) = "2 Hz"  # the frequency's rate, Hz per s
+
+
+def start_frequency(step, ctx) -> float:
+    """The step's start frequency: as written, else the specimen's linear resonance (of the
+    well it sits in: ``sqrt(A)`` or ``sqrt(-2A)`` times the uncompressed one)."""
+    if step.frequency is not None:
+        return step.frequency
+    m = ctx.motor
+    a = m.linear_coefficient
+    return m.natural_frequency_hz * math.sqrt(a if a > 0 else -2 * a)
+
+
+def frequency_range(step, ctx) -> tuple[float, float]:
+    if step.range is not None:
+        return step.range.from_, step.range.to
+    f = start_frequency(step, ctx)
+    return f / DEFAULT_RANGE, f * DEFAULT_RANGE
+
+
+def planned_frequencies(step) -> tuple[float, ...]:
+    """The frequencies the planner predicts the response at: across the range when the step
+    gives one, else its start frequency (none when neither is written)."""
+    if step.range is not None:
+        lo, hi = step.range.from_, step.range.to
+        return tuple(lo * (hi / lo) ** (k / (CHECK_POINTS - 1)) for k in range(CHECK_POINTS))
+    return () if step.frequency is None else (step.frequency,)
+
+
+def mode_time(ctx) -> float:
+    """The mode's decay time tau = 1 / (zeta omega_n), s: the rig file's identified mode, else
+    the model's (see the module docstring)."""
+    mode = getattr(ctx.protocol.rig, "mode", None)
+    if mode is not None:
+        return 1.0 / (mode.damping_ratio * 2 * math.pi * mode.natural_frequency)
+    m = ctx.motor
+    return 2.0 / (m.eta * m.omega0)
+
+
+def lock_gains(step, ctx):
+    """The PI gains for this step, in closed form (see the module docstring)."""
+    from rig.control.phase_lock import gains, loop_delay
+
+    daq = ctx.protocol.rig.daq
+    f0 = start_frequency(step, ctx)
+    delay = loop_delay(daq.queue_blocks * daq.block_size, daq.ai_latency, daq.block_size,
+                       daq.sample_rate, CYCLES, f0)
+    return gains(mode_time(ctx), delay)
+
+
+#: Drive cycles in the phase estimator's window.
+CYCLES = 2
+
+
+def approach(step, ctx, a: float) -> list[Segment]:
+    """Loop check and ramp up to ``a`` (m/s^2) at the start frequency."""
+    f = start_frequency(step, ctx)
+    return [ctx.check(f, min(ctx.check_level, a), ctx.check_time),
+            ctx.ramp("ramp up", f, min(ctx.check_level, a), a)]
+
+
+def ramp_down(step, ctx, a: float, phase: float) -> Segment:
+    """The level ramped from ``a`` to 0 with the lock held (the step's last segment)."""
+    r = ctx.ramp_time(a, 0.0)
+    return lock_segment(step, ctx, "ramp down", Envelope("ramp", a, 0.0, r), phase, r,
+                        record=False, judged=False)
+
+
+def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, duration: float, *,
+                 until: str = "", record: bool = True, stop_velocity: float = 0.0,
+                 judged: bool = True) -> Segment:
+    """A ``phase_lock`` segment of this step."""
+    from rig.control.phase_lock import schedule
+
+    g = lock_gains(step, ctx)
+    lo, hi = frequency_range(step, ctx)
+    program = PhaseLock(
+        frequency=start_frequency(step, ctx), envelope=envelope, phase=phase, f_min=lo,
+        f_max=hi, kp_hz_per_rad=g.kp_hz_per_rad * schedule(phase, g),
+        ti_s=g.ti_s, rate_hz_s=step.rate,
+        lock_band=step.band, loss_hold_s=step.loss_hold, cycles=CYCLES, until=until,
+        settle_band=step.settle_band, settle_cycles=step.settle_cycles,
+        stop_velocity=stop_velocity, judged=judged, mode_time_s=g.mode_time_s)
+    return Segment(program, label, min(duration, MAX_STEP_S), record=record)

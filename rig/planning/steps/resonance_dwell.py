@@ -1,0 +1,78 @@
+"""``resonance_dwell``: lock the phase at the resonance and dwell there, the frequency following
+the resonance as the specimen changes (the track-and-dwell of commercial sine controllers).
+
+    - resonance_dwell: {excitation: 5 mN, frequency: 48 Hz, dwell: 30 s}
+
+``frequency`` is where the search starts (a swept sine's fitted mode; default: the specimen's
+linear resonance); ``phase`` the target (default -90 deg: phase resonance, the displacement in
+quadrature with the modal force); ``dwell`` a time, or ``cycles`` a count of drive cycles.
+Segments: loop check, ramp up, lock (until locked and settled, at most ``settle``), dwell
+(recorded), ramp down (locked). ``rig analyze`` gives the frequency and phase against time and
+the response.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from rig.files.schema import Level, Phase, Q
+from rig.planning.steps.base import StepType
+from rig.planning.steps.phase_plan import (
+    LockKeys,
+    approach,
+    lock_segment,
+    planned_frequencies,
+    ramp_down,
+    start_frequency,
+)
+from rig.run.programs import Envelope
+
+
+class ResonanceDwellStep(LockKeys):
+    excitation: Level
+    phase: Phase = "-90 deg"
+    dwell: Q("time", unit="s", gt=0, le=7 * 24 * 3600) | None = None
+    cycles: int | None = Field(None, ge=1, le=10_000_000)
+
+
+class ResonanceDwell(StepType):
+    name = "resonance_dwell"
+    model = ResonanceDwellStep
+
+    def _dwell_s(self, step, ctx) -> float:
+        if step.dwell is not None:
+            return step.dwell
+        if step.cycles is not None:
+            return step.cycles / start_frequency(step, ctx)
+        return 30.0
+
+    def segments(self, step, ctx):
+        a = ctx.acceleration(step.excitation)
+        hold = Envelope("hold", a)
+        return [*approach(step, ctx, a),
+                lock_segment(step, ctx, "lock", hold, step.phase, step.settle,
+                                until="settled", record=False),
+                lock_segment(step, ctx, "dwell", hold, step.phase, self._dwell_s(step, ctx)),
+                ramp_down(step, ctx, a, step.phase)]
+
+    def frequencies(self, step):
+        return planned_frequencies(step)
+
+    def summary(self, step, lo, hi) -> str:
+        return f"{hi * 1e3:.3g} mN, phase {_deg(step.phase)} deg, frequency free"
+
+    def analyze(self, data):
+        from rig.planning.steps.phase_points import lock_results
+
+        return lock_results(data, series=True)
+
+    def figure(self, result, data):
+        from analysis.phase_figure import track_figure
+
+        return track_figure(result, data)
+
+
+def _deg(rad: float) -> str:
+    import math
+
+    return f"{math.degrees(rad):.4g}"

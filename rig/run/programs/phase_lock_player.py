@@ -1,0 +1,244 @@
+"""The player of ``phase_lock`` (:mod:`rig.run.programs.phase_lock`): the sine controller of the
+run holds the level along a :class:`~rig.control.frequency_path.FrequencyPath`, and a
+:class:`~rig.control.phase_lock.PhaseLoop` sets that path's frequency block by block from the
+phase it measures."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import replace
+
+import numpy as np
+
+from analysis.chirp import ReferenceTracker
+from analysis.steady import ac_coupling_response
+from drivers.base import Role
+from rig.control.distortion import distortion
+from rig.control.frequency_path import FrequencyPath
+from rig.control.phase_lock import PhaseLoop, displacement_phase
+from rig.control.safety import ABORT, ALARM
+from rig.run.outcome import RunAbortError
+from rig.run.programs.base import DriveProgram, PlayContext, Player
+from rig.run.programs.sine_player import SINE_KINDS, SineFamily
+from rig.run.records import ControlUpdate
+
+#: Below these amplitudes (m/s^2, m/s) the phase is not measured (noise).
+MIN_ACCELERATION, MIN_VELOCITY = 0.005, 1e-5
+#: The level is settled when the controller's error stays within this (dB).
+LEVEL_SETTLED_DB = 0.25
+
+
+class LockFamily:
+    """The loop, its frequency path and its trackers, shared by a step's phase_lock segments."""
+
+    def __init__(self, ctx: PlayContext, program, sine: SineFamily, at_index: int) -> None:
+        ctl = sine.controller
+        if program.frequency != ctl.frequency_hz or ctl.sweeping:
+            ctl.set_frequency(program.frequency, at_index)
+            sine.guard(at_index)
+        self.path = FrequencyPath(ctl.frequency_hz, min(program.f_min, ctl.frequency_hz))
+        ctl.start_sweep(self.path, at_index)
+        sine.guard(at_index)  # the level's tracker starts afresh along the path
+        self.loop = PhaseLoop(program.settings(), ctl.frequency_hz)
+        self.points: list[tuple[float, float]] = []  # (target rad, frequency Hz) settled
+        cap = math.ceil(program.cycles * ctx.rate / self.path.f_lowest) + 1
+        self.trackers = (ReferenceTracker(cap), ReferenceTracker(cap))
+
+    @classmethod
+    def of(cls, ctx: PlayContext, program, sine: SineFamily, at_index: int) -> LockFamily:
+        fam = ctx.shared.get("phase_lock")
+        if fam is None or sine.controller.sweep_law is not fam.path:
+            fam = ctx.shared["phase_lock"] = cls(ctx, program, sine, at_index)
+        fam.loop.settings = program.settings()
+        return fam
+
+
+class PhaseLockPlayer(Player):
+    def __init__(self, program, ctx: PlayContext) -> None:
+        self.program = program
+        self.ctx = ctx
+        self.sine = SineFamily.of(ctx)
+        self.ctl = self.sine.controller
+        info = ctx.info
+        self._acc = info.row(Role.BASE_ACCELERATION)
+        self._vel = info.row(Role.BEAM_VELOCITY)
+        self._ac_hz = info.channels[self._acc].ac_coupling_hz
+        self._lab = info.vibrometer_frame == "lab"
+        self.lock: LockFamily | None = None
+        self._history: deque = deque()  # (input index, |error| rad, |V| m/s, level error dB)
+        self._settled = False
+        self._alarmed = False
+        self._ever_locked = False
+        self.stop_step = ""
+        self._begin_w = 0
+
+    @property
+    def level(self) -> float:
+        return self.ctl.amplitude
+
+    def continues_into(self, program: DriveProgram) -> bool:
+        if program.kind == "phase_lock":
+            return True
+        return program.kind in SINE_KINDS and program.frequency_hz == self.ctl.frequency_hz
+
+    def begin(self, at_index: int) -> None:
+        self._begin_w = at_index
+        self.lock = LockFamily.of(self.ctx, self.program, self.sine, at_index)
+        self.lock.loop.retarget(self.program.phase, self._predicted())
+        self._ever_locked = self.lock.loop.locked
+        if self.sine.limiter is not None:
+            self.sine.limiter.restart(self.ctl)
+
+    def _predicted(self) -> float:
+        """The frequency change (Hz) a new phase target needs, predicted: the secant through
+        the last two settled points, else the linear mode's slope ``df/dphi = -1 / (2 pi tau
+        sin^2 phi)`` at the mean phase (at most a tenth of the frequency either way)."""
+        loop, p = self.lock.loop, self.program
+        d = p.phase - loop.target
+        if d == 0:
+            return 0.0
+        pts = self.lock.points
+        if len(pts) >= 2 and pts[-1][0] != pts[-2][0]:
+            (p0, f0), (p1, f1) = pts[-2], pts[-1]
+            slope = (f1 - f0) / (p1 - p0)
+        elif p.mode_time_s > 0:
+            mid = 0.5 * (p.phase + loop.target)
+            slope = -1.0 / (2 * math.pi * p.mode_time_s * max(math.sin(mid) ** 2, 1e-3))
+        else:
+            return 0.0
+        cap = 0.1 * loop.frequency_hz
+        return float(np.clip(slope * d, -cap, cap))
+
+    def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
+        ctl, p = self.ctl, self.program
+        self.lock.path.set(ctl.sweep_time(start), self.lock.loop.frequency_hz)
+        env = p.envelope
+        lo, hi = env.at(t0), env.at(t1)
+        req = self.ctx.requests
+        if req is not None:
+            lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
+        lim = self.sine.limiter
+        if lim is not None:
+            lo, hi, change = lim.notched(lo, hi, n, self.ctx.r, ctl.frequency_hz)
+            if change is not None:
+                self.ctx.event(change[0], change[1], **change[2])
+        return ctl.drive_block(start, n, lo, hi)
+
+    def fade(self):
+        ctl = self.ctl
+        start = ctl.amplitude
+        return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
+
+    def done(self) -> bool:
+        return self.program.until == "settled" and self._settled
+
+    def _phase(self, block) -> tuple[float, float, float]:
+        """(phase rad or nan, |V| m/s, frequency Hz) of this input block's window."""
+        ctl, p = self.ctl, self.program
+        idx = np.arange(block.index, block.index + block.n) - ctl.latency
+        f = float(ctl.frequency_at(idx[-1]))
+        window = round(p.cycles * ctl.rate / f)
+        phase = ctl.phase_at(idx)
+        ta, tv = self.lock.trackers
+        a = ta.update(np.asarray(block.data[self._acc], dtype=np.float64), phase, window)
+        v = tv.update(np.asarray(block.data[self._vel], dtype=np.float64), phase, window)
+        if not ta.ready(ta.window):
+            return math.nan, math.nan, f
+        w = 2 * math.pi * f
+        if self._ac_hz > 0:
+            a = a / complex(ac_coupling_response(f, self._ac_hz))
+        if self._lab:
+            v = v - a / (1j * w)
+        if abs(a) < MIN_ACCELERATION or abs(v) < MIN_VELOCITY:
+            return math.nan, abs(v), f
+        return displacement_phase(a, v), abs(v), f
+
+    def observe(self, block, checks: bool, step: int, segment) -> None:
+        ctl, sine, p = self.ctl, self.sine, self.program
+        state = ctl.measure(block.data[sine.acc_row], block.index)
+        phase, vel, f_meas = self._phase(block)
+        loop = self.lock.loop
+        locked = loop.locked
+        if segment is not None and not math.isnan(phase):
+            ls = loop.update(phase, block.n / ctl.rate)
+            locked = ls.locked
+            self._ever_locked |= locked
+            self._note(block.index, abs(ls.error), vel, state.error_db)
+            judged = checks and p.judged
+            if judged and ls.alarm and not self._alarmed:
+                self.ctx.event("alarm", f"phase lock: error {math.degrees(ls.error):+.1f} deg, "
+                               f"beyond +-{math.degrees(loop.settings.lock_band):g} deg at "
+                               f"{f_meas:.4g} Hz")
+            self._alarmed = ls.alarm
+            if judged and ls.lost:
+                raise RunAbortError(
+                    f"loss of phase lock: error {math.degrees(ls.error):+.1f} deg beyond "
+                    f"+-{math.degrees(loop.settings.lock_band):g} deg for "
+                    f"{loop.settings.loss_hold_s:g} s at {f_meas:.4g} Hz", code="phase_lock")
+            if p.stop_velocity > 0 and locked and vel >= p.stop_velocity and not self.stop_step:
+                self.stop_step = (f"the response reached {vel * 1e3:.4g} mm/s (stop at "
+                                  f"{p.stop_velocity * 1e3:.4g} mm/s)")
+        status = "ok"
+        lim = sine.limiter
+        if lim is not None and segment is not None:
+            lim.observe(ctl, block)
+            if lim.notch_db > 0.01:
+                status = "notched"
+        if segment is not None:
+            state = replace(state, distortion=distortion(
+                block.data[sine.acc_row], self.ctx.rate, ctl.frequency_hz, block.index))
+        if checks and segment is not None and block.index >= sine.guard_until:
+            d = self.ctx.safety.check_control(state, block.n / self.ctx.rate,
+                                              ctl.nominal_gain(ctl.frequency_hz))
+            if d.level == ABORT:
+                raise RunAbortError(d.reason, code=d.code)
+            if d.level == ALARM:
+                self.ctx.event("alarm", d.reason)
+                status = "alarm"
+        if checks and state.saturated:
+            status = "saturated"
+        state = replace(state, frequency_hz=f_meas)
+        self.ctx.publish(ControlUpdate(
+            block.index, step, segment.label if segment is not None else "", state, status,
+            *((lim.notch_db, lim.response) if lim is not None else (0.0, math.nan)),
+            phase=phase, phase_target=loop.target, locked=locked))
+
+    def _note(self, index: int, error: float, vel: float, level_db: float) -> None:
+        """Keep the settle window's history; settled when all of it is within bounds."""
+        p = self.program
+        hist = self._history
+        hist.append((index, error, vel, level_db))
+        span = round(p.settle_cycles * self.ctl.rate / self.lock.loop.frequency_hz)
+        while len(hist) > 1 and hist[0][0] < index - span:
+            hist.popleft()
+        if hist[-1][0] - hist[0][0] < span - self.ctx.block_size or not self.lock.loop.locked:
+            self._settled = False
+            return
+        errs = [h[1] for h in hist]
+        vels = [h[2] for h in hist]
+        levels = [h[3] for h in hist]
+        mean = sum(vels) / len(vels)
+        self._settled = (max(errs) <= p.settle_band and mean > 0
+                         and (max(vels) - min(vels)) <= p.settle_tolerance * mean
+                         and all(abs(x) <= LEVEL_SETTLED_DB for x in levels
+                                 if not math.isnan(x)))
+
+    def end(self, at_index: int) -> None:
+        if self.program.until == "settled" and not self._ever_locked:
+            raise RunAbortError(
+                f"phase lock not found: the phase did not come within "
+                f"+-{math.degrees(self.lock.loop.settings.lock_band):g} deg of "
+                f"{math.degrees(self.program.phase):.4g} deg between {self.program.f_min:g} and "
+                f"{self.program.f_max:g} Hz", code="phase_lock")
+        if self.program.until == "settled" and self._settled:
+            self.lock.points.append((self.program.phase, self.lock.loop.frequency_hz))
+        if self.program.until == "settled" and not self._settled:
+                self.ctx.event("not_settled", f"{self.program.describe()}: the response had not "
+                           f"settled after {(at_index - self._begin_w) / self.ctl.rate:.3g} s; "
+                           f"the next segment starts as it is")
+
+    def on_gap(self, at_index: int) -> None:
+        self.sine.guard(at_index)
+        self._history.clear()
+        self._settled = False
