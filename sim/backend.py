@@ -38,7 +38,7 @@ from drivers.drive_check import check_drive
 from sim.acquisition import acquire
 from sim.config import SimConfig
 from sim.drive_queue import DriveQueue
-from sim.faults import ONCE, amplifier_limit, sensor_fault_mask
+from sim.faults import ONCE, amplifier_limit, sensor_fault_mask, stiffness_factor
 from sim.model_channels import MODEL_ROLES, ModelChannels
 from sim.noise import ChunkedNormals
 from sim.pacing import CODE_DRIVE_UNDERFLOW, PacedClock
@@ -46,6 +46,7 @@ from sim.plant import (
     OUT_BEAM_V,
     OUT_BEAM_X,
     OUT_ROWS,
+    P_K1,
     P_YLIM,
     STATE_SIZE,
     X_BEAM,
@@ -91,6 +92,7 @@ class SimBackend:
         rate = cfg.adc.coerce_rate(self.request.sample_rate_hz)
         self._rate = rate
         self._plant = plant_vector(cfg.motor, cfg.shaker, rate, cfg.substeps)
+        self._k1 = float(self._plant[P_K1])
         self._sensors = sensor_vector(cfg.accelerometer, cfg.vibrometer, cfg.adc, rate)
         scales = full_scales(cfg.accelerometer, cfg.vibrometer, cfg.adc)
         lsb = cfg.adc.lsb_v
@@ -343,6 +345,7 @@ class SimBackend:
             t0, t1 = self._plant_index / self._rate, (self._plant_index + n) / self._rate
             self._plant[P_YLIM] = amplifier_limit(self._faults, t0,
                                                   self.config.shaker.input_limit_v)
+            self._plant[P_K1] = self._k1 * stiffness_factor(self._faults, t0)
             mask = sensor_fault_mask(self._faults, t0, t1)
         else:
             mask = 0

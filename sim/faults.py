@@ -12,6 +12,7 @@ A fault is ``kind@time[+duration][=value]``; several are joined with ``;``, e.g.
 | device_error      | the device reports an error on the next read (below) | code (-200279)   |
 | drive_underflow   | the host stalls: the output runs dry                 | -                |
 | process_kill      | the process running the rig dies (SIGKILL)           | -                |
+| detune            | the specimen's linear stiffness jumps by a factor    | factor (1.3)     |
 
 Without a duration a fault lasts to the end of the run.
 
@@ -39,6 +40,7 @@ KINDS = {
     "device_error": -200279.0,
     "drive_underflow": None,
     "process_kill": None,
+    "detune": 1.3,
 }
 
 #: The latest a fault can happen, s (a week of rig time).
@@ -48,6 +50,7 @@ VALUE_RANGES = {
     "amplifier_clip": (1e-6, 10.0, "the amplifier's output limit in volts"),
     "lost_samples": (1, 10_000_000, "the number of samples lost"),
     "device_error": (-(2**31), -1, "a (negative) DAQmx error code"),
+    "detune": (0.01, 100.0, "the factor on the specimen's linear stiffness"),
 }
 
 _FAULT = re.compile(
@@ -123,6 +126,15 @@ def amplifier_limit(faults: tuple[Fault, ...], t_s: float, normal_v: float) -> f
         if f.kind == "amplifier_clip" and f.active(t_s):
             clip = min(clip, float(f.effective_value))
     return clip
+
+
+def stiffness_factor(faults: tuple[Fault, ...], t_s: float) -> float:
+    """The factor on the specimen's linear stiffness at ``t_s`` (a ``detune`` fault's)."""
+    factor = 1.0
+    for f in faults:
+        if f.kind == "detune" and f.active(t_s):
+            factor *= float(f.effective_value)
+    return factor
 
 
 def parse_faults(text: str) -> tuple[Fault, ...]:

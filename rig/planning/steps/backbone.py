@@ -74,7 +74,7 @@ class Backbone(StepType):
             env = Envelope("ramp", prev, a, ramp) if ramp > 0 else Envelope("hold", a)
             segs.append(lock_segment(step, ctx, f"settle {k}", env, step.phase,
                                         max(step.settle, ramp), until="settled",
-                                        record=False))
+                                        record=False, judged=False))
             segs.append(lock_segment(step, ctx, f"point {k}", Envelope("hold", a),
                                         step.phase, step.record,
                                         stop_velocity=step.stop or 0.0))

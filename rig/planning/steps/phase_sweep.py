@@ -59,7 +59,8 @@ class PhaseSweep(StepType):
         segs = approach(step, ctx, a)
         for k, phi in enumerate(phases_of(step), 1):
             segs.append(lock_segment(step, ctx, f"settle {k}", hold, phi, step.settle,
-                                        until="settled", record=False))
+                                        until="settled", record=False,
+                                   judged=False))
             segs.append(lock_segment(step, ctx, f"point {k}", hold, phi, step.record))
         segs.append(ramp_down(step, ctx, a, phi))
         return segs

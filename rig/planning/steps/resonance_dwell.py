@@ -51,7 +51,7 @@ class ResonanceDwell(StepType):
         hold = Envelope("hold", a)
         return [*approach(step, ctx, a),
                 lock_segment(step, ctx, "lock", hold, step.phase, step.settle,
-                                until="settled", record=False),
+                                until="settled", record=False, judged=False),
                 lock_segment(step, ctx, "dwell", hold, step.phase, self._dwell_s(step, ctx)),
                 ramp_down(step, ctx, a, step.phase)]
 

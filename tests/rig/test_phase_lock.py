@@ -1,0 +1,100 @@
+"""Phase control (issue 27): the frequency path, and the backbone measured on the simulated rig
+against an independent reference: scipy's DOP853 shooting on eq 4.10, the frequency found by
+root-finding on the displacement's phase (not the product's own exact orbits)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, fsolve
+
+from rig.cli import main
+from rig.control.frequency_path import FrequencyPath
+from sim.motor import MotorParams
+
+BACKBONE = str(Path(__file__).resolve().parents[2] / "protocols" / "backbone-k2370kN-p0.yaml")
+
+
+def test_the_frequency_path_is_phase_continuous_and_sums_its_cycles():
+    path = FrequencyPath(40.0, 30.0)
+    path.set(0.5, 42.0)
+    path.set(0.75, 41.0)
+    # by hand: 40 Hz for 0.5 s, 42 Hz for 0.25 s, then 41 Hz
+    assert float(path.cycles(1.0)) == pytest.approx(20.0 + 10.5 + 10.25, abs=1e-12)
+    eps = 1e-9
+    assert float(path.cycles(0.5 - eps)) == pytest.approx(float(path.cycles(0.5 + eps)), abs=1e-6)
+    assert path.frequency(0.6) == 42.0 and path.f_end == 41.0
+    assert float(path.cycles(-0.1)) == pytest.approx(-4.0)
+
+
+def _phase_at(motor: MotorParams, force: float, f_hz: float, guess):
+    """The displacement's phase against the force on the periodic orbit at f_hz (scipy)."""
+    a, b, eta, eta_a = (motor.linear_coefficient, motor.cubic_coefficient, motor.eta,
+                        motor.eta_a)
+    z = -force / (motor.modal_stiffness * motor.length)
+    w = 2 * math.pi * f_hz / motor.omega0
+    period = 2 * math.pi / w
+
+    def rhs(t, y):
+        g, gp = y
+        return [gp, z * math.cos(w * t) - eta * gp - eta_a * gp * abs(gp) - a * g - b * g**3]
+
+    def flow(y0):
+        return solve_ivp(rhs, (0, period), y0, method="DOP853", rtol=1e-11, atol=1e-14,
+                         dense_output=True)
+
+    y0 = fsolve(lambda y: flow(y).y[:, -1] - y, guess, xtol=1e-12)
+    sol = flow(y0)
+    t = np.linspace(0, period, 512, endpoint=False)
+    g1 = 2 * np.mean(sol.sol(t)[0] * np.exp(-1j * w * t))
+    return math.atan2((g1 / np.sign(z)).imag, (g1 / np.sign(z)).real), \
+        motor.length * w * motor.omega0 * abs(g1), y0
+
+
+@pytest.mark.slow
+def test_backbone_points_lie_on_the_independent_phase_resonance_curve(tmp_path, capsys):
+    log = tmp_path / "bb.mcap"
+    assert main(["run", BACKBONE, "--yes", "--quiet", "--out", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(log), "--json"]) == 0
+    step = json.loads(capsys.readouterr().out)["steps"][1]
+    rows = step["results"]
+    assert len(rows) == 4
+    motor = MotorParams(spring_stiffness=2370e3)
+    for r in rows:
+        force = r["excitation_mN"] * 1e-3
+        x = r["displacement_mm"] * 1e-3 / motor.length
+        guess = np.array([0.0, x * 2 * math.pi * r["frequency_hz"] / motor.omega0])
+        state = {"y": guess}
+
+        def lag(f, force=force, state=state):
+            ph, _, y0 = _phase_at(motor, force, f, state["y"])
+            state["y"] = y0
+            return ph + math.pi / 2
+
+        f_ref = brentq(lag, r["frequency_hz"] * 0.98, r["frequency_hz"] * 1.02, xtol=1e-6)
+        _, v_ref, _ = _phase_at(motor, force, f_ref, state["y"])
+        assert r["frequency_hz"] == pytest.approx(f_ref, rel=0.005)  # the issue's 0.5%
+        assert r["velocity_mm_s"] == pytest.approx(v_ref * 1e3, rel=0.01)
+        print(f"{force * 1e3:.3g} mN: measured {r['frequency_hz']:.4f} Hz, independent "
+              f"{f_ref:.4f} Hz ({100 * (r['frequency_hz'] / f_ref - 1):+.3f}%)")
+
+
+@pytest.mark.slow
+def test_an_abrupt_detuning_loses_the_lock_and_ramps_down(tmp_path, capsys):
+    log = tmp_path / "detuned.mcap"
+    code = main(["run", BACKBONE, "--yes", "--quiet", "--backend", "sim:faults=detune@12s=1.5",
+                 "--out", str(log)])
+    assert code != 0
+    from analysis.recording import read
+
+    rec = read(log)
+    assert rec.outcome == "aborted"
+    assert "loss of phase lock" in rec.end["reason"] or "phase lock" in rec.end["reason"]
+    assert any(e["kind"] == "ramp_down" for e in rec.events)
+    assert abs(rec.drive[-64:]).max() == 0.0  # ended at 0 V
