@@ -82,6 +82,19 @@ def ac_coupling_response(
     return r / (1.0 + r)
 
 
+def relative_phasors(acceleration: complex, velocity: complex, frequency_hz: float,
+                     ac_coupling_hz: float, lab: bool) -> tuple[complex, complex]:
+    """The base acceleration's phasor with its AC coupling undone (``ac_coupling_hz`` 0: DC
+    coupled), and the beam velocity's relative to its supports (a lab-frame vibrometer's with
+    the base velocity ``A / j omega`` taken out), at one frequency: a controller's form of
+    :func:`relative_motion`."""
+    a = acceleration
+    if ac_coupling_hz > 0:
+        a = a / complex(ac_coupling_response(frequency_hz, ac_coupling_hz))
+    v = velocity - a / (2j * math.pi * frequency_hz) if lab else velocity
+    return a, v
+
+
 def base_acceleration_amplitude(
     accel: np.ndarray,
     sample_rate_hz: float,

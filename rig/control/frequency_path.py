@@ -18,8 +18,9 @@ from collections import deque
 
 import numpy as np
 
-#: Pieces kept (one a drive block: 30 s of blocks of 256 samples at 4096 S/s).
-KEPT_PIECES = 512
+#: Pieces kept (one a drive block: 1.9 s of blocks of 64 samples at 4266.67 S/s, 7.7 s of 256;
+#: the controller looks back by the queue, the latency and a tracker's window, under 0.6 s).
+KEPT_PIECES = 128
 
 
 class FrequencyPath:
@@ -34,6 +35,7 @@ class FrequencyPath:
         self.f_lowest = float(f_lowest)
         # (start time s, cycles at the start, frequency Hz) of each piece kept
         self._pieces: deque = deque([(0.0, 0.0, self.f_start)], maxlen=KEPT_PIECES)
+        self._array = None  # the pieces as (3, n) arrays, made on the first query after a set
 
     @property
     def f_end(self) -> float:
@@ -45,6 +47,7 @@ class FrequencyPath:
         piece's start; a piece set again at the same time is replaced)."""
         if not frequency_hz > 0:
             raise ValueError(f"a drive frequency must be > 0, got {frequency_hz!r}")
+        self._array = None
         t0, c0, f0 = self._pieces[-1]
         if t < t0:
             raise ValueError(f"the path's frequency was set at {t0} s already; {t} s is earlier")
@@ -55,8 +58,9 @@ class FrequencyPath:
             self._pieces.append((float(t), c0 + f0 * (t - t0), float(frequency_hz)))
 
     def _arrays(self):
-        p = np.array(self._pieces)
-        return p[:, 0], p[:, 1], p[:, 2]
+        if self._array is None:
+            self._array = np.array(self._pieces).T
+        return self._array
 
     def _piece(self, t):
         starts, cycles, freqs = self._arrays()

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.steady import ac_coupling_response
+from analysis.steady import relative_phasors
 from drivers.base import Block, Role
 
 #: Notches shallower than this are not reported as notching (dB).
@@ -88,10 +88,7 @@ class ResponseLimiter:
             return
         f = float(controller.frequency_at(block.index + block.n - controller.latency))
         w = 2 * math.pi * f
-        if self._ac_hz > 0:
-            a = a / complex(ac_coupling_response(f, self._ac_hz))
-        if self._lab:
-            v = v - a / (1j * w)
+        a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
         resp = abs(v) if self.settings.quantity == "velocity" else abs(v) / w
         self.response = resp
         if abs(a) > MIN_ACCELERATION and resp > 0:

@@ -12,12 +12,10 @@ from dataclasses import replace
 import numpy as np
 
 from analysis.chirp import ReferenceTracker
-from analysis.steady import ac_coupling_response
+from analysis.steady import relative_phasors
 from drivers.base import Role
-from rig.control.distortion import distortion
 from rig.control.frequency_path import FrequencyPath
 from rig.control.phase_lock import PhaseLoop, displacement_phase
-from rig.control.safety import ABORT, ALARM
 from rig.run.outcome import RunAbortError
 from rig.run.programs.base import DriveProgram, PlayContext, Player
 from rig.run.programs.sine_player import SINE_KINDS, SineFamily
@@ -113,22 +111,11 @@ class PhaseLockPlayer(Player):
     def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
         ctl, p = self.ctl, self.program
         self.lock.path.set(ctl.sweep_time(start), self.lock.loop.frequency_hz)
-        env = p.envelope
-        lo, hi = env.at(t0), env.at(t1)
-        req = self.ctx.requests
-        if req is not None:
-            lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
-        lim = self.sine.limiter
-        if lim is not None:
-            lo, hi, change = lim.notched(lo, hi, n, self.ctx.r, ctl.frequency_hz)
-            if change is not None:
-                self.ctx.event(change[0], change[1], **change[2])
+        lo, hi = self.sine.targets(p.envelope.at(t0), p.envelope.at(t1), start, n)
         return ctl.drive_block(start, n, lo, hi)
 
     def fade(self):
-        ctl = self.ctl
-        start = ctl.amplitude
-        return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
+        return self.sine.fade()
 
     def done(self) -> bool:
         return self.program.until == "settled" and self._settled
@@ -145,11 +132,7 @@ class PhaseLockPlayer(Player):
         v = tv.update(np.asarray(block.data[self._vel], dtype=np.float64), phase, window)
         if not ta.ready(ta.window):
             return math.nan, math.nan, f
-        w = 2 * math.pi * f
-        if self._ac_hz > 0:
-            a = a / complex(ac_coupling_response(f, self._ac_hz))
-        if self._lab:
-            v = v - a / (1j * w)
+        a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
         if abs(a) < MIN_ACCELERATION or abs(v) < MIN_VELOCITY:
             return math.nan, abs(v), f
         return displacement_phase(a, v), abs(v), f
@@ -179,30 +162,11 @@ class PhaseLockPlayer(Player):
             if p.stop_velocity > 0 and locked and vel >= p.stop_velocity and not self.stop_step:
                 self.stop_step = (f"the response reached {vel * 1e3:.4g} mm/s (stop at "
                                   f"{p.stop_velocity * 1e3:.4g} mm/s)")
-        status = "ok"
-        lim = sine.limiter
-        if lim is not None and segment is not None:
-            lim.observe(ctl, block)
-            if lim.notch_db > 0.01:
-                status = "notched"
-        if segment is not None:
-            state = replace(state, distortion=distortion(
-                block.data[sine.acc_row], self.ctx.rate, ctl.frequency_hz, block.index))
-        if checks and segment is not None and block.index >= sine.guard_until:
-            d = self.ctx.safety.check_control(state, block.n / self.ctx.rate,
-                                              ctl.nominal_gain(ctl.frequency_hz))
-            if d.level == ABORT:
-                raise RunAbortError(d.reason, code=d.code)
-            if d.level == ALARM:
-                self.ctx.event("alarm", d.reason)
-                status = "alarm"
-        if checks and state.saturated:
-            status = "saturated"
+        state, status = sine.judge(state, block, checks, segment is not None)
         state = replace(state, frequency_hz=f_meas)
         self.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
-            *((lim.notch_db, lim.response) if lim is not None else (0.0, math.nan)),
-            phase=phase, phase_target=loop.target, locked=locked))
+            *sine.limit_fields(), phase=phase, phase_target=loop.target, locked=locked))
 
     def _note(self, index: int, error: float, vel: float, level_db: float) -> None:
         """Keep the settle window's history; settled when all of it is within bounds."""

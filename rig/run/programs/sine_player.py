@@ -44,6 +44,57 @@ class SineFamily:
             fam = ctx.shared["sine"] = cls(ctx)
         return fam
 
+    def targets(self, lo: float, hi: float, start: int, n: int) -> tuple[float, float]:
+        """A closed-loop block's targets (m/s^2) across drive samples ``start .. start + n``:
+        the schedule's, times the operator's level offset, lowered by the response limit's
+        notch (its start or end logged as an event)."""
+        req = self.ctx.requests
+        if req is not None:  # the operator's level step (x1.0 else)
+            lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
+        lim = self.limiter
+        if lim is not None:
+            lo, hi, change = lim.notched(lo, hi, n, self.ctx.r, self.controller.frequency_hz)
+            if change is not None:
+                self.ctx.event(change[0], change[1], **change[2])
+        return lo, hi
+
+    def fade(self):
+        """A fade from the controller's drive as it is now (``Player.fade``)."""
+        ctl = self.controller
+        start = ctl.amplitude
+        return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
+
+    def judge(self, state, block, checks: bool, controlling: bool):
+        """The response limit's measurement, the control signal's distortion and the safety
+        monitor's verdict on one input block of closed-loop control: ``(state, status)``;
+        an abort is raised."""
+        ctl, status = self.controller, "ok"
+        lim = self.limiter
+        if lim is not None and controlling:
+            lim.observe(ctl, block)
+            if lim.notch_db > 0.01:
+                status = "notched"
+        if controlling:
+            state = replace(state, distortion=distortion(
+                block.data[self.acc_row], self.ctx.rate, ctl.frequency_hz, block.index))
+        if checks:
+            if controlling and block.index >= self.guard_until:
+                d = self.ctx.safety.check_control(state, block.n / self.ctx.rate,
+                                                  ctl.nominal_gain(ctl.frequency_hz))
+                if d.level == ABORT:
+                    raise RunAbortError(d.reason, code=d.code)
+                if d.level == ALARM:
+                    self.ctx.event("alarm", d.reason)
+                    status = "alarm"
+            if state.saturated:
+                status = "saturated"
+        return state, status
+
+    def limit_fields(self) -> tuple:
+        """The response limit's fields of a ControlUpdate (none without a limit)."""
+        lim = self.limiter
+        return () if lim is None else (lim.notch_db, lim.response)
+
     def guard(self, at_index: int) -> None:
         """No tolerance verdicts until the tracker's window holds only the drive from
         ``at_index``."""
@@ -91,50 +142,23 @@ class SinePlayer(Player):
         if p.kind == "open":
             return ctl.fixed_block(start, n, env.a)
         lo, hi = env.at(t0), env.at(t1)
-        req = self.fam.ctx.requests
-        if req is not None and p.kind == "control":  # the operator's level step (x1.0 else)
-            lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
-        lim = self.fam.limiter
-        if lim is not None and p.kind == "control":
-            lo, hi, change = lim.notched(lo, hi, n, self.fam.ctx.r, ctl.frequency_hz)
-            if change is not None:
-                self.fam.ctx.event(change[0], change[1], **change[2])
+        if p.kind == "control":
+            lo, hi = self.fam.targets(lo, hi, start, n)
         return ctl.drive_block(start, n, lo, hi, open_loop=p.kind == "check")
 
     def fade(self):
-        ctl = self.ctl
-        start = ctl.amplitude
-        return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
+        return self.fam.fade()
 
     def observe(self, block, checks: bool, step: int, segment) -> None:
         ctl, fam = self.ctl, self.fam
         if ctl.frequency_hz <= 0:
             return
         state = ctl.measure(block.data[fam.acc_row], block.index)
-        status = "ok"
-        lim = fam.limiter
         controlling = segment is not None and segment.kind == "control"
-        if lim is not None and controlling:
-            lim.observe(ctl, block)
-            if lim.notch_db > 0.01:
-                status = "notched"
-        if controlling:
-            state = replace(state, distortion=distortion(
-                block.data[fam.acc_row], fam.ctx.rate, ctl.frequency_hz, block.index))
-        if checks:
-            if controlling and block.index >= fam.guard_until:
-                d = fam.ctx.safety.check_control(state, block.n / fam.ctx.rate,
-                                                 ctl.nominal_gain(ctl.frequency_hz))
-                if d.level == ABORT:
-                    raise RunAbortError(d.reason, code=d.code)
-                if d.level == ALARM:
-                    fam.ctx.event("alarm", d.reason)
-                    status = "alarm"
-            if state.saturated:
-                status = "saturated"
+        state, status = fam.judge(state, block, checks, controlling)
         fam.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
-            *((lim.notch_db, lim.response) if lim is not None else ())))
+            *fam.limit_fields()))
 
     def end(self, at_index: int) -> None:
         if self.program.sweep is not None:
