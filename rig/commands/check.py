@@ -53,7 +53,8 @@ def main(args) -> int:
     print(f"\ntotal {total:.1f} s ({total / 60:.1f} min) of rig time; response amplitudes are "
           "fundamental-harmonic (stable one-term solutions)")
     if not pl.ok:
-        print("check FAILED: the protocol would exceed its limits", file=sys.stderr)
+        print("check FAILED: the protocol would exceed its limits or cannot run on this rig",
+              file=sys.stderr)
         return 1
     print("check passed")
     return 0

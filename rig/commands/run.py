@@ -32,7 +32,8 @@ def main(args) -> int:
         for s in pl.steps:
             for v in s.violations:
                 print(f"step {s.index + 1} ({s.kind}): {v}", file=sys.stderr)
-        raise UsageError("the protocol would exceed its limits (see rig check); nothing was run")
+        raise UsageError("the protocol would exceed its limits or cannot run on this rig (see rig "
+                         "check); nothing was run")
     prompts = [s for s in pl.steps if any(g.kind == "prompt" for g in s.segments)]
     terminal = sys.stdin.isatty()
     if prompts and not args.yes and not terminal and not args.live:

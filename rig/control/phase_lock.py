@@ -10,10 +10,9 @@ criterion too) and ``-180 deg`` far above.
 **Why it holds an unstable branch.** With the frequency held, the middle branch of a fold is
 unstable. With the phase held instead, the amplitude obeys a first-order equation with a single
 stable equilibrium at each phase, so stepping the phase target traces the whole S-shaped curve
-(experimental continuation). Near a phase ``phi*`` the slow flow (the complex envelope of the
-mode) gives, from frequency (rad/s) to phase (rad), the plant ``-1 / (s + zeta omega_n)``: an
-integrator at high frequency whatever the branch, a lag of time constant ``1 / (zeta omega_n)``
-(the mode's decay time) at low frequency.
+(experimental continuation), provided the loop acts faster than the branch leaves a fixed
+frequency. The plant, from frequency to phase, and the gains that hold it are in
+:mod:`rig.control.lock_design`.
 
 **The estimator** is the tracking DFT the controller measures with
 (:class:`analysis.chirp.ReferenceTracker`: each channel against the drive's own phase over
@@ -21,19 +20,16 @@ integrator at high frequency whatever the branch, a lag of time constant ``1 / (
 the offset and every harmonic exactly at a steady state, needs no step size tuned to the signal
 and has a known lag: half its window, ``cycles / (2 f)``.
 
-**The gains, in closed form** (:func:`gains`): the SIMC rules (Skogestad 2003) for the plant
-``K e^(-theta s) / (tau s + 1)`` with ``K = tau = 1 / (zeta omega_n)``: ``Kc = tau / (K (tc +
-theta)) = 1 / (2 theta)`` with the closed-loop time constant ``tc = theta``, and
-``Ti = min(tau, 4 (tc + theta))``. ``theta`` is the loop's delay: the drive queued ahead of the
+**The delay** the gains are designed for (:func:`loop_delay`): the drive queued ahead of the
 inputs and the AO-to-AI latency, half a block (the loop acts once a block) and half the
-estimator's window. Only the identified mode (natural frequency, damping) and the rig's timing
-enter; nobody tunes by trial.
+estimator's window.
 
 **Limits and lock.** The frequency stays within ``f_min .. f_max`` and moves at most
-``rate_hz_s``; the integrator stops while a limit holds (no wind-up). Locked: the error within
-``lock_band`` for ``lock_time``. After a lock, an error beyond the band is an alarm, and if it
-lasts ``loss_hold_s`` the loss of lock ends the run (:meth:`PhaseLoop.update` says so; the
-player aborts).
+``rate_hz_s``; the integrator stops while a limit holds (no wind-up). A new target is
+approached at ``phase_rate``. Locked: the target reached and the error within ``lock_band`` for
+``lock_time``. After a lock, an error beyond the band is an alarm, and if it lasts
+``loss_hold_s`` the loss of lock ends the run (:meth:`PhaseLoop.update` says so; the player
+aborts).
 """
 
 from __future__ import annotations
@@ -57,75 +53,11 @@ def displacement_phase(acceleration: complex, velocity: complex) -> float:
                 - math.atan2(acceleration.imag, acceleration.real) - math.pi)
 
 
-@dataclass(frozen=True)
-class Gains:
-    """``kp_hz_per_rad``: frequency change (Hz) per radian of phase error; ``ti_s``: integral
-    time; with the figures they come from."""
-
-    kp_hz_per_rad: float
-    ti_s: float
-    delay_s: float  # theta
-    mode_time_s: float  # tau = 1 / (zeta omega_n)
-
-    def as_dict(self) -> dict:
-        return {"kp_hz_per_rad": self.kp_hz_per_rad, "ti_s": self.ti_s,
-                "delay_s": self.delay_s, "mode_time_s": self.mode_time_s}
-
-
 def loop_delay(queue_samples: int, latency_samples: int, block_size: int, rate_hz: float,
                cycles: int, frequency_hz: float) -> float:
     """The loop's delay theta (s): queued drive and latency, half a block, half the window."""
     return (queue_samples + latency_samples + 0.5 * block_size) / rate_hz + \
         0.5 * cycles / frequency_hz
-
-
-def gains(mode_time_s: float, delay_s: float) -> Gains:
-    """The PI gains of the module docstring (SIMC, ``tc = theta``) for a mode of decay time
-    ``mode_time_s`` (``1 / (zeta omega_n)``) and the loop's delay ``delay_s``."""
-    if not (mode_time_s > 0 and delay_s > 0):
-        raise ValueError("gains need a positive decay time and delay")
-    tau = mode_time_s
-    kc = 1.0 / (2.0 * delay_s)  # rad/s per rad
-    return Gains(kp_hz_per_rad=kc / (2 * math.pi), ti_s=min(tau, 8.0 * delay_s),
-                 delay_s=delay_s, mode_time_s=tau)
-
-
-def plant(s: np.ndarray, phase: float, mode_time_s: float) -> np.ndarray:
-    """The linearised slow flow of the mode from frequency (rad/s) to phase (rad) at the phase
-    ``phase`` (rad), sign dropped: ``(s + a) / ((s + a)^2 + (a cot phase)^2)``, ``a = 1/tau``.
-    At resonance (cot = 0) it is ``1 / (s + a)``; away from it the static gain falls as
-    ``sin^2 phase`` and a lightly damped pole pair appears at the beat ``a |cot phase|``."""
-    a = 1.0 / mode_time_s
-    c = a / math.tan(phase) if math.sin(phase) != 0 else math.inf
-    return (s + a) / ((s + a) ** 2 + c * c)
-
-
-def schedule(phase: float, gains: Gains) -> float:
-    """The factor on ``kp`` at a target phase: ``1 / sin^2 phase`` (the static gain's fall away
-    from resonance made up), lowered until the loop, with its delay, keeps a 45 deg phase
-    margin at every gain crossover and 6 dB of gain margin at every phase crossover (checked on
-    a grid of 0.01-1000 rad/s)."""
-    w = np.logspace(-2, 3, 1500)
-    s = 1j * w
-    base = gains.kp_hz_per_rad * 2 * math.pi * (1 + 1 / (gains.ti_s * s)) * \
-        plant(s, phase, gains.mode_time_s) * np.exp(-gains.delay_s * s)
-
-    def ok(g: float) -> bool:
-        loop = g * base
-        mag, lag = np.abs(loop), np.unwrap(np.angle(loop))
-        cross = np.flatnonzero(np.diff(np.sign(mag - 1.0)))  # gain crossovers
-        turns = np.flatnonzero(np.diff(np.floor((lag + math.pi) / (2 * math.pi))))  # -180 deg
-        return bool(np.all(lag[cross] + math.pi > math.radians(45.0))
-                    and np.all(mag[turns] < 0.5))
-
-    hi = 1.0 / max(math.sin(phase) ** 2, 1e-6)
-    if ok(hi):
-        return hi
-    lo = 1.0
-    for _ in range(30):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
 
 
 @dataclass(frozen=True)
@@ -141,6 +73,7 @@ class PhaseLockSettings:
     lock_time_s: float = 0.25
     loss_hold_s: float = 1.0
     cycles: int = 2
+    phase_rate: float = math.radians(10.0)  # rad/s: how fast a new target is approached
 
     def __post_init__(self) -> None:
         if not (self.kp_hz_per_rad > 0 and self.ti_s > 0 and 0 < self.f_min < self.f_max):
@@ -165,7 +98,9 @@ class PhaseLoop:
         self.settings = settings
         self.frequency_hz = float(np.clip(frequency_hz, settings.f_min, settings.f_max))
         self._base = self.frequency_hz  # the integrator's value: frequency without P action
-        self.target = -math.pi / 2
+        self.target = -math.pi / 2  # what the loop holds now
+        self.goal = self.target  # where a retarget sends it
+        self._ramp = (self.target, 0.0, 0.0)  # (from, predicted Hz, predicted Hz applied)
         self._in_band_s = 0.0
         self._out_s = 0.0
         self.locked = False
@@ -173,21 +108,42 @@ class PhaseLoop:
         self.phase = math.nan
 
     def retarget(self, target: float, predicted_hz: float = 0.0) -> None:
-        """A new phase target (rad): the lock is to be found again. ``predicted_hz``: the
-        frequency change the new target is expected to need (a continuation's predictor),
-        added to the integrator at once, so that the loop has only the rest to correct."""
-        if target != self.target:
-            self.target = float(target)
-            s = self.settings
-            self._base = float(np.clip(self._base + predicted_hz, s.f_min, s.f_max))
+        """A new phase target (rad): the lock is to be found again. The target moves there at
+        ``phase_rate`` (a step would kick the loop far off a branch it cannot hold at a fixed
+        frequency). ``predicted_hz``: the frequency change the new target is expected to need
+        (a continuation's predictor), added to the integrator along the way, so that the loop
+        has only the rest to correct."""
+        if target != self.goal:
+            self.goal = float(target)
+            self._ramp = (self.target, float(predicted_hz), 0.0)
+            if math.isnan(self.phase):  # nothing held yet, nothing to kick off: go at once
+                self.target = self.goal
+                s = self.settings
+                self._base = float(np.clip(self._base + predicted_hz, s.f_min, s.f_max))
             self.locked = False
             self._in_band_s = 0.0
             self._out_s = 0.0
+
+    def _advance(self, dt: float) -> bool:
+        """Move the target towards the goal; whether it is there."""
+        if self.target == self.goal:
+            return True
+        start, predicted, applied = self._ramp
+        step = self.settings.phase_rate * dt
+        d = self.goal - self.target
+        self.target = self.goal if abs(d) <= step else self.target + math.copysign(step, d)
+        span = self.goal - start
+        share = predicted * ((self.target - start) / span if span else 1.0)
+        s = self.settings
+        self._base = float(np.clip(self._base + share - applied, s.f_min, s.f_max))
+        self._ramp = (start, predicted, share)
+        return self.target == self.goal
 
     def update(self, phase: float, dt: float) -> LoopState:
         """One measurement of the phase (rad) over the last ``dt`` s: the frequency to drive
         next."""
         s = self.settings
+        arrived = self._advance(dt)
         e = wrap(phase - self.target)
         self.phase, self.error = phase, e
         kp = s.kp_hz_per_rad
@@ -200,12 +156,12 @@ class PhaseLoop:
             self._base = float(np.clip(integral, s.f_min, s.f_max))  # no wind-up
         self.frequency_hz = f
         inside = abs(e) <= s.lock_band
-        if inside:
+        if inside and arrived:
             self._in_band_s += dt
             self._out_s = 0.0
             if self._in_band_s >= s.lock_time_s:
                 self.locked = True
-        else:
+        elif not inside:
             self._in_band_s = 0.0
             if self.locked:
                 self._out_s += dt

@@ -178,7 +178,7 @@ def plan(protocol: Protocol, *, predict: bool = True,
         resp = (0.0, 0.0)
         if predict and step_type.predicts_response():
             resp = _expected_response(motor, freqs, lo_f, hi_f)
-        violations = []
+        violations = list(step_type.problems(step, ctx))
         if peak_a > lim.base_acceleration * (1 + 1e-9):
             violations.append(f"peak base acceleration {peak_a / STANDARD_GRAVITY:.3g} g above the "
                               f"limit of {lim.base_acceleration / STANDARD_GRAVITY:.3g} g")

@@ -1,9 +1,10 @@
 """Benchmark (issue 27): periods per backbone point, from the level step to the recorded point
 (target at most 50; Hippold et al. report about 100), the phase error rms while locked, and the
-time per point of a phase sweep. Runs the shipped backbone of the uncompressed motor, and a
-phase sweep at 5 mN through its fold (51.09-52.24 Hz by the exact continuation) on the
-simulated rig, each as ``rig run`` then ``rig analyze --json`` in this process, and prints each
-point and min / median / max. Run: ``python tests/bench/bench_phase_lock.py``. Not a timed test.
+time per point of a phase sweep. Runs the shipped backbone of the uncompressed motor, and the
+shipped phase sweep at 5 mN through its fold (51.09-52.24 Hz by the exact continuation, on the
+rig file with the short loop) on the simulated rig, each as ``rig run`` then ``rig analyze
+--json`` in this process, and prints each point and min / median / max. Run:
+``python tests/bench/bench_phase_lock.py``. Not a timed test.
 """
 
 from __future__ import annotations
@@ -20,15 +21,7 @@ from rig.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 BACKBONE = ROOT / "protocols" / "backbone-k2370kN-p0.yaml"
-SWEEP = f"""spec: 1
-name: phase-sweep-bench
-rig: {ROOT / "protocols" / "rigs" / "harne-wang-2015.yaml"}
-specimen: {{spring_stiffness: 2370 kN/m, preload_ratio: 0}}
-limits: {{base_acceleration: 1 g, drive: 1 V, response_velocity: 1000 mm/s}}
-steps:
-  - phase_sweep: {{excitation: 5 mN, frequency: 44 Hz, range: {{from: 35 Hz, to: 70 Hz}},
-                   phase: {{from: -10 deg, to: -170 deg, points: 17}}, record: 1 s}}
-"""
+SWEEP = ROOT / "protocols" / "phase-sweep-k2370kN-p0.yaml"
 
 
 def _points(protocol: Path, tmp: Path) -> tuple[str, list[dict]]:
@@ -51,9 +44,7 @@ def _spread(name: str, values) -> str:
 def main_() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        sweep = tmp / "phase-sweep.yaml"
-        sweep.write_text(SWEEP)
-        for title, protocol in (("backbone", BACKBONE), ("phase sweep", sweep)):
+        for title, protocol in (("backbone", BACKBONE), ("phase sweep", SWEEP)):
             outcome, rows = _points(protocol, tmp)
             print(f"\n{title} ({protocol.name}): {outcome}, {len(rows)} points recorded")
             for r in rows:

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq, fsolve
+from scipy.optimize import brentq
 
 from rig.cli import main
 from rig.control.frequency_path import FrequencyPath
 from sim.motor import MotorParams
+from tests.rig.shooting import shoot
 
 BACKBONE = str(Path(__file__).resolve().parents[2] / "protocols" / "backbone-k2370kN-p0.yaml")
 
@@ -32,31 +32,8 @@ def test_the_frequency_path_is_phase_continuous_and_sums_its_cycles():
     assert float(path.cycles(-0.1)) == pytest.approx(-4.0)
 
 
-def _phase_at(motor: MotorParams, force: float, f_hz: float, guess):
-    """The displacement's phase against the force on the periodic orbit at f_hz (scipy)."""
-    a, b, eta, eta_a = (motor.linear_coefficient, motor.cubic_coefficient, motor.eta,
-                        motor.eta_a)
-    z = -force / (motor.modal_stiffness * motor.length)
-    w = 2 * math.pi * f_hz / motor.omega0
-    period = 2 * math.pi / w
-
-    def rhs(t, y):
-        g, gp = y
-        return [gp, z * math.cos(w * t) - eta * gp - eta_a * gp * abs(gp) - a * g - b * g**3]
-
-    def flow(y0):
-        return solve_ivp(rhs, (0, period), y0, method="DOP853", rtol=1e-11, atol=1e-14,
-                         dense_output=True)
-
-    y0 = fsolve(lambda y: flow(y).y[:, -1] - y, guess, xtol=1e-12)
-    sol = flow(y0)
-    t = np.linspace(0, period, 512, endpoint=False)
-    g1 = 2 * np.mean(sol.sol(t)[0] * np.exp(-1j * w * t))
-    return math.atan2((g1 / np.sign(z)).imag, (g1 / np.sign(z)).real), \
-        motor.length * w * motor.omega0 * abs(g1), y0
-
-
 @pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:The iteration is not making good progress")
 def test_backbone_points_lie_on_the_independent_phase_resonance_curve(tmp_path, capsys):
     log = tmp_path / "bb.mcap"
     assert main(["run", BACKBONE, "--yes", "--quiet", "--out", str(log)]) == 0
@@ -73,12 +50,12 @@ def test_backbone_points_lie_on_the_independent_phase_resonance_curve(tmp_path, 
         state = {"y": guess}
 
         def lag(f, force=force, state=state):
-            ph, _, y0 = _phase_at(motor, force, f, state["y"])
-            state["y"] = y0
-            return ph + math.pi / 2
+            orbit = shoot(motor, force, f, state["y"], floquet=False)
+            state["y"] = orbit.y0
+            return orbit.phase + math.pi / 2
 
         f_ref = brentq(lag, r["frequency_hz"] * 0.98, r["frequency_hz"] * 1.02, xtol=1e-6)
-        _, v_ref, _ = _phase_at(motor, force, f_ref, state["y"])
+        v_ref = shoot(motor, force, f_ref, state["y"], floquet=False).velocity
         assert r["frequency_hz"] == pytest.approx(f_ref, rel=0.005)  # the issue's 0.5%
         assert r["velocity_mm_s"] == pytest.approx(v_ref * 1e3, rel=0.01)
         print(f"{force * 1e3:.3g} mN: measured {r['frequency_hz']:.4f} Hz, independent "

@@ -25,6 +25,7 @@ from rig.planning.steps.phase_plan import (
     lock_segment,
     planned_frequencies,
     ramp_down,
+    unheld,
 )
 from rig.run.programs import Envelope
 
@@ -86,6 +87,9 @@ class Backbone(StepType):
         m = ctx.motor
         levels = levels_of(step, ctx)
         return m.modal_force(min(levels)), m.modal_force(max(levels))
+
+    def problems(self, step, ctx):
+        return [m for a in levels_of(step, ctx) for m in unheld(step, ctx, [step.phase], a)][:1]
 
     def frequencies(self, step):
         return planned_frequencies(step)

@@ -166,6 +166,10 @@ class StepType(ABC):
         """Whether the planner predicts the step's response (checked against the limit)."""
         return True
 
+    def problems(self, step: Model, ctx: PlanContext) -> list[str]:
+        """What makes this step impossible on this rig, beyond the limits (none by default)."""
+        return []
+
     def summary(self, step: Model, lo: float, hi: float) -> str:
         fs = ", ".join(f"{f:g}" for f in self.frequencies(step))
         return f"{fs} Hz at {hi * 1e3:.3g} mN"

@@ -2,13 +2,13 @@
 planning: their common keys, the approach (loop check and ramp up at the start frequency), and
 the ``phase_lock`` programs with their gains in closed form.
 
-The gains (:func:`rig.control.phase_lock.gains`, scheduled for the target phase by
-:func:`rig.control.phase_lock.schedule`) come from the mode's decay time and the
-loop's delay. The decay time is the rig file's identified mode where ``rig calibrate`` wrote
-one (``mode: {natural_frequency, damping_ratio}``), else the specimen's model: eq 4.10's
-linear damping ``eta g'`` decays at ``eta omega_0 / 2`` whatever the compression, so
-``tau = 2 / (eta omega_0)``. The delay is the rig's: drive queued, AO-to-AI latency, half a block
-and half the estimator's window at the start frequency.
+The gains (:func:`rig.control.lock_design.design`, for each target phase) come from the mode's
+decay time, the backbone's stretch at the step's level and the loop's delay. The decay time is
+the rig file's identified mode where ``rig calibrate`` wrote one (``mode: {natural_frequency,
+damping_ratio}``), else the specimen's model: eq 4.10's linear damping ``eta g'`` decays at
+``eta omega_0 / 2`` whatever the compression, so ``tau = 2 / (eta omega_0)``. The stretch is the
+model's (:func:`rig.control.lock_design.stretch`). The delay is the rig's: drive queued, AO-to-AI
+latency, half a block and half the estimator's window at the start frequency.
 """
 
 from __future__ import annotations
@@ -90,15 +90,47 @@ def mode_time(ctx) -> float:
     return 2.0 / (m.eta * m.omega0)
 
 
-def lock_gains(step, ctx):
-    """The PI gains for this step, in closed form (see the module docstring)."""
-    from rig.control.phase_lock import gains, loop_delay
+def loop_delay(step, ctx) -> float:
+    """The loop's delay (s) for this step on this rig (see the module docstring)."""
+    from rig.control.phase_lock import loop_delay as delay
 
     daq = ctx.protocol.rig.daq
-    f0 = start_frequency(step, ctx)
-    delay = loop_delay(daq.queue_blocks * daq.block_size, daq.ai_latency, daq.block_size,
-                       daq.sample_rate, CYCLES, f0)
-    return gains(mode_time(ctx), delay)
+    return delay(daq.queue_blocks * daq.block_size, daq.ai_latency, daq.block_size,
+                 daq.sample_rate, CYCLES, start_frequency(step, ctx))
+
+
+def stretch(ctx, a: float) -> float:
+    """The model's backbone stretch (rad/s) at phase resonance for the level ``a`` (m/s^2)."""
+    from rig.control.lock_design import stretch as of_model
+
+    m = ctx.motor
+    z = float(m.z_from_force(m.modal_force(a)))
+    return of_model(m.linear_coefficient, m.cubic_coefficient, m.eta, m.eta_a, m.omega0, z)
+
+
+def lock_gains(step, ctx, phase: float, a: float):
+    """The PI gains for this step at the target ``phase`` (rad) and level ``a`` (m/s^2)."""
+    from rig.control.lock_design import design
+
+    return design(mode_time(ctx), loop_delay(step, ctx), phase, stretch(ctx, a))
+
+
+def unheld(step, ctx, phases, a: float) -> list[str]:
+    """Why the loop cannot hold some of ``phases`` (rad) at the level ``a`` (m/s^2) on this rig:
+    its designed loop does not decay there (see :mod:`rig.control.lock_design`); none if it
+    can."""
+    from rig.control.lock_design import unstable_pole
+
+    bad = [p for p in phases if not lock_gains(step, ctx, p, a).decay_per_s > 0]
+    if not bad:
+        return []
+    s, tau = stretch(ctx, a), mode_time(ctx)
+    pole = max(unstable_pole(p, tau, s) for p in bad)
+    degs = ", ".join(f"{math.degrees(p):.4g}" for p in bad)
+    return [f"the phase loop cannot hold {degs} deg: with this rig's loop delay of "
+            f"{loop_delay(step, ctx) * 1e3:.0f} ms it is too slow for that branch, which a "
+            f"fixed frequency leaves at up to {pole:.2g} 1/s; a smaller daq.block_size or "
+            f"queue_blocks shortens the delay"]
 
 
 #: Drive cycles in the phase estimator's window.
@@ -123,13 +155,11 @@ def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, durati
                  until: str = "", record: bool = True, stop_velocity: float = 0.0,
                  judged: bool = True) -> Segment:
     """A ``phase_lock`` segment of this step."""
-    from rig.control.phase_lock import schedule
-
-    g = lock_gains(step, ctx)
+    g = lock_gains(step, ctx, phase, envelope.peak)
     lo, hi = frequency_range(step, ctx)
     program = PhaseLock(
         frequency=start_frequency(step, ctx), envelope=envelope, phase=phase, f_min=lo,
-        f_max=hi, kp_hz_per_rad=g.kp_hz_per_rad * schedule(phase, g),
+        f_max=hi, kp_hz_per_rad=g.kp_hz_per_rad,
         ti_s=g.ti_s, rate_hz_s=step.rate,
         lock_band=step.band, loss_hold_s=step.loss_hold, cycles=CYCLES, until=until,
         settle_band=step.settle_band, settle_cycles=step.settle_cycles,

@@ -26,6 +26,7 @@ from rig.planning.steps.phase_plan import (
     lock_segment,
     planned_frequencies,
     ramp_down,
+    unheld,
 )
 from rig.run.programs import Envelope
 
@@ -64,6 +65,9 @@ class PhaseSweep(StepType):
             segs.append(lock_segment(step, ctx, f"point {k}", hold, phi, step.record))
         segs.append(ramp_down(step, ctx, a, phi))
         return segs
+
+    def problems(self, step, ctx):
+        return unheld(step, ctx, phases_of(step), ctx.acceleration(step.excitation))
 
     def frequencies(self, step):
         return planned_frequencies(step)

@@ -24,6 +24,7 @@ from rig.planning.steps.phase_plan import (
     planned_frequencies,
     ramp_down,
     start_frequency,
+    unheld,
 )
 from rig.run.programs import Envelope
 
@@ -54,6 +55,9 @@ class ResonanceDwell(StepType):
                                 until="settled", record=False, judged=False),
                 lock_segment(step, ctx, "dwell", hold, step.phase, self._dwell_s(step, ctx)),
                 ramp_down(step, ctx, a, step.phase)]
+
+    def problems(self, step, ctx):
+        return unheld(step, ctx, [step.phase], ctx.acceleration(step.excitation))
 
     def frequencies(self, step):
         return planned_frequencies(step)

@@ -10,12 +10,14 @@ the frequency the drive has (a ``control`` segment before it, at ``frequency``, 
 level up there).
 
 A segment with ``until="settled"`` ends as soon as the lock holds and the response has settled
-(the phase error within ``settle_band`` and the velocity amplitude and the level steady within
-``settle_tolerance`` and 0.25 dB over ``settle_cycles`` drive cycles), at the latest after its
+(over ``settle_cycles`` drive cycles: the phase error within ``settle_band``, the velocity
+amplitude's mean over the second half within ``settle_tolerance`` of the first half's, a drift
+and not the noise, and the level within 0.25 dB), at the latest after its
 duration; the engine logs a ``segment_done`` event where it ended. One that never locked ends
 the run (``aborted``, code ``phase_lock``). ``stop_velocity`` (m/s, 0: none) ends the step's
 remaining segments once the locked response reaches it (a backbone's stop criterion). A
 segment with ``judged=False`` (the ramp down) keeps the lock but raises no alarm on its error.
+A new phase target is approached at ``phase_rate`` rather than stepped.
 """
 
 from __future__ import annotations
@@ -62,6 +64,8 @@ class PhaseLock(DriveProgram):
     mode_time_s: float = 0.0
     #: whether a phase error is judged (alarm, loss of lock); not while the level ramps to 0
     judged: bool = True
+    #: how fast a new target is approached (rad/s)
+    phase_rate: float = math.radians(10.0)
 
     @property
     def frequency_hz(self) -> float:
@@ -77,7 +81,7 @@ class PhaseLock(DriveProgram):
 
         return PhaseLockSettings(self.kp_hz_per_rad, self.ti_s, self.f_min, self.f_max,
                                  self.rate_hz_s, self.lock_band, self.lock_time_s,
-                                 self.loss_hold_s, self.cycles)
+                                 self.loss_hold_s, self.cycles, self.phase_rate)
 
     @classmethod
     def from_fields(cls, fields) -> DriveProgram:

@@ -93,7 +93,7 @@ class PhaseLockPlayer(Player):
         the last two settled points, else the linear mode's slope ``df/dphi = -1 / (2 pi tau
         sin^2 phi)`` at the mean phase (at most a tenth of the frequency either way)."""
         loop, p = self.lock.loop, self.program
-        d = p.phase - loop.target
+        d = p.phase - loop.goal
         if d == 0:
             return 0.0
         pts = self.lock.points
@@ -101,7 +101,7 @@ class PhaseLockPlayer(Player):
             (p0, f0), (p1, f1) = pts[-2], pts[-1]
             slope = (f1 - f0) / (p1 - p0)
         elif p.mode_time_s > 0:
-            mid = 0.5 * (p.phase + loop.target)
+            mid = 0.5 * (p.phase + loop.goal)
             slope = -1.0 / (2 * math.pi * p.mode_time_s * max(math.sin(mid) ** 2, 1e-3))
         else:
             return 0.0
@@ -182,9 +182,11 @@ class PhaseLockPlayer(Player):
         errs = [h[1] for h in hist]
         vels = [h[2] for h in hist]
         levels = [h[3] for h in hist]
-        mean = sum(vels) / len(vels)
+        half = len(vels) // 2
+        first, second = sum(vels[:half]) / max(half, 1), sum(vels[half:]) / (len(vels) - half)
+        mean = 0.5 * (first + second)
         self._settled = (max(errs) <= p.settle_band and mean > 0
-                         and (max(vels) - min(vels)) <= p.settle_tolerance * mean
+                         and abs(second - first) <= p.settle_tolerance * mean
                          and all(abs(x) <= LEVEL_SETTLED_DB for x in levels
                                  if not math.isnan(x)))
 

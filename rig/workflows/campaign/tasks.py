@@ -102,8 +102,8 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
         proto = load_protocol(Path(i["protocol_name"]), text=i["protocol_text"], rig_path=rig)
         pl = plan(proto)
         if not pl.ok:
-            raise ValueError("the protocol would exceed its limits: " + "; ".join(
-                v for s in pl.steps for v in s.violations))
+            raise ValueError("the protocol would exceed its limits or cannot run on this rig: "
+                             + "; ".join(v for s in pl.steps for v in s.violations))
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
             res, path = run_protocol(pl, backend_spec=i["backend"], out=str(log),
                                      prompter=AutoConfirm(),  # its lines are the run's: quiet
