@@ -23,9 +23,12 @@ def test_the_repository_has_no_symbolic_links():
     assert not links
 
 
-def test_the_shipped_rig_file_is_the_packages_default():
-    assert (ROOT / "protocols" / "rigs" / "harne-wang-2015.yaml").read_bytes() == \
-        (ROOT / "rig" / "defaults" / "harne-wang-2015.yaml").read_bytes()
+def test_every_rig_file_a_shipped_protocol_names_is_one_of_the_packages_defaults():
+    named = {load_protocol(p).head.rig for p in SHIPPED} - {None}
+    assert "rigs/harne-wang-2015.yaml" in named
+    for rel in named:
+        assert (ROOT / "protocols" / rel).read_bytes() == \
+            (ROOT / "rig" / "defaults" / Path(rel).name).read_bytes(), rel
 
 
 @pytest.mark.slow
@@ -47,7 +50,7 @@ def test_a_copied_protocols_folder_finds_the_packages_rig(tmp_path):
         shutil.copy(p, tmp_path / p.name)  # no rigs/ beside them
     for path in sorted(tmp_path.glob("*.yaml")):
         proto = load_protocol(path)
-        assert Path(proto.rig_doc.path).name == "harne-wang-2015.yaml"
+        assert Path(proto.rig_doc.path).name == Path(proto.head.rig).name
         assert Path(proto.rig_doc.path).parent.name == "defaults"
 
 
