@@ -160,12 +160,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(verb="reproduce")
 
     s = sub.add_parser("calibrate", help="commission a rig: latency, accelerometer, shaker, "
-                       "vibrometer; writes the rig file's next revision",
+                       "vibrometer, the specimen's mode; writes the rig file's next revision",
                        epilog="Each workflow runs on the rig (the simulated one unless "
                        "--backend), prompts for what a person must do, checks its result, and "
                        "writes NAME.rN.yaml beside the rig file with the old values in its "
                        "history. The rig file itself is never written over.")
-    s.add_argument("workflow", choices=("latency", "accelerometer", "shaker", "vibrometer"))
+    s.add_argument("workflow", choices=("latency", "accelerometer", "shaker", "vibrometer",
+                                        "mode"))
     s.add_argument("--rig", help="the rig file to calibrate (default: the paper's)")
     s.add_argument("--backend", default="sim", help="backend spec: sim, nidaq:cDAQ1")
     s.add_argument("--out", help="log folder or .mcap file (default: runs/)")

@@ -86,7 +86,7 @@ def main(args) -> int:
     if new is not None:
         say(f"rig file: {new} (revision written; {rig_path} is unchanged)", sys.stdout)
         for key, change in cal.changes.items():
-            shown = "(table)" if isinstance(change, dict) else change
+            shown = "(table)" if isinstance(change, dict | list) else change
             say(f"  {'.'.join(key)} = {shown}", sys.stdout)
         if args.accept:
             from rig.files.current import accept

@@ -124,6 +124,12 @@ class PhaseLoop:
             self._in_band_s = 0.0
             self._out_s = 0.0
 
+    def shift(self, predicted_hz: float) -> None:
+        """Move the integrator by ``predicted_hz`` (a level step's predictor); the rate limit
+        takes the frequency there."""
+        s = self.settings
+        self._base = float(np.clip(self._base + predicted_hz, s.f_min, s.f_max))
+
     def _advance(self, dt: float) -> bool:
         """Move the target towards the goal; whether it is there."""
         if self.target == self.goal:

@@ -26,6 +26,7 @@ from rig.files.channels import (
     validate_list,
 )
 from rig.files.lab import Lab
+from rig.files.mode import Mode
 from rig.files.schema import Count, Flag, Model, Name, Q, validate
 from rig.files.yamlfile import Document, FileError, load
 from sim.motor import MotorParams, specimen_motor
@@ -228,6 +229,7 @@ class RigConfig(Model):
     limits: Limits = Limits()
     lab: Lab = Lab()
     simulator: Simulator = Simulator()
+    modes: list[Mode] = Field(default_factory=list, max_length=256)  # rig calibrate mode
 
     @field_validator("channels", mode="before")
     @classmethod
@@ -344,8 +346,7 @@ class RigConfig(Model):
     def backend_request(self, motor: MotorParams) -> BackendRequest:
         d = self.daq
         return BackendRequest(
-            sample_rate_hz=d.sample_rate,
-            block_size=d.block_size,
+            sample_rate_hz=d.sample_rate, block_size=d.block_size,
             channels=tuple(self.channel_request(c) for c in self.channels),
             ao_physical=d.ao_channel,
             ao_range_v=d.ao_range,
@@ -355,7 +356,6 @@ class RigConfig(Model):
             extras={"sim": self.sim_config(motor), "device": d.device, "sync": d.sync,
                     "buffer_s": d.buffer, "watchdog_s": d.watchdog},
         )
-
 
     def channel_request(self, c: ChannelSpec) -> ChannelRequest:
         """What the backend is asked for one channel: the beam's two by the vibrometer's

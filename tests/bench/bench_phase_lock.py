@@ -1,8 +1,8 @@
 """Benchmark (issue 27): periods per backbone point, from the level step to the recorded point
 (target at most 50; Hippold et al. report about 100), the phase error rms while locked, and the
-time per point of a phase sweep. Runs the shipped backbone of the uncompressed motor, and the
-shipped phase sweep at 5 mN through its fold (51.09-52.24 Hz by the exact continuation, on the
-rig file with the short loop) on the simulated rig, each as ``rig run`` then ``rig analyze
+time per point of a phase sweep. Runs the shipped backbone of the uncompressed motor (on the
+paper's rig file, then on the one with the short loop), and the shipped phase sweep at 5 mN
+through its fold (51.09-52.24 Hz by the exact continuation; the short loop) on the simulated rig, each as ``rig run`` then ``rig analyze
 --json`` in this process, and prints each point and min / median / max. Run:
 ``python tests/bench/bench_phase_lock.py``. Not a timed test.
 """
@@ -22,6 +22,7 @@ from rig.cli import main
 ROOT = Path(__file__).resolve().parents[2]
 BACKBONE = ROOT / "protocols" / "backbone-k2370kN-p0.yaml"
 SWEEP = ROOT / "protocols" / "phase-sweep-k2370kN-p0.yaml"
+FAST_RIG = ROOT / "protocols" / "rigs" / "harne-wang-2015-fast-loop.yaml"
 
 
 def _points(protocol: Path, tmp: Path) -> tuple[str, list[dict]]:
@@ -44,7 +45,10 @@ def _spread(name: str, values) -> str:
 def main_() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        for title, protocol in (("backbone", BACKBONE), ("phase sweep", SWEEP)):
+        fast = tmp / "backbone-fast-loop.yaml"
+        fast.write_text(BACKBONE.read_text().replace("rigs/harne-wang-2015.yaml", str(FAST_RIG)))
+        for title, protocol in (("backbone", BACKBONE), ("backbone, short loop", fast),
+                                ("phase sweep", SWEEP)):
             outcome, rows = _points(protocol, tmp)
             print(f"\n{title} ({protocol.name}): {outcome}, {len(rows)} points recorded")
             for r in rows:

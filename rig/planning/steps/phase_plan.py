@@ -1,11 +1,11 @@
 """What the phase-locked step types (``resonance_dwell``, ``backbone``, ``phase_sweep``) share in
 planning: their common keys, the approach (loop check and ramp up at the start frequency), and
-the ``phase_lock`` programs with their gains in closed form.
+the ``phase_lock`` programs with their gains designed from the mode, the model and the rig.
 
 The gains (:func:`rig.control.lock_design.design`, for each target phase) come from the mode's
 decay time, the backbone's stretch at the step's level and the loop's delay. The decay time is
-the rig file's identified mode where ``rig calibrate`` wrote one (``mode: {natural_frequency,
-damping_ratio}``), else the specimen's model: eq 4.10's linear damping ``eta g'`` decays at
+the rig file's identified mode of the protocol's specimen where ``rig calibrate mode`` wrote one
+(:mod:`rig.files.mode`), else the specimen's model: eq 4.10's linear damping ``eta g'`` decays at
 ``eta omega_0 / 2`` whatever the compression, so ``tau = 2 / (eta omega_0)``. The stretch is the
 model's (:func:`rig.control.lock_design.stretch`). The delay is the rig's: drive queued, AO-to-AI
 latency, half a block and half the estimator's window at the start frequency.
@@ -44,22 +44,28 @@ class FrequencyRange(Model):
 class LockKeys(Model):
     """Keys every phase-locked step has (people's units in the file, SI here)."""
 
-    frequency: Frequency | None = None  # the start; default: the specimen's linear resonance
+    frequency: Frequency | None = None  # the start; default: the mode's (start_frequency)
     range: FrequencyRange | None = None  # where the frequency may go
     band: Phase = "10 deg"  # the lock band
     loss_hold: Q("time", unit="s", gt=0, le=60) = "1 s"
     settle: Q("time", unit="s", gt=0, le=3600) = "20 s"  # the longest wait for a settled point
     settle_cycles: int = Field(16, ge=4, le=10000)
     settle_band: Phase = "0.5 deg"
-    rate: Q("frequency", unit="Hz", gt=0, le=50) = "2 Hz"  # the frequency's rate, Hz per s
+    rate: Q("frequency", unit="Hz", gt=0, le=50) = "5 Hz"  # the frequency's rate, Hz per s
 
 
 def start_frequency(step, ctx) -> float:
-    """The step's start frequency: as written, else the specimen's linear resonance (of the
-    well it sits in: ``sqrt(A)`` or ``sqrt(-2A)`` times the uncompressed one)."""
+    """The step's start frequency: as written, else the natural frequency of the rig file's
+    identified mode (``rig calibrate mode``), else the specimen model's linear resonance (of
+    the well it sits in: ``sqrt(A)`` or ``sqrt(-2A)`` times the uncompressed one)."""
+    from rig.files.mode import mode_of
+
     if step.frequency is not None:
         return step.frequency
     m = ctx.motor
+    mode = mode_of(ctx.protocol.rig, m)
+    if mode is not None:
+        return mode.natural_frequency
     a = m.linear_coefficient
     return m.natural_frequency_hz * math.sqrt(a if a > 0 else -2 * a)
 
@@ -83,10 +89,12 @@ def planned_frequencies(step) -> tuple[float, ...]:
 def mode_time(ctx) -> float:
     """The mode's decay time tau = 1 / (zeta omega_n), s: the rig file's identified mode, else
     the model's (see the module docstring)."""
-    mode = getattr(ctx.protocol.rig, "mode", None)
-    if mode is not None:
-        return 1.0 / (mode.damping_ratio * 2 * math.pi * mode.natural_frequency)
+    from rig.files.mode import mode_of
+
     m = ctx.motor
+    mode = mode_of(ctx.protocol.rig, m)
+    if mode is not None:
+        return mode.decay_time_s
     return 2.0 / (m.eta * m.omega0)
 
 
@@ -156,6 +164,7 @@ def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, durati
                  judged: bool = True) -> Segment:
     """A ``phase_lock`` segment of this step."""
     g = lock_gains(step, ctx, phase, envelope.peak)
+    final = envelope.b if envelope.shape == "ramp" else envelope.a
     lo, hi = frequency_range(step, ctx)
     program = PhaseLock(
         frequency=start_frequency(step, ctx), envelope=envelope, phase=phase, f_min=lo,
@@ -163,5 +172,6 @@ def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, durati
         ti_s=g.ti_s, rate_hz_s=step.rate,
         lock_band=step.band, loss_hold_s=step.loss_hold, cycles=CYCLES, until=until,
         settle_band=step.settle_band, settle_cycles=step.settle_cycles,
-        stop_velocity=stop_velocity, judged=judged, mode_time_s=g.mode_time_s)
+        stop_velocity=stop_velocity, judged=judged, mode_time_s=g.mode_time_s,
+        backbone_shift_hz=stretch(ctx, final) / (4 * math.pi) if final > 0 else 0.0)
     return Segment(program, label, min(duration, MAX_STEP_S), record=record)

@@ -17,7 +17,9 @@ duration; the engine logs a ``segment_done`` event where it ended. One that neve
 the run (``aborted``, code ``phase_lock``). ``stop_velocity`` (m/s, 0: none) ends the step's
 remaining segments once the locked response reaches it (a backbone's stop criterion). A
 segment with ``judged=False`` (the ramp down) keeps the lock but raises no alarm on its error.
-A new phase target is approached at ``phase_rate`` rather than stepped.
+A new phase target is approached at ``phase_rate`` rather than stepped. A settle whose level
+steps predicts the frequency it needs (a backbone's continuation): the secant through the last
+two settled points in the square of the level, else the model's ``backbone_shift_hz``.
 """
 
 from __future__ import annotations
@@ -66,6 +68,9 @@ class PhaseLock(DriveProgram):
     judged: bool = True
     #: how fast a new target is approached (rad/s)
     phase_rate: float = math.radians(10.0)
+    #: the model's backbone: how far (Hz) the phase resonance sits above the linear one at the
+    #: segment's final level (the predictor of a level step)
+    backbone_shift_hz: float = 0.0
 
     @property
     def frequency_hz(self) -> float:

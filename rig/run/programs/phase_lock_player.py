@@ -25,6 +25,10 @@ from rig.run.records import ControlUpdate
 MIN_ACCELERATION, MIN_VELOCITY = 0.005, 1e-5
 #: The level is settled when the controller's error stays within this (dB).
 LEVEL_SETTLED_DB = 0.25
+#: The share of a level step's predicted frequency change fed forward: the secant over-predicts
+#: a backbone that flattens, and beyond the resonance of a hardening mode lies its fold (the
+#: response would jump down), so the frequency comes from below and the loop does the rest.
+LEVEL_STEP_SHARE = 0.75
 
 
 class LockFamily:
@@ -39,7 +43,9 @@ class LockFamily:
         ctl.start_sweep(self.path, at_index)
         sine.guard(at_index)  # the level's tracker starts afresh along the path
         self.loop = PhaseLoop(program.settings(), ctl.frequency_hz)
-        self.points: list[tuple[float, float]] = []  # (target rad, frequency Hz) settled
+        #: settled points: (target rad, level m/s^2, frequency Hz)
+        self.points: list[tuple[float, float, float]] = []
+        self.shifts: dict[float, float] = {}  # the model's backbone shift (Hz) at a level
         cap = math.ceil(program.cycles * ctx.rate / self.path.f_lowest) + 1
         self.trackers = (ReferenceTracker(cap), ReferenceTracker(cap))
 
@@ -70,6 +76,8 @@ class PhaseLockPlayer(Player):
         self._ever_locked = False
         self.stop_step = ""
         self._begin_w = 0
+        self._step_hz = 0.0  # a level step's predicted frequency change
+        self._expected = self._fed = 0.0
 
     @property
     def level(self) -> float:
@@ -84,6 +92,9 @@ class PhaseLockPlayer(Player):
         self._begin_w = at_index
         self.lock = LockFamily.of(self.ctx, self.program, self.sine, at_index)
         self.lock.loop.retarget(self.program.phase, self._predicted())
+        e = self.program.envelope
+        self._step_hz = self._level_step() if e.shape == "ramp" and e.a != e.b else 0.0
+        self._expected, self._fed = e.a, 0.0  # the amplitude expected (as a level), Hz fed
         self._ever_locked = self.lock.loop.locked
         if self.sine.limiter is not None:
             self.sine.limiter.restart(self.ctl)
@@ -96,7 +107,7 @@ class PhaseLockPlayer(Player):
         d = p.phase - loop.goal
         if d == 0:
             return 0.0
-        pts = self.lock.points
+        pts = [(ph, f) for ph, _, f in self.lock.points]
         if len(pts) >= 2 and pts[-1][0] != pts[-2][0]:
             (p0, f0), (p1, f1) = pts[-2], pts[-1]
             slope = (f1 - f0) / (p1 - p0)
@@ -107,6 +118,43 @@ class PhaseLockPlayer(Player):
             return 0.0
         cap = 0.1 * loop.frequency_hz
         return float(np.clip(slope * d, -cap, cap))
+
+    def _final_level(self) -> float:
+        e = self.program.envelope
+        return e.b if e.shape == "ramp" else e.a
+
+    def _level_step(self) -> float:
+        """The frequency change (Hz) this segment's level step needs at its phase, predicted
+        (a backbone's continuation): the secant through the last two settled points at this
+        phase in the level's square (a backbone bends as the amplitude squared), else the
+        model's bend from the last point; 0 with none. :data:`LEVEL_STEP_SHARE` of it."""
+        p, fam = self.program, self.lock
+        here = [(a, f) for ph, a, f in fam.points if ph == p.phase]
+        if not here or here[-1][0] == self._final_level():
+            return 0.0
+        a1, f1 = here[-1]
+        new = self._final_level()
+        if len(here) >= 2 and here[-2][0] != a1:
+            a0, f0 = here[-2]
+            guess = (f1 - f0) / (a1 * a1 - a0 * a0) * (new * new - a1 * a1)
+        else:
+            guess = p.backbone_shift_hz - fam.shifts.get(a1, p.backbone_shift_hz)
+        cap = 0.1 * fam.loop.frequency_hz
+        return float(np.clip(LEVEL_STEP_SHARE * guess, -cap, cap))
+
+    def _feed_forward(self, t: float, dt: float) -> None:
+        """Move the loop's integrator along the predicted level step as the amplitude is
+        expected to follow the level (a first-order lag of the mode's decay time): open loop,
+        so that it cannot oscillate with the loop; the loop corrects what it misses."""
+        e, tau = self.program.envelope, max(self.program.mode_time_s, 1e-3)
+        x = self._expected
+        x += (e.at(t) - x) * min(1.0, dt / tau)
+        self._expected = x
+        a0, a1 = e.a, e.b
+        share = (x * x - a0 * a0) / (a1 * a1 - a0 * a0)
+        feed = self._step_hz * min(max(share, 0.0), 1.5)
+        self.lock.loop.shift(feed - self._fed)
+        self._fed = feed
 
     def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
         ctl, p = self.ctl, self.program
@@ -144,6 +192,9 @@ class PhaseLockPlayer(Player):
         loop = self.lock.loop
         locked = loop.locked
         if segment is not None and not math.isnan(phase):
+            if self._step_hz:
+                self._feed_forward((block.index + block.n - self._begin_w) / ctl.rate,
+                                   block.n / ctl.rate)
             ls = loop.update(phase, block.n / ctl.rate)
             locked = ls.locked
             self._ever_locked |= locked
@@ -198,7 +249,9 @@ class PhaseLockPlayer(Player):
                 f"{math.degrees(self.program.phase):.4g} deg between {self.program.f_min:g} and "
                 f"{self.program.f_max:g} Hz", code="phase_lock")
         if self.program.until == "settled" and self._settled:
-            self.lock.points.append((self.program.phase, self.lock.loop.frequency_hz))
+            level = self._final_level()
+            self.lock.points.append((self.program.phase, level, self.lock.loop.frequency_hz))
+            self.lock.shifts[level] = self.program.backbone_shift_hz
         if self.program.until == "settled" and not self._settled:
                 self.ctx.event("not_settled", f"{self.program.describe()}: the response had not "
                            f"settled after {(at_index - self._begin_w) / self.ctl.rate:.3g} s; "
