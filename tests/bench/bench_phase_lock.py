@@ -2,9 +2,9 @@
 (target at most 50; Hippold et al. report about 100), the phase error rms while locked, and the
 time per point of a phase sweep. Runs the shipped backbone of the uncompressed motor (on the
 paper's rig file, then on the one with the short loop), and the shipped phase sweep at 5 mN
-through its fold (51.09-52.24 Hz by the exact continuation; the short loop) on the simulated rig, each as ``rig run`` then ``rig analyze
---json`` in this process, and prints each point and min / median / max. Run:
-``python tests/bench/bench_phase_lock.py``. Not a timed test.
+through its fold (51.09-52.24 Hz by the exact continuation; the short loop) on the simulated
+rig, each as ``rig run`` then ``rig analyze --json`` in this process, and prints each point and
+min / median / max. Run: ``python tests/bench/bench_phase_lock.py``. Not a timed test.
 """
 
 from __future__ import annotations
