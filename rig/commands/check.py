@@ -51,7 +51,7 @@ def main(args) -> int:
             print(f"    VIOLATION: {v}")
     total = pl.duration_s
     print(f"\ntotal {total:.1f} s ({total / 60:.1f} min) of rig time; response amplitudes are "
-          "fundamental-harmonic (stable one-term solutions)")
+          "fundamental-harmonic (stable one-term solutions; every branch for a phase-locked step)")
     if not pl.ok:
         print("check FAILED: the protocol would exceed its limits or cannot run on this rig",
               file=sys.stderr)

@@ -177,7 +177,8 @@ def plan(protocol: Protocol, *, predict: bool = True,
         peak_drive = max((p.drive_v for p in peaks), default=0.0)
         resp = (0.0, 0.0)
         if predict and step_type.predicts_response():
-            resp = _expected_response(motor, freqs, lo_f, hi_f)
+            resp = _expected_response(motor, freqs, lo_f, hi_f,
+                                      stable_only=not step_type.holds_every_branch)
         violations = list(step_type.problems(step, ctx))
         if peak_a > lim.base_acceleration * (1 + 1e-9):
             violations.append(f"peak base acceleration {peak_a / STANDARD_GRAVITY:.3g} g above the "
@@ -201,8 +202,10 @@ def plan(protocol: Protocol, *, predict: bool = True,
     return Plan(protocol, tuple(steps), ramp_down)
 
 
-def _expected_response(motor, freqs, lo_f, hi_f) -> tuple[float, float]:
-    """Least and greatest stable one-term velocity amplitude over the step's levels."""
+def _expected_response(motor, freqs, lo_f, hi_f, *, stable_only: bool = True
+                       ) -> tuple[float, float]:
+    """Least and greatest stable one-term velocity amplitude over the step's levels (every
+    branch's, for a step that holds the unstable ones too)."""
     from analysis.prediction import predict_levels
 
     forces = np.linspace(lo_f, hi_f, 41) if hi_f > lo_f else np.array([hi_f])
@@ -212,6 +215,6 @@ def _expected_response(motor, freqs, lo_f, hi_f) -> tuple[float, float]:
     amps = []
     for f in freqs:
         for p in predict_levels(motor, f, forces, exact=False):
-            if p.stable:
+            if p.stable or not stable_only:
                 amps.append(p.velocity_amplitude)
     return (min(amps), max(amps)) if amps else (0.0, 0.0)

@@ -75,3 +75,41 @@ def test_an_abrupt_detuning_loses_the_lock_and_ramps_down(tmp_path, capsys):
     assert "loss of phase lock" in rec.end["reason"] or "phase lock" in rec.end["reason"]
     assert any(e["kind"] == "ramp_down" for e in rec.events)
     assert abs(rec.drive[-64:]).max() == 0.0  # ended at 0 V
+
+
+def _dwell_with_search(tmp_path, search: str):
+    proto = tmp_path / "dwell.yaml"
+    proto.write_text(f"""spec: 1
+name: dwell-search
+rig: {Path(BACKBONE).parent / "rigs" / "harne-wang-2015.yaml"}
+specimen: {{spring_stiffness: 2370 kN/m, preload_ratio: 0}}
+limits: {{base_acceleration: 1 g, drive: 1 V, response_velocity: 1000 mm/s}}
+steps:
+  - resonance_dwell: {{excitation: 2 mN, search: {search}, dwell: 2 s}}
+""")
+    log = tmp_path / "dwell.mcap"
+    assert main(["run", str(proto), "--yes", "--quiet", "--out", str(log)]) == 0
+    from analysis.recording import read
+
+    rec = read(log)
+    [found] = [e for e in rec.events if e["kind"] == "resonance_search"]
+    return rec, found
+
+
+@pytest.mark.slow
+def test_a_resonance_search_finds_the_resonance_the_lock_starts_from(tmp_path):
+    rec, found = _dwell_with_search(tmp_path, "{from: 40 Hz, to: 60 Hz}")
+    m = MotorParams(spring_stiffness=2370e3)
+    fn = m.omega0 * math.sqrt(m.linear_coefficient) / (2 * math.pi)  # eq 4.10, linear
+    # found a little above: the hardening mode at the search's 0.02 g, and the sweep's lag
+    assert fn < found["frequency_hz"] < 1.015 * fn
+    lock = [c for c in rec.control if c["segment"] == "lock"]
+    assert abs(lock[0]["frequency_hz"] - found["frequency_hz"]) < 0.05  # started there
+    assert rec.outcome == "completed"
+
+
+@pytest.mark.slow
+def test_a_search_without_a_resonance_in_its_range_says_so(tmp_path):
+    rec, found = _dwell_with_search(tmp_path, "{from: 60 Hz, to: 80 Hz}")
+    assert "no resonance between" in found["message"] and "frequency_hz" in found
+    assert rec.outcome == "completed"  # the lock started from the model's resonance instead

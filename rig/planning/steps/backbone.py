@@ -64,6 +64,7 @@ def levels_of(step, ctx) -> list[float]:
 
 class Backbone(StepType):
     name = "backbone"
+    holds_every_branch = True
     model = BackboneStep
 
     def segments(self, step, ctx):

@@ -162,6 +162,10 @@ class StepType(ABC):
         f = ctx.motor.modal_force(ctx.acceleration(level))
         return f, f
 
+    #: whether the step can hold branches unstable at a fixed frequency (the phase-locked
+    #: ones): its expected response is then every one-term branch's, not only the stable ones'
+    holds_every_branch: ClassVar[bool] = False
+
     def predicts_response(self) -> bool:
         """Whether the planner predicts the step's response (checked against the limit)."""
         return True

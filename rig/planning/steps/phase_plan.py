@@ -22,7 +22,7 @@ from rig.planning.plan import Segment
 from rig.run.programs import Envelope, PhaseLock
 
 #: The frequencies checked for the peaks and the predicted response of a phase-locked step.
-CHECK_POINTS = 16
+CHECK_POINTS = 64
 #: The default range of the frequency about the start frequency (a factor each way).
 DEFAULT_RANGE = 1.5
 
@@ -161,17 +161,22 @@ def ramp_down(step, ctx, a: float, phase: float) -> Segment:
 
 def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, duration: float, *,
                  until: str = "", record: bool = True, stop_velocity: float = 0.0,
-                 judged: bool = True) -> Segment:
-    """A ``phase_lock`` segment of this step."""
+                 judged: bool = True, start: float | None = None,
+                 from_search: bool = False) -> Segment:
+    """A ``phase_lock`` segment of this step (``start``: the frequency it takes the drive
+    over at, the step's start frequency unless given; ``from_search``: see
+    :class:`~rig.run.programs.PhaseLock`)."""
     g = lock_gains(step, ctx, phase, envelope.peak)
     final = envelope.b if envelope.shape == "ramp" else envelope.a
     lo, hi = frequency_range(step, ctx)
     program = PhaseLock(
-        frequency=start_frequency(step, ctx), envelope=envelope, phase=phase, f_min=lo,
+        frequency=start_frequency(step, ctx) if start is None else start, envelope=envelope,
+        phase=phase, f_min=lo,
         f_max=hi, kp_hz_per_rad=g.kp_hz_per_rad,
         ti_s=g.ti_s, rate_hz_s=step.rate,
         lock_band=step.band, loss_hold_s=step.loss_hold, cycles=CYCLES, until=until,
         settle_band=step.settle_band, settle_cycles=step.settle_cycles,
         stop_velocity=stop_velocity, judged=judged, mode_time_s=g.mode_time_s,
-        backbone_shift_hz=stretch(ctx, final) / (4 * math.pi) if final > 0 else 0.0)
+        backbone_shift_hz=stretch(ctx, final) / (4 * math.pi) if final > 0 else 0.0,
+        from_search=from_search)
     return Segment(program, label, min(duration, MAX_STEP_S), record=record)

@@ -1,13 +1,15 @@
 """The offline analysis the phase-locked step types share: one row per recorded point (a
 ``resonance_dwell``'s dwell, each ``point k`` of a ``backbone`` or a ``phase_sweep``).
 
-Per point, from the samples: the mean drive frequency the log's ``/control`` records give over
-the point, and at it the least-squares fundamentals of the base acceleration (its AC coupling
-undone) and of the beam's motion relative to its supports; the excitation as modal force, the
-velocity and displacement amplitudes (fundamental) and the displacement's phase against the
-modal force, measured again offline (not the loop's own figure). From the ``/control``
-records: the phase error's rms over the point, as the loop saw it, and the settle that went
-before it (seconds and drive periods, from the level or phase step to the point's start).
+A point the run cut before the loop's first ``/control`` record there is a row that says so
+(``invalid``), with no numbers. Per point, from the samples: the mean drive frequency the log's
+``/control`` records give over the point, and at it the least-squares fundamentals of the base
+acceleration (its AC coupling undone) and of the beam's motion relative to its supports; the
+excitation as modal force, the velocity and displacement amplitudes (fundamental) and the
+displacement's phase against the modal force, measured again offline (not the loop's own
+figure). From the ``/control`` records: the phase error's rms over the point, as the loop saw
+it, and the settle that went before it (seconds and drive periods, from the level or phase
+step to the point's start).
 
 Theory (eq 4.10, exact): each point's own orbit at its measured level and phase
 (:mod:`analysis.phase_orbit`: the frequency and amplitude the model gives there, and whether a
@@ -35,8 +37,7 @@ def _point(data: StepData, seg) -> dict:
     from rig.control.phase_lock import displacement_phase
 
     recs = _control_of(data, seg.label)
-    freqs = np.array([c["frequency_hz"] for c in recs]) if recs else \
-        np.array([seg.frequency_hz])
+    freqs = np.array([c["frequency_hz"] for c in recs])
     f = float(np.mean(freqs))
     rate, first = data.rate, seg.first_index
     v, d = relative_motion(seg.acceleration, seg.velocity, seg.displacement, rate, f,
@@ -60,7 +61,7 @@ def _point(data: StepData, seg) -> dict:
         "velocity_mm_s": abs(vel) * 1e3, "displacement_mm": abs(disp) * 1e3,
         "phase_deg": math.degrees(displacement_phase(a, vel)),
         "phase_error_rms_deg": float(np.sqrt(np.mean(np.square(errs)))) if errs else math.nan,
-        "locked": bool(recs) and all(c.get("locked") for c in recs),
+        "locked": all(c.get("locked") for c in recs),
         "t_start_s": float(seg.t[0]), "t_end_s": float(seg.t[-1]),
     }
     settle = _control_of(data, seg.label.replace("point", "settle")) \
@@ -102,6 +103,10 @@ def lock_results(data: StepData, *, series: bool = False, theory: str = "phase")
     res = StepResult(data.index, data.kind, data.summary, data.frequency_hz)
     rows = []
     for seg in data.segments:
+        if not _control_of(data, seg.label):  # cut before the loop measured: no numbers
+            rows.append({"point": seg.label, "locked": False, "valid": False,
+                         "invalid": "cut: the run ended before the loop measured here"})
+            continue
         try:
             row = _point(data, seg)
         except ValueError as exc:
@@ -122,9 +127,10 @@ def lock_results(data: StepData, *, series: bool = False, theory: str = "phase")
                                              else c["phase_deg"] for c in recs]),
                       "target_deg": np.array([c["phase_target_deg"] for c in recs]),
                       "measured_g": np.array([c["measured_g"] for c in recs])}
-    if theory == "frequency" and rows and data.motor() is not None:
-        force = float(np.mean([r["excitation_mN"] for r in rows])) * 1e-3
-        fs = [r["frequency_hz"] for r in rows]
+    measured = [r for r in rows if "frequency_hz" in r]
+    if theory == "frequency" and measured and data.motor() is not None:
+        force = float(np.mean([r["excitation_mN"] for r in measured])) * 1e-3
+        fs = [r["frequency_hz"] for r in measured]
         from analysis.exact import frequency_diagram
 
         res.theory = frequency_diagram(data.motor(), force, min(fs) / 1.05, max(fs) * 1.05)

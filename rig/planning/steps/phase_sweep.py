@@ -52,6 +52,7 @@ def phases_of(step) -> list[float]:
 
 class PhaseSweep(StepType):
     name = "phase_sweep"
+    holds_every_branch = True
     model = PhaseSweepStep
 
     def segments(self, step, ctx):

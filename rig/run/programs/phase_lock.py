@@ -7,7 +7,8 @@ The loop holds the phase of the beam's displacement against the modal force at `
 frequency path: the frequency, its integrator and the drive's phase carry from one to the next,
 only the phase target and the envelope change. The step's first ``phase_lock`` segment starts at
 the frequency the drive has (a ``control`` segment before it, at ``frequency``, has ramped the
-level up there).
+level up there), or with ``from_search`` at the frequency a resonance search before it found
+(:mod:`rig.run.programs.resonance_search`; at ``frequency`` if it found none).
 
 A segment with ``until="settled"`` ends as soon as the lock holds and the response has settled
 (over ``settle_cycles`` drive cycles: the phase error within ``settle_band``, the velocity
@@ -71,6 +72,8 @@ class PhaseLock(DriveProgram):
     #: the model's backbone: how far (Hz) the phase resonance sits above the linear one at the
     #: segment's final level (the predictor of a level step)
     backbone_shift_hz: float = 0.0
+    #: start at the frequency a resonance search before it found (else at ``frequency``)
+    from_search: bool = False
 
     @property
     def frequency_hz(self) -> float:

@@ -36,8 +36,13 @@ class LockFamily:
 
     def __init__(self, ctx: PlayContext, program, sine: SineFamily, at_index: int) -> None:
         ctl = sine.controller
-        if program.frequency != ctl.frequency_hz or ctl.sweeping:
-            ctl.set_frequency(program.frequency, at_index)
+        start = program.frequency
+        if program.from_search:
+            from rig.run.programs.resonance_search import KEY
+
+            start = ctx.shared.pop(KEY, start)  # one search, one lock
+        if start != ctl.frequency_hz or ctl.sweeping:
+            ctl.set_frequency(start, at_index)
             sine.guard(at_index)
         self.path = FrequencyPath(ctl.frequency_hz, min(program.f_min, ctl.frequency_hz))
         ctl.start_sweep(self.path, at_index)

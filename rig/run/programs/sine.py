@@ -89,6 +89,8 @@ class SineControl(_Sine):
     closed_loop: ClassVar[bool] = True
     #: a sweep in frequency across the segment (``frequency`` is its start), or None
     sweep: SweepLaw | None = None
+    #: the sweep is a resonance search (:mod:`rig.run.programs.resonance_search`)
+    search: bool = False
 
     def frequencies(self) -> np.ndarray:
         if self.sweep is None:

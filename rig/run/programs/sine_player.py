@@ -109,6 +109,7 @@ class SinePlayer(Player):
         self.fam = family
         self.ctl = family.controller
         self._u0 = 0.0
+        self._search = None
 
     @property
     def level(self) -> float:
@@ -128,6 +129,10 @@ class SinePlayer(Player):
             fam.ctx.safety.reset_bands()
         if p.sweep is not None:
             ctl.start_sweep(p.sweep, at_index)
+            if getattr(p, "search", False):
+                from rig.run.programs.resonance_search import ResonanceSearch
+
+                self._search = ResonanceSearch(fam.ctx, ctl)
         if fam.limiter is not None:
             fam.limiter.restart(ctl)
         self._u0 = ctl.amplitude
@@ -154,6 +159,8 @@ class SinePlayer(Player):
         if ctl.frequency_hz <= 0:
             return
         state = ctl.measure(block.data[fam.acc_row], block.index)
+        if self._search is not None and segment is not None:
+            self._search.observe(block)
         controlling = segment is not None and segment.kind == "control"
         state, status = fam.judge(state, block, checks, controlling)
         fam.ctx.publish(ControlUpdate(
@@ -161,6 +168,8 @@ class SinePlayer(Player):
             *fam.limit_fields()))
 
     def end(self, at_index: int) -> None:
+        if self._search is not None:
+            self._search.finish()
         if self.program.sweep is not None:
             self.ctl.end_sweep(at_index)
 
