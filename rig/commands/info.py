@@ -41,7 +41,9 @@ def main(args) -> int:
     chans = ", ".join(f"{n} [{rec.channel_meta[n].unit}, {rec.channel_meta[n].role}]"
                       for n in rec.channels)
     _line(f"channels  {chans}")
-    samples = rec.index.size if rec.index.size else rec.end_meta.samples
+    # a complete log's end record counts them (no samples were read); a crashed one was read
+    # whole, and may hold none
+    samples = rec.index.size if rec.index.size or rec.end_meta is None else rec.end_meta.samples
     _line(f"data      {samples} samples = {samples / rec.sample_rate_hz:.2f} s; "
           f"{len(rec.events)} events, {len(rec.response)} response windows")
     if rec.end_meta is not None:

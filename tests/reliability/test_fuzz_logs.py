@@ -77,9 +77,9 @@ def test_bit_flips_and_truncation_never_crash_a_reader(tmp_path, capsys, good_lo
     every_reader(path, tmp_path, capsys, plot=flips[0][1] % 8 == 0)
 
 
-def rewrite(good: bytes, change) -> bytes:
+def rewrite(good: bytes, change, *, messages: bool = True) -> bytes:
     """The good log written again with ``change(name, record) -> record or None`` applied to
-    its metadata records (None drops one)."""
+    its metadata records (None drops one); ``messages=False`` leaves every message out."""
     out = io.BytesIO()
     w = Writer(out, compression=CompressionType.ZSTD)
     w.start(profile="", library="test")
@@ -91,7 +91,7 @@ def rewrite(good: bytes, change) -> bytes:
         elif kind == "Channel" and rec.id not in channels:
             channels[rec.id] = w.register_channel(rec.topic, rec.message_encoding,
                                                   schemas[rec.schema_id], dict(rec.metadata))
-        elif kind == "Message":
+        elif kind == "Message" and messages:
             w.add_message(channels[rec.channel_id], rec.log_time, rec.data, rec.publish_time)
         elif isinstance(rec, Metadata):
             new = change(rec.name, dict(rec.metadata))
@@ -119,6 +119,17 @@ def _drop(name, key=None):
             return None
         return {k: v for k, v in rec.items() if k != key}
     return change
+
+
+@pytest.mark.slow
+def test_a_crashed_log_that_holds_no_samples_is_described(tmp_path, capsys, good_log):
+    # no end record (a crash) and no message: rig info read the whole log and found nothing
+    path = tmp_path / "x.mcap"
+    path.write_bytes(rewrite(good_log, _drop("end"), messages=False))
+    assert rig_main(["info", str(path)]) in (0, 4)  # described, not a traceback
+    out = capsys.readouterr().out
+    assert "0 samples" in out and "CRASHED" in out
+    every_reader(path, tmp_path, capsys)
 
 
 CRAFTED = {
