@@ -92,6 +92,10 @@ CONTROL_SCHEMA = {
         "measured_g": {"type": "number"},
         "error_db": {"type": ["number", "null"],
                      "description": "null while the target or the measurement is zero"},
+        "ready": {"type": "boolean",
+                  "description": "the level's tracker holds a whole window (after a sweep "
+                                 "starts it fills first): measured_g and error_db are a whole "
+                                 "window's; absent in logs before it was written"},
         "drive_v": {"type": "number"},
         "gain_g_per_v": {"type": "number"},
         "status": {"type": "string"},

@@ -54,7 +54,10 @@ def swept_figure(responses: Sequence, fits: Sequence = (), theory=None, *,
     for direction, fit in fits:
         f = np.concatenate([r.frequency_hz for r in responses])
         grid = np.geomspace(f.min(), f.max(), 400)
-        acc = np.median(np.concatenate([np.abs(r.acceleration) for r in responses]))
+        # at the level measured at each frequency (a profile's changes with it)
+        order = np.argsort(f)
+        acc = np.interp(grid, f[order], np.concatenate(
+            [np.abs(r.acceleration) for r in responses])[order])
         a1.plot(grid, np.abs(fit.model(grid)) * acc * 1e3, ":", color="0.3", lw=1,
                 label=f"linear fit ({direction}): {fit.natural_frequency_hz:.2f} Hz, "
                       f"eta {fit.eta:.4f}")

@@ -119,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("check", help="validate a protocol and dry-run its plan")
     s.add_argument("protocol", nargs="?")
     s.add_argument("--rig")
+    s.add_argument("--plot", help="folder for the figures of its sine profiles")
     s.set_defaults(verb="check")
 
     s = sub.add_parser("info", help="what a run log holds, and how the run ended")

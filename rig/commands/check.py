@@ -52,9 +52,39 @@ def main(args) -> int:
     total = pl.duration_s
     print(f"\ntotal {total:.1f} s ({total / 60:.1f} min) of rig time; response amplitudes are "
           "fundamental-harmonic (stable one-term solutions; every branch for a phase-locked step)")
+    if getattr(args, "plot", None):
+        _plot_profiles(pl, args.plot)
     if not pl.ok:
         print("check FAILED: the protocol would exceed its limits or cannot run on this rig",
               file=sys.stderr)
         return 1
     print("check passed")
     return 0
+
+
+def _plot_profiles(pl, folder: str) -> None:
+    """``--plot``: one figure per step with a sine profile (:mod:`analysis.profile_figure`)."""
+    from pathlib import Path
+
+    from analysis.plots import save
+    from analysis.profile_figure import profile_figure
+    from rig.commands.common import output_folder
+    from rig.session.assemble import say
+
+    output_folder(folder, "--plot")
+    proto = pl.protocol
+    prior = proto.rig.shaker_model(proto.motor()).gain_magnitude
+    ctl, lim = proto.head.control, proto.head.limits
+    for s in pl.steps:
+        seg = next((g for g in s.segments if getattr(g.program, "profile", None) is not None),
+                   None)
+        if seg is None:
+            continue
+        fs = [f for g in s.segments if getattr(g.program, "sweep", None) is not None
+              for f in (g.program.sweep.f_start, g.program.sweep.f_end)]
+        fig = profile_figure(seg.program.profile, min(fs), max(fs), prior,
+                             alarm_db=ctl.alarm_band, abort_db=ctl.abort_band,
+                             accel_limit=lim.base_acceleration, drive_limit=lim.drive,
+                             title=f"{proto.name}, step {s.index + 1}: {s.summary}")
+        say(f"plot: {save(fig, Path(folder) / f'{proto.name}-step{s.index + 1:02d}-profile.png')}",
+            sys.stdout)

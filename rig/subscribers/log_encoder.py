@@ -199,7 +199,7 @@ class LogEncoder:
             "step": rec.step, "segment": rec.segment, "frequency_hz": st.frequency_hz,
             "target_g": st.target / STANDARD_GRAVITY,
             "measured_g": st.measured / STANDARD_GRAVITY, "error_db": st.error_db,
-            "drive_v": st.drive, "gain_g_per_v": st.gain / STANDARD_GRAVITY,
+            "ready": st.ready, "drive_v": st.drive, "gain_g_per_v": st.gain / STANDARD_GRAVITY,
             "status": rec.status, "saturated": st.saturated,
             "distortion": None if math.isnan(st.distortion) else st.distortion,
             "notch_db": rec.notch_db,

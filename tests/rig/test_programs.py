@@ -224,4 +224,4 @@ def test_this_format_is_written_now(tmp_path):
     assert rec.run.format == "rig-log-4"
     seg = next(s.segment for s in rec.segments if s.segment.label == "record")
     assert seg.program.kind == "control"
-    assert set(seg.program.fields) == {"frequency", "envelope", "sweep", "search"}
+    assert set(seg.program.fields) == {"frequency", "envelope", "sweep", "search", "profile"}

@@ -7,6 +7,7 @@ resonance, and the figure with the theory's exact frequency response behind."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -96,13 +97,36 @@ def sweep_figure(result: StepResult, data: StepData):
     motor = data.motor()
     acc = float(np.median(np.concatenate([np.abs(r.acceleration) for r in responses])))
     f = np.concatenate([r.frequency_hz for r in responses])
+    lo, hi = float(f.min()), float(f.max())
+    profile = _profile(data)
     try:
-        theory = frequency_diagram(motor, motor.modal_force(acc), float(f.min()), float(f.max()))
+        if profile is None:
+            theory = frequency_diagram(motor, motor.modal_force(acc), lo, hi)
+            what = f"{lo:.3g}-{hi:.3g} Hz at {acc / STANDARD_GRAVITY:.3g} g"
+        else:  # the exact response at each piece of constant acceleration, over that piece
+            parts = [frequency_diagram(motor, motor.modal_force(p.value), max(p.f_lo, lo),
+                                       min(p.f_hi, hi)) for p in profile.pieces
+                     if p.quantity == "acceleration" and min(p.f_hi, hi) > max(p.f_lo, lo)]
+            theory = replace(parts[0], branches=[b for d in parts for b in d.branches]) \
+                if parts else None
+            what = (f"profile {profile.describe()}; theory over its constant-acceleration "
+                    "pieces")
     except Exception:  # noqa: BLE001 - the figure goes on without the overlay
         theory = None
     return swept_figure(responses, s["fits"], theory, title=specimen_title(
-        motor, f"{f.min():.3g}-{f.max():.3g} Hz at {acc / STANDARD_GRAVITY:.3g} g",
-        "swept sine"), response_limit=data.response_limit, notched=_notched(data.control))
+        motor, what, "swept sine"), response_limit=data.response_limit,
+        notched=_notched(data.control))
+
+
+def _profile(data: StepData):
+    """The step's sine profile (:class:`rig.control.sine_profile.SineProfile`), if it has one."""
+    from rig.control.sine_profile import SineProfile
+
+    for seg in data.segments:
+        fields = seg.program.get("profile") if isinstance(seg.program, dict) else None
+        if fields:
+            return SineProfile.from_fields(fields)
+    return None
 
 
 def _notched(control: list[dict]) -> list[tuple[float, float]]:

@@ -3,10 +3,14 @@ resonance search of every sine controller.
 
     - swept_sine: {from: 5 Hz, to: 80 Hz, rate: 1 oct/min, direction: both,
                    excitation: 0.02 g}
+    - swept_sine: {from: 5 Hz, to: 100 Hz, rate: 2 oct/min, sweeps: 2,
+                   profile: [{displacement: 0.2 mm}, {acceleration: 0.05 g}]}
 
 ``rate`` is logarithmic in octaves per minute (``oct/min``, ``oct/s``) or linear in Hz per
 second (``Hz/s``, ``Hz/min``); ``direction`` is ``up`` (from the lower frequency), ``down`` or
-``both`` (up, then straight back down). Segments: loop check, ramp up and settle at the first
+``both`` (up, then straight back down), ``sweeps`` times. Instead of one ``excitation``, a
+``profile`` gives the level against frequency (:mod:`rig.planning.steps.profile_keys`: pieces
+X
 frequency, the sweep(s) under closed-loop control (the controller carries its gain correction
 along the sweep), ramp down at the last frequency.
 
@@ -29,6 +33,7 @@ from rig.files.schema import MAX_STEP_S, Frequency, Level, Model, Seconds, Sweep
 from rig.planning.plan import Segment
 from rig.planning.steps.base import StepType
 from rig.planning.steps.dwell import approach
+from rig.planning.steps.profile_keys import ProfileEntry, profile_of
 from rig.run.programs import Envelope, SineControl
 
 #: Frequencies shown in the table of ``rig analyze``: this many per octave.
@@ -40,7 +45,9 @@ class SweptSineStep(Model):
     to: Frequency
     rate: SweepRate = "1 oct/min"
     direction: Literal["up", "down", "both"] = "up"
-    excitation: Level
+    sweeps: int = Field(1, ge=1, le=1000)
+    excitation: Level | None = None
+    profile: list[ProfileEntry] | None = Field(None, min_length=1, max_length=64)
     settle: Seconds = "2 s"
 
     model_config = Model.model_config | {"populate_by_name": True}
@@ -49,6 +56,10 @@ class SweptSineStep(Model):
     def _range(self):
         if self.from_ == self.to:
             raise ValueError("from and to must differ")
+        if (self.excitation is None) == (self.profile is None):
+            raise ValueError("give the level as excitation or as a profile (exactly one)")
+        if self.profile is not None:
+            self.sine_profile()  # its errors name the piece
         if sum(w.duration_s for w in self.laws()) > MAX_STEP_S:
             raise ValueError("the sweep lasts longer than a week")
         return self
@@ -57,7 +68,17 @@ class SweptSineStep(Model):
         lo, hi = sorted((self.from_, self.to))
         rate, law = self.rate
         up, down = SweepLaw(law, lo, hi, rate), SweepLaw(law, hi, lo, rate)
-        return {"up": [up], "down": [down], "both": [up, down]}[self.direction]
+        return {"up": [up], "down": [down], "both": [up, down]}[self.direction] * self.sweeps
+
+    def sine_profile(self):
+        """The profile (None for one excitation)."""
+        return None if self.profile is None else profile_of(self.profile, *sorted(
+            (self.from_, self.to)))
+
+    def level_at(self, ctx, f: float) -> float:
+        """The base acceleration amplitude (m/s^2) asked at ``f``."""
+        p = self.sine_profile()
+        return ctx.acceleration(self.excitation) if p is None else p.acceleration(f)
 
 
 class SweptSine(StepType):
@@ -65,14 +86,26 @@ class SweptSine(StepType):
     model = SweptSineStep
 
     def segments(self, step, ctx):
-        a = ctx.acceleration(step.excitation)
         laws = step.laws()
         f0 = laws[0].f_start
-        segs = approach(ctx, f0, a, step.settle)
-        segs += [Segment(SineControl(w.f_start, Envelope("hold", a), sweep=w),
-                         f"sweep {w.direction}", w.duration_s) for w in laws]
-        segs.append(ctx.ramp("ramp down", laws[-1].f_end, a, 0.0))
+        profile = step.sine_profile()
+        segs = approach(ctx, f0, step.level_at(ctx, f0), step.settle)
+        a = ctx.acceleration(step.excitation) if profile is None else step.level_at(ctx, f0)
+        many = step.sweeps > 1
+        segs += [Segment(SineControl(w.f_start, Envelope("hold", a), sweep=w, profile=profile),
+                         f"sweep {w.direction}" + (f" {k + 1}" if many else ""), w.duration_s)
+                 for k, w in enumerate(laws)]
+        f_end = laws[-1].f_end
+        segs.append(ctx.ramp("ramp down", f_end, step.level_at(ctx, f_end), 0.0))
         return segs
+
+    def levels(self, step, ctx):
+        profile = step.sine_profile()
+        if profile is None:
+            return super().levels(step, ctx)
+        m = ctx.motor
+        accs = [profile.acceleration(f) for f in self.frequencies(step)]
+        return m.modal_force(min(accs)), m.modal_force(max(accs))
 
     def frequencies(self, step):
         lo, hi = sorted((step.from_, step.to))
@@ -82,8 +115,14 @@ class SweptSine(StepType):
     def summary(self, step, lo, hi) -> str:
         rate, law = step.rate
         shown = f"{rate * 60:g} oct/min" if law == "log" else f"{rate:g} Hz/s"
-        return (f"{min(step.from_, step.to):g}-{max(step.from_, step.to):g} Hz {step.direction}"
-                f" at {shown}, {hi * 1e3:.3g} mN")
+        times = f" x{step.sweeps}" if step.sweeps > 1 else ""
+        span = f"{min(step.from_, step.to):g}-{max(step.from_, step.to):g} Hz {step.direction}"
+        profile = step.sine_profile()
+        if profile is not None:
+            cross = ", ".join(f"{f:.4g}" for f in profile.crossovers)
+            return (f"{span}{times} at {shown}, profile {profile.describe()}"
+                    + (f" (crossover {cross} Hz)" if cross else ""))
+        return f"{span}{times} at {shown}, {hi * 1e3:.3g} mN"
 
     def analyze(self, data):
         from rig.planning.steps.swept_analysis import analyze_sweeps

@@ -51,14 +51,17 @@ def bounds_of(rec) -> Bounds | None:
 
 
 def causes(record: dict, b: Bounds) -> tuple[str, ...]:
-    """Why one control record's block is not valid (empty: it is)."""
+    """Why one control record's block is not valid (empty: it is). A record whose level window
+    is still filling (``ready: false``, after a sweep starts) is not judged out of tolerance:
+    it has measured no whole window yet."""
     out = []
     drive = record.get("drive_v", 0.0) or 0.0
     if record.get("saturated", drive >= b.drive_v * (1 - 1e-6)):
         out.append(DRIVE)
     target = record.get("target_g", 0.0) or 0.0
     err = record.get("error_db")
-    if target >= b.min_target_g and target > 0 and err is not None and \
+    whole = record.get("ready", True)  # a window still filling measures nothing yet
+    if target >= b.min_target_g and target > 0 and err is not None and whole and \
             abs(err) > b.alarm_band_db:
         out.append(TOLERANCE)
     dist = record.get("distortion")

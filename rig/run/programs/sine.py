@@ -4,7 +4,8 @@
   gain; the measured drive-to-acceleration gain must be plausible before anything louder;
 - ``control`` (:class:`SineControl`): closed-loop sine control of the base acceleration's
   amplitude on a target envelope (ramps, holds, triangles), optionally along a sweep in
-  frequency (:class:`analysis.chirp.SweepLaw`, phase continuous);
+  frequency (:class:`analysis.chirp.SweepLaw`, phase continuous), and then optionally on a
+  profile against frequency (:class:`rig.control.sine_profile.SineProfile`);
 - ``free`` (:class:`SineFree`): uncontrolled: the drive ramps from the amplitude the segment
   began with as the envelope says (a ring-down's drive-off), then stays off;
 - ``open`` (:class:`SineOpen`): open loop at a fixed drive amplitude (``envelope.a`` volts).
@@ -26,6 +27,7 @@ import numpy as np
 
 from analysis.chirp import SweepLaw
 from drivers.base import STANDARD_GRAVITY
+from rig.control.sine_profile import SineProfile
 from rig.run.programs.base import DriveProgram, Peaks, PlayContext, Player
 from rig.run.programs.envelope import Envelope
 
@@ -66,6 +68,8 @@ class _Sine(DriveProgram):
         f["envelope"] = Envelope(**f["envelope"])
         if f.get("sweep") is not None:
             f["sweep"] = SweepLaw(**f["sweep"])
+        if f.get("profile") is not None:
+            f["profile"] = SineProfile.from_fields(f["profile"])
         return cls(**f)
 
     def describe(self) -> str:
@@ -91,11 +95,30 @@ class SineControl(_Sine):
     sweep: SweepLaw | None = None
     #: the sweep is a resonance search (:mod:`rig.run.programs.resonance_search`)
     search: bool = False
+    #: the target against the drive frequency (:class:`rig.control.sine_profile.SineProfile`)
+    #: instead of the envelope's level; None: the envelope
+    profile: SineProfile | None = None
 
     def frequencies(self) -> np.ndarray:
         if self.sweep is None:
             return np.array([self.frequency])
-        return np.geomspace(self.sweep.f_start, self.sweep.f_end, SWEEP_POINTS)
+        fs = np.geomspace(self.sweep.f_start, self.sweep.f_end, SWEEP_POINTS)
+        if self.profile is not None:  # the corners, where the drive peaks
+            fs = np.union1d(fs, [f for f in self.profile.crossovers
+                                 if min(self.sweep.f_start, self.sweep.f_end) < f <
+                                 max(self.sweep.f_start, self.sweep.f_end)])
+        return fs
+
+    def target(self, f: float) -> float:
+        """The target (m/s^2) at the drive frequency ``f``, before the envelope's shape."""
+        return self.envelope.a if self.profile is None else self.profile.acceleration(f)
+
+    def peaks(self, prior_gain) -> Peaks:
+        if self.profile is None:
+            return super().peaks(prior_gain)
+        fs = self.frequencies()
+        return Peaks(max(self.target(f) / prior_gain(f) for f in fs),
+                     max(self.target(f) for f in fs))
 
 
 @dataclass(frozen=True)

@@ -147,6 +147,9 @@ class SinePlayer(Player):
         if p.kind == "open":
             return ctl.fixed_block(start, n, env.a)
         lo, hi = env.at(t0), env.at(t1)
+        if getattr(p, "profile", None) is not None:  # the level the frequency asks for
+            lo = p.profile.acceleration(float(ctl.frequency_at(start)))
+            hi = p.profile.acceleration(float(ctl.frequency_at(start + n)))
         if p.kind == "control":
             lo, hi = self.fam.targets(lo, hi, start, n)
         return ctl.drive_block(start, n, lo, hi, open_loop=p.kind == "check")

@@ -1,0 +1,43 @@
+"""The ``profile`` key of the sine steps that sweep or step in frequency (``swept_sine``,
+``stepped_sine``): the base motion's amplitude against frequency, pieces each at a constant
+peak displacement, velocity or acceleration, in rising frequency; a piece ends at the
+crossover with the next one (computed) or at its ``until``
+(:mod:`rig.control.sine_profile`)::
+
+    profile:
+      - {displacement: 0.2 mm}       # from the sweep's lowest frequency to the crossover
+      - {acceleration: 0.05 g}       # from the crossover to the highest
+"""
+
+from __future__ import annotations
+
+from pydantic import model_validator
+
+from rig.control.sine_profile import SineProfile
+from rig.files.schema import Frequency, Model, Q
+
+
+class ProfileEntry(Model):
+    displacement: Q("length", unit="mm", gt=0) | None = None
+    velocity: Q("velocity", unit="mm/s", gt=0) | None = None
+    acceleration: Q("acceleration", unit="g", gt=0) | None = None
+    until: Frequency | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [q for q in ("displacement", "velocity", "acceleration")
+                 if getattr(self, q) is not None]
+        if len(given) != 1:
+            raise ValueError("each piece holds one of displacement, velocity or acceleration")
+        return self
+
+    @property
+    def quantity(self) -> tuple[str, float]:
+        q = next(q for q in ("displacement", "velocity", "acceleration")
+                 if getattr(self, q) is not None)
+        return q, getattr(self, q)
+
+
+def profile_of(entries: list[ProfileEntry], f_lo: float, f_hi: float) -> SineProfile:
+    """The profile across ``f_lo .. f_hi`` (ValueError naming the piece if it cannot be)."""
+    return SineProfile.of([(*e.quantity, e.until) for e in entries], f_lo, f_hi)
