@@ -78,3 +78,31 @@ def test_rig_check_draws_the_profile_before_any_io(tmp_path, capsys):
     assert "crossover 7.88 Hz" in out
     [png] = list(tmp_path.glob("*-profile.png"))
     assert png.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_a_stepped_sine_takes_each_frequencys_level_from_the_profile(tmp_path, capsys):
+    proto = tmp_path / "stepped.yaml"
+    proto.write_text(f"""spec: 1
+name: stepped-profile
+rig: {PROFILE.parent / "rigs" / "harne-wang-2015.yaml"}
+specimen: {{spring_stiffness: 2370 kN/m, preload_ratio: 0}}
+limits: {{base_acceleration: 1 g, drive: 1 V, response_velocity: 1000 mm/s}}
+steps:
+  - stepped_sine: {{frequencies: [5 Hz, 7 Hz, 10 Hz, 40 Hz], settle: 1 s, record: 1 s,
+                   profile: [{{displacement: 0.2 mm}}, {{acceleration: 0.05 g}}]}}
+""")
+    log = tmp_path / "stepped.mcap"
+    assert main(["run", str(proto), "--yes", "--quiet", "--out", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["analyze", str(log), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["steps"][0]["results"]
+    from sim.motor import MotorParams
+
+    m = MotorParams(spring_stiffness=2370e3)
+    fc = math.sqrt(0.05 * G / 0.2e-3) / (2 * math.pi)
+    assert [r["frequency_hz"] for r in rows] == [5.0, 7.0, 10.0, 40.0]
+    for r in rows:
+        f = r["frequency_hz"]
+        a = 0.2e-3 * (2 * math.pi * f) ** 2 if f < fc else 0.05 * G
+        assert r["excitation_mN"] == pytest.approx(m.modal_force(a) * 1e3, rel=0.01), f

@@ -140,7 +140,8 @@ def _on_orbit(item: dict) -> str:
 
 
 def frequency_response_plot(result: StepResult, data: StepData):
-    """Amplitude and phase against frequency, over the largest stable one-term solution."""
+    """Amplitude and phase against frequency, over the largest stable one-term solution at the
+    level measured at each frequency."""
     import numpy as np
 
     from analysis.prediction import predict_levels
@@ -150,12 +151,18 @@ def frequency_response_plot(result: StepResult, data: StepData):
     if not items:
         return None
     freqs = np.array([r["frequency_hz"] for r in items])
-    force = float(np.mean([r["excitation_mN"] for r in items])) * 1e-3
+    forces = np.array([r["excitation_mN"] for r in items]) * 1e-3
+    order = np.argsort(freqs)
     motor = data.motor()
     grid = np.linspace(freqs.min() * 0.8, freqs.max() * 1.2, 80)
-    stable = [[p.velocity_amplitude for p in predict_levels(motor, g, np.array([force]),
+    # at the level measured at each frequency (a profile's changes with it; else one level)
+    at = np.interp(grid, freqs[order], forces[order])
+    stable = [[p.velocity_amplitude for p in predict_levels(motor, g, np.array([f]),
                                                             exact=False) if p.stable]
-              for g in grid]
+              for g, f in zip(grid, at, strict=True)]
+    lo, hi = float(forces.min()), float(forces.max())
+    level = f"{np.mean(forces) * 1e3:.3g} mN" if hi <= 1.01 * lo else \
+        f"the profile's {lo * 1e3:.3g}-{hi * 1e3:.3g} mN"
     # where two stable responses coexist (a jump), both bounds are drawn
     theory = [(max(a, default=np.nan), min(a, default=np.nan)) for a in stable]
     return frequency_response_figure(
@@ -163,8 +170,8 @@ def frequency_response_plot(result: StepResult, data: StepData):
         [r["phase_deg"] for r in items], theory_hz=grid,
         theory_velocity=np.array(theory),
         off_orbit=[not r.get("orbit", {}).get("on_orbit", True) for r in items],
-        title=specimen_title(motor, f"{freqs.min():g}-{freqs.max():g} Hz at "
-                             f"{force * 1e3:.3g} mN", "stepped sine"))
+        title=specimen_title(motor, f"{freqs.min():g}-{freqs.max():g} Hz at {level}",
+                             "stepped sine"))
 
 
 def exact_orbit(motor, orbit, samples: int = 256):

@@ -1,7 +1,12 @@
-"""``stepped_sine``: a dwell at each of a list of frequencies, at one level.
+"""``stepped_sine``: a dwell at each of a list of frequencies, at one level or on a profile.
 
     - stepped_sine: {frequencies: [16 Hz, 20 Hz, 26 Hz], excitation: 10 mN, settle: 3 s,
                      record: 5 s}
+    - stepped_sine: {frequencies: [5 Hz, 10 Hz, 20 Hz, 40 Hz],
+                     profile: [{displacement: 0.2 mm}, {acceleration: 0.05 g}]}
+
+A ``profile`` (:mod:`rig.planning.steps.profile_keys`) gives each frequency its level: pieces at
+a constant displacement, velocity or acceleration, the crossovers computed.
 
 Segments per frequency: loop check (the first full length, then 0.5 s), ramp up, settle,
 record, ramp down. ``rig analyze`` gives the steady response at each frequency.
@@ -9,11 +14,12 @@ record, ramp down. ``rig analyze`` gives the steady response at each frequency.
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from rig.files.schema import Frequency, Level, Model, Q, Seconds
 from rig.planning.steps.base import StepType
 from rig.planning.steps.dwell import hold_segments
+from rig.planning.steps.profile_keys import ProfileEntry, profile_of
 from rig.planning.steps.steady import frequency_response_plot, steady_results
 
 #: The loop check at every frequency after the first, s.
@@ -22,9 +28,29 @@ LATER_CHECK_S = 0.5
 
 class SteppedSineStep(Model):
     frequencies: list[Frequency] = Field(min_length=1, max_length=1000)
-    excitation: Level
+    excitation: Level | None = None
+    profile: list[ProfileEntry] | None = Field(None, min_length=1, max_length=64)
     settle: Seconds = "3 s"
     record: Q("time", unit="s", gt=0, le=3600) = "5 s"
+
+    @model_validator(mode="after")
+    def _level(self):
+        if (self.excitation is None) == (self.profile is None):
+            raise ValueError("give the level as excitation or as a profile (exactly one)")
+        if self.profile is not None:
+            self.sine_profile()  # its errors name the piece
+        return self
+
+    def sine_profile(self):
+        """The profile across the frequencies (None for one excitation)."""
+        if self.profile is None:
+            return None
+        lo, hi = min(self.frequencies), max(self.frequencies)
+        return profile_of(self.profile, lo, hi if hi > lo else lo * 1.000001)
+
+    def level_at(self, ctx, f: float) -> float:
+        p = self.sine_profile()
+        return ctx.acceleration(self.excitation) if p is None else p.acceleration(f)
 
 
 class SteppedSine(StepType):
@@ -32,12 +58,27 @@ class SteppedSine(StepType):
     model = SteppedSineStep
 
     def segments(self, step, ctx):
-        a = ctx.acceleration(step.excitation)
         segs = []
         for j, f in enumerate(step.frequencies):
-            segs += hold_segments(ctx, f, a, step.settle, step.record, suffix=f" {f:g} Hz",
+            segs += hold_segments(ctx, f, step.level_at(ctx, f), step.settle, step.record,
+                                  suffix=f" {f:g} Hz",
                                   check_time=None if j == 0 else LATER_CHECK_S)
         return segs
+
+    def levels(self, step, ctx):
+        if step.profile is None:
+            return super().levels(step, ctx)
+        accs = [step.level_at(ctx, f) for f in step.frequencies]
+        m = ctx.motor
+        return m.modal_force(min(accs)), m.modal_force(max(accs))
+
+    def summary(self, step, lo, hi) -> str:
+        fs = ", ".join(f"{f:g}" for f in step.frequencies)
+        p = step.sine_profile()
+        if p is None:
+            return f"{fs} Hz at {hi * 1e3:.3g} mN"
+        cross = ", ".join(f"{f:.4g}" for f in p.crossovers)
+        return f"{fs} Hz, profile {p.describe()}" + (f" (crossover {cross} Hz)" if cross else "")
 
     def frequencies(self, step):
         return tuple(step.frequencies)
