@@ -92,6 +92,10 @@ CONTROL_SCHEMA = {
         "measured_g": {"type": "number"},
         "error_db": {"type": ["number", "null"],
                      "description": "null while the target or the measurement is zero"},
+        "alarm_band_db": {"type": "number", "description": "the alarm band in force, where a "
+                          "sine profile's piece sets its own (else the protocol's, in the "
+                          "safety metadata)"},
+        "abort_band_db": {"type": "number", "description": "the abort band in force, likewise"},
         "ready": {"type": "boolean",
                   "description": "the level's tracker holds a whole window (after a sweep "
                                  "starts it fills first): measured_g and error_db are a whole "

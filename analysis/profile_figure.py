@@ -1,7 +1,7 @@
 """``rig check --plot``: a sine profile before any I/O (:mod:`rig.control.sine_profile`).
 
 Top, log-log: the base acceleration the profile asks for against frequency, with the alarm and
-abort bands about it, the crossovers marked and the protocol's acceleration limit. Bottom: the
+abort bands about it (each piece's own where it sets them), the crossovers marked and the protocol's acceleration limit. Bottom: the
 drive amplitude that the controller's prior (the rig's shaker model, or its measured transfer
 function) expects for it, against the drive limit.
 """
@@ -24,13 +24,15 @@ def profile_figure(profile, f_lo: float, f_hi: float, prior_gain, *, alarm_db: f
     f = np.union1d(f, [c for c in profile.crossovers if f_lo < c < f_hi])
     a = np.array([profile.acceleration(x) for x in f])
     drive = a / np.array([prior_gain(x) for x in f])
+    bands = np.array([profile.piece(x).bands(alarm_db, abort_db) for x in f])  # per piece
     fig = Figure(figsize=(7.6, 5.4))
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     top.loglog(f, a / G, color=SYM_COLOUR, lw=1.6, label="profile (target)")
-    for db, style, name in ((alarm_db, "--", "alarm"), (abort_db, ":", "abort")):
-        k = 10 ** (db / 20)
+    for col, style, name in ((0, "--", "alarm"), (1, ":", "abort")):
+        k = 10 ** (bands[:, col] / 20)
+        shown = "/".join(f"{x:g}" for x in dict.fromkeys(bands[:, col]))
         top.loglog(f, a * k / G, style, color="#c62828", lw=0.9,
-                   label=f"{name} band (+-{db:g} dB)")
+                   label=f"{name} band (+-{shown} dB)")
         top.loglog(f, a / k / G, style, color="#c62828", lw=0.9)
     top.axhline(accel_limit / G, color="black", lw=0.8, label="acceleration limit")
     for c in profile.crossovers:

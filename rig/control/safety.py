@@ -149,12 +149,15 @@ class SafetyMonitor:
         return np.clip(np.nan_to_num(drive, nan=0.0, posinf=limit, neginf=-limit),
                        -limit, limit)
 
-    def check_control(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
+    def check_control(self, state: ControlState, block_s: float, nominal_gain: float,
+                      bands_db: tuple[float, float] | None = None) -> Decision:
         """Open loop, the drive at its limit, distortion and the tolerance bands, once per
-        controller update. An abort while the drive is at its limit names the drive limit
-        first: the loop could not reach its target, and that is the cause of what tripped."""
+        controller update; ``bands_db``: (alarm, abort) bands (dB) in place of the protocol's
+        (a sine profile's piece). An abort while the drive is at its limit names the drive
+        limit first: the loop could not reach its target, and that is the cause of what
+        tripped."""
         held = self._held(state, block_s) if state.ready else Decision(OK)
-        bands = self._bands(state, block_s, nominal_gain)
+        bands = self._bands(state, block_s, nominal_gain, bands_db)
         d = next((x for x in (bands, held) if x.level == ABORT and x.code == "open_loop"),
                  None) or next((x for x in (held, bands) if x.level == ABORT), None)
         if d is None:
@@ -165,8 +168,10 @@ class SafetyMonitor:
                             f"{d.reason}", "drive_limit")
         return d
 
-    def _bands(self, state: ControlState, block_s: float, nominal_gain: float) -> Decision:
+    def _bands(self, state: ControlState, block_s: float, nominal_gain: float,
+               bands_db: tuple[float, float] | None = None) -> Decision:
         lim = self.limits
+        alarm_db, abort_db = bands_db or (lim.alarm_band_db, lim.abort_band_db)
         if not state.ready:
             return Decision(OK)
         # open loop: a drive that should give a measurable acceleration gives none
@@ -184,19 +189,19 @@ class SafetyMonitor:
             self._beyond_abort = 0.0
             return Decision(OK)
         err = state.error_db
-        if abs(err) > lim.abort_band_db:
+        if abs(err) > abort_db:
             self._beyond_abort += block_s
             if self._beyond_abort >= lim.hold_s:
                 return Decision(ABORT, f"out of tolerance: {err:+.1f} dB from the target for "
                                 f"{self._beyond_abort:.2f} s (abort band +-"
-                                f"{lim.abort_band_db:g} dB)", "tolerance")
+                                f"{abort_db:g} dB)", "tolerance")
         else:
             self._beyond_abort = 0.0
-        if abs(err) > lim.alarm_band_db:
+        if abs(err) > alarm_db:
             if not self._beyond_alarm:
                 self._beyond_alarm = True
                 return Decision(ALARM, f"alarm: {err:+.1f} dB from the target (band +-"
-                                f"{lim.alarm_band_db:g} dB)", "alarm")
+                                f"{alarm_db:g} dB)", "alarm")
         else:
             self._beyond_alarm = False
         return Decision(OK)

@@ -12,7 +12,7 @@ equal, the crossover frequency of the closed forms::
     velocity v to acceleration a:      f = a / (2 pi v)
 
 A piece may also end at a given frequency (``until``), which a piece of the same quantity
-needs (a step in level there).
+needs (a step in level there), and have its own alarm and abort bands.
 """
 
 from __future__ import annotations
@@ -29,6 +29,14 @@ class ProfilePiece:
     value: float  # peak, SI
     f_lo: float
     f_hi: float
+    #: this piece's alarm and abort bands (dB); nan: the protocol's
+    alarm_db: float = math.nan
+    abort_db: float = math.nan
+
+    def bands(self, alarm_db: float, abort_db: float) -> tuple[float, float]:
+        """(alarm, abort) bands over this piece, the protocol's where it gives none."""
+        return (alarm_db if math.isnan(self.alarm_db) else self.alarm_db,
+                abort_db if math.isnan(self.abort_db) else self.abort_db)
 
     def acceleration(self, f):
         """The base acceleration amplitude (m/s^2) this piece asks for at ``f`` (Hz)."""
@@ -57,15 +65,14 @@ class SineProfile:
     pieces: tuple[ProfilePiece, ...]
 
     @classmethod
-    def of(cls, entries: list[tuple[str, float, float | None]], f_lo: float,
-           f_hi: float) -> SineProfile:
-        """The profile from ``entries`` (quantity, value, until Hz or None) in rising
-        frequency across ``f_lo .. f_hi``; ValueError naming the entry (``profile[k]``) if a
-        breakpoint cannot be placed."""
+    def of(cls, entries: list[tuple], f_lo: float, f_hi: float) -> SineProfile:
+        """The profile from ``entries`` (quantity, value, until Hz or None[, alarm dB, abort
+        dB]) in rising frequency across ``f_lo .. f_hi``; ValueError naming the entry
+        (``profile[k]``) if a breakpoint cannot be placed."""
         if not entries:
             raise ValueError("a profile needs at least one piece")
         ends = []
-        for k, (q, v, until) in enumerate(entries):
+        for k, (q, v, until, *_) in enumerate(entries):
             if q not in QUANTITIES or not v > 0:
                 raise ValueError(f"profile[{k}]: a displacement, velocity or acceleration "
                                  "above 0")
@@ -76,7 +83,7 @@ class SineProfile:
                 ends.append(f_hi)
                 continue
             if until is None:
-                nq, nv, _ = entries[k + 1]
+                nq, nv = entries[k + 1][:2]
                 until = crossover(q, v, nq, nv)
                 if math.isnan(until):
                     raise ValueError(f"profile[{k}]: two pieces of {q} meet at no crossover; "
@@ -88,8 +95,11 @@ class SineProfile:
                                  f"piece falls there)")
             ends.append(until)
         pieces, start = [], f_lo
-        for (q, v, _), end in zip(entries, ends, strict=True):
-            pieces.append(ProfilePiece(q, v, start, end))
+        for (q, v, _, *bands), end in zip(entries, ends, strict=True):
+            alarm, abort = (list(bands) + [None, None])[:2]
+            pieces.append(ProfilePiece(q, v, start, end,
+                                       math.nan if alarm is None else alarm,
+                                       math.nan if abort is None else abort))
             start = end
         return cls(tuple(pieces))
 

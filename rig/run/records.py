@@ -76,6 +76,8 @@ class ControlUpdate:
     phase: float = float("nan")
     phase_target: float = float("nan")
     locked: bool | None = None
+    #: (alarm, abort) bands (dB) in place of the protocol's: a sine profile's piece
+    bands_db: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

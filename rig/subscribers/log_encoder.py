@@ -204,6 +204,8 @@ class LogEncoder:
             "distortion": None if math.isnan(st.distortion) else st.distortion,
             "notch_db": rec.notch_db,
             "response": None if math.isnan(rec.response) else rec.response,
+            **({} if rec.bands_db is None else {"alarm_band_db": rec.bands_db[0],
+                                                 "abort_band_db": rec.bands_db[1]}),
             **({} if rec.locked is None else {
                 "phase_deg": None if math.isnan(rec.phase) else math.degrees(rec.phase),
                 "phase_target_deg": math.degrees(rec.phase_target), "locked": rec.locked}),

@@ -42,7 +42,8 @@ def test_crossovers_are_where_the_pieces_accelerations_meet():
 ])
 def test_a_profile_that_cannot_be_says_where(tmp_path, pieces, words):
     text = PROFILE.read_text().replace(
-        "      profile:\n        - displacement: 0.2 mm\n        - acceleration: 0.05 g\n",
+        "      profile:\n        - displacement: 0.2 mm\n"
+        "        - {acceleration: 0.05 g, alarm_band: 0.5 dB, abort_band: 2 dB}\n",
         f"      profile: {pieces}\n")
     bad = tmp_path / "bad.yaml"
     bad.write_text(text.replace("rig: rigs/", f"rig: {PROFILE.parent}/rigs/"))
@@ -70,6 +71,13 @@ def test_the_profile_is_held_across_its_crossover(tmp_path, capsys):
         db = 20 * math.log10(r["base_acceleration_g"] * G / want)
         assert abs(db) < 0.5, (f, db)
     assert step["validity"]["valid"]
+    # the acceleration piece's own bands were in force over it, the protocol's below it
+    from analysis.recording import read
+
+    sweeping = [c for c in read(log).control if c["segment"].startswith("sweep")]
+    assert {c.get("alarm_band_db") for c in sweeping if c["frequency_hz"] > 1.05 * fc} == {0.5}
+    assert {c.get("abort_band_db") for c in sweeping if c["frequency_hz"] > 1.05 * fc} == {2.0}
+    assert {c.get("alarm_band_db") for c in sweeping if c["frequency_hz"] < 0.95 * fc} == {None}
 
 
 def test_rig_check_draws_the_profile_before_any_io(tmp_path, capsys):
@@ -106,3 +114,25 @@ steps:
         f = r["frequency_hz"]
         a = 0.2e-3 * (2 * math.pi * f) ** 2 if f < fc else 0.05 * G
         assert r["excitation_mN"] == pytest.approx(m.modal_force(a) * 1e3, rel=0.01), f
+
+
+def test_a_pieces_own_bands_replace_the_protocols_in_the_safety_monitor():
+    from drivers.base import ChannelInfo, Role
+    from rig.control.safety import ABORT, ALARM, OK, SafetyLimits, SafetyMonitor
+    from rig.control.sine import ControlState
+
+    chans = (ChannelInfo("a", "m/s^2", 100.0, role=Role.BASE_ACCELERATION),
+             ChannelInfo("v", "m/s", 10.0, role=Role.BEAM_VELOCITY))
+
+    def verdicts(bands, error_db, blocks=8):
+        mon = SafetyMonitor(SafetyLimits(base_acceleration=50.0, drive=1.0,
+                                         response_velocity=5.0), chans, 4096.0)
+        state = ControlState(frequency_hz=20.0, target=1.0, measured=10 ** (error_db / 20),
+                             drive=0.1, gain=10.0, ready=True, saturated=False)
+        return [mon.check_control(state, 0.1, 10.0, bands).level for _ in range(blocks)]
+
+    assert set(verdicts(None, 0.7)) == {OK}  # within the protocol's 1 dB
+    assert verdicts((0.5, 2.0), 0.7)[0] == ALARM  # beyond the piece's 0.5 dB
+    assert ABORT not in verdicts((0.5, 2.0), 1.5)  # within its 2 dB abort band
+    assert ABORT in verdicts((0.5, 2.0), 2.5)  # beyond it for the hold time
+    assert ABORT not in verdicts(None, 2.5)  # the protocol's 3 dB

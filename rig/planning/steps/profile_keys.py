@@ -6,7 +6,7 @@ crossover with the next one (computed) or at its ``until``
 
     profile:
       - {displacement: 0.2 mm}       # from the sweep's lowest frequency to the crossover
-      - {acceleration: 0.05 g}       # from the crossover to the highest
+      - {acceleration: 0.05 g, alarm_band: 0.5 dB, abort_band: 2 dB}   # its own bands
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ class ProfileEntry(Model):
     velocity: Q("velocity", unit="mm/s", gt=0) | None = None
     acceleration: Q("acceleration", unit="g", gt=0) | None = None
     until: Frequency | None = None
+    alarm_band: Q("decibel", ge=0.1, le=6) | None = None  # the protocol's unless given
+    abort_band: Q("decibel", ge=0.5, le=12) | None = None
 
     @model_validator(mode="after")
     def _one(self):
@@ -29,6 +31,9 @@ class ProfileEntry(Model):
                  if getattr(self, q) is not None]
         if len(given) != 1:
             raise ValueError("each piece holds one of displacement, velocity or acceleration")
+        if self.alarm_band is not None and self.abort_band is not None and \
+                self.abort_band <= self.alarm_band:
+            raise ValueError("abort_band must be wider than alarm_band")
         return self
 
     @property
@@ -40,4 +45,5 @@ class ProfileEntry(Model):
 
 def profile_of(entries: list[ProfileEntry], f_lo: float, f_hi: float) -> SineProfile:
     """The profile across ``f_lo .. f_hi`` (ValueError naming the piece if it cannot be)."""
-    return SineProfile.of([(*e.quantity, e.until) for e in entries], f_lo, f_hi)
+    return SineProfile.of([(*e.quantity, e.until, e.alarm_band, e.abort_band)
+                           for e in entries], f_lo, f_hi)

@@ -61,8 +61,9 @@ def causes(record: dict, b: Bounds) -> tuple[str, ...]:
     target = record.get("target_g", 0.0) or 0.0
     err = record.get("error_db")
     whole = record.get("ready", True)  # a window still filling measures nothing yet
+    band = record.get("alarm_band_db", b.alarm_band_db)  # a profile's piece may set its own
     if target >= b.min_target_g and target > 0 and err is not None and whole and \
-            abs(err) > b.alarm_band_db:
+            abs(err) > band:
         out.append(TOLERANCE)
     dist = record.get("distortion")
     if dist is not None and target >= b.min_target_g and dist > b.distortion:

@@ -4,6 +4,7 @@ response limiter and the tolerance bands, driving whichever sine program plays
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -64,10 +65,11 @@ class SineFamily:
         start = ctl.amplitude
         return lambda first, n, fraction: ctl.ramp_block(first, n, start * fraction)
 
-    def judge(self, state, block, checks: bool, controlling: bool):
+    def judge(self, state, block, checks: bool, controlling: bool,
+              bands_db: tuple[float, float] | None = None):
         """The response limit's measurement, the control signal's distortion and the safety
         monitor's verdict on one input block of closed-loop control: ``(state, status)``;
-        an abort is raised."""
+        an abort is raised. ``bands_db``: (alarm, abort) in place of the protocol's."""
         ctl, status = self.controller, "ok"
         lim = self.limiter
         if lim is not None and controlling:
@@ -80,7 +82,7 @@ class SineFamily:
         if checks:
             if controlling and block.index >= self.guard_until:
                 d = self.ctx.safety.check_control(state, block.n / self.ctx.rate,
-                                                  ctl.nominal_gain(ctl.frequency_hz))
+                                                  ctl.nominal_gain(ctl.frequency_hz), bands_db)
                 if d.level == ABORT:
                     raise RunAbortError(d.reason, code=d.code)
                 if d.level == ALARM:
@@ -165,10 +167,24 @@ class SinePlayer(Player):
         if self._search is not None and segment is not None:
             self._search.observe(block)
         controlling = segment is not None and segment.kind == "control"
-        state, status = fam.judge(state, block, checks, controlling)
+        bands = self._bands(block)
+        state, status = fam.judge(state, block, checks, controlling, bands)
         fam.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
-            *fam.limit_fields()))
+            *fam.limit_fields(), bands_db=bands))
+
+    def _bands(self, block) -> tuple[float, float] | None:
+        """The profile's bands at the frequency this block measured, where its piece has its
+        own (None: the protocol's)."""
+        profile = getattr(self.program, "profile", None)
+        if profile is None:
+            return None
+        f = float(self.ctl.frequency_at(block.index + block.n - self.ctl.latency))
+        piece = profile.piece(f)
+        if math.isnan(piece.alarm_db) and math.isnan(piece.abort_db):
+            return None
+        lim = self.fam.ctx.safety.limits
+        return piece.bands(lim.alarm_band_db, lim.abort_band_db)
 
     def end(self, at_index: int) -> None:
         if self._search is not None:
