@@ -96,6 +96,13 @@ CONTROL_SCHEMA = {
                           "sine profile's piece sets its own (else the protocol's, in the "
                           "safety metadata)"},
         "abort_band_db": {"type": "number", "description": "the abort band in force, likewise"},
+        "control_channels": {"type": "object", "additionalProperties": {"type": "number"},
+                             "description": "several control channels: each one's "
+                                            "drive-frequency amplitude, g"},
+        "open_loop": {"type": "boolean", "description": "true in the loop check: the drive "
+                      "is the prior's, the level not controlled (nor judged in tolerance)"},
+        "controlled_by": {"type": "string", "description": "the control channel that set "
+                          "measured_g (maximum, minimum), or 'average'"},
         "ready": {"type": "boolean",
                   "description": "the level's tracker holds a whole window (after a sweep "
                                  "starts it fills first): measured_g and error_db are a whole "

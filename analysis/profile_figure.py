@@ -1,9 +1,10 @@
 """``rig check --plot``: a sine profile before any I/O (:mod:`rig.control.sine_profile`).
 
 Top, log-log: the base acceleration the profile asks for against frequency, with the alarm and
-abort bands about it (each piece's own where it sets them), the crossovers marked and the protocol's acceleration limit. Bottom: the
-drive amplitude that the controller's prior (the rig's shaker model, or its measured transfer
-function) expects for it, against the drive limit.
+abort bands about it (each piece's own where it sets them), the crossovers marked and the
+protocol's acceleration limit. Bottom: the drive amplitude that the controller's prior (the
+rig's shaker model, or its measured transfer function) expects for it, against the drive
+limit.
 """
 
 from __future__ import annotations

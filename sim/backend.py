@@ -106,7 +106,7 @@ class SimBackend:
         wanted = [(c.role, c.name) for c in self.request.channels] or [
             (r, own[r].name) for r in SENSOR_ROLES]
         self._model = ModelChannels.of(self.request.channels, cfg.channel_noise, cfg.adc,
-                                       cfg.adc.latency_samples, cfg.seed)
+                                       cfg.adc.latency_samples, cfg.seed, cfg.channel_gain)
         model = self._model.info() if self._model is not None else {}
         for role, name in wanted:
             if role not in own and name not in model:

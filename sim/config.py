@@ -55,6 +55,8 @@ class SimConfig:
     reported_latency_samples: int | None = None
     #: broadband noise (rms, SI) of the channels computed from the model, by channel name
     channel_noise: Mapping[str, float] = field(default_factory=dict)
+    #: a model channel's gain on its model value, by name (1 unless given)
+    channel_gain: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.initial_well not in (1, -1):

@@ -211,8 +211,11 @@ class SineController:
 
     # ---- the loop ----------------------------------------------------------------------
 
-    def measure(self, accel: np.ndarray, first_index: int) -> ControlState:
-        """Take the latest acceleration samples; update the gain estimate."""
+    def measure(self, accel: np.ndarray, first_index: int,
+                override: tuple[float, bool] | None = None) -> ControlState:
+        """Take the latest acceleration samples; update the gain estimate. ``override``:
+        (amplitude m/s^2, window whole) of the signal controlled where it is not this one
+        channel (several control channels combined, :mod:`rig.control.control_channels`)."""
         tr = self._tracker
         if tr is None:
             raise RuntimeError("set_frequency first")
@@ -224,6 +227,8 @@ class SineController:
         else:
             measured = tr.update(accel, first_index)
             n, ready = tr.n, tr.ready
+        if override is not None:
+            measured, ready = override
         lo = end - n
         # drive blocks that ended before this window will never be needed again
         hist = self._history

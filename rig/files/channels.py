@@ -73,6 +73,9 @@ class ChannelSpec(Model):
     ac_coupling: Q("frequency", unit="Hz", ge=0, le=10) = "0 Hz"
     noise: Any = None
     limit: Any = None
+    #: the simulator's model channel reads its model value times this (a fixture
+    #: accelerometer that reads more than the base: ``role: fixture_acceleration``)
+    simulator_gain: Q("dimensionless", gt=0, le=100) | None = None
     #: the date of its last calibration and the date the next one is due (YYYY-MM-DD); a run
     #: on a sensor past its due date warns, and is refused with ``rig run --strict``
     calibrated: str | None = None

@@ -335,6 +335,7 @@ class RigConfig(Model):
             reported_latency_samples=None if t.ai_latency is None else self.daq.ai_latency,
             channel_noise={c.name: c.noise for c in self.channels
                            if c.role not in ROLE_UNITS and c.noise is not None},
+            channel_gain={c.name: c.simulator_gain for c in self.channels if c.simulator_gain},
             adc=self.adc_params(),
             initial_well=self.simulator.initial_well,
             substeps=self.simulator.substeps,

@@ -34,6 +34,7 @@ from pydantic import Field, model_validator
 
 from drivers.base import STANDARD_GRAVITY
 from rig.control.limiting import ResponseLimitSettings
+from rig.files.channels import ROLE_UNITS
 from rig.files.config import RigConfig, check_spec, load_rig
 from rig.files.current import resolve
 from rig.files.schema import Count, Level, Model, Name, Q, validate
@@ -114,6 +115,10 @@ class Control(Model):
     tracker_cycles: Count = Field(4, ge=1, le=64)
     min_target: Level = "0.5 mN"
     response_limit: ResponseLimit | None = None
+    #: the control channels, by name (the base accelerometer unless given), and how their
+    #: drive-frequency amplitudes make the one controlled (rig.control.control_channels)
+    channels: list[Name] | None = Field(None, min_length=1, max_length=8)
+    strategy: Literal["average", "maximum", "minimum"] = "average"
 
     @model_validator(mode="after")
     def _bands(self):
@@ -222,6 +227,7 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     resolved = None if rig_file is None else resolve(rig_file)  # the current revision
     rig, rig_doc = load_rig(None if resolved is None else resolved.path)
     _check_limits(doc, head, rig)
+    _check_control_channels(doc, head, rig)
     proto = Protocol(head, parsed, rig, doc, rig_doc, registry)
     proto.resolved = resolved
     return proto
@@ -266,6 +272,22 @@ def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
         what = "a folder" if found.is_dir() else "not a regular file (a device or a pipe)"
         raise FileError(doc.path, [(line, "rig", f"{found} is {what}: refused")])
     return found
+
+
+def _check_control_channels(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:
+    names = head.control.channels or []
+    units = {c.name: ROLE_UNITS.get(c.role, c.unit) for c in rig.channels}
+    problems = [(doc.line_of(("control", "channels", k)), f"control.channels[{k}]",
+                 f"{n!r}: " + (f"the rig file {rig.name} has no such channel (it has "
+                               f"{', '.join(units)})" if n not in units else
+                               f"a control channel measures acceleration; it measures "
+                               f"{units[n] or 'a unit of its own'}"))
+                for k, n in enumerate(names) if units.get(n) != "m/s^2"]
+    if len(set(names)) != len(names):
+        problems.append((doc.line_of(("control", "channels")), "control.channels",
+                         "a channel is named twice"))
+    if problems:
+        raise FileError(doc.path, problems)
 
 
 def _check_limits(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:

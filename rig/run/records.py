@@ -78,6 +78,12 @@ class ControlUpdate:
     locked: bool | None = None
     #: (alarm, abort) bands (dB) in place of the protocol's: a sine profile's piece
     bands_db: tuple[float, float] | None = None
+    #: several control channels: (name, drive-frequency amplitude m/s^2) each, and the one that
+    #: controlled ("average" for their mean)
+    control_channels: tuple[tuple[str, float], ...] | None = None
+    controlled_by: str = ""
+    #: an open-loop block (the loop check): its level is the prior's, not controlled
+    open_loop: bool = False
 
 
 @dataclass(frozen=True)

@@ -33,3 +33,7 @@ class EngineSettings:
     prior_gain: Callable[[float], float]
     step_ramp_s: float = STEP_RAMP_S
     response_limit: ResponseLimitSettings | None = None
+    #: the control channels by name and their strategy (rig.control.control_channels);
+    #: none: the base accelerometer alone
+    control_channels: tuple[str, ...] = ()
+    control_strategy: str = "average"

@@ -58,6 +58,7 @@ def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
             drive_hold_s=proto.rig.limits.drive_hold, distortion=proto.rig.limits.distortion),
         prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
         response_limit=ctl.response_limit.settings() if ctl.response_limit else None,
+        control_channels=tuple(ctl.channels or ()), control_strategy=ctl.strategy,
     )
 
 

@@ -206,6 +206,10 @@ class LogEncoder:
             "response": None if math.isnan(rec.response) else rec.response,
             **({} if rec.bands_db is None else {"alarm_band_db": rec.bands_db[0],
                                                  "abort_band_db": rec.bands_db[1]}),
+            **({"open_loop": True} if rec.open_loop else {}),
+            **({} if rec.control_channels is None else {
+                "control_channels": {n: a / STANDARD_GRAVITY for n, a in rec.control_channels},
+                "controlled_by": rec.controlled_by}),
             **({} if rec.locked is None else {
                 "phase_deg": None if math.isnan(rec.phase) else math.degrees(rec.phase),
                 "phase_target_deg": math.degrees(rec.phase_target), "locked": rec.locked}),

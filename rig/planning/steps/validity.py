@@ -53,14 +53,16 @@ def bounds_of(rec) -> Bounds | None:
 def causes(record: dict, b: Bounds) -> tuple[str, ...]:
     """Why one control record's block is not valid (empty: it is). A record whose level window
     is still filling (``ready: false``, after a sweep starts) is not judged out of tolerance:
-    it has measured no whole window yet."""
+    it has measured no whole window yet; nor is an open-loop block (the loop check, judged by
+    its gain instead)."""
     out = []
     drive = record.get("drive_v", 0.0) or 0.0
     if record.get("saturated", drive >= b.drive_v * (1 - 1e-6)):
         out.append(DRIVE)
     target = record.get("target_g", 0.0) or 0.0
     err = record.get("error_db")
-    whole = record.get("ready", True)  # a window still filling measures nothing yet
+    # a window still filling measures nothing yet; an open-loop block is not controlled
+    whole = record.get("ready", True) and not record.get("open_loop", False)
     band = record.get("alarm_band_db", b.alarm_band_db)  # a profile's piece may set its own
     if target >= b.min_target_g and target > 0 and err is not None and whole and \
             abs(err) > band:

@@ -192,7 +192,7 @@ class PhaseLockPlayer(Player):
 
     def observe(self, block, checks: bool, step: int, segment) -> None:
         ctl, sine, p = self.ctl, self.sine, self.program
-        state = ctl.measure(block.data[sine.acc_row], block.index)
+        state = sine.measure(block)
         phase, vel, f_meas = self._phase(block)
         loop = self.lock.loop
         locked = loop.locked
@@ -222,7 +222,8 @@ class PhaseLockPlayer(Player):
         state = replace(state, frequency_hz=f_meas)
         self.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
-            *sine.limit_fields(), phase=phase, phase_target=loop.target, locked=locked))
+            *sine.limit_fields(), phase=phase, phase_target=loop.target, locked=locked,
+            **sine.channel_fields()))
 
     def _note(self, index: int, error: float, vel: float, level_db: float) -> None:
         """Keep the settle window's history; settled when all of it is within bounds."""

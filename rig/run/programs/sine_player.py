@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 
 from drivers.base import STANDARD_GRAVITY, Role
+from rig.control.control_channels import ControlChannels
 from rig.control.distortion import distortion
 from rig.control.limiting import ResponseLimiter
 from rig.control.safety import ABORT, ALARM
@@ -37,6 +38,27 @@ class SineFamily:
             (ctx.queue_samples + info.ai_latency_samples) / ctx.rate)
         self.acc_row = info.row(Role.BASE_ACCELERATION)
         self.guard_until = 0
+        names = s.control_channels
+        self.channels = None if not names else ControlChannels(
+            names, tuple(next(i for i, c in enumerate(info.channels) if c.name == n)
+                         for n in names), s.control_strategy)
+
+    def measure(self, block):
+        """The controller's measurement of this input block: the base accelerometer, or the
+        control channels combined."""
+        ctl, ch = self.controller, self.channels
+        if ch is None:
+            return ctl.measure(block.data[self.acc_row], block.index)
+        over = ch.measure(ctl, block.data, block.index)
+        return ctl.measure(block.data[self.acc_row], block.index, override=over)
+
+    def channel_fields(self) -> dict:
+        """A ControlUpdate's fields of the control channels (none for the base alone)."""
+        ch = self.channels
+        if ch is None or not ch.amplitudes:
+            return {}
+        return {"control_channels": tuple(zip(ch.names, ch.amplitudes, strict=True)),
+                "controlled_by": ch.chosen}
 
     @classmethod
     def of(cls, ctx: PlayContext) -> SineFamily:
@@ -163,7 +185,7 @@ class SinePlayer(Player):
         ctl, fam = self.ctl, self.fam
         if ctl.frequency_hz <= 0:
             return
-        state = ctl.measure(block.data[fam.acc_row], block.index)
+        state = fam.measure(block)
         if self._search is not None and segment is not None:
             self._search.observe(block)
         controlling = segment is not None and segment.kind == "control"
@@ -171,7 +193,8 @@ class SinePlayer(Player):
         state, status = fam.judge(state, block, checks, controlling, bands)
         fam.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
-            *fam.limit_fields(), bands_db=bands))
+            *fam.limit_fields(), bands_db=bands, open_loop=self.program.kind == "check",
+            **fam.channel_fields()))
 
     def _bands(self, block) -> tuple[float, float] | None:
         """The profile's bands at the frequency this block measured, where its piece has its
