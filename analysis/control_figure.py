@@ -1,9 +1,11 @@
 """The control plot of a sine step: what a vibration test engineer reads first.
 
 Top: the measured base acceleration (the controller's tracked amplitude, g) against its target,
-with the alarm and abort lines around the target (+-dB bands) on a log axis; blocks taken with
-the drive at its limit, out of tolerance or distorted are marked. Bottom: the drive amplitude
-(V) with the drive limit. Time is the run's, from its start.
+with the alarm and abort lines around the target (+-dB bands, a sine profile's piece's own
+where it sets them) on a log axis; blocks taken with the drive at its limit, out of tolerance
+or distorted are marked; where a limit notched the target, the time is shaded, named after the
+limit that did (several limits: each its own colour). Bottom: the drive amplitude (V) with the
+drive limit. Time is the run's, from its start.
 """
 
 from __future__ import annotations
@@ -27,10 +29,14 @@ def control_figure(records: list[dict], *, alarm_db: float, abort_db: float, dri
     measured[measured <= 0] = np.nan
     fig = Figure(figsize=(8.4, 5.2))
     top, bottom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    for db, style, label in ((abort_db, ":", "abort"), (alarm_db, "--", "alarm")):
+    for key, db, style, label in (("abort_band_db", abort_db, ":", "abort"),
+                                  ("alarm_band_db", alarm_db, "--", "alarm")):
+        band = np.array([r.get(key, db) for r in rows], float)  # a profile's piece's own
+        shown = "/".join(f"{x:g}" for x in dict.fromkeys(band))
         for sign in (1, -1):
-            top.plot(t, target * 10 ** (sign * db / 20), style, color="#c62828", lw=0.9,
-                     label=f"{label} lines (+-{db:g} dB)" if sign > 0 else None)
+            top.plot(t, target * 10 ** (sign * band / 20), style, color="#c62828", lw=0.9,
+                     label=f"{label} lines (+-{shown} dB)" if sign > 0 else None)
+    _notches(top, t, rows)
     top.plot(t, target, "-", color="grey", lw=1.2, label="target")
     top.plot(t, measured, "-", color="#1565c0", lw=1.4, label="measured (control)", zorder=4)
     if invalid is not None and invalid.any():
@@ -51,3 +57,22 @@ def control_figure(records: list[dict], *, alarm_db: float, abort_db: float, dri
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+NOTCH_COLOURS = ("#f9a825", "#8e24aa", "#00897b", "#6d4c41")
+
+
+def _notches(ax, t: np.ndarray, rows: list[dict]) -> None:
+    """Shade where a limit notched the target (deeper than 0.1 dB), by the limit that did."""
+    depth = np.array([r.get("notch_db") or 0.0 for r in rows], float)
+    who = [r.get("limiting", "notched") or "notched" for r in rows]
+    on = depth > 0.1
+    names = list(dict.fromkeys(w for w, o in zip(who, on, strict=True) if o))
+    for k, name in enumerate(names):
+        mask = on & np.array([w == name for w in who])
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+        for j, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+            ax.axvspan(t[a], t[min(b, len(t) - 1)], color=NOTCH_COLOURS[k % len(NOTCH_COLOURS)],
+                       alpha=0.25, lw=0, label=(f"notched by {name}" if name != "notched"
+                                                else "notched (response limit)") if j == 0
+                       else None)

@@ -99,6 +99,9 @@ CONTROL_SCHEMA = {
         "control_channels": {"type": "object", "additionalProperties": {"type": "number"},
                              "description": "several control channels: each one's "
                                             "drive-frequency amplitude, g"},
+        "limiting": {"type": "string", "description": "several limits: the one lowering the "
+                     "target now (a channel's name, or 'beam velocity' / 'beam displacement'); "
+                     "empty while none does"},
         "open_loop": {"type": "boolean", "description": "true in the loop check: the drive "
                       "is the prior's, the level not controlled (nor judged in tolerance)"},
         "controlled_by": {"type": "string", "description": "the control channel that set "

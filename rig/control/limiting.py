@@ -40,13 +40,35 @@ MIN_ACCELERATION = 0.005
 @dataclass(frozen=True)
 class ResponseLimitSettings:
     """``quantity``: "velocity" (m/s) or "displacement" (m), an amplitude at the drive
-    frequency relative to the supports; ``rate_db_s``: how fast the notch may move."""
+    frequency relative to the supports, or "channel": the amplitude of the input ``channel``
+    (by name, in its SI ``unit``); ``rate_db_s``: how fast the notch may move. ``profile``:
+    the limit against frequency, ((Hz, limit), ...) in rising frequency, interpolated
+    log-log and flat beyond its ends (empty: ``limit`` at every frequency)."""
 
     quantity: str
     limit: float
     rate_db_s: float = 20.0
+    channel: str = ""
+    unit: str = ""
+    profile: tuple[tuple[float, float], ...] = ()
+
+    def limit_at(self, frequency_hz: float) -> float:
+        p = self.profile
+        if not p:
+            return self.limit
+        f = np.log([x for x, _ in p])
+        return float(np.exp(np.interp(math.log(max(frequency_hz, 1e-9)), f,
+                                       np.log([y for _, y in p]))))
+
+    @property
+    def name(self) -> str:
+        """What it limits, for people: the channel's name or the beam's quantity."""
+        return self.channel or f"beam {self.quantity}"
 
     def shown(self, value: float) -> str:
+        if self.quantity == "channel":
+            return f"{value / 9.80665:.3g} g" if self.unit == "m/s^2" else \
+                f"{value:.4g} {self.unit}".strip()
         return f"{value * 1e3:.3g} mm/s" if self.quantity == "velocity" else \
             f"{value * 1e3:.3g} mm"
 
@@ -61,6 +83,8 @@ class ResponseLimiter:
         self.lookahead_s = lookahead_s
         roles = [c.role for c in channels]
         self._acc, self._vel = roles.index(Role.BASE_ACCELERATION), roles.index(Role.BEAM_VELOCITY)
+        if settings.channel:  # a limit channel of its own
+            self._vel = [c.name for c in channels].index(settings.channel)
         self._ac_hz = channels[self._acc].ac_coupling_hz
         self._lab = frame == "lab"
         self.factor = 1.0  # effective target / profile target
@@ -71,6 +95,7 @@ class ResponseLimiter:
         self._trackers = None
         self._deepest = (1.0, 0.0)  # (factor, frequency) while notching
         self._since = -1  # input index the notch began at; -1: not notching
+        self.frequency_hz = 0.0  # where the response was last measured
 
     def restart(self, controller) -> None:
         """A new segment or frequency: fresh trackers against the controller's drive."""
@@ -88,11 +113,15 @@ class ResponseLimiter:
             return
         f = float(controller.frequency_at(block.index + block.n - controller.latency))
         w = 2 * math.pi * f
-        a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
-        resp = abs(v) if self.settings.quantity == "velocity" else abs(v) / w
+        if self.settings.quantity == "channel":  # its own amplitude, as the channel reads it
+            resp = abs(v)
+        else:
+            a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
+            resp = abs(v) if self.settings.quantity == "velocity" else abs(v) / w
         self.response = resp
+        self.frequency_hz = f
         if abs(a) > MIN_ACCELERATION and resp > 0:
-            allowed = self.settings.limit * abs(a) / resp
+            allowed = self.settings.limit_at(f) * abs(a) / resp
             if self._seen >= 0 and math.isfinite(self._allowed):
                 dt = (block.index - self._seen) / controller.rate
                 if dt > 0:
@@ -125,19 +154,61 @@ class ResponseLimiter:
         if self._since < 0 and depth > REPORT_DB:
             self._since = index
             self._deepest = (self.factor, frequency_hz)
+            st = self.settings
             return ("notch_start", f"response limit: target notched at {frequency_hz:.4g} Hz "
-                    f"(response {self.settings.shown(self.response)}, limit "
-                    f"{self.settings.shown(self.settings.limit)})",
-                    {"frequency_hz": frequency_hz})
+                    f"by {st.name} ({st.shown(self.response)}, limit "
+                    f"{st.shown(st.limit_at(frequency_hz))})",
+                    {"frequency_hz": frequency_hz, "channel": st.name})
         if self._since >= 0:
             if self.factor < self._deepest[0]:
                 self._deepest = (self.factor, frequency_hz)
             if depth <= REPORT_DB:
                 deepest, at = self._deepest
                 fields = {"deepest_db": -20 * math.log10(deepest), "deepest_at_hz": at,
-                          "duration_s": (index - self._since) / self.rate}
+                          "duration_s": (index - self._since) / self.rate,
+                          "channel": self.settings.name}
                 self._since = -1
-                return ("notch_end", f"response limit released after {fields['duration_s']:.2f}"
-                        f" s; deepest notch {fields['deepest_db']:.2f} dB at {at:.4g} Hz",
-                        fields)
+                return ("notch_end", f"response limit ({self.settings.name}) released after "
+                        f"{fields['duration_s']:.2f} s; deepest notch "
+                        f"{fields['deepest_db']:.2f} dB at {at:.4g} Hz", fields)
         return None
+
+
+class Limiters:
+    """Several limits at once (the beam's response, limit channels): each notches on its own,
+    and the target is lowered by the deepest; :attr:`limiting` names it."""
+
+    def __init__(self, limiters: list[ResponseLimiter]) -> None:
+        self.limiters = limiters
+
+    def restart(self, controller) -> None:
+        for lim in self.limiters:
+            lim.restart(controller)
+
+    def observe(self, controller, block: Block) -> None:
+        for lim in self.limiters:
+            lim.observe(controller, block)
+
+    def notched(self, lo: float, hi: float, n: int, index: int, frequency_hz: float):
+        """The targets lowered by every limit, and the notches started or ended (a list)."""
+        out = [lim.notched(lo, hi, n, index, frequency_hz) for lim in self.limiters]
+        return (min(o[0] for o in out), min(o[1] for o in out),
+                [o[2] for o in out if o[2] is not None])
+
+    @property
+    def deepest(self) -> ResponseLimiter:
+        return min(self.limiters, key=lambda lim: lim.factor)
+
+    @property
+    def notch_db(self) -> float:
+        return self.deepest.notch_db
+
+    @property
+    def response(self) -> float:
+        return self.deepest.response
+
+    @property
+    def limiting(self) -> str:
+        """The limit that lowers the target now ("" while none does)."""
+        d = self.deepest
+        return d.settings.name if d.notch_db > REPORT_DB else ""

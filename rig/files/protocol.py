@@ -101,6 +101,31 @@ class ResponseLimit(Model):
         return ResponseLimitSettings("displacement", self.displacement, self.rate)
 
 
+class LimitPoint(Model):
+    frequency: Q("frequency", unit="Hz", gt=0)
+    limit: str  # in the channel's unit: read once the rig file is known
+
+
+class LimitChannel(Model):
+    """A limit channel: the target is notched so that ``channel`` (by name) stays at most at
+    ``limit``, or at a ``profile`` of limits against frequency (log-log between its points,
+    flat beyond), written in the channel's unit (``0.06 g``, ``30 mm/s``, ``2 N``)."""
+
+    channel: Name
+    limit: str | None = None
+    profile: list[LimitPoint] | None = Field(None, min_length=2, max_length=64)
+    rate: Q("rate", ge=0.5, le=200) = "20 dB/s"
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.limit is None) == (self.profile is None):
+            raise ValueError("give the limit as limit or as a profile (exactly one)")
+        fs = [p.frequency for p in self.profile or ()]
+        if any(b <= a for a, b in zip(fs, fs[1:], strict=False)):
+            raise ValueError("the profile's frequencies must rise")
+        return self
+
+
 class Control(Model):
     """Sine-control settings; the bands are +- around the target. Every range keeps the alarm
     and abort bands meaningful: no setting switches the tolerance checks off."""
@@ -119,6 +144,8 @@ class Control(Model):
     #: drive-frequency amplitudes make the one controlled (rig.control.control_channels)
     channels: list[Name] | None = Field(None, min_length=1, max_length=8)
     strategy: Literal["average", "maximum", "minimum"] = "average"
+    #: limit channels, any number (rig.control.limiting.Limiters); with response_limit too
+    limit_channels: list[LimitChannel] = Field(default_factory=list, max_length=16)
 
     @model_validator(mode="after")
     def _bands(self):
@@ -228,6 +255,7 @@ def load_protocol(path: str | Path | None = None, *, rig_path: str | Path | None
     rig, rig_doc = load_rig(None if resolved is None else resolved.path)
     _check_limits(doc, head, rig)
     _check_control_channels(doc, head, rig)
+    limit_settings(head, rig, doc)  # its errors name the file, line and key
     proto = Protocol(head, parsed, rig, doc, rig_doc, registry)
     proto.resolved = resolved
     return proto
@@ -288,6 +316,55 @@ def _check_control_channels(doc: Document, head: ProtocolHead, rig: RigConfig) -
                          "a channel is named twice"))
     if problems:
         raise FileError(doc.path, problems)
+
+
+#: A channel's unit (SI) and the dimension its limits are read as.
+UNIT_DIMENSIONS = {"m/s^2": "acceleration", "m/s": "velocity", "m": "length", "N": "force",
+                   "V": "voltage"}
+
+
+def limit_settings(head: ProtocolHead, rig: RigConfig, doc: Document | None = None):
+    """The protocol's limit channels as :class:`ResponseLimitSettings`, their limits read in
+    each channel's unit; a FileError naming the key for a channel or limit that cannot be."""
+    from rig.files.units import QuantityError, parse_quantity
+
+    units = {c.name: ROLE_UNITS.get(c.role, c.unit) for c in rig.channels}
+    out, problems = [], []
+
+    def where(*keys):
+        return (doc.line_of(("control", "limit_channels", *keys)) if doc else 0,
+                "control.limit_channels" + "".join(f"[{k}]" if isinstance(k, int) else f".{k}"
+                                                  for k in keys))
+
+    for k, lc in enumerate(head.control.limit_channels):
+        unit = units.get(lc.channel)
+        dim = UNIT_DIMENSIONS.get(unit or "")
+        if dim is None:
+            problems.append((*where(k, "channel"), f"{lc.channel!r}: " + (
+                f"the rig file {rig.name} has no such channel" if unit is None else
+                f"its unit {unit!r} has no limit this software reads")))
+            continue
+        texts = [(("limit",), lc.limit)] if lc.limit is not None else \
+            [(("profile", j, "limit"), p.limit) for j, p in enumerate(lc.profile)]
+        values = []
+        for keys, text in texts:
+            try:
+                q = parse_quantity(text, dim)
+                if not q.value > 0:
+                    raise QuantityError(f"{text!r} must be above 0")
+                values.append(q.value)
+            except ValueError as exc:  # a QuantityError too
+                problems.append((*where(k, *keys), f"{exc} (the channel {lc.channel} measures "
+                                 f"{dim})"))
+        if len(values) != len(texts):
+            continue
+        profile = () if lc.profile is None else tuple(
+            (p.frequency, v) for p, v in zip(lc.profile, values, strict=True))
+        out.append(ResponseLimitSettings("channel", values[0], lc.rate, lc.channel, unit,
+                                         profile))
+    if problems:
+        raise FileError(doc.path if doc else Path("protocol"), problems)
+    return tuple(out)
 
 
 def _check_limits(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:

@@ -84,6 +84,8 @@ class ControlUpdate:
     controlled_by: str = ""
     #: an open-loop block (the loop check): its level is the prior's, not controlled
     open_loop: bool = False
+    #: several limits: the one lowering the target now ("" while none does)
+    limiting: str | None = None
 
 
 @dataclass(frozen=True)

@@ -37,3 +37,5 @@ class EngineSettings:
     #: none: the base accelerometer alone
     control_channels: tuple[str, ...] = ()
     control_strategy: str = "average"
+    #: limit channels (rig.control.limiting.Limiters), beside response_limit
+    limit_channels: tuple[ResponseLimitSettings, ...] = ()

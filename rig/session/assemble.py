@@ -26,6 +26,7 @@ from drivers.registry import BackendRegistry
 from rig.control.safety import SafetyLimits
 from rig.control.sine import ControlSettings
 from rig.errors import UsageError
+from rig.files.protocol import limit_settings
 from rig.planning.plan import Plan
 from rig.run.engine import Engine, RunResult
 from rig.run.metadata import audit_record, build_metadata, safety_record
@@ -59,6 +60,7 @@ def engine_settings(plan: Plan, backend: Backend) -> EngineSettings:
         prior_gain=proto.rig.shaker_model(proto.motor()).gain_magnitude,
         response_limit=ctl.response_limit.settings() if ctl.response_limit else None,
         control_channels=tuple(ctl.channels or ()), control_strategy=ctl.strategy,
+        limit_channels=limit_settings(proto.head, proto.rig),
     )
 
 

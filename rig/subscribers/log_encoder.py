@@ -207,6 +207,7 @@ class LogEncoder:
             **({} if rec.bands_db is None else {"alarm_band_db": rec.bands_db[0],
                                                  "abort_band_db": rec.bands_db[1]}),
             **({"open_loop": True} if rec.open_loop else {}),
+            **({} if rec.limiting is None else {"limiting": rec.limiting}),
             **({} if rec.control_channels is None else {
                 "control_channels": {n: a / STANDARD_GRAVITY for n, a in rec.control_channels},
                 "controlled_by": rec.controlled_by}),

@@ -12,7 +12,7 @@ import numpy as np
 from drivers.base import STANDARD_GRAVITY, Role
 from rig.control.control_channels import ControlChannels
 from rig.control.distortion import distortion
-from rig.control.limiting import ResponseLimiter
+from rig.control.limiting import Limiters, ResponseLimiter
 from rig.control.safety import ABORT, ALARM
 from rig.control.sine import SineController
 from rig.run.outcome import RunAbortError
@@ -33,9 +33,11 @@ class SineFamily:
         self.ctx = ctx
         self.controller = SineController(ctx.rate, s.control, info.ai_latency_samples,
                                          s.prior_gain)
-        self.limiter = None if s.response_limit is None else ResponseLimiter(
-            s.response_limit, info.channels, info.vibrometer_frame, ctx.rate,
-            (ctx.queue_samples + info.ai_latency_samples) / ctx.rate)
+        limits = ([s.response_limit] if s.response_limit is not None else []) + \
+            list(s.limit_channels)
+        ahead = (ctx.queue_samples + info.ai_latency_samples) / ctx.rate
+        self.limiter = None if not limits else Limiters([ResponseLimiter(
+            lim, info.channels, info.vibrometer_frame, ctx.rate, ahead) for lim in limits])
         self.acc_row = info.row(Role.BASE_ACCELERATION)
         self.guard_until = 0
         names = s.control_channels
@@ -76,9 +78,9 @@ class SineFamily:
             lo, hi = lo * req.offset.factor(start), hi * req.offset.factor(start + n)
         lim = self.limiter
         if lim is not None:
-            lo, hi, change = lim.notched(lo, hi, n, self.ctx.r, self.controller.frequency_hz)
-            if change is not None:
-                self.ctx.event(change[0], change[1], **change[2])
+            lo, hi, changes = lim.notched(lo, hi, n, self.ctx.r, self.controller.frequency_hz)
+            for kind, message, fields in changes:
+                self.ctx.event(kind, message, **fields)
         return lo, hi
 
     def fade(self):
@@ -115,9 +117,15 @@ class SineFamily:
         return state, status
 
     def limit_fields(self) -> tuple:
-        """The response limit's fields of a ControlUpdate (none without a limit)."""
+        """The response limit's fields of a ControlUpdate (none without a limit): the deepest
+        notch and its response."""
         lim = self.limiter
         return () if lim is None else (lim.notch_db, lim.response)
+
+    def limiting_fields(self) -> dict:
+        """Which limit lowers the target, where there are several."""
+        lim = self.limiter
+        return {} if lim is None or len(lim.limiters) < 2 else {"limiting": lim.limiting}
 
     def guard(self, at_index: int) -> None:
         """No tolerance verdicts until the tracker's window holds only the drive from
@@ -194,7 +202,7 @@ class SinePlayer(Player):
         fam.ctx.publish(ControlUpdate(
             block.index, step, segment.label if segment is not None else "", state, status,
             *fam.limit_fields(), bands_db=bands, open_loop=self.program.kind == "check",
-            **fam.channel_fields()))
+            **fam.channel_fields(), **fam.limiting_fields()))
 
     def _bands(self, block) -> tuple[float, float] | None:
         """The profile's bands at the frequency this block measured, where its piece has its
