@@ -115,6 +115,7 @@ class SineController:
         self._sweep: tuple | None = None  # (SweepLaw, drive index of its start, its phase there)
         self._ref_tracker: ReferenceTracker | None = None  # the measurement during a sweep
         self._correction = 1.0  # measured gain / prior gain, carried along a sweep
+        self._held = None  # (SweepLaw, frequency) of a sweep the operator holds
 
     # ---- frequency and gain ------------------------------------------------------------------
 
@@ -143,6 +144,23 @@ class SineController:
             self.set_frequency(law.f_start, at_index)
         self._sweep = (law, at_index, self.phase_at(at_index))
         self._ref_tracker = self.new_tracker()
+
+    def hold_sweep(self, at_index: int) -> None:
+        """Hold the sweep's frequency where it is at drive index ``at_index`` (the operator's
+        hold), phase continuous, until :meth:`resume_sweep`."""
+        if self._sweep is None:
+            return
+        law = self._sweep[0]
+        f = float(self.frequency_at(at_index))
+        self.set_frequency(f, at_index)  # a sweep's end: the gain's correction goes on
+        self._held = (law, f)
+
+    def resume_sweep(self, at_index: int) -> None:
+        """Go on along the held sweep's law from the frequency it held, from ``at_index``."""
+        held, self._held = self._held, None
+        if held is not None:
+            law, f = held
+            self.start_sweep(SweepLaw(law.law, f, law.f_end, law.rate), at_index)
 
     def end_sweep(self, at_index: int) -> None:
         """Hold the sweep's end frequency from ``at_index`` on."""

@@ -3,9 +3,9 @@ and step the level up or down in dB (from the live view's services; any thread m
 
 - **hold**: the segment's schedule stops where it is: the controller holds the frequency and
   the level it had reached (a ramp or a triangle stops climbing), for as long as the hold lasts;
-  **resume** goes on from that point. Only a closed-loop sine segment at a fixed frequency can be
-  held. A sweep is not: its frequency follows the law the log records for it and the analysis
-  reads, and a sweep that paused would no longer be the one recorded.
+  **resume** goes on from that point. A sweep holds its frequency where it is, phase continuous,
+  and goes on along its law from there (the analysis reads the law with the log's holds taken
+  out). Any closed-loop sine segment can be held, but a resonance search's sweep.
 - **level up / down**: the target of closed-loop sine control is scaled by ``step_db`` (1 dB),
   reached by a ramp over :data:`LEVEL_RAMP_S` so the loop is not kicked, within
   ``-max_down_db .. +max_up_db`` of the schedule. The offset holds to the step's end and is
@@ -133,12 +133,12 @@ class Requests:
         with self._lock:
             kind = getattr(program, "kind", "")
             control = in_segment and kind == "control"
-            sweep = getattr(program, "sweep", None) is not None
             self._can_level = control
-            self._can_hold = control and not sweep
+            search = getattr(program, "search", False)
+            self._can_hold = control and not search
             self._where = ("no segment is playing" if not in_segment else
-                           "a sweep's frequency follows its recorded law (abort, or wait for its "
-                           "end)" if control and sweep else
+                           "a resonance search's sweep is not held (abort, or wait for its end)"
+                           if search else
                            f"the {kind} segment playing is not closed-loop sine control")
 
     def apply(self, at_index: int, rate: float, event) -> None:

@@ -138,17 +138,57 @@ def test_requests_that_cannot_apply_are_refused_with_the_reason(tmp_path):
              "- dwell: {frequency: 26 Hz, excitation: 1 mN, settle: 1 s, record: 3 s}\n")
     plan = [("", 0.5, "resume"), ("", 0.5, "hold"),
             *[("record", 0.5 + 0.2 * k, "level_up") for k in range(8)]]
-    # the sweep's segment: asked 1 s into it
-    plan.append(("sweep up", 1.0, "hold"))
     result, rec, asker, runner = _run(tmp_path, steps, plan)
     assert result.outcome == "completed", result.reason
     said = dict((name, (ok, text)) for name, ok, text in asker.answers[:2])
     assert said["resume"] == (False, "nothing is held")
     assert said["hold"][0] is False and said["hold"][1].startswith("cannot hold: ")
-    sweep_hold = [a for a in asker.answers if a[0] == "hold"][1]
-    assert sweep_hold[1] is False and "sweep" in sweep_hold[2], sweep_hold
     ups = [a for a in asker.answers if a[0] == "level_up"]
     assert [ok for _, ok, _ in ups] == [True] * 6 + [False] * 2, ups
     assert "at most +6 dB" in ups[-1][2]
     assert [e["offset_db"] for e in rec.events if e["kind"] == "level"][-1] == 0.0
     assert runner.requests.offset.db == 0.0
+
+
+@pytest.mark.slow
+def test_a_held_sweep_keeps_its_frequency_and_level_and_goes_on_along_its_law(tmp_path):
+    from scipy.optimize import minimize_scalar
+
+    steps = "- swept_sine: {from: 20 Hz, to: 30 Hz, rate: 2 oct/min, excitation: 0.05 g}\n"
+    result, rec, asker, _ = _run(tmp_path, steps, [("sweep up", 5.0, "hold"),
+                                                   ("sweep up", 9.0, "resume")])
+    assert result.outcome == "completed", result.reason
+    assert [a[:2] for a in asker.answers] == [("hold", True), ("resume", True)]
+    hold = next(e for e in rec.events if e["kind"] == "hold")
+    resume = next(e for e in rec.events if e["kind"] == "resume")
+    seg = next(s for s in rec.segments if s.segment.label == "sweep up")
+    from analysis.chirp import SweepLaw
+
+    sw = seg.segment.sweep
+    law = SweepLaw(sw.law, sw.f_start, sw.f_end, sw.rate)
+    rate = rec.sample_rate_hz
+    f_held = float(law.frequency((hold["drive_index"] - seg.drive_index) / rate))
+    # the base acceleration over the hold (after the latency and a window), fitted offline
+    lat = rec.run.ai_latency_samples
+    lo, hi = hold["drive_index"] + lat + 2048, resume["drive_index"] + lat
+    cols = (rec.index >= lo) & (rec.index < hi)
+    x, t = rec.channel("base_acceleration")[cols], rec.index[cols] / rate
+    best = minimize_scalar(lambda f: -_amplitude(x, f, t), bounds=(f_held - 0.1, f_held + 0.1),
+                           method="bounded", options={"xatol": 1e-5})
+    assert best.x == pytest.approx(f_held, abs=0.01)  # the frequency held
+    assert abs(20 * np.log10(_amplitude(x, f_held, t) / (0.05 * 9.80665))) < 0.1  # the level
+    # the sweep went on along its law: it lasted the plan plus the hold and ended at 30 Hz
+    planned = next(e["samples"] for e in rec.events if e["kind"] == "segment" and
+                   e["drive_index"] == seg.drive_index)
+    assert seg.samples == planned + resume["held_samples"]
+    data, _ = step_data(rec)[0]
+    from rig.planning.steps.swept_analysis import sweep_responses
+
+    [r] = sweep_responses(data)
+    # the filter's guard (2 s at its 1 Hz bandwidth) is left out at the end, as for any sweep
+    assert r.frequency_hz.max() == pytest.approx(float(law.frequency(law.duration_s - 2.0)),
+                                                 rel=0.01)
+    assert np.all(np.diff(r.frequency_hz) >= -1e-9)  # never backwards: held, then on
+    near = np.abs(r.frequency_hz - f_held) < 0.01
+    assert near.sum() > 5  # the analysis sees the hold's points at the frequency held
+    assert np.all(np.abs(np.abs(r.acceleration[near]) / (0.05 * 9.80665) - 1) < 0.02)

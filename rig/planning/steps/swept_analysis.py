@@ -28,8 +28,15 @@ def sweep_responses(data: StepData, *, latency: float | None = None) -> list:
     for seg in data.segments:
         if seg.sweep is None or seg.drive is None:
             continue
+        law = seg.sweep
+        holds = getattr(seg, "holds", ())
+        if holds:  # the operator held it: the law stood still for each hold
+            from analysis.held_sweep import HeldSweep
+
+            law = HeldSweep(law, tuple(((h - seg.drive_index) / data.rate, n / data.rate)
+                                       for h, n in holds))
         out.append(swept_response(
-            seg.sweep, seg.drive_index, seg.first_index, seg.acceleration, seg.velocity,
+            law, seg.drive_index, seg.first_index, seg.acceleration, seg.velocity,
             seg.displacement, seg.drive, data.rate,
             latency=data.latency if latency is None else latency, bandwidth_hz=bw,
             frame=data.frame, ac_coupling_hz=data.ac_coupling_hz))

@@ -142,6 +142,7 @@ class SinePlayer(Player):
         self.ctl = family.controller
         self._u0 = 0.0
         self._search = None
+        self._holding = False  # a sweep the operator holds
 
     @property
     def level(self) -> float:
@@ -172,6 +173,13 @@ class SinePlayer(Player):
     def block(self, start: int, n: int, t0: float, t1: float) -> np.ndarray:
         p, ctl = self.program, self.ctl
         env = p.envelope
+        if p.sweep is not None:  # the operator's hold stops the schedule, the sweep with it
+            held = t1 == t0
+            if held and not self._holding:
+                ctl.hold_sweep(start)
+            elif self._holding and not held:
+                ctl.resume_sweep(start)
+            self._holding = held
         if p.kind == "free":
             # uncontrolled: the drive-off ramp scales the amplitude the segment began with
             frac = env.at(t1) / env.a if env.shape == "ramp" and env.a > 0 else 0.0
@@ -221,6 +229,9 @@ class SinePlayer(Player):
         if self._search is not None:
             self._search.finish()
         if self.program.sweep is not None:
+            if self._holding:  # held to the segment's end: it ends where it held
+                self.ctl.resume_sweep(at_index)
+                self._holding = False
             self.ctl.end_sweep(at_index)
 
     def after(self) -> None:
