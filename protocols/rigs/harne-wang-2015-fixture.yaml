@@ -1,7 +1,9 @@
-# The rig of Harne & Wang (2015) with a second accelerometer on the fixture, for control on
-# several channels (a protocol's `control: {channels: [acceleration, fixture], strategy: ...}`).
-# The simulated rig reads the fixture at 1.25 times the base acceleration (simulator_gain: a
-# fixture that rocks reads more at one point than at another). Otherwise as harne-wang-2015.yaml.
+# The rig of Harne & Wang (2015) with two more accelerometers: one on the fixture, for control
+# on several channels (a protocol's `control: {channels: [acceleration, fixture], strategy:
+# ...}`), and a limit accelerometer at the beam's clamp (`control: {limit_channels: [{channel:
+# clamp, ...}]}`). The simulated rig reads them at 1.25 and 1.6 times the base acceleration
+# (simulator_gain: a fixture that rocks reads more at one point than at another). Otherwise as
+# harne-wang-2015.yaml.
 # The rig of Harne & Wang (2015): APS 400 shaker, PCB 352C33 accelerometer, Polytec OFV-3001 S /
 # OFV-303 vibrometer, NI-DAQmx acquisition; the beam of Table 1. Values marked "unverified" are
 # engineering guesses (no datasheet at hand): replace them with your rig's before trusting the
@@ -51,6 +53,16 @@ channels:                       # any number; roles: base_acceleration, beam_vel
     sensitivity: 100 mV/g       # use the calibration sheet's value
     noise: 0.00015 g            # simulator: broadband resolution
     simulator_gain: 1.25        # simulator: it reads the base acceleration times this
+  - name: clamp                 # a limit accelerometer, at the beam's clamp
+    role: fixture_acceleration
+    unit: m/s^2
+    physical: cDAQ1Mod1/ai4
+    kind: iepe_accelerometer
+    model: PCB 352C33
+    excitation_current: 2 mA
+    sensitivity: 100 mV/g
+    noise: 0.00015 g
+    simulator_gain: 1.6
 
 vibrometer:
   resource: ASRL/dev/ttyS0::INSTR
