@@ -14,7 +14,8 @@ and step the level up or down in dB (from the live view's services; any thread m
 
 Every request is answered at once (refused with the reason when it cannot apply now) and
 applied at the engine's next block, logged there as an event with the drive index it took effect
-at: ``hold``, ``resume`` (with the samples held) and ``level`` (with the offset in dB). The
+at and the wall-clock time (UTC) it was asked at: ``hold``, ``resume`` (with the samples held)
+and ``level`` (with the offset in dB). The
 reader (:mod:`analysis.recording`) extends a held segment by its holds and hands the analysis the
 schedule as it was played.
 """
@@ -103,7 +104,7 @@ class Requests:
             why = self._refusal(name)
             if why:
                 return False, why
-            self._queue.append((name, who))
+            self._queue.append((name, who, _utc()))  # when it was asked, wall clock
         return True, {HOLD: "holding at the next block", RESUME: "resuming at the next block",
                       LEVEL_UP: f"level +{self.limits.step_db:g} dB at the next block",
                       LEVEL_DOWN: f"level -{self.limits.step_db:g} dB at the next block"}[name]
@@ -147,30 +148,32 @@ class Requests:
             with self._lock:
                 if not self._queue:
                     return
-                name, who = self._queue.popleft()
+                name, who, asked = self._queue.popleft()
                 why = self._refusal(name)  # what plays may have changed since it was asked
             if why:
                 event("request_refused", f"{name} from {who} refused: {why}", request=name,
-                      client=who)
+                      client=who, wall_utc=asked)
             elif name == HOLD:
                 self.held_since = at_index
                 event("hold", f"held by {who}: the schedule stops here", drive_index=at_index,
-                      client=who)
+                      client=who, wall_utc=asked)
             elif name == RESUME:
-                self._resume(at_index, who, event)
+                self._resume(at_index, who, event, asked)
             else:
                 sign = 1 if name == LEVEL_UP else -1
                 db = round(self.offset.db + sign * self.limits.step_db, 6)
                 ramp = math.ceil(LEVEL_RAMP_S * rate)
                 self.offset.set(db, at_index, ramp)
                 event("level", f"level {db:+g} dB of the schedule, asked by {who}",
-                      drive_index=at_index, offset_db=db, ramp_samples=ramp, client=who)
+                      drive_index=at_index, offset_db=db, ramp_samples=ramp, client=who,
+                      wall_utc=asked)
 
-    def _resume(self, at_index: int, who: str, event) -> None:
+    def _resume(self, at_index: int, who: str, event, asked: str = "") -> None:
         since, self.held_since = self.held_since, None
         held = at_index - since
         event("resume", f"resumed by {who} after {held} samples held", drive_index=at_index,
-              held_from=since, held_samples=held, client=who)
+              held_from=since, held_samples=held, client=who,
+              **({"wall_utc": asked} if asked else {}))
 
     def segment_end(self, at_index: int, event) -> None:
         """A segment ends (or is cut): a hold still on ends with it."""
@@ -183,3 +186,11 @@ class Requests:
             event("level", "level offset cleared at the step's end", drive_index=at_index,
                   offset_db=0.0, ramp_samples=0, client="")
         self.offset = LevelOffset()
+
+
+def _utc() -> str:
+    """Now, wall clock, UTC (ISO 8601): when an operator asked."""
+    import time
+    from datetime import UTC, datetime
+
+    return datetime.fromtimestamp(time.time(), UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")

@@ -161,6 +161,9 @@ def test_a_held_sweep_keeps_its_frequency_and_level_and_goes_on_along_its_law(tm
     assert [a[:2] for a in asker.answers] == [("hold", True), ("resume", True)]
     hold = next(e for e in rec.events if e["kind"] == "hold")
     resume = next(e for e in rec.events if e["kind"] == "resume")
+    # each command logged with the wall-clock time it was asked, in order
+    assert hold["client"] == resume["client"] == "test"
+    assert hold["wall_utc"].endswith("Z") and hold["wall_utc"] <= resume["wall_utc"]
     seg = next(s for s in rec.segments if s.segment.label == "sweep up")
     from analysis.chirp import SweepLaw
 
