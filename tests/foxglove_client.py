@@ -37,7 +37,10 @@ def subscribe_all(ws, timeout: float = 10, services: bool = True) -> tuple[dict,
     channels, names, want = {}, {}, services
     deadline = time.monotonic() + timeout
     while (not channels or (want and not names)) and time.monotonic() < deadline:
-        op = json.loads(ws.recv(timeout=timeout))
+        frame = ws.recv(timeout=timeout)
+        if isinstance(frame, bytes):  # a binary op (the server's time, data): not a JSON one
+            continue
+        op = json.loads(frame)
         if op["op"] == "advertise":
             channels.update({c["id"]: c for c in op["channels"]})
         elif op["op"] == "advertiseServices":
