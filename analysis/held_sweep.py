@@ -26,25 +26,21 @@ class HeldSweep:
     def duration_s(self) -> float:
         return self.law.duration_s + sum(d for _, d in self.holds)
 
-    def _law_time(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(the law's own time at ``t`` as played, the time held so far within a hold)."""
-        tl, inside = t.copy(), np.zeros_like(t)
-        for start, d in self.holds:
-            after = t >= start + d
-            during = (t >= start) & ~after
-            inside = np.where(during, t - start, inside)
-            tl = np.where(after, tl - d, np.where(during, tl - (t - start), tl))
-        return tl, inside
+    def _law_time(self, t: np.ndarray) -> np.ndarray:
+        """The law's own time at ``t`` as played: each hold's length taken out of it."""
+        return t - sum(np.clip(t - start, 0.0, d) for start, d in self.holds)
 
     def frequency(self, t):
-        tl, _ = self._law_time(np.asarray(t, dtype=float))
-        return self.law.frequency(tl)
+        return self.law.frequency(self._law_time(np.asarray(t, dtype=float)))
 
     def cycles(self, t):
+        """The law's cycles at its own time, and each hold's, at the frequency it held."""
         t = np.asarray(t, dtype=float)
-        tl, inside = self._law_time(t)
-        c = self.law.cycles(tl) + self.law.frequency(tl) * inside
-        for start, d in self.holds:  # each hold passed adds its cycles at its frequency
-            c = c + np.where(t >= start + d, self.law.frequency(self._law_time(
-                np.array([start]))[0][0]) * d, 0.0)
-        return c
+        held = 0.0
+        at = []  # each hold's start in the law's time
+        for start, d in self.holds:
+            at.append(start - held)
+            held += d
+        return self.law.cycles(self._law_time(t)) + sum(
+            self.law.frequency(s) * np.clip(t - start, 0.0, d)
+            for s, (start, d) in zip(at, self.holds, strict=True))

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from scipy import constants
 
 from analysis.plots import SYM_COLOUR
 
-G = 9.80665
+G = constants.g
 
 
 def profile_figure(profile, f_lo: float, f_hi: float, prior_gain, *, alarm_db: float,

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analysis.steady import relative_phasors
-from drivers.base import Block, Role
+from drivers.base import STANDARD_GRAVITY, Block, Role
 
 #: Notches shallower than this are not reported as notching (dB).
 REPORT_DB = 0.1
@@ -67,7 +67,7 @@ class ResponseLimitSettings:
 
     def shown(self, value: float) -> str:
         if self.quantity == "channel":
-            return f"{value / 9.80665:.3g} g" if self.unit == "m/s^2" else \
+            return f"{value / STANDARD_GRAVITY:.3g} g" if self.unit == "m/s^2" else \
                 f"{value:.4g} {self.unit}".strip()
         return f"{value * 1e3:.3g} mm/s" if self.quantity == "velocity" else \
             f"{value * 1e3:.3g} mm"

@@ -20,6 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from drivers.base import STANDARD_GRAVITY
+
 QUANTITIES = ("displacement", "velocity", "acceleration")
 
 
@@ -123,6 +125,6 @@ class SineProfile:
 
     def describe(self) -> str:
         unit = {"displacement": (1e3, "mm"), "velocity": (1e3, "mm/s"),
-                "acceleration": (1 / 9.80665, "g")}
+                "acceleration": (1 / STANDARD_GRAVITY, "g")}
         return ", ".join(f"{p.f_lo:.4g}-{p.f_hi:.4g} Hz {p.value * unit[p.quantity][0]:.4g} "
                          f"{unit[p.quantity][1]}" for p in self.pieces)

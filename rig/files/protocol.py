@@ -302,9 +302,14 @@ def _rig_path(doc: Document, head: ProtocolHead, override) -> Path | None:
     return found
 
 
+def _channel_units(rig: RigConfig) -> dict[str, str]:
+    """Each of the rig's channels' SI unit, by name."""
+    return {c.name: ROLE_UNITS.get(c.role, c.unit) for c in rig.channels}
+
+
 def _check_control_channels(doc: Document, head: ProtocolHead, rig: RigConfig) -> None:
     names = head.control.channels or []
-    units = {c.name: ROLE_UNITS.get(c.role, c.unit) for c in rig.channels}
+    units = _channel_units(rig)
     problems = [(doc.line_of(("control", "channels", k)), f"control.channels[{k}]",
                  f"{n!r}: " + (f"the rig file {rig.name} has no such channel (it has "
                                f"{', '.join(units)})" if n not in units else
@@ -328,7 +333,7 @@ def limit_settings(head: ProtocolHead, rig: RigConfig, doc: Document | None = No
     each channel's unit; a FileError naming the key for a channel or limit that cannot be."""
     from rig.files.units import QuantityError, parse_quantity
 
-    units = {c.name: ROLE_UNITS.get(c.role, c.unit) for c in rig.channels}
+    units = _channel_units(rig)
     out, problems = [], []
 
     def where(*keys):

@@ -18,13 +18,12 @@ import math
 from pydantic import Field, model_validator
 
 from rig.files.schema import Level, Model, Phase, Q
-from rig.planning.steps.base import StepType
 from rig.planning.steps.phase_plan import (
+    LockedStep,
     LockKeys,
     approach,
-    lock_segment,
-    planned_frequencies,
     ramp_down,
+    settle_and_point,
     unheld,
 )
 from rig.run.programs import Envelope
@@ -62,9 +61,8 @@ def levels_of(step, ctx) -> list[float]:
     return [a * (b / a) ** (k / (e.points - 1)) for k in range(e.points)]
 
 
-class Backbone(StepType):
+class Backbone(LockedStep):
     name = "backbone"
-    holds_every_branch = True
     model = BackboneStep
 
     def segments(self, step, ctx):
@@ -74,12 +72,8 @@ class Backbone(StepType):
         for k, a in enumerate(levels, 1):
             ramp = ctx.ramp_time(prev, a) if a != prev else 0.0
             env = Envelope("ramp", prev, a, ramp) if ramp > 0 else Envelope("hold", a)
-            segs.append(lock_segment(step, ctx, f"settle {k}", env, step.phase,
-                                        max(step.settle, ramp), until="settled",
-                                        record=False, judged=False))
-            segs.append(lock_segment(step, ctx, f"point {k}", Envelope("hold", a),
-                                        step.phase, step.record,
-                                        stop_velocity=step.stop or 0.0))
+            segs += settle_and_point(step, ctx, k, env, Envelope("hold", a), step.phase,
+                                     max(step.settle, ramp), stop_velocity=step.stop or 0.0)
             prev = a
         segs.append(ramp_down(step, ctx, prev, step.phase))
         return segs
@@ -91,9 +85,6 @@ class Backbone(StepType):
 
     def problems(self, step, ctx):
         return [m for a in levels_of(step, ctx) for m in unheld(step, ctx, [step.phase], a)][:1]
-
-    def frequencies(self, step):
-        return planned_frequencies(step)
 
     def summary(self, step, lo, hi) -> str:
         n = len(step.excitation) if isinstance(step.excitation, list) else step.excitation.points

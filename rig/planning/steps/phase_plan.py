@@ -19,6 +19,7 @@ from pydantic import Field, model_validator
 
 from rig.files.schema import MAX_STEP_S, Frequency, Model, Phase, Q
 from rig.planning.plan import Segment
+from rig.planning.steps.base import StepType
 from rig.run.programs import Envelope, PhaseLock
 
 #: The frequencies checked for the peaks and the predicted response of a phase-locked step.
@@ -167,7 +168,7 @@ def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, durati
     over at, the step's start frequency unless given; ``from_search``: see
     :class:`~rig.run.programs.PhaseLock`)."""
     g = lock_gains(step, ctx, phase, envelope.peak)
-    final = envelope.b if envelope.shape == "ramp" else envelope.a
+    final = envelope.end
     lo, hi = frequency_range(step, ctx)
     program = PhaseLock(
         frequency=start_frequency(step, ctx) if start is None else start, envelope=envelope,
@@ -180,3 +181,22 @@ def lock_segment(step, ctx, label: str, envelope: Envelope, phase: float, durati
         backbone_shift_hz=stretch(ctx, final) / (4 * math.pi) if final > 0 else 0.0,
         from_search=from_search)
     return Segment(program, label, min(duration, MAX_STEP_S), record=record)
+
+
+def settle_and_point(step, ctx, k: int, settle: Envelope, hold: Envelope, phase: float,
+                     settle_s: float, **point) -> list[Segment]:
+    """Point ``k`` of a backbone or a phase sweep: its settle (until locked and settled, at
+    most ``settle_s``; not recorded nor judged), then the recorded point at ``hold``."""
+    return [lock_segment(step, ctx, f"settle {k}", settle, phase, settle_s, until="settled",
+                         record=False, judged=False),
+            lock_segment(step, ctx, f"point {k}", hold, phase, step.record, **point)]
+
+
+class LockedStep(StepType):
+    """What the phase-locked step types share: they hold branches a fixed frequency cannot,
+    and the planner predicts their response across their range."""
+
+    holds_every_branch = True
+
+    def frequencies(self, step):
+        return planned_frequencies(step)

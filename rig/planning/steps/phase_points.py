@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from drivers.base import STANDARD_GRAVITY
 from rig.planning.steps.base import StepData, StepResult
 
 
@@ -57,7 +58,7 @@ def _point(data: StepData, seg) -> dict:
         "point": seg.label, "phase_target_deg": target, "frequency_hz": f,
         "frequency_spread_hz": float(np.std(freqs)),
         "excitation_mN": data.participation * abs(a) * 1e3,
-        "base_acceleration_g": abs(a) / 9.80665,
+        "base_acceleration_g": abs(a) / STANDARD_GRAVITY,
         "velocity_mm_s": abs(vel) * 1e3, "displacement_mm": abs(disp) * 1e3,
         "phase_deg": math.degrees(displacement_phase(a, vel)),
         "phase_error_rms_deg": float(np.sqrt(np.mean(np.square(errs)))) if errs else math.nan,

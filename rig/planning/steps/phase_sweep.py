@@ -19,13 +19,12 @@ import math
 from pydantic import Field
 
 from rig.files.schema import Level, Model, Phase, Q
-from rig.planning.steps.base import StepType
 from rig.planning.steps.phase_plan import (
+    LockedStep,
     LockKeys,
     approach,
-    lock_segment,
-    planned_frequencies,
     ramp_down,
+    settle_and_point,
     unheld,
 )
 from rig.run.programs import Envelope
@@ -50,9 +49,8 @@ def phases_of(step) -> list[float]:
     return [p.from_ + (p.to - p.from_) * k / (p.points - 1) for k in range(p.points)]
 
 
-class PhaseSweep(StepType):
+class PhaseSweep(LockedStep):
     name = "phase_sweep"
-    holds_every_branch = True
     model = PhaseSweepStep
 
     def segments(self, step, ctx):
@@ -60,18 +58,12 @@ class PhaseSweep(StepType):
         hold = Envelope("hold", a)
         segs = approach(step, ctx, a)
         for k, phi in enumerate(phases_of(step), 1):
-            segs.append(lock_segment(step, ctx, f"settle {k}", hold, phi, step.settle,
-                                        until="settled", record=False,
-                                   judged=False))
-            segs.append(lock_segment(step, ctx, f"point {k}", hold, phi, step.record))
+            segs += settle_and_point(step, ctx, k, hold, hold, phi, step.settle)
         segs.append(ramp_down(step, ctx, a, phi))
         return segs
 
     def problems(self, step, ctx):
         return unheld(step, ctx, phases_of(step), ctx.acceleration(step.excitation))
-
-    def frequencies(self, step):
-        return planned_frequencies(step)
 
     def summary(self, step, lo, hi) -> str:
         p = step.phase

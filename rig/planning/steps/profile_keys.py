@@ -47,3 +47,37 @@ def profile_of(entries: list[ProfileEntry], f_lo: float, f_hi: float) -> SinePro
     """The profile across ``f_lo .. f_hi`` (ValueError naming the piece if it cannot be)."""
     return SineProfile.of([(*e.quantity, e.until, e.alarm_band, e.abort_band)
                            for e in entries], f_lo, f_hi)
+
+
+class ProfileLevels:
+    """A sine step whose level is one ``excitation`` or a ``profile`` across the frequencies
+    :meth:`profile_range` gives (the step's model defines both fields)."""
+
+    def profile_range(self) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def check_level(self) -> None:
+        """Exactly one of excitation and profile; a profile that cannot be says which piece."""
+        if (self.excitation is None) == (self.profile is None):
+            raise ValueError("give the level as excitation or as a profile (exactly one)")
+        self.sine_profile()
+
+    def sine_profile(self) -> SineProfile | None:
+        """The profile (None for one excitation)."""
+        return None if self.profile is None else profile_of(self.profile,
+                                                            *self.profile_range())
+
+    def level_at(self, ctx, f: float) -> float:
+        """The base acceleration amplitude (m/s^2) asked at ``f``."""
+        p = self.sine_profile()
+        return ctx.acceleration(self.excitation) if p is None else p.acceleration(f)
+
+    def forces_at(self, ctx, freqs) -> tuple[float, float]:
+        """Least and greatest modal force (N) the levels at ``freqs`` ask for."""
+        accs = [self.level_at(ctx, f) for f in freqs]
+        return ctx.motor.modal_force(min(accs)), ctx.motor.modal_force(max(accs))
+
+    def profile_summary(self) -> str:
+        p = self.sine_profile()
+        cross = ", ".join(f"{f:.4g}" for f in p.crossovers)
+        return f"profile {p.describe()}" + (f" (crossover {cross} Hz)" if cross else "")

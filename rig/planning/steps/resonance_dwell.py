@@ -23,13 +23,12 @@ from pydantic import Field
 from analysis.chirp import SweepLaw
 from rig.files.schema import Level, Phase, Q, SweepRate
 from rig.planning.plan import Segment
-from rig.planning.steps.base import StepType
 from rig.planning.steps.phase_plan import (
     FrequencyRange,
+    LockedStep,
     LockKeys,
     approach,
     lock_segment,
-    planned_frequencies,
     ramp_down,
     start_frequency,
     unheld,
@@ -49,9 +48,8 @@ class ResonanceDwellStep(LockKeys):
     cycles: int | None = Field(None, ge=1, le=10_000_000)
 
 
-class ResonanceDwell(StepType):
+class ResonanceDwell(LockedStep):
     name = "resonance_dwell"
-    holds_every_branch = True
     model = ResonanceDwellStep
 
     def _dwell_s(self, step, ctx) -> float:
@@ -89,9 +87,6 @@ class ResonanceDwell(StepType):
 
     def problems(self, step, ctx):
         return unheld(step, ctx, [step.phase], ctx.acceleration(step.excitation))
-
-    def frequencies(self, step):
-        return planned_frequencies(step)
 
     def summary(self, step, lo, hi) -> str:
         return f"{hi * 1e3:.3g} mN, phase {_deg(step.phase)} deg, frequency free"

@@ -19,14 +19,14 @@ from pydantic import Field, model_validator
 from rig.files.schema import Frequency, Level, Model, Q, Seconds
 from rig.planning.steps.base import StepType
 from rig.planning.steps.dwell import hold_segments
-from rig.planning.steps.profile_keys import ProfileEntry, profile_of
+from rig.planning.steps.profile_keys import ProfileEntry, ProfileLevels
 from rig.planning.steps.steady import frequency_response_plot, steady_results
 
 #: The loop check at every frequency after the first, s.
 LATER_CHECK_S = 0.5
 
 
-class SteppedSineStep(Model):
+class SteppedSineStep(ProfileLevels, Model):
     frequencies: list[Frequency] = Field(min_length=1, max_length=1000)
     excitation: Level | None = None
     profile: list[ProfileEntry] | None = Field(None, min_length=1, max_length=64)
@@ -35,22 +35,12 @@ class SteppedSineStep(Model):
 
     @model_validator(mode="after")
     def _level(self):
-        if (self.excitation is None) == (self.profile is None):
-            raise ValueError("give the level as excitation or as a profile (exactly one)")
-        if self.profile is not None:
-            self.sine_profile()  # its errors name the piece
+        self.check_level()
         return self
 
-    def sine_profile(self):
-        """The profile across the frequencies (None for one excitation)."""
-        if self.profile is None:
-            return None
+    def profile_range(self) -> tuple[float, float]:
         lo, hi = min(self.frequencies), max(self.frequencies)
-        return profile_of(self.profile, lo, hi if hi > lo else lo * 1.000001)
-
-    def level_at(self, ctx, f: float) -> float:
-        p = self.sine_profile()
-        return ctx.acceleration(self.excitation) if p is None else p.acceleration(f)
+        return lo, (hi if hi > lo else lo * 1.000001)  # one frequency: a piece around it
 
 
 class SteppedSine(StepType):
@@ -68,17 +58,13 @@ class SteppedSine(StepType):
     def levels(self, step, ctx):
         if step.profile is None:
             return super().levels(step, ctx)
-        accs = [step.level_at(ctx, f) for f in step.frequencies]
-        m = ctx.motor
-        return m.modal_force(min(accs)), m.modal_force(max(accs))
+        return step.forces_at(ctx, step.frequencies)
 
     def summary(self, step, lo, hi) -> str:
         fs = ", ".join(f"{f:g}" for f in step.frequencies)
-        p = step.sine_profile()
-        if p is None:
+        if step.profile is None:
             return f"{fs} Hz at {hi * 1e3:.3g} mN"
-        cross = ", ".join(f"{f:.4g}" for f in p.crossovers)
-        return f"{fs} Hz, profile {p.describe()}" + (f" (crossover {cross} Hz)" if cross else "")
+        return f"{fs} Hz, {step.profile_summary()}"
 
     def frequencies(self, step):
         return tuple(step.frequencies)

@@ -33,14 +33,14 @@ from rig.files.schema import MAX_STEP_S, Frequency, Level, Model, Seconds, Sweep
 from rig.planning.plan import Segment
 from rig.planning.steps.base import StepType
 from rig.planning.steps.dwell import approach
-from rig.planning.steps.profile_keys import ProfileEntry, profile_of
+from rig.planning.steps.profile_keys import ProfileEntry, ProfileLevels
 from rig.run.programs import Envelope, SineControl
 
 #: Frequencies shown in the table of ``rig analyze``: this many per octave.
 TABLE_PER_OCTAVE = 6
 
 
-class SweptSineStep(Model):
+class SweptSineStep(ProfileLevels, Model):
     from_: Frequency = Field(alias="from")
     to: Frequency
     rate: SweepRate = "1 oct/min"
@@ -56,10 +56,7 @@ class SweptSineStep(Model):
     def _range(self):
         if self.from_ == self.to:
             raise ValueError("from and to must differ")
-        if (self.excitation is None) == (self.profile is None):
-            raise ValueError("give the level as excitation or as a profile (exactly one)")
-        if self.profile is not None:
-            self.sine_profile()  # its errors name the piece
+        self.check_level()
         if sum(w.duration_s for w in self.laws()) > MAX_STEP_S:
             raise ValueError("the sweep lasts longer than a week")
         return self
@@ -70,15 +67,8 @@ class SweptSineStep(Model):
         up, down = SweepLaw(law, lo, hi, rate), SweepLaw(law, hi, lo, rate)
         return {"up": [up], "down": [down], "both": [up, down]}[self.direction] * self.sweeps
 
-    def sine_profile(self):
-        """The profile (None for one excitation)."""
-        return None if self.profile is None else profile_of(self.profile, *sorted(
-            (self.from_, self.to)))
-
-    def level_at(self, ctx, f: float) -> float:
-        """The base acceleration amplitude (m/s^2) asked at ``f``."""
-        p = self.sine_profile()
-        return ctx.acceleration(self.excitation) if p is None else p.acceleration(f)
+    def profile_range(self) -> tuple[float, float]:
+        return tuple(sorted((self.from_, self.to)))
 
 
 class SweptSine(StepType):
@@ -100,12 +90,9 @@ class SweptSine(StepType):
         return segs
 
     def levels(self, step, ctx):
-        profile = step.sine_profile()
-        if profile is None:
+        if step.profile is None:
             return super().levels(step, ctx)
-        m = ctx.motor
-        accs = [profile.acceleration(f) for f in self.frequencies(step)]
-        return m.modal_force(min(accs)), m.modal_force(max(accs))
+        return step.forces_at(ctx, self.frequencies(step))
 
     def frequencies(self, step):
         lo, hi = sorted((step.from_, step.to))
@@ -117,11 +104,8 @@ class SweptSine(StepType):
         shown = f"{rate * 60:g} oct/min" if law == "log" else f"{rate:g} Hz/s"
         times = f" x{step.sweeps}" if step.sweeps > 1 else ""
         span = f"{min(step.from_, step.to):g}-{max(step.from_, step.to):g} Hz {step.direction}"
-        profile = step.sine_profile()
-        if profile is not None:
-            cross = ", ".join(f"{f:.4g}" for f in profile.crossovers)
-            return (f"{span}{times} at {shown}, profile {profile.describe()}"
-                    + (f" (crossover {cross} Hz)" if cross else ""))
+        if step.profile is not None:
+            return f"{span}{times} at {shown}, {step.profile_summary()}"
         return f"{span}{times} at {shown}, {hi * 1e3:.3g} mN"
 
     def analyze(self, data):

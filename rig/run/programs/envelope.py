@@ -43,6 +43,11 @@ class Envelope:
         return self.a + (self.b - self.a) * (1.0 - abs(2.0 * ph - 1.0))
 
     @property
+    def end(self) -> float:
+        """The target the segment ends at (a triangle's whole cycles end where they began)."""
+        return self.b if self.shape == "ramp" else self.a
+
+    @property
     def peak(self) -> float:
         return max(self.a, self.b) if self.shape != "hold" else self.a
 

@@ -11,9 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from analysis.chirp import ReferenceTracker
-from analysis.steady import relative_phasors
-from drivers.base import Role
+from rig.control.beam_phasors import BeamPhasors
 from rig.control.frequency_path import FrequencyPath
 from rig.control.phase_lock import PhaseLoop, displacement_phase
 from rig.run.outcome import RunAbortError
@@ -51,8 +49,7 @@ class LockFamily:
         #: settled points: (target rad, level m/s^2, frequency Hz)
         self.points: list[tuple[float, float, float]] = []
         self.shifts: dict[float, float] = {}  # the model's backbone shift (Hz) at a level
-        cap = math.ceil(program.cycles * ctx.rate / self.path.f_lowest) + 1
-        self.trackers = (ReferenceTracker(cap), ReferenceTracker(cap))
+        self.phasors = BeamPhasors(ctx.info, program.cycles, self.path.f_lowest, ctx.rate)
 
     @classmethod
     def of(cls, ctx: PlayContext, program, sine: SineFamily, at_index: int) -> LockFamily:
@@ -69,11 +66,6 @@ class PhaseLockPlayer(Player):
         self.ctx = ctx
         self.sine = SineFamily.of(ctx)
         self.ctl = self.sine.controller
-        info = ctx.info
-        self._acc = info.row(Role.BASE_ACCELERATION)
-        self._vel = info.row(Role.BEAM_VELOCITY)
-        self._ac_hz = info.channels[self._acc].ac_coupling_hz
-        self._lab = info.vibrometer_frame == "lab"
         self.lock: LockFamily | None = None
         self._history: deque = deque()  # (input index, |error| rad, |V| m/s, level error dB)
         self._settled = False
@@ -124,10 +116,6 @@ class PhaseLockPlayer(Player):
         cap = 0.1 * loop.frequency_hz
         return float(np.clip(slope * d, -cap, cap))
 
-    def _final_level(self) -> float:
-        e = self.program.envelope
-        return e.b if e.shape == "ramp" else e.a
-
     def _level_step(self) -> float:
         """The frequency change (Hz) this segment's level step needs at its phase, predicted
         (a backbone's continuation): the secant through the last two settled points at this
@@ -135,10 +123,10 @@ class PhaseLockPlayer(Player):
         model's bend from the last point; 0 with none. :data:`LEVEL_STEP_SHARE` of it."""
         p, fam = self.program, self.lock
         here = [(a, f) for ph, a, f in fam.points if ph == p.phase]
-        if not here or here[-1][0] == self._final_level():
+        if not here or here[-1][0] == self.program.envelope.end:
             return 0.0
         a1, f1 = here[-1]
-        new = self._final_level()
+        new = self.program.envelope.end
         if len(here) >= 2 and here[-2][0] != a1:
             a0, f0 = here[-2]
             guess = (f1 - f0) / (a1 * a1 - a0 * a0) * (new * new - a1 * a1)
@@ -175,17 +163,9 @@ class PhaseLockPlayer(Player):
 
     def _phase(self, block) -> tuple[float, float, float]:
         """(phase rad or nan, |V| m/s, frequency Hz) of this input block's window."""
-        ctl, p = self.ctl, self.program
-        idx = np.arange(block.index, block.index + block.n) - ctl.latency
-        f = float(ctl.frequency_at(idx[-1]))
-        window = round(p.cycles * ctl.rate / f)
-        phase = ctl.phase_at(idx)
-        ta, tv = self.lock.trackers
-        a = ta.update(np.asarray(block.data[self._acc], dtype=np.float64), phase, window)
-        v = tv.update(np.asarray(block.data[self._vel], dtype=np.float64), phase, window)
-        if not ta.ready(ta.window):
+        f, a, v = self.lock.phasors.update(self.ctl, block)
+        if a is None:
             return math.nan, math.nan, f
-        a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
         if abs(a) < MIN_ACCELERATION or abs(v) < MIN_VELOCITY:
             return math.nan, abs(v), f
         return displacement_phase(a, v), abs(v), f
@@ -255,7 +235,7 @@ class PhaseLockPlayer(Player):
                 f"{math.degrees(self.program.phase):.4g} deg between {self.program.f_min:g} and "
                 f"{self.program.f_max:g} Hz", code="phase_lock")
         if self.program.until == "settled" and self._settled:
-            level = self._final_level()
+            level = self.program.envelope.end
             self.lock.points.append((self.program.phase, level, self.lock.loop.frequency_hz))
             self.lock.shifts[level] = self.program.backbone_shift_hz
         if self.program.until == "settled" and not self._settled:

@@ -13,11 +13,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from analysis.chirp import ReferenceTracker
-from analysis.steady import relative_phasors
-from drivers.base import Role
+from rig.control.beam_phasors import BeamPhasors
 
 #: Drive cycles in the estimator's window.
 CYCLES = 4
@@ -27,32 +23,19 @@ KEY = "resonance_search"
 
 class ResonanceSearch:
     def __init__(self, ctx, controller) -> None:
-        info = ctx.info
         self.ctx, self.ctl = ctx, controller
-        self._acc, self._vel = info.row(Role.BASE_ACCELERATION), info.row(Role.BEAM_VELOCITY)
-        self._ac_hz = info.channels[self._acc].ac_coupling_hz
-        self._lab = info.vibrometer_frame == "lab"
-        low = min(controller.sweep_law.f_start, controller.sweep_law.f_end)
-        cap = math.ceil(CYCLES * ctx.rate / low) + 1
-        self._trackers = (ReferenceTracker(cap), ReferenceTracker(cap))
+        law = controller.sweep_law
+        self._phasors = BeamPhasors(ctx.info, CYCLES, min(law.f_start, law.f_end), ctx.rate)
         self._best = (-math.inf, math.nan)  # (ratio, frequency Hz)
         self._seen = []  # (frequency Hz, ratio), every block
 
     def observe(self, block) -> None:
         ctl = self.ctl
-        idx = np.arange(block.index, block.index + block.n) - ctl.latency
-        f = float(ctl.frequency_at(idx[-1]))
-        window = round(CYCLES * ctl.rate / f)
-        phase = ctl.phase_at(idx)
-        ta, tv = self._trackers
-        a = ta.update(np.asarray(block.data[self._acc], dtype=np.float64), phase, window)
-        v = tv.update(np.asarray(block.data[self._vel], dtype=np.float64), phase, window)
-        if not ta.ready(ta.window):
+        _, a, v = self._phasors.update(ctl, block)
+        if a is None or abs(a) <= 0:
             return
-        a, v = relative_phasors(a, v, f, self._ac_hz, self._lab)
-        if abs(a) <= 0:
-            return
-        f_mid = float(ctl.frequency_at(idx[-1] - window // 2))  # the window's middle
+        end = block.index + block.n - 1 - ctl.latency
+        f_mid = float(ctl.frequency_at(end - self._phasors.window // 2))  # the window's middle
         ratio = abs(v) / abs(a)
         self._seen.append((f_mid, ratio))
         if ratio > self._best[0]:
