@@ -18,8 +18,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 import zstandard
+from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.records import Chunk, DataEnd, Footer
+from mcap.records import Chunk, DataEnd, Footer, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from analysis.chunk_records import chunk_records
@@ -65,10 +66,19 @@ class _IndexSkippingReader(StreamReader):
     per-record method (the same from mcap 1.5 on); were that renamed, they would only be
     parsed again (a test sees it)."""
 
+    #: where the last Chunk record's content began in the file, and its length
+    chunk_at: tuple[int, int] = (0, 0)
+
+    def __init__(self, fh, **kwargs) -> None:
+        super().__init__(fh, **kwargs)
+        self._fh = fh
+
     def _read_record(self, opcode: int, length: int):
         if opcode in _INDEXES:
             self._stream.read(length)
             return None
+        if opcode == Opcode.CHUNK:
+            self.chunk_at = (self._fh.tell(), length)
         return super()._read_record(opcode, length)
 
 
@@ -76,24 +86,46 @@ _INDEXES = (Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX)
 
 
 def records(fh, ends: Ends | None = None,
-            wanted: Callable[[int], bool] | None = None) -> Iterator:
+            wanted: Callable[[int], bool] | None = None,
+            chunks: list[tuple[int, int]] | None = None) -> Iterator:
     """The records of an MCAP stream, chunks opened (boundedly), index records left out.
     With ``wanted``, a chunk's Message records whose channel id it refuses are skipped
-    unread (:mod:`analysis.chunk_records`). Raises the library's errors, ``EOFError`` or
-    :class:`LogError` where the file is damaged."""
+    unread (:mod:`analysis.chunk_records`). With ``chunks``, each Chunk record's place in the
+    file (its content's first byte and its length, for :func:`chunk_messages`) is appended
+    to it before its records are given, and (-1, 0) before a message outside any chunk.
+    Raises the library's errors, ``EOFError`` or :class:`LogError` where the file is
+    damaged."""
     ends = ends or Ends()
     reader = _IndexSkippingReader(fh, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES)
     for rec in reader.records:
         if isinstance(rec, Chunk):
+            if chunks is not None:
+                chunks.append(reader.chunk_at)
             if wanted is None:
                 yield from breakup_chunk(_opened(rec))
             else:
                 yield from chunk_records(_opened(rec).data, wanted)
         else:
+            if chunks is not None and isinstance(rec, Message):
+                chunks.append((-1, 0))  # a message outside any chunk: it has no chunk to name
             if isinstance(rec, DataEnd):
                 ends.data_end = True
             elif isinstance(rec, Footer):
                 ends.footer = True
+            yield rec
+
+
+def chunk_messages(fh, at: tuple[int, int], wanted: Callable[[int], bool]) -> Iterator:
+    """The wanted Message records of the chunk whose content lies at ``at`` (as
+    :func:`records` found it) in the open file ``fh``, read again."""
+    offset, length = at
+    fh.seek(offset)
+    content = fh.read(length)
+    if len(content) != length:
+        raise LogError(f"the chunk at byte {offset} is cut off")
+    chunk = Chunk.read(ReadDataStream(io.BytesIO(content)))
+    for rec in chunk_records(_opened(chunk).data, wanted):
+        if isinstance(rec, Message):
             yield rec
 
 

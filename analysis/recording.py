@@ -17,11 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import orjson
 from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Message, Metadata
 
+from analysis.json_records import JsonRecords
 from analysis.log_messages import LogMessages
+from analysis.log_topics import BlockHeads, TopicBuilder, blocks_read, drive_arrays, raw_arrays
 from analysis.logformat import (
     EVENT_SEGMENT,
     JSON_TOPICS,
@@ -45,14 +46,13 @@ from analysis.logformat import (
     RunMeta,
     SegmentEvent,
     SpecimenMeta,
-    decode_block,
-    decode_drive,
     metadata_digest,
     parse_channels,
 )
 from analysis.logstream import MAGIC, Ends, open_log, records
+from analysis.sample_store import SampleStore
 
-__all__ = ["LogError", "Recording", "read"]
+__all__ = ["ON_DEMAND", "LogError", "Recording", "read"]
 
 
 @dataclass
@@ -67,11 +67,14 @@ class Recording:
         crashed run; ``specimen`` and ``plan`` None if the log has none)
     sample_rate_hz : the actual rate the run used
     channels : names in row order of ``data``
+    samples : the samples, loaded or read from the file by the piece
+        (:class:`~analysis.sample_store.SampleStore`); the properties below load them whole
     index : (N,) sample index of each column (gaps show where samples were lost)
     data : (C, N) float64, SI units
     flags : (B, C) uint8 per raw block, with ``block_index`` (B,) their first samples
     drive_index, drive : (M,) drive samples (volts) and their indices
-    control, response, events : lists of dicts as logged
+    control, response : the records as logged, read-only sequences of dicts decoded when read
+        (:class:`~analysis.json_records.JsonRecords`); events : a list of dicts
     segments : the typed ``segment`` events, in order
     outcome : "completed", "aborted", "interrupted", "error" or "crashed" (no end record)
     complete : the end record, the data section's end and the footer are there (a log cut
@@ -89,14 +92,9 @@ class Recording:
     end_meta: EndMeta | None
     sample_rate_hz: float
     channels: list[str]
-    index: np.ndarray
-    data: np.ndarray
-    block_index: np.ndarray
-    flags: np.ndarray
-    drive_index: np.ndarray
-    drive: np.ndarray
-    control: list[dict]
-    response: list[dict]
+    samples: SampleStore
+    control: JsonRecords
+    response: JsonRecords
     events: list[dict]
     segments: list[SegmentEvent]
     outcome: str
@@ -105,8 +103,33 @@ class Recording:
     attachments: dict[str, bytes] = field(default_factory=dict)
 
     @property
+    def index(self) -> np.ndarray:
+        return self.samples.arrays()[0]
+
+    @property
+    def data(self) -> np.ndarray:
+        return self.samples.arrays()[1]
+
+    @property
+    def block_index(self) -> np.ndarray:
+        return self.samples.arrays()[2]
+
+    @property
+    def flags(self) -> np.ndarray:
+        return self.samples.arrays()[3]
+
+    @property
+    def drive_index(self) -> np.ndarray:
+        return self.samples.drive_arrays()[0]
+
+    @property
+    def drive(self) -> np.ndarray:
+        return self.samples.drive_arrays()[1]
+
+    @property
     def duration_s(self) -> float:
-        return float(self.index[-1] + 1) / self.sample_rate_hz if self.index.size else 0.0
+        end = self.samples.end_index
+        return float(end) / self.sample_rate_hz if end else 0.0
 
     @property
     def summary(self) -> bool:
@@ -140,9 +163,7 @@ class Recording:
 
     def span(self, first: int, last: int) -> slice:
         """Columns of ``data`` whose sample index lies in [first, last)."""
-        lo = int(np.searchsorted(self.index, first, side="left"))
-        hi = int(np.searchsorted(self.index, last, side="left"))
-        return slice(lo, hi)
+        return slice(*self.samples.span(first, last))
 
 
 def _decode(value: str):
@@ -152,11 +173,19 @@ def _decode(value: str):
         return value
 
 
-def read(path: str | Path, *, samples: bool = True) -> Recording:
-    """Load a run log. Reads crashed (truncated) logs as far as they are intact. With
-    ``samples=False`` the samples (``/raw``, ``/drive``) are skipped unread: the metadata, the
-    events and the control and response records only (``rig info``: a third of the time)."""
+#: ``read(path, samples=ON_DEMAND)``: the samples are read from the file when they are asked for.
+ON_DEMAND = "on demand"
+
+
+def read(path: str | Path, *, samples: bool | str = True) -> Recording:
+    """Load a run log. Reads crashed (truncated) logs as far as they are intact.
+
+    ``samples``: True loads them; False skips them unread (the metadata, the events and the
+    control and response records only: ``rig info``, a third of the time); :data:`ON_DEMAND`
+    notes where each block lies and decodes a range of them when it is asked for
+    (:class:`~analysis.sample_store.SampleStore`): memory that does not grow with the log."""
     path = str(path)
+    on_demand = samples == ON_DEMAND
     fh = open_log(path)
     ends = Ends()
     with fh:
@@ -167,17 +196,25 @@ def read(path: str | Path, *, samples: bool = True) -> Recording:
         channels: dict[int, str] = {}
         raw_meta: dict[str, dict[str, str]] = {}
         attachments: dict[str, bytes] = {}
-        messages: dict[str, list[bytes]] = {
-            t: [] for t in ((TOPIC_RAW, TOPIC_DRIVE) if samples else ()) + tuple(JSON_TOPICS)}
+        sample_topics = (TOPIC_RAW, TOPIC_DRIVE) if samples else ()
+        messages: dict[str, list[bytes]] = {t: [] for t in sample_topics}
+        heads = {t: BlockHeads() for t in sample_topics}
+        chunks: list[tuple[int, int]] | None = [] if on_demand else None
+        builders = {t: TopicBuilder(t) for t in JSON_TOPICS}
+        wanted = set(sample_topics) | set(JSON_TOPICS)
         problems: list[str] = []
         try:
             # the channels of /signals (most of the records, plotted and never read) are
             # skipped unread
-            for rec in records(fh, ends, lambda cid: channels.get(cid, "") in messages):
+            for rec in records(fh, ends, lambda cid: channels.get(cid, "") in wanted, chunks):
                 if isinstance(rec, Message):
-                    box = messages.get(channels.get(rec.channel_id, ""))
-                    if box is not None:
-                        box.append(rec.data)
+                    topic = channels.get(rec.channel_id, "")
+                    if topic in builders:
+                        builders[topic].add(rec.data, problems)
+                    elif on_demand and topic in heads:
+                        heads[topic].add(rec.data, chunks, topic, problems)
+                    elif topic in messages:
+                        messages[topic].append(rec.data)
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Metadata):
@@ -185,11 +222,11 @@ def read(path: str | Path, *, samples: bool = True) -> Recording:
                 elif isinstance(rec, Attachment):
                     attachments[rec.name] = bytes(rec.data)
         except (McapError, EOFError, struct.error, ValueError, OSError, MemoryError) as exc:
-            blocks = len(messages.get(TOPIC_RAW, ()))
+            blocks = blocks_read(messages, heads)
             problems.append(f"the log ends early or is damaged after {blocks} blocks "
                             f"({type(exc).__name__}: {exc}); everything before is kept")
         except Exception as exc:  # noqa: BLE001 - the stream reader fails in many ways on damage
-            problems.append(f"the log is damaged after {len(messages.get(TOPIC_RAW, ()))} blocks "
+            problems.append(f"the log is damaged after {blocks_read(messages, heads)} blocks "
                             f"({type(exc).__name__}); everything before is kept")
     if META_RUN not in raw_meta or META_CHANNELS not in raw_meta:
         raise LogError(f"{path}: not a run log of this software (no '{META_RUN}' and "
@@ -213,15 +250,27 @@ def read(path: str | Path, *, samples: bool = True) -> Recording:
     rate = run.sample_rate_hz
     names = list(chans)
     proto = LogMessages()
-    index, data, bidx, flags = _raw(proto, messages.get(TOPIC_RAW, []), len(names), problems)
-    didx, dval = _drive(proto, messages.get(TOPIC_DRIVE, []), problems)
-    decoded = {t: _jsonl(messages[t], t, problems) for t in JSON_TOPICS}
-    segments = _segments(decoded[TOPIC_EVENTS], problems)
+    if on_demand and all(at[0] >= 0 for at in chunks):
+        ids = {topic: cid for cid, topic in channels.items()}
+        store = SampleStore.on_file(
+            len(names), path,
+            heads[TOPIC_RAW].table(chunks, ids.get(TOPIC_RAW, -1), len(names), problems),
+            heads[TOPIC_DRIVE].table(chunks, ids.get(TOPIC_DRIVE, -1), None, problems), proto)
+    elif on_demand:  # messages outside chunks (not this software's writer): read it whole
+        return read(path, samples=True)
+    else:
+        store = SampleStore.loaded(
+            len(names), *raw_arrays(proto, messages.get(TOPIC_RAW, []), len(names), problems),
+            *drive_arrays(proto, messages.get(TOPIC_DRIVE, []), problems))
+    messages.clear()
+    decoded = {t: b.records() for t, b in builders.items()}
+    events = list(decoded[TOPIC_EVENTS])
+    segments = _segments(events, problems)
     complete = end is not None and ends.data_end and ends.footer
     outcome = end.outcome if end is not None else "crashed"
     if end is None:
         problems.insert(0, f"no end record: the run crashed (or is still being written); "
-                        f"{index.size / rate:.1f} s of data are readable")
+                        f"{store.columns / rate:.1f} s of data are readable")
     elif not complete:
         problems.insert(0, "the end record is there but the file's index and summary are cut "
                         "off (the run was killed while its log was being finished): rig recover "
@@ -231,9 +280,9 @@ def read(path: str | Path, *, samples: bool = True) -> Recording:
         problems.append("the metadata records differ from those the run wrote (their digest "
                         "in the end record does not match): the log was changed after the run")
     metadata = {name: {k: _decode(v) for k, v in rec.items()} for name, rec in raw_meta.items()}
-    return Recording(path, metadata, run, chans, specimen, plan, end, rate, names, index, data,
-                     bidx, flags, didx, dval, decoded[TOPIC_CONTROL], decoded[TOPIC_RESPONSE],
-                     decoded[TOPIC_EVENTS], segments, outcome, complete, problems, attachments)
+    return Recording(path, metadata, run, chans, specimen, plan, end, rate, names, store,
+                     decoded[TOPIC_CONTROL], decoded[TOPIC_RESPONSE], events, segments, outcome,
+                     complete, problems, attachments)
 
 
 def _segments(events: list[dict], problems: list[str]) -> list[SegmentEvent]:
@@ -291,73 +340,4 @@ def _played(segments: list[SegmentEvent], events: list[dict]) -> list[SegmentEve
             s = s.model_copy(update={"holds": h, "levels": tuple(levels.get(s.step, ())),
                                      "samples": s.samples + sum(n for _, n in h)})
         out.append(s)
-    return out
-
-
-def _raw(proto, raw: list[bytes], channels: int, problems: list[str]):
-    if not raw:
-        return (np.zeros(0, np.int64), np.zeros((channels, 0)), np.zeros(0, np.int64),
-                np.zeros((0, channels), np.uint8))
-    blocks = []
-    total = 0
-    for i, msg in enumerate(raw):
-        try:
-            first, n, fl, vals = decode_block(proto, msg)
-            c = fl.size
-        except ValueError:
-            problems.append(f"raw block {i} is damaged; it and those after it are left out")
-            break
-        if c != channels:
-            problems.append(f"raw block {i} has {c} channels, expected {channels}; left out")
-            break
-        if blocks and first < blocks[-1][0] + blocks[-1][1]:
-            problems.append(f"raw block {i} starts at sample {first}, before the end of the "
-                            "block before it: it and those after it are left out")
-            break
-        blocks.append((first, n, fl, vals))
-        total += n
-    index = np.empty(total, np.int64)
-    data = np.empty((channels, total))
-    bidx = np.empty(len(blocks), np.int64)
-    flags = np.empty((len(blocks), channels), np.uint8)
-    pos = 0
-    for j, (first, n, fl, vals) in enumerate(blocks):
-        index[pos:pos + n] = np.arange(first, first + n)
-        data[:, pos:pos + n] = vals
-        bidx[j] = first
-        flags[j] = fl
-        pos += n
-    return index, data, bidx, flags
-
-
-def _drive(proto, drive: list[bytes], problems: list[str]):
-    idx, vals = [], []
-    for i, msg in enumerate(drive):
-        try:
-            first, v = decode_drive(proto, msg)
-            n = v.size
-        except ValueError:
-            problems.append(f"drive block {i} is damaged; it and those after it are left out")
-            break
-        idx.append(np.arange(first, first + n))
-        vals.append(v.astype(np.float64))
-    if not idx:
-        return np.zeros(0, np.int64), np.zeros(0)
-    return np.concatenate(idx), np.concatenate(vals)
-
-
-def _jsonl(msgs: list[bytes], topic: str, problems: list[str]) -> list[dict]:
-    out = []
-    for i, m in enumerate(msgs):
-        try:  # orjson: a third of json's time; json reads the NaN an older writer wrote
-            value = orjson.loads(m)
-        except orjson.JSONDecodeError:
-            try:
-                value = json.loads(m)
-            except (ValueError, RecursionError):
-                value = None
-        if isinstance(value, dict):
-            out.append(value)
-        else:
-            problems.append(f"{topic} message {i} is not a JSON object; left out")
     return out

@@ -12,8 +12,6 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
-import numpy as np
-
 from analysis.chirp import SweepLaw
 from analysis.log_meta import utc
 from analysis.recording import Recording
@@ -21,6 +19,7 @@ from drivers.base import Role
 from rig.files.config import RigConfig
 from rig.files.schema import validate
 from rig.files.yamlfile import load
+from rig.offline.segment_source import SegmentSource
 from rig.planning.steps import StepRegistry, resolution
 from rig.planning.steps.base import RecordedSegment, StepData, StepResult
 from rig.planning.steps.validity import annotate, bounds_of
@@ -50,9 +49,10 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
     """Every planned step's data (its recorded segments), with a note when it is incomplete."""
     run = rec.run
     latency, rate = run.ai_latency_samples, rec.sample_rate_hz
-    acc_row = rec.row(Role.BASE_ACCELERATION)
-    vel_row, disp_row = rec.row(Role.BEAM_VELOCITY), rec.row(Role.BEAM_DISPLACEMENT)
-    ac = rec.channel_meta[rec.channels[acc_row]].ac_coupling_hz
+    rows = (rec.row(Role.BASE_ACCELERATION), rec.row(Role.BEAM_VELOCITY),
+            rec.row(Role.BEAM_DISPLACEMENT))
+    names = tuple(rec.channels)
+    ac = rec.channel_meta[rec.channels[rows[0]]].ac_coupling_hz
     motor = cache(lambda: motor_of(rec))
     info = {name: (m.role, m.unit) for name, m in rec.channel_meta.items()}
     out = []
@@ -69,26 +69,25 @@ def step_data(rec: Recording, options: dict | None = None) -> list[tuple[StepDat
                 continue
             lo = s.drive_index + latency
             hi = lo + s.samples
-            span = rec.span(lo, hi)
-            if span.stop - span.start < MIN_SAMPLES:
+            c0, c1 = rec.samples.span(lo, hi)
+            if c1 - c0 < MIN_SAMPLES:
                 note = "the run ended before this segment was recorded"
                 continue
             sweep = None if seg.sweep is None else SweepLaw(**seg.sweep.model_dump())
+            source = SegmentSource(rec.samples, c0, c1 - c0, rows, names, rate, latency)
+            first, last = source.index_span()
             recorded.append(RecordedSegment(
                 label=seg.label, kind=seg.kind, frequency_hz=seg.frequency_hz,
                 envelope=Envelope(**seg.envelope.model_dump()), drive_index=s.drive_index,
-                first_index=int(rec.index[span.start]), t=rec.index[span] / rate,
-                acceleration=rec.data[acc_row, span], velocity=rec.data[vel_row, span],
-                displacement=rec.data[disp_row, span], cut=span.stop - span.start < hi - lo,
-                drive=drive_for(rec, rec.index[span] - latency) if sweep else None,
-                sweep=sweep, program=dict(seg.program.fields), holds=s.holds, levels=s.levels,
-                channels={name: rec.data[i, span] for i, name in enumerate(rec.channels)},
+                first_index=first, columns=c1 - c0, t_span=(first / rate, last / rate),
+                source=source, cut=c1 - c0 < hi - lo, sweep=sweep,
+                program=dict(seg.program.fields), holds=s.holds, levels=s.levels,
                 channel_info=info))
         data = StepData(step.index, step.kind, step.summary, step.frequency_hz, recorded, rate,
                         latency, run.vibrometer_frame, ac, run.rest_displacement_m,
                         run.participation_kg, motor, dict(options or {}),
                         Path(rec.path).name.removesuffix(".mcap"),
-                        [c for c in rec.control if c.get("step") == step.index], bounds,
+                        rec.control.of_step(step.index), bounds,
                         response_limit(rec), run_date)
         out.append((data, note))
     return out
@@ -103,15 +102,6 @@ def response_limit(rec: Recording) -> float | None:
     limit = (head.get("control") or {}).get("response_limit") or {}
     v = limit.get("velocity") if isinstance(limit, dict) else None
     return float(v) if isinstance(v, int | float) else None
-
-
-def drive_for(rec: Recording, drive_index: np.ndarray) -> np.ndarray:
-    """The logged drive (V) at each of these drive indices (0 where none was logged)."""
-    pos = np.searchsorted(rec.drive_index, drive_index)
-    pos = np.minimum(pos, max(rec.drive_index.size - 1, 0))
-    if rec.drive_index.size == 0:
-        return np.zeros(drive_index.size)
-    return np.where(rec.drive_index[pos] == drive_index, rec.drive[pos], 0.0)
 
 
 def analyze(rec: Recording, steps: StepRegistry | None = None, *,

@@ -261,7 +261,7 @@ def test_a_signalling_nan_in_a_damaged_drive_block_reads_as_nan_without_a_warnin
 def test_json_topics_read_nan_as_an_older_writer_wrote_it_and_damage_as_problems():
     import math
 
-    from analysis.recording import _jsonl
+    from analysis.log_topics import jsonl as _jsonl
 
     problems = []
     out = _jsonl([b'{"a": NaN, "b": null}', b"[1]", b'{"c": 1}', b"\xff{", b"{" * 5000],

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -29,24 +30,26 @@ from rig.run.programs import Envelope
 
 @dataclass
 class RecordedSegment:
-    """One recorded segment's inputs, by role, from a log (SI units)."""
+    """One recorded segment's inputs, by role, from a log (SI units).
+
+    The samples are read from ``source`` (:class:`rig.offline.segment_source.SegmentSource`)
+    when first asked for, and then kept: ``t``, ``acceleration``, ``velocity``,
+    ``displacement``, ``channels`` and ``drive`` load the whole segment; :meth:`pieces`
+    reads it a range of columns at a time (what an analysis that must not hold a long
+    segment uses)."""
 
     label: str
     kind: str  # control | free | open
     frequency_hz: float
     envelope: Envelope
     drive_index: int  # where its drive began
-    first_index: int  # input sample index of the first column below
-    t: np.ndarray  # s from the run's start, per column
-    acceleration: np.ndarray
-    velocity: np.ndarray
-    displacement: np.ndarray
+    first_index: int  # input sample index of the first column
+    columns: int  # its samples
+    t_span: tuple[float, float]  # s from the run's start: its first and its last column's
+    source: Any  # reads its columns
     cut: bool  # the run ended before the segment did
-    drive: np.ndarray | None = None  # V, the drive sample each column answers (index - latency)
     sweep: Any = None  # analysis.chirp.SweepLaw of a swept segment
     program: dict = field(default_factory=dict)  # the drive program's fields, as logged
-    #: every channel the rig file lists, by name (the three above among them), SI
-    channels: dict[str, np.ndarray] = field(default_factory=dict)
     #: each channel's (role, SI unit), by name
     channel_info: dict[str, tuple[str, str]] = field(default_factory=dict)
 
@@ -55,20 +58,57 @@ class RecordedSegment:
     holds: tuple = ()
     levels: tuple = ()
 
+    @cached_property
+    def _whole(self) -> dict[str, np.ndarray]:
+        return self.source.read(0, self.columns, drive=self.sweep is not None)
+
+    @property
+    def t(self) -> np.ndarray:
+        """s from the run's start, per column."""
+        return self._whole["t"]
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        return self._whole["acceleration"]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self._whole["velocity"]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        return self._whole["displacement"]
+
+    @property
+    def channels(self) -> dict[str, np.ndarray]:
+        """Every channel the rig file lists, by name (the three above among them), SI."""
+        return self._whole["channels"]
+
+    @property
+    def drive(self) -> np.ndarray | None:
+        """V, the drive sample each column answers (index - latency); swept segments only."""
+        return self._whole.get("drive")
+
+    def pieces(self, c0: int, c1: int) -> dict[str, np.ndarray]:
+        """Columns [c0, c1) of the segment (``t`` and the three roles), read afresh."""
+        return self.source.read(c0, c1)
+
     def further(self) -> list[str]:
         """The channels beyond the paper's three (a force gauge, a second accelerometer)."""
         known = ("base_acceleration", "beam_velocity", "beam_displacement")
         return [n for n, (role, _) in self.channel_info.items() if role not in known]
 
-    def target(self, latency: int, rate: float) -> np.ndarray:
+    def target(self, latency: int, rate: float, t: np.ndarray | None = None) -> np.ndarray:
         """The target at each column's drive time (inputs lag by the latency): the envelope at
         the schedule's time (which stood still while the operator held it), times the
-        operator's level offset."""
+        operator's level offset. ``t``: at these times (s from the run's start) instead of
+        every column's."""
+        t = self.t if t is None else t
         if not self.holds and not self.levels:
-            return self.envelope(self.t - (latency + self.drive_index) / rate)
+            return self.envelope(t - (latency + self.drive_index) / rate)
         from rig.run.operator_requests import offset_db
 
-        drive = np.rint(self.t * rate) - latency  # the drive index each column answers
+        drive = np.rint(t * rate) - latency  # the drive index each column answers
         played = drive - self.drive_index
         for at, n in self.holds:
             played -= np.clip(drive - at, 0, n)

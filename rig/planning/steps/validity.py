@@ -77,12 +77,15 @@ def flagged(rec, b: Bounds, index: int, spans) -> tuple[dict[str, float], list] 
     """For step ``index`` of ``rec`` over its recorded ``spans`` (s from the run's start):
     (seconds of each cause within the spans, the blocks not valid as (t0, t1, causes)); None
     for a step without sine control records."""
-    mine = [c for c in rec.control if c.get("step") == index and
-            (c.get("frequency_hz") or 0) > 0]
-    if not mine:
-        return None
     block_s = rec.run.block_size / rec.sample_rate_hz
-    bad = [(c["t"], c["t"] + block_s, why) for c in mine if (why := causes(c, b))]
+    bad, sine = [], False  # one pass, one record at a time: a long run's records are many
+    for c in rec.control.of_step(index):
+        if (c.get("frequency_hz") or 0) > 0:
+            sine = True
+            if why := causes(c, b):
+                bad.append((c["t"], c["t"] + block_s, why))
+    if not sine:
+        return None
     held = {cause: sum(_overlap(t0, t1, spans) for t0, t1, why in bad if cause in why)
             for cause in CAUSES}
     return held, bad
@@ -92,7 +95,7 @@ def annotate(res, rec, data) -> None:
     """Mark the step result ``res`` (of ``data``, from ``rec``): its windows, its results and
     its ``validity`` summary. Steps without sine control records are left as they are."""
     b = bounds_of(rec)
-    spans = [(float(s.t[0]), float(s.t[-1])) for s in data.segments if s.t.size]
+    spans = [s.t_span for s in data.segments if s.columns]
     found = None if b is None or not data.segments else flagged(rec, b, data.index, spans)
     if found is None:
         return

@@ -23,7 +23,7 @@ def segment_phasors(rec) -> list[SegmentPhasors]:
     """Every recorded, driven or free segment of the log."""
     from analysis.harmonics import fit_harmonics
     from analysis.steady import ac_coupling_response
-    from rig.offline.analyze import drive_for, step_data
+    from rig.offline.analyze import step_data
 
     out = []
     for data, _ in step_data(rec):
@@ -37,7 +37,7 @@ def segment_phasors(rec) -> list[SegmentPhasors]:
             fa = fit_harmonics(seg.acceleration[:m], rate, f, n_harmonics=3, first_index=first)
             fv = fit_harmonics(seg.velocity[:m], rate, f, n_harmonics=3, first_index=first)
             d_first = first - data.latency
-            drive = drive_for(rec, d_first + np.arange(m))
+            drive = rec.samples.drive_at(d_first + np.arange(m))
             u = fit_harmonics(drive, rate, f, n_harmonics=1, first_index=d_first).phasors[0] \
                 if np.any(drive) else 0j
             a = fa.phasors[0]
