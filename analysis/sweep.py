@@ -18,7 +18,12 @@ from typing import NamedTuple
 import numpy as np
 
 from analysis.filters import zero_phase_lowpass
-from analysis.spectral import WindowSpec, window_phasors, windowed_harmonics
+from analysis.spectral import (
+    WindowedSpectrum,
+    WindowSpec,
+    window_phasors,
+    windowed_harmonics,
+)
 from analysis.steady import ac_coupling_response
 
 #: Eight whole drive cycles per window, half overlapping: 0.5 s at 16 Hz, 0.31 s at 26 Hz.
@@ -154,22 +159,72 @@ def sweep_curve(
         and down. Without it the measured excitation's smoothed slope decides.
     jump_ratio : the least total change of the velocity amplitude across a jump.
     """
+    data = np.vstack([accel, velocity, displacement]).astype(np.float64)
+    tgt = None if target is None else np.asarray(target, dtype=float)
+
+    def read(c0: int, c1: int):
+        return data[:, c0:c1], (None if tgt is None else tgt[c0:c1])
+
+    return sweep_curve_of(read, data.shape[1], sample_rate_hz, frequency_hz, participation,
+                          frame=frame, ac_coupling_hz=ac_coupling_hz, spec=spec,
+                          n_harmonics=n_harmonics, first_index=first_index,
+                          displacement_reference=displacement_reference, lowpass=lowpass,
+                          jump_ratio=jump_ratio, by_target=target is not None,
+                          piece_windows=1 << 62)
+
+
+#: Windows per piece in :func:`sweep_curve_of`: 256 windows of 8 cycles at 16 Hz, half
+#: overlapping, are 64 s of samples (2 MB a channel at 4096 S/s).
+PIECE_WINDOWS = 256
+#: The samples each piece is filtered with on either side beyond its windows: the 100 Hz
+#: sixth-order low-pass's slowest pole decays as exp(-163 t), so its start-up transient is
+#: down by exp(-81) after 2048 samples at 4096 S/s and the pieces join to rounding.
+PIECE_MARGIN_S = 0.5
+
+
+def sweep_curve_of(read, columns: int, sample_rate_hz: float, frequency_hz: float,
+                   participation: float, *, frame: str = "lab",
+                   ac_coupling_hz: float | None = None, spec: WindowSpec = DEFAULT_WINDOWS,
+                   n_harmonics: int = 5, first_index: int = 0,
+                   displacement_reference: float = 0.0, lowpass: bool = True,
+                   jump_ratio: float = 1.25, by_target: bool = False,
+                   piece_windows: int = PIECE_WINDOWS) -> SweepCurve:
+    """:func:`sweep_curve` of records read a piece at a time: ``read(c0, c1)`` gives columns
+    [c0, c1) of the ``columns`` as (rows: base acceleration, velocity, displacement; the
+    target per column, or None), so that a long sweep is never held whole. The pieces
+    are whole windows filtered with ``PIECE_MARGIN_S`` of the samples on either side; the
+    curve equals that of the whole records to rounding (tested)."""
     if frame not in ("lab", "table"):
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
-    data = np.vstack([accel, velocity, displacement]).astype(np.float64)
-    if lowpass:
-        data = zero_phase_lowpass(data, sample_rate_hz)
-    spec_w = windowed_harmonics(
-        data, sample_rate_hz, frequency_hz, spec, n_harmonics=n_harmonics,
-        first_index=first_index,
-    )
+    n = spec.samples(sample_rate_hz, frequency_hz)
+    if columns < n:
+        raise ValueError(f"record of {columns} samples is shorter than one window ({n})")
+    step = spec.step(n)
+    windows = (columns - n) // step + 1
+    margin = int(round(PIECE_MARGIN_S * sample_rate_hz))
+    parts, slopes = [], []
+    for w0 in range(0, windows, piece_windows):
+        w1 = min(windows, w0 + piece_windows)
+        a, b = w0 * step, (w1 - 1) * step + n
+        lo, hi = (max(a - margin, 0), min(b + margin, columns)) if lowpass else (a, b)
+        rows, target = read(lo, hi)
+        rows = np.asarray(rows, dtype=np.float64)
+        if lowpass:
+            rows = zero_phase_lowpass(rows, sample_rate_hz)
+        part = windowed_harmonics(rows[:, a - lo:b - lo], sample_rate_hz, frequency_hz, spec,
+                                  n_harmonics=n_harmonics, first_index=first_index + a)
+        parts.append(part)
+        if by_target:
+            local = part.start - first_index - lo
+            slopes.append(target[local + n - 1] - target[local])
+    spec_w = _joined(parts)
     r = _responses(spec_w.phasor, spec_w.offset, spec_w.frequency_hz, participation, frame,
                    ac_coupling_hz, displacement_reference)
     excitation, offset, d_amp = r.excitation, r.offset, r.displacement_amplitude
     symmetric = np.abs(offset) < 0.1 * d_amp
     # the lab-frame velocity is periodic exactly when the beam's is (the base is a sine)
     periodic = spec_w.explained[1] >= 0.95
-    direction = _directions(spec_w, excitation, target, first_index)
+    direction = _directions(excitation, np.concatenate(slopes) if by_target else None)
     curve = SweepCurve(
         frequency_hz=frequency_hz,
         time_s=spec_w.centre_s,
@@ -186,6 +241,17 @@ def sweep_curve(
         source_frame=frame,
     )
     return _with_jumps(curve, jump_ratio, spec_w.window_samples / sample_rate_hz)
+
+
+def _joined(parts: list[WindowedSpectrum]) -> WindowedSpectrum:
+    if len(parts) == 1:
+        return parts[0]
+    p = parts[0]
+    return WindowedSpectrum(
+        p.frequency_hz, p.sample_rate_hz, p.window_samples,
+        *(np.concatenate([getattr(q, k) for q in parts], axis=0 if k in ("start", "centre_s")
+                         else 1) for k in ("start", "centre_s", "amplitude", "phase",
+                                           "offset", "power")))
 
 
 class WindowResponse(NamedTuple):
@@ -242,17 +308,12 @@ def _responses(ph, offset, f, participation, frame, ac_coupling_hz, displacement
                           offset=offset[2] + displacement_reference)
 
 
-def _directions(spec_w, excitation, target, first_index) -> np.ndarray:
-    if target is not None:
-        target = np.asarray(target, dtype=float)
-        n = spec_w.window_samples
-        local = spec_w.start - first_index
-        lo = np.clip(local, 0, target.size - 1)
-        hi = np.clip(local + n - 1, 0, target.size - 1)
-        slope = target[hi] - target[lo]
-    elif excitation.size < 3:
+def _directions(excitation: np.ndarray, slope: np.ndarray | None) -> np.ndarray:
+    """Up or down per window: the planned target's change across the window where it is
+    known, else the measured excitation's smoothed slope."""
+    if slope is None and excitation.size < 3:
         slope = np.zeros(excitation.size)
-    else:
+    elif slope is None:
         k = max(3, min(31, excitation.size // 20 * 2 + 1))
         pad = np.pad(excitation, k // 2, mode="edge")
         smooth = np.convolve(pad, np.ones(k) / k, mode="valid")

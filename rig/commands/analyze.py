@@ -7,7 +7,7 @@ import sys
 
 
 def main(args) -> int:
-    from analysis.recording import read
+    from analysis.recording import ON_DEMAND, read
     from rig.errors import UsageError
     from rig.files.units import QuantityError, parse_quantity
     from rig.offline.analyze import analyze, plot
@@ -25,7 +25,7 @@ def main(args) -> int:
         from rig.commands.common import output_folder
 
         output_folder(args.plot, "--plot")  # known before the log is read
-    rec = read(args.log)
+    rec = read(args.log, samples=ON_DEMAND)  # samples by the piece: memory flat in its length
     if rec.summary:
         raise UsageError(f"{args.log} is a summary log (a campaign's choice): no samples were "
                          "written, so there is nothing to analyse; its live response windows "

@@ -82,16 +82,22 @@ class LevelSweep(StepType):
                 f"{step.modulation_frequency:g} Hz x {step.cycles}")
 
     def analyze(self, data):
-        from analysis.sweep import sweep_curve
+        from analysis.sweep import sweep_curve_of
         from rig.planning.steps.orbit_labels import label_sweep
 
         res = super().analyze(data)
         for seg in data.segments:
-            curve = sweep_curve(seg.acceleration, seg.velocity, seg.displacement, data.rate,
-                                seg.frequency_hz, data.participation, frame=data.frame,
-                                ac_coupling_hz=data.ac_coupling_hz, first_index=seg.first_index,
-                                displacement_reference=data.rest_displacement,
-                                target=seg.target(data.latency, data.rate))
+            def read(c0, c1, seg=seg):  # a piece at a time: a long sweep is never held whole
+                p = seg.pieces(c0, c1)
+                return ((p["acceleration"], p["velocity"], p["displacement"]),
+                        seg.target(data.latency, data.rate, t=p["t"]))
+
+            curve = sweep_curve_of(read, seg.columns, data.rate, seg.frequency_hz,
+                                   data.participation, frame=data.frame,
+                                   ac_coupling_hz=data.ac_coupling_hz,
+                                   first_index=seg.first_index,
+                                   displacement_reference=data.rest_displacement,
+                                   by_target=True)
             res.curve = curve
             res.windows = curve.windows()
             res.aperiodic = [{"direction": s.direction,
