@@ -104,6 +104,17 @@ class WindowedSpectrum:
     def phasor(self) -> np.ndarray:
         return self.amplitude * np.exp(1j * self.phase)
 
+    @classmethod
+    def joined(cls, parts: list[WindowedSpectrum]) -> WindowedSpectrum:
+        """The windows of consecutive pieces of one record, as one (same drive and window)."""
+        if len(parts) == 1:
+            return parts[0]
+        p = parts[0]
+        return cls(p.frequency_hz, p.sample_rate_hz, p.window_samples,
+                   *(np.concatenate([getattr(q, k) for q in parts],
+                                    axis=0 if k in ("start", "centre_s") else 1)
+                     for k in ("start", "centre_s", "amplitude", "phase", "offset", "power")))
+
     @property
     def explained(self) -> np.ndarray:
         """(C, W) share of each window's power in the drive's harmonics: about 1 for a

@@ -188,12 +188,14 @@ def sweep_curve_of(read, columns: int, sample_rate_hz: float, frequency_hz: floa
                    n_harmonics: int = 5, first_index: int = 0,
                    displacement_reference: float = 0.0, lowpass: bool = True,
                    jump_ratio: float = 1.25, by_target: bool = False,
-                   piece_windows: int = PIECE_WINDOWS) -> SweepCurve:
+                   piece_windows: int | None = None) -> SweepCurve:
     """:func:`sweep_curve` of records read a piece at a time: ``read(c0, c1)`` gives columns
     [c0, c1) of the ``columns`` as (rows: base acceleration, velocity, displacement; the
     target per column, or None), so that a long sweep is never held whole. The pieces
-    are whole windows filtered with ``PIECE_MARGIN_S`` of the samples on either side; the
-    curve equals that of the whole records to rounding (tested)."""
+    are ``piece_windows`` whole windows (default :data:`PIECE_WINDOWS`), filtered with
+    ``PIECE_MARGIN_S`` of the samples on either side; the curve equals that of the whole
+    records to rounding (tested)."""
+    piece_windows = piece_windows or PIECE_WINDOWS
     if frame not in ("lab", "table"):
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
     n = spec.samples(sample_rate_hz, frequency_hz)
@@ -217,7 +219,7 @@ def sweep_curve_of(read, columns: int, sample_rate_hz: float, frequency_hz: floa
         if by_target:
             local = part.start - first_index - lo
             slopes.append(target[local + n - 1] - target[local])
-    spec_w = _joined(parts)
+    spec_w = WindowedSpectrum.joined(parts)
     r = _responses(spec_w.phasor, spec_w.offset, spec_w.frequency_hz, participation, frame,
                    ac_coupling_hz, displacement_reference)
     excitation, offset, d_amp = r.excitation, r.offset, r.displacement_amplitude
@@ -241,17 +243,6 @@ def sweep_curve_of(read, columns: int, sample_rate_hz: float, frequency_hz: floa
         source_frame=frame,
     )
     return _with_jumps(curve, jump_ratio, spec_w.window_samples / sample_rate_hz)
-
-
-def _joined(parts: list[WindowedSpectrum]) -> WindowedSpectrum:
-    if len(parts) == 1:
-        return parts[0]
-    p = parts[0]
-    return WindowedSpectrum(
-        p.frequency_hz, p.sample_rate_hz, p.window_samples,
-        *(np.concatenate([getattr(q, k) for q in parts], axis=0 if k in ("start", "centre_s")
-                         else 1) for k in ("start", "centre_s", "amplitude", "phase",
-                                           "offset", "power")))
 
 
 class WindowResponse(NamedTuple):

@@ -8,7 +8,7 @@ import time
 
 
 def main(args) -> int:
-    from analysis.recording import read
+    from analysis.recording import ON_DEMAND, read
     from rig.files.config import load_rig
     from rig.offline.analyze import analyze
     from rig.run.metadata import software_version
@@ -44,7 +44,7 @@ def main(args) -> int:
     analysed = {}
     for r in runs:
         [row] = store.rows([r.task.key])[:1]
-        analysed[r.task.key] = analyze(read(out / "campaign" / row["log"]))
+        analysed[r.task.key] = analyze(read(out / "campaign" / row["log"], samples=ON_DEMAND))
     rig, _ = load_rig()
 
     def motor_of(run):

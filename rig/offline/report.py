@@ -58,10 +58,10 @@ def verdicts(rec, results) -> list[tuple[str, str]]:
 def report_log(log: str | Path, out: str | Path | None = None) -> Path:
     """Read and analyse the log ``log`` and write its report to ``out`` (default: the log's
     path with ``.html``); returns the page written."""
-    from analysis.recording import read
+    from analysis.recording import ON_DEMAND, read
     from rig.offline.analyze import analyze
 
-    rec = read(log)
+    rec = read(log, samples=ON_DEMAND)
     return write(rec, analyze(rec), Path(out) if out else Path(log).with_suffix(".html"))
 
 

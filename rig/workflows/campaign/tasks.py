@@ -122,10 +122,10 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
              ) -> list[dict]:
     """The rows of ``rig analyze`` on one log: a row per window of a level sweep, per result
     of the other steps."""
-    from analysis.recording import read
+    from analysis.recording import ON_DEMAND, read
     from rig.offline.analyze import analyze
 
-    rec = read(path)
+    rec = read(path, samples=ON_DEMAND)
     shown = str(path.relative_to(relative_to)) if relative_to else str(path)
     base = {"log": shown, "outcome": rec.outcome,
             "error": "; ".join(rec.problems) or None}
