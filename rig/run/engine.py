@@ -44,7 +44,7 @@ from rig.run.records import (
 )
 from rig.run.settings import EngineSettings
 from rig.run.signals import stop_on_signals
-from rig.run.stream import Stream
+from rig.run.stream import Stream, weak_call
 
 
 def _idle() -> None:
@@ -98,7 +98,8 @@ class Engine:
         #: the operator's hold, resume and level steps (the live view's services)
         self.requests = Requests()
         self._ctx = PlayContext(info, self.n, self.queue_blocks * self.n, settings, self.safety,
-                                self._event, self.stream.publish, requests=self.requests)
+                                weak_call(self._event), weak_call(self.stream.publish),
+                                requests=self.requests)
         #: what is playing (or played last): the engine fades it out on every exit path
         self._playing: Player | None = None
 

@@ -21,6 +21,7 @@ order, to every subscriber.
 
 from __future__ import annotations
 
+import weakref
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,6 +48,18 @@ def subscriber_name(sub) -> str:
     return getattr(sub, "__name__", type(sub).__name__)
 
 
+def weak_call(method: Callable) -> Callable:
+    """A callable that calls the bound ``method`` through a weak reference to its object.
+
+    What a run's parts hand each other as callbacks (the stream's ``publish`` to a subscriber,
+    the engine's ``event`` to the players' context): with strong references, the engine,
+    its stream and its subscribers are reference cycles, which only Python's rare full
+    collection frees, and the backend's and the subscribers' buffers wait with them (a
+    campaign's worker grew with every run it made)."""
+    ref = weakref.WeakMethod(method)
+    return lambda *args, **kwargs: ref()(*args, **kwargs)
+
+
 class Stream:
     """Delivers every record to every attached subscriber, in the order subscribed."""
 
@@ -63,8 +76,8 @@ class Stream:
         essential = bool(getattr(sub, "essential", True))
         self._subs.append((sub, subscriber_name(sub), essential))
         attach = getattr(sub, "attach", None)
-        if callable(attach):
-            attach(self.publish)
+        if callable(attach):  # a subscriber and the stream are no cycle
+            attach(weak_call(self.publish))
 
     @property
     def names(self) -> list[str]:

@@ -9,6 +9,9 @@
   streams the rows to the Parquet table) and of each worker. Short sweeps (a 0.03 Hz
   triangle, 33 s of rig time each, distinct levels so that every task is its own) keep the
   bench to a few minutes; the memory a task needs does not depend on how many there are.
+  Each worker also says what it holds at the end (resident, after a garbage collection): a
+  peak is the largest of the tasks' transients, which grows a little with their number even
+  where nothing is kept.
 
 Run: ``python tests/bench/bench_memory.py [--runs 5] [--small 20] [--large 200]``. Not a timed
 test.
@@ -85,12 +88,25 @@ def campaign_child(n: int, folder: str) -> None:
     t0 = time.perf_counter()
     s = run_tasks(tasks, ResultStore(Path(folder)), "bench", address=cluster.scheduler_address)
     wall = time.perf_counter() - t0
-    workers = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    workers = client.run(_worker_memory)
     client.close()
     cluster.close()
     assert s.done == n and s.failed == 0, s
     print(json.dumps({"wall": wall, "client": resource.getrusage(
-        resource.RUSAGE_SELF).ru_maxrss / 1024.0, "workers": sorted(workers.values())}))
+        resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "workers": sorted(p for p, _ in workers.values()),
+        "resident": sorted(r for _, r in workers.values())}))
+
+
+def _worker_memory() -> tuple[float, float]:
+    """A worker's peak resident MB, and what it holds now, after a garbage collection."""
+    import gc
+    import resource
+
+    gc.collect()
+    with open("/proc/self/statm") as fh:
+        now = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, now
 
 
 def campaigns(work: Path, small: int, large: int) -> None:
@@ -101,11 +117,13 @@ def campaigns(work: Path, small: int, large: int) -> None:
                              capture_output=True, text=True, check=True)
         got[n] = json.loads(out.stdout.strip().splitlines()[-1])
         g = got[n]
-        print(f"  {n:4d} sweeps: {g['wall']:.0f} s; client {g['client']:.0f} MB, workers "
-              f"{', '.join(f'{w:.0f}' for w in g['workers'])} MB")
+        print(f"  {n:4d} sweeps: {g['wall']:.0f} s; client peak {g['client']:.0f} MB; workers "
+              f"peak {', '.join(f'{w:.0f}' for w in g['workers'])} MB, holding "
+              f"{', '.join(f'{w:.0f}' for w in g['resident'])} MB at the end")
     a, b = got[small], got[large]
-    print(f"  {large} against {small}: client {b['client'] / a['client']:.2f}x, workers "
-          f"{max(b['workers']) / max(a['workers']):.2f}x (flat: about 1)")
+    print(f"  {large} against {small}: client peak {b['client'] / a['client']:.2f}x; workers "
+          f"peak {max(b['workers']) / max(a['workers']):.2f}x, held at the end "
+          f"{max(b['resident']) / max(a['resident']):.2f}x (flat: about 1)")
 
 
 def main() -> None:
