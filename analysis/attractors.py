@@ -22,6 +22,8 @@ displacements and velocities of :data:`GRID` values each, plus the rest state.
 from __future__ import annotations
 
 import math
+import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +46,7 @@ GRID = 6
 EXTEND = 3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _settle(starts, eta, eta_a, a, b, z, omega, periods, steps, keep, out, peaks):
     h = 2.0 * math.pi / omega / steps
     for i in range(starts.shape[0]):
@@ -139,8 +141,8 @@ def census(model, z: float, omega: float, p: float, starts: np.ndarray | None = 
     s = start_grid(model, z, omega) if starts is None else np.asarray(starts, float)
     sec = np.empty((s.shape[0], SECTIONS, 2))
     peaks = np.zeros((s.shape[0], SECTIONS))
-    _settle(s, model.eta, model.eta_a, model.a, model.b, z, omega, int(periods), STEPS,
-            SECTIONS, sec, peaks)
+    _settle_on_cores(s, (model.eta, model.eta_a, model.a, model.b, z, omega, int(periods),
+                         STEPS, SECTIONS), sec, peaks)
     _on_orbits(model, z, omega, sec, peaks)
     _settle_slow(model, z, omega, int(periods), sec, peaks)
     _on_orbits(model, z, omega, sec, peaks)
@@ -172,6 +174,37 @@ def _step_spread(one: np.ndarray) -> float:
     """How far a start's sections are from repeating every period or every other one (0 on
     an orbit of period 1 or 2)."""
     return min(float(np.max(np.abs(one[j:] - one[:-j]))) for j in (1, 2))
+
+
+#: Fewer starts than this are integrated on one core.
+SPLIT_STARTS = 8
+
+
+def _settle_on_cores(starts, args, sec, peaks) -> None:
+    """:func:`_settle` of every start, half of them in a second thread: the compiled loop
+    runs without the GIL, and each start's integration is its own, so the two halves run on
+    two cores and give what one call gives (a census took 0.1 s of ``rig analyze``'s and
+    ``rig predict``'s 0.7-1.2 s of censuses)."""
+    k = starts.shape[0] // 2
+    if k < SPLIT_STARTS // 2 or len(os.sched_getaffinity(0)) < 2:
+        _settle(starts, *args, sec, peaks)
+        return
+    failed = []
+
+    def second() -> None:
+        try:
+            _settle(starts[k:], *args, sec[k:], peaks[k:])
+        except BaseException as exc:  # noqa: BLE001 - raised again in the caller
+            failed.append(exc)
+
+    t = threading.Thread(target=second, name="census-half", daemon=True)
+    t.start()
+    try:
+        _settle(starts[:k], *args, sec[:k], peaks[:k])
+    finally:
+        t.join()
+    if failed:
+        raise failed[0]
 
 
 def _settle_slow(model, z, omega, periods, sec, peaks) -> None:
