@@ -72,3 +72,34 @@ def test_the_census_reads_the_spiral_case_as_its_one_orbit():
     assert [a.period for a in c.attractors] == [1]
     late = _strobes(motor, f, force, (0.0, 0.0), 600)[-1]
     assert np.max(np.abs(c.attractors[0].sections[0] - late)) < 1e-5 * np.max(np.abs(late))
+
+
+def test_a_census_on_two_cores_reaches_what_it_reaches_on_one(monkeypatch):
+    """Half the starts integrated in a second thread: the same attractors, bit for bit, as the
+    one call on one core (each start's integration is its own). A bistable motor, whose
+    starts reach both wells, so that the halves differ in what they hold."""
+    from analysis import attractors
+
+    motor = _motor(42.1e3, 1.10)
+    model, omega = Model.of(motor), motor.omega_from_hz(16.0)
+    z = motor.z_from_force(2e-3)
+    monkeypatch.setattr(attractors, "SPLIT_STARTS", 10**9)  # one call
+    one = census(model, z, omega, 2e-3)
+    monkeypatch.setattr(attractors, "SPLIT_STARTS", 8)
+    monkeypatch.setattr(attractors.os, "sched_getaffinity", lambda pid: {0, 1})
+    threads = []
+    real = attractors.threading.Thread
+
+    class Counted(real):
+        def start(self):
+            threads.append(self.name)
+            super().start()
+
+    monkeypatch.setattr(attractors.threading, "Thread", Counted)
+    two = census(model, z, omega, 2e-3)
+    assert threads == ["census-half"]
+    assert len(one.attractors) >= 2  # the two wells at least
+    assert [(a.period, a.starts, a.peak_velocity) for a in one.attractors] == \
+        [(a.period, a.starts, a.peak_velocity) for a in two.attractors]
+    for a, b in zip(one.attractors, two.attractors, strict=True):
+        assert np.array_equal(a.sections, b.sections)
