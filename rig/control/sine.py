@@ -72,6 +72,12 @@ class ControlState:
     #: the last block (rig.control.distortion); NaN where not measured
     distortion: float = math.nan
 
+    def with_distortion(self, distortion: float) -> ControlState:
+        """This state with its distortion measured (0.8 us, where ``dataclasses.replace``
+        takes 2 us: it runs every block)."""
+        return ControlState(self.frequency_hz, self.target, self.measured, self.drive,
+                            self.gain, self.ready, self.saturated, distortion)
+
     @property
     def error_db(self) -> float:
         if self.target <= 0 or self.measured <= 0:

@@ -5,7 +5,6 @@ response limiter and the tolerance bands, driving whichever sine program plays
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
@@ -101,7 +100,7 @@ class SineFamily:
             if lim.notch_db > 0.01:
                 status = "notched"
         if controlling:
-            state = replace(state, distortion=distortion(
+            state = state.with_distortion(distortion(
                 block.data[self.acc_row], self.ctx.rate, ctl.frequency_hz, block.index))
         if checks:
             if controlling and block.index >= self.guard_until:
