@@ -8,22 +8,35 @@ import time
 
 
 def main(args) -> int:
-    from analysis.recording import ON_DEMAND, read
+    from rig.commands.common import output_folder
+    from rig.workflows.campaign.executor import client_for, scheduler_address
+
+    t0 = time.monotonic()
+    out = output_folder(args.out, "--out")
+    # one cluster for the runs and for their analysis: a local one unless one is named
+    client, cluster = client_for(scheduler_address(args.scheduler), args.workers)
+    try:
+        address = cluster.scheduler_address if cluster is not None else \
+            scheduler_address(args.scheduler)
+        return _reproduce(args, out, t0, client, address)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _reproduce(args, out, t0: float, client, address: str) -> int:
     from rig.files.config import load_rig
-    from rig.offline.analyze import analyze
+    from rig.offline.analyze import analysed as analysed_log
     from rig.run.metadata import software_version
     from rig.session.assemble import say
-    from rig.workflows.campaign.executor import run_tasks, scheduler_address
+    from rig.workflows.campaign.executor import run_tasks
     from rig.workflows.campaign.store import ResultStore
     from rig.workflows.reproduce.html import write_report
     from rig.workflows.reproduce.runs import paper_runs
     from rig.workflows.reproduce.sections import dwell_sections, save_into, sweep_sections
     from rig.workflows.reproduce.theory import fig6_section, fig8_section
 
-    t0 = time.monotonic()
-    from rig.commands.common import output_folder
-
-    out = output_folder(args.out, "--out")
     runs = paper_runs(quick=args.quick)
     store = ResultStore(out / "campaign")
 
@@ -31,8 +44,7 @@ def main(args) -> int:
         if not args.quiet:
             say(text, sys.stderr)
 
-    s = run_tasks([r.task for r in runs], store, "reproduce",
-                  address=scheduler_address(args.scheduler), workers=args.workers,
+    s = run_tasks([r.task for r in runs], store, "reproduce", address=address,
                   progress=progress)
     failed = [r for r in runs for row in store.rows([r.task.key]) if row["outcome"] !=
               "completed"]
@@ -40,11 +52,11 @@ def main(args) -> int:
         say(f"{len(failed)} runs did not complete: {', '.join(r.task.label for r in failed)}",
             sys.stderr)
         return 4
-    progress(f"runs done in {time.monotonic() - t0:.0f} s; analysing")
-    analysed = {}
-    for r in runs:
-        [row] = store.rows([r.task.key])[:1]
-        analysed[r.task.key] = analyze(read(out / "campaign" / row["log"], samples=ON_DEMAND))
+    progress(f"runs done in {time.monotonic() - t0:.0f} s; analysing their logs on the "
+             "cluster")
+    logs = [str(out / "campaign" / store.rows([r.task.key])[0]["log"]) for r in runs]
+    futures = client.map(analysed_log, logs, pure=False)
+    analysed = {r.task.key: res for r, res in zip(runs, client.gather(futures), strict=True)}
     rig, _ = load_rig()
 
     def motor_of(run):

@@ -147,10 +147,11 @@ def _exact_diagram(data, frequency_hz, curve):
 DIAGRAM_STEP_N = 1e-4
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=32)
 def _diagram(motor, frequency_hz: float, force_max: float):
     """The exact diagram, kept for the next log of the same specimen, drive and range: it is
-    computed from these alone (deterministic), and nothing changes it once made."""
+    computed from these alone (deterministic), and nothing changes it once made. A diagram
+    holds about 75 kB: 32 of them are what the paper's 24 sweeps need."""
     from analysis.exact import excitation_diagram
 
     return excitation_diagram(motor, frequency_hz, force_max)
