@@ -143,3 +143,26 @@ def test_analysis_holds_a_piece_of_the_samples_not_the_whole(sweep_log, monkeypa
     assert len(next(r for r in results if r.kind == "level_sweep").windows) > 80
     assert peak < 0.5 * samples_bytes, (peak, samples_bytes)
     assert data.segments[0].columns > 0.9 * whole.index.size
+
+
+def test_a_block_that_does_not_decode_when_read_is_a_log_error_naming_it(sweep_log,
+                                                                        monkeypatch):
+    """Damage inside a block's samples is found when the block is read on demand: a LogError
+    naming the log and the block, not a library's traceback; other ranges still read."""
+    from analysis import sample_store
+    from analysis.logformat import LogError
+
+    rec = read(sweep_log, samples=ON_DEMAND)
+    real = sample_store.decode_block
+
+    def damaged(proto, msg):
+        first, *rest = real(proto, msg)
+        if first == 256 * 40:
+            raise ValueError("undecodable block: truncated")
+        return (first, *rest)
+
+    monkeypatch.setattr(sample_store, "decode_block", damaged)
+    with pytest.raises(LogError, match=rf"{sweep_log}.*block 40 does not decode"):
+        rec.samples.read(256 * 39, 256 * 41)
+    index, _ = rec.samples.read(0, 256 * 39)
+    assert index.size == 256 * 39
