@@ -13,11 +13,11 @@ def _line(text: str) -> None:
 
 
 def main(args) -> int:
-    from analysis.recording import read
+    from analysis.recording import ON_DEMAND, read
 
     rec = read(args.log, samples=False)  # the end record counts them
-    if not rec.complete or rec.end_meta is None:  # a crashed log: what is there, counted
-        rec = read(args.log)
+    if not rec.complete or rec.end_meta is None:  # a crashed log: its blocks counted
+        rec = read(args.log, samples=ON_DEMAND)
     run = rec.run
     _line(f"log       {rec.path}")
     _line(f"run       {run.protocol} with {run.software}; backend "
@@ -41,9 +41,10 @@ def main(args) -> int:
     chans = ", ".join(f"{n} [{rec.channel_meta[n].unit}, {rec.channel_meta[n].role}]"
                       for n in rec.channels)
     _line(f"channels  {chans}")
-    # a complete log's end record counts them (no samples were read); a crashed one was read
-    # whole, and may hold none
-    samples = rec.index.size if rec.index.size or rec.end_meta is None else rec.end_meta.samples
+    # a complete log's end record counts them (no samples were read); a crashed one's blocks
+    # were counted (none decoded), and it may hold none
+    columns = rec.samples.columns
+    samples = columns if columns or rec.end_meta is None else rec.end_meta.samples
     _line(f"data      {samples} samples = {samples / rec.sample_rate_hz:.2f} s; "
           f"{len(rec.events)} events, {len(rec.response)} response windows")
     if rec.end_meta is not None:
