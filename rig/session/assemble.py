@@ -218,10 +218,32 @@ class _SetUp:
 
     def __init__(self) -> None:
         self.engine_started = False
+        self._held = False
+        self._pending: str | None = None
 
     def interrupt(self, name: str) -> None:
-        if not self.engine_started:
-            raise SetUpInterrupted(f"{name} before the run started: nothing was driven")
+        if self.engine_started:
+            return
+        if self._held:  # while the log is being created: raised once it is known
+            self._pending = name
+            return
+        raise SetUpInterrupted(f"{name} before the run started: nothing was driven")
+
+    @contextlib.contextmanager
+    def held(self):
+        """A stop signal inside waits for :meth:`deliver`: the log's file is created and its
+        path known before the signal can end the set-up (else a signal just after the file's
+        creation left an empty log)."""
+        self._held = True
+        try:
+            yield
+        finally:
+            self._held = False
+
+    def deliver(self) -> None:
+        if self._pending is not None:
+            name, self._pending = self._pending, None
+            self.interrupt(name)
 
 
 @dataclass(frozen=True)
@@ -280,14 +302,18 @@ def watch_vibrometer(plan: Plan, backend: Backend):
 
 
 def _run_on(plan, backend, o: _RunOptions, extra):
-    path, file = create_log(o.out, plan.protocol.name)
+    path = file = None
     try:
+        with o.stage.held():
+            path, file = create_log(o.out, plan.protocol.name)
+        o.stage.deliver()
         announce(path)  # to the supervisor, if this is a supervised worker
         engine = _engine(plan, backend, o, extra, path, file)
     except BaseException:  # nothing was driven: the empty log this run created goes
         backend.stop()
-        file.close()
-        path.unlink(missing_ok=True)
+        if file is not None:
+            file.close()
+            path.unlink(missing_ok=True)
         raise
     o.stage.engine_started = True  # its own handlers ramp down from here
     with contextlib.ExitStack() as stack:

@@ -23,6 +23,30 @@ PREDICTIONS = ("spec: 1\nname: lin\nkind: predictions\ngrid: {springs: [2370 kN/
                "[0], frequencies: [30 Hz], levels: [1 mN]}\n")
 
 
+def test_a_stop_signal_just_as_the_log_file_is_created_leaves_no_file(tmp_path, monkeypatch):
+    """The narrowest window of the test below, made certain: SIGTERM delivered the moment the
+    log's file has been created, before its creator has returned. The set-up ends as
+    interrupted and the empty file goes (it was left behind when the signal came there)."""
+    from rig.files.protocol import load_protocol
+    from rig.planning.plan import plan
+    from rig.run.prompts import AutoConfirm
+    from rig.session import assemble
+
+    real = assemble.create_log
+
+    def created_then_signalled(out, name):
+        got = real(out, name)
+        signal.raise_signal(signal.SIGTERM)  # its Python handler runs here, file created
+        return got
+
+    monkeypatch.setattr(assemble, "create_log", created_then_signalled)
+    log = tmp_path / "run.mcap"
+    with pytest.raises(assemble.SetUpInterrupted, match="SIGTERM"):
+        assemble.run_protocol(plan(load_protocol(), predict=False), out=str(log),
+                              prompter=AutoConfirm())
+    assert not log.exists()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("attempt", range(3))
 def test_a_stop_signal_while_the_run_is_put_together_leaves_no_empty_log(tmp_path, attempt):
