@@ -56,8 +56,15 @@ def weak_call(method: Callable) -> Callable:
     its stream and its subscribers are reference cycles, which only Python's rare full
     collection frees, and the backend's and the subscribers' buffers wait with them (a
     campaign's worker grew with every run it made)."""
-    ref = weakref.WeakMethod(method)
-    return lambda *args, **kwargs: ref()(*args, **kwargs)
+    ref, name = weakref.WeakMethod(method), method.__qualname__
+
+    def call(*args, **kwargs):
+        bound = ref()
+        if bound is None:  # called after its run was freed: say so, not 'NoneType'
+            raise ReferenceError(f"{name}: the run it belongs to has ended")
+        return bound(*args, **kwargs)
+
+    return call
 
 
 class Stream:

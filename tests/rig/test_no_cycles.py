@@ -6,6 +6,8 @@ with every run)."""
 import gc
 import weakref
 
+import pytest
+
 from tests.rig.helpers import make_run, protocol_text
 
 SHORT = """\
@@ -29,3 +31,13 @@ def test_a_run_leaves_no_cycle_holding_its_engine_or_its_backend(tmp_path):
     finally:
         gc.enable()
     assert not alive, f"kept alive by reference cycles: {alive}"
+
+
+def test_a_callback_of_a_freed_run_says_so():
+    from rig.run.stream import Stream, weak_call
+
+    stream = Stream()
+    publish = weak_call(stream.publish)
+    del stream
+    with pytest.raises(ReferenceError, match=r"Stream\.publish: the run it belongs to has ended"):
+        publish(None)
