@@ -312,10 +312,12 @@ def test_once_closed_the_live_view_listens_on_no_port():
         return {c.laddr.port for c in me.net_connections(kind="inet")
                 if c.status == psutil.CONN_LISTEN}
 
-    before = listening()
     live = LiveView("127.0.0.1", 0).start()
+    ours = {live.port, live._server.port}  # the gate's and the SDK server's behind it
     with client(live.port) as ws:
         subscribe_all(ws)
-        assert live.port in listening()
-        live.close()
-    assert listening() - before == set()
+        assert ours <= listening()
+        assert live.close()  # within its bounded time
+    # only the live view's own ports: another test's server in this process (xdist runs many
+    # tests in one) may open one of its own meanwhile, which is not the live view's to close
+    assert not ours & listening(), ours & listening()
