@@ -43,7 +43,7 @@ class JsonRecords(Sequence):
 
     @classmethod
     def of(cls, records: list[dict]) -> JsonRecords:
-        """Records given as dicts (tests, and a log's records written again)."""
+        """Records given as dicts (what a test builds)."""
         b = Builder()
         for r in records:
             b.add(orjson.dumps(r, option=orjson.OPT_SERIALIZE_NUMPY), r)

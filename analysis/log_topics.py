@@ -11,15 +11,11 @@ import numpy as np
 
 from analysis.json_records import Builder, JsonRecords, decode
 from analysis.logformat import TOPIC_RAW, decode_block, decode_drive
-from analysis.sample_store import BlockTable, message_head
+from analysis.sample_store import BlockTable, assembled, drive_of, message_head
 
 
 def raw_arrays(proto, raw: list[bytes], channels: int, problems: list[str]):
-    if not raw:
-        return (np.zeros(0, np.int64), np.zeros((channels, 0)), np.zeros(0, np.int64),
-                np.zeros((0, channels), np.uint8))
     blocks = []
-    total = 0
     for i, msg in enumerate(raw):
         try:
             first, n, fl, vals = decode_block(proto, msg)
@@ -35,35 +31,18 @@ def raw_arrays(proto, raw: list[bytes], channels: int, problems: list[str]):
                             "block before it: it and those after it are left out")
             break
         blocks.append((first, n, fl, vals))
-        total += n
-    index = np.empty(total, np.int64)
-    data = np.empty((channels, total))
-    bidx = np.empty(len(blocks), np.int64)
-    flags = np.empty((len(blocks), channels), np.uint8)
-    pos = 0
-    for j, (first, n, fl, vals) in enumerate(blocks):
-        index[pos:pos + n] = np.arange(first, first + n)
-        data[:, pos:pos + n] = vals
-        bidx[j] = first
-        flags[j] = fl
-        pos += n
-    return index, data, bidx, flags
+    return assembled(blocks, channels)
 
 
 def drive_arrays(proto, drive: list[bytes], problems: list[str]):
-    idx, vals = [], []
+    blocks = []
     for i, msg in enumerate(drive):
         try:
-            first, v = decode_drive(proto, msg)
-            n = v.size
+            blocks.append(decode_drive(proto, msg))
         except ValueError:
             problems.append(f"drive block {i} is damaged; it and those after it are left out")
             break
-        idx.append(np.arange(first, first + n))
-        vals.append(v.astype(np.float64))
-    if not idx:
-        return np.zeros(0, np.int64), np.zeros(0)
-    return np.concatenate(idx), np.concatenate(vals)
+    return drive_of(blocks)
 
 
 def jsonl(msgs: list[bytes], topic: str, problems: list[str]) -> JsonRecords:
@@ -125,8 +104,8 @@ class BlockHeads:
 
     def table(self, chunks: list, channel_id: int, channels: int | None,
               problems: list[str]) -> BlockTable:
-        """The blocks, cut where ``_raw`` would cut them (a wrong channel count, a block that
-        starts before the end of the one before)."""
+        """The blocks, cut where :func:`raw_arrays` would cut them (a wrong channel count, a
+        block that starts before the end of the one before)."""
         first = np.frombuffer(self.first, np.int64)
         count = np.frombuffer(self.count, np.int64)
         keep = first.size

@@ -67,6 +67,32 @@ def _varint(msg: bytes, pos: int) -> tuple[int, int]:
         shift += 7
 
 
+def assembled(blocks: list, channels: int):
+    """(index, data, block_index, flags) of decoded raw blocks ``(first, n, flags, values)``,
+    laid end to end."""
+    total = sum(n for _, n, _, _ in blocks)
+    index = np.empty(total, np.int64)
+    data = np.empty((channels, total))
+    bidx = np.empty(len(blocks), np.int64)
+    flags = np.empty((len(blocks), channels), np.uint8)
+    pos = 0
+    for j, (first, n, fl, vals) in enumerate(blocks):
+        index[pos:pos + n] = np.arange(first, first + n)
+        data[:, pos:pos + n] = vals
+        bidx[j] = first
+        flags[j] = fl
+        pos += n
+    return index, data, bidx, flags
+
+
+def drive_of(blocks: list) -> tuple[np.ndarray, np.ndarray]:
+    """(drive index, volts as float64) of decoded drive blocks ``(first, volts)``."""
+    if not blocks:
+        return np.zeros(0, np.int64), np.zeros(0)
+    return (np.concatenate([np.arange(f, f + v.size) for f, v in blocks]),
+            np.concatenate([v.astype(np.float64) for _, v in blocks]))
+
+
 @dataclass
 class BlockTable:
     """Where each logged block lies: its first sample index, its samples, and its chunk
@@ -133,11 +159,7 @@ class SampleStore:
         """(drive index, volts), all of them (decoded once, then kept)."""
         if self._drive is None:
             t = self._drives
-            parts = self._blocks(t, 0, t.first.size, decode_drive)
-            self._drive = (np.concatenate([np.arange(f, f + v.size) for f, v in parts])
-                           if parts else np.zeros(0, np.int64),
-                           np.concatenate([v.astype(np.float64) for _, v in parts])
-                           if parts else np.zeros(0))
+            self._drive = drive_of(self._blocks(t, 0, t.first.size, decode_drive))
         return self._drive
 
     def span(self, first: int, last: int) -> tuple[int, int]:
@@ -176,16 +198,15 @@ class SampleStore:
         """The logged drive (V) at each of these (increasing) drive indices; 0 where none was
         logged."""
         drive_index = np.asarray(drive_index, np.int64)
-        if self._drive is not None or drive_index.size == 0:
-            didx, vals = self.drive_arrays() if drive_index.size else (np.zeros(0), None)
+        if drive_index.size == 0:
+            return np.zeros(0)
+        if self._drive is not None:
+            didx, vals = self._drive
         else:
             t = self._drives
             b0 = max(int(np.searchsorted(t.first, drive_index[0], side="right")) - 1, 0)
             b1 = int(np.searchsorted(t.first, drive_index[-1], side="right"))
-            parts = self._blocks(t, b0, b1, decode_drive)
-            didx = np.concatenate([np.arange(f, f + v.size) for f, v in parts]) if parts \
-                else np.zeros(0, np.int64)
-            vals = np.concatenate([v.astype(np.float64) for _, v in parts]) if parts else None
+            didx, vals = drive_of(self._blocks(t, b0, b1, decode_drive))
         if didx.size == 0:
             return np.zeros(drive_index.size)
         pos = np.minimum(np.searchsorted(didx, drive_index), didx.size - 1)
@@ -224,13 +245,4 @@ class SampleStore:
 
     def _decode_all(self):
         t = self._raw
-        blocks = self._blocks(t, 0, t.first.size, self._block)
-        index = np.empty(self.columns, np.int64)
-        data = np.empty((self.channels, self.columns))
-        flags = np.empty((len(blocks), self.channels), np.uint8)
-        for j, (first, n, fl, vals) in enumerate(blocks):
-            s = int(self._starts[j])
-            index[s:s + n] = np.arange(first, first + n)
-            data[:, s:s + n] = vals
-            flags[j] = fl
-        return index, data, t.first.copy(), flags
+        return assembled(self._blocks(t, 0, t.first.size, self._block), self.channels)

@@ -58,6 +58,19 @@ def run(tmp_path, text, **kw):
     return result, backend, read(log), runner
 
 
+def crash(runner, log, blocks: int) -> None:
+    """Run ``blocks`` blocks by hand, then leave the log as a crash would: the recorder
+    abandoned and the file's last 100 bytes cut off, as a kill mid-write does."""
+    import numpy as np
+
+    runner._start()
+    for _ in range(blocks):
+        runner._pump(np.zeros(runner.n))
+    recorder_of(runner).abandon()
+    with open(log, "r+b") as fh:
+        fh.truncate(log.stat().st_size - 100)
+
+
 def recorder_of(engine) -> Recorder:
     return next(s for s in engine.stream.subscribers if isinstance(s, Recorder))
 

@@ -13,7 +13,7 @@ from analysis.logformat import decode_block, decode_drive
 from analysis.recording import LogError, read
 from rig.cli import main as rig_main
 from rig.offline.recover import recover
-from tests.rig.helpers import make_run, protocol_text, recorder_of
+from tests.rig.helpers import crash, make_run, protocol_text
 
 SHORT = """\
     - dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 3 s}
@@ -87,13 +87,7 @@ def test_timestamps_come_from_the_sample_counter(tmp_path):
 
 def test_a_crashed_log_reads_as_crashed_and_recovers(tmp_path):
     runner, _, log = make_run(tmp_path, protocol_text(SHORT))
-    # run a few blocks by hand, then leave the file as a crash would
-    runner._start()
-    for _ in range(60):
-        runner._pump(np.zeros(runner.n))
-    recorder_of(runner).abandon()
-    with open(log, "r+b") as fh:  # cut the last bytes, as a kill mid-write would
-        fh.truncate(log.stat().st_size - 100)
+    crash(runner, log, 60)  # a few blocks by hand, then the file left as a crash would
     rec = read(log)
     assert not rec.complete and rec.outcome == "crashed"
     assert rec.problems and "crashed" in rec.problems[0]

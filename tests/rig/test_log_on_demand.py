@@ -13,7 +13,7 @@ from analysis.log_messages import LogMessages
 from analysis.recording import ON_DEMAND, read
 from analysis.sample_store import message_head
 from rig.offline.analyze import analyze, step_data
-from tests.rig.helpers import make_run, protocol_text, recorder_of
+from tests.rig.helpers import crash, make_run, protocol_text
 
 SWEEP = """\
     - level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, to: 30 mN},
@@ -53,12 +53,7 @@ def test_on_demand_samples_equal_the_loaded_ones(sweep_log):
 
 def test_a_crashed_log_reads_the_same_on_demand(tmp_path):
     runner, _, log = make_run(tmp_path, protocol_text(SWEEP))
-    runner._start()
-    for _ in range(80):
-        runner._pump(np.zeros(runner.n))
-    recorder_of(runner).abandon()
-    with open(log, "r+b") as fh:
-        fh.truncate(log.stat().st_size - 100)
+    crash(runner, log, 80)
     whole, lazy = read(log), read(log, samples=ON_DEMAND)
     assert lazy.outcome == whole.outcome == "crashed"
     assert lazy.problems == whole.problems and whole.index.size > 0
