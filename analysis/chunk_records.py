@@ -8,8 +8,9 @@ framing (an opcode byte and a little-endian u64 length per record, then the reco
 Message record starts with its u16 channel id; https://mcap.dev/spec), and only the wanted
 messages, and the Schema and Channel records, become the library's record objects (Schema and
 Channel read by the library itself; a Message's fixed fields as its own ``Message.read``
-lays them out). A record that runs past the chunk's end is damage: the records before it are
-given, then :class:`~analysis.logformat.LogError`.
+lays them out). A record that runs past the chunk's end, or a Schema or Channel record that
+does not read (a topic that is not UTF-8), is damage: the records before it are given, then
+:class:`~analysis.logformat.LogError`.
 """
 
 from __future__ import annotations
@@ -40,8 +41,13 @@ def chunk_records(data: bytes, wanted: Callable[[int], bool]) -> Iterator:
                               data=data[start + 22:start + length],
                               publish_time=publish_time, sequence=sequence)
         elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
-            stream = ReadDataStream(io.BytesIO(data[start:start + length]))
-            yield (Schema if op == Opcode.SCHEMA else Channel).read(stream)
+            kind = Schema if op == Opcode.SCHEMA else Channel
+            try:
+                rec = kind.read(ReadDataStream(io.BytesIO(data[start:start + length])))
+            except (ValueError, EOFError, struct.error) as exc:  # UnicodeDecodeError among them
+                raise LogError(f"a chunk's {kind.__name__} record at byte {start - 9} does "
+                               f"not read ({type(exc).__name__}: {exc})") from None
+            yield rec
     if damaged is not None:
         raise LogError(f"a chunk's record at byte {damaged} runs past the chunk's end")
 

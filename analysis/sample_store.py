@@ -239,8 +239,13 @@ class SampleStore:
         key = (id(table), c)
         if self._cached[0] != key:
             at = (int(table.chunks[c, 0]), int(table.chunks[c, 1]))
-            self._cached = (key, [m.data for m in chunk_messages(
-                fh, at, lambda cid: cid == table.channel_id)])
+            msgs: list[bytes] = []
+            try:
+                for m in chunk_messages(fh, at, lambda cid: cid == table.channel_id):
+                    msgs.append(m.data)
+            except LogError:
+                pass  # damage the first reading met and reported: its blocks end before it
+            self._cached = (key, msgs)
         return self._cached[1]
 
     def _decode_all(self):

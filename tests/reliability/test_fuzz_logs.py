@@ -14,6 +14,7 @@ import stat
 import sys
 import zlib
 
+import numpy as np
 import pytest
 import zstandard
 from hypothesis import HealthCheck, given, settings
@@ -22,7 +23,7 @@ from mcap.records import Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from analysis.recording import LogError, read
+from analysis.recording import ON_DEMAND, LogError, read
 from rig.cli import main as rig_main
 from rig.offline.analyze import analyze
 from tests.rig.helpers import make_run, protocol_text
@@ -77,11 +78,12 @@ def test_bit_flips_and_truncation_never_crash_a_reader(tmp_path, capsys, good_lo
     every_reader(path, tmp_path, capsys, plot=flips[0][1] % 8 == 0)
 
 
-def rewrite(good: bytes, change, *, messages: bool = True) -> bytes:
+def rewrite(good: bytes, change, *, messages: bool = True,
+            compression: CompressionType = CompressionType.ZSTD) -> bytes:
     """The good log written again with ``change(name, record) -> record or None`` applied to
     its metadata records (None drops one); ``messages=False`` leaves every message out."""
     out = io.BytesIO()
-    w = Writer(out, compression=CompressionType.ZSTD)
+    w = Writer(out, compression=compression)
     w.start(profile="", library="test")
     schemas, channels = {0: 0}, {}
     for rec in StreamReader(io.BytesIO(good)).records:
@@ -119,6 +121,24 @@ def _drop(name, key=None):
             return None
         return {k: v for k, v in rec.items() if k != key}
     return change
+
+
+def test_a_damaged_channel_record_in_a_chunk_keeps_the_blocks_before_it(tmp_path, capsys,
+                                                                       good_log):
+    """A Channel record inside a chunk whose topic is not UTF-8 (CI's fuzzing met one: a
+    byte flipped in a chunk zstd had stored raw). The first reading keeps the blocks before
+    it and says where it stopped; reading the samples on demand reads that chunk again and
+    must give the same blocks, not the mcap library's UnicodeDecodeError."""
+    data = bytearray(rewrite(good_log, lambda name, rec: rec, compression=CompressionType.NONE))
+    at = data.index(b"/response")  # registered mid-run, after /raw messages in its chunk
+    data[at + 1] = 0x97  # a UTF-8 continuation byte with no lead: the topic does not decode
+    path = tmp_path / "x.mcap"
+    path.write_bytes(bytes(data))
+    whole, lazy = read(path), read(path, samples=ON_DEMAND)
+    assert any("Channel record" in p and "UnicodeDecodeError" in p for p in whole.problems)
+    assert lazy.problems == whole.problems and whole.index.size > 0
+    assert np.array_equal(lazy.index, whole.index) and np.array_equal(lazy.data, whole.data)
+    every_reader(path, tmp_path, capsys, plot=True)
 
 
 @pytest.mark.slow
