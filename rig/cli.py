@@ -282,5 +282,17 @@ def _main(args) -> int:
         return 130
 
 
+def entry() -> None:
+    """The console script's and ``python -m rig.cli``'s start: :func:`main`, then the process
+    ends without the interpreter's teardown (:mod:`rig.quick_exit`)."""
+    from rig.quick_exit import quick_exit
+
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse's --help and usage errors
+        code = exc.code
+    quick_exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
