@@ -9,9 +9,11 @@ directories' clean-up), flushes stdout and stderr, and ends the process with ``o
 
 It falls back to the interpreter's own exit (``sys.exit``) where skipping the teardown could
 lose something: another non-daemon thread still running (the interpreter would wait for it),
-an exit status that is not a number (``sys.exit`` prints it), or a Python without the
-``atexit`` runner this relies on. It is used by the console script and ``python -m rig.cli``
-only; :func:`rig.cli.main`, which tests call in their own process, returns as before.
+an exit status that is not a number (``sys.exit`` prints it), a profiler or debugger
+attached (``python -m cProfile`` writes its figures after the program returns), or a Python
+without the ``atexit`` runner this relies on. It is used by the console script and
+``python -m rig.cli`` only; :func:`rig.cli.main`, which tests call in their own process,
+returns as before.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ def quick_exit(code: int | str | None) -> NoReturn:
     is safe, else as ``sys.exit(code)``."""
     run_exit_functions = getattr(atexit, "_run_exitfuncs", None)
     if (not (code is None or isinstance(code, int)) or run_exit_functions is None
-            or _other_threads_running()):
+            or _other_threads_running() or sys.getprofile() or sys.gettrace()):
         sys.exit(code)
     run_exit_functions()
     for stream in (sys.stdout, sys.stderr):

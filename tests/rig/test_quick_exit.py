@@ -82,3 +82,12 @@ def test_the_command_line_exits_through_it_with_its_status(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "rig.cli", "check", str(tmp_path / "no.yaml")],
                          cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "no.yaml" in bad.stderr
+
+
+def test_a_profiler_gets_its_figures_written(tmp_path):
+    # python -m cProfile writes its file after the program returns: quick_exit must not
+    # cut that off
+    out = tmp_path / "p.prof"
+    done = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(out), "-m", "rig.cli",
+                           "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and out.stat().st_size > 0
