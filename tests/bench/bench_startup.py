@@ -1,9 +1,10 @@
 """Benchmark (issue 26): what a person waits for, as whole processes.
 
 - start-up to the first output: ``rig --help``, ``rig check``, ``rig info``, ``rig predict`` of
-  one level (complete), and ``rig run`` to its first block (the moment the log's file holds the
-  first chunk of samples is not observable from outside; the line the engine prints as it
-  starts is);
+  one level (complete), and ``rig run`` to its first block: to the first status line (``[0:00.1
+  / ...``), which the console prints once the run's first 0.1 s of rig time (two 60 ms blocks)
+  has been driven and measured. The ``running ...`` line comes earlier, before the compiled
+  kernels are loaded, and is timed too, as what a person sees first;
 - the whole 336 s sweep protocol as a process, and ``rig analyze`` of its log;
 - the first ``rig run --yes`` on a fresh clone with no compiled cache, then the second.
 
@@ -74,9 +75,12 @@ def main() -> None:
         rows = []
         for name, argv in cases.items():
             rows.append((name, [timed(argv, cwd=work) for _ in range(args.runs)]))
+        rows.append(("rig run: 'running' line", [
+            timed(["run", str(SWEEP), "--yes", "--out", str(work / f"r{k}.mcap")], cwd=work,
+                  until="running ") for k in range(args.runs)]))
         rows.append(("rig run: first block", [
             timed(["run", str(SWEEP), "--yes", "--out", str(work / f"f{k}.mcap")], cwd=work,
-                  until="running ") for k in range(args.runs)]))
+                  until="[0:0") for k in range(args.runs)]))
         rows.append(("rig run: the whole sweep", [
             timed(["run", str(SWEEP), "--yes", "--quiet", "--out", str(work / f"w{k}.mcap")],
                   cwd=work) for k in range(args.runs)]))
