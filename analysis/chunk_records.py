@@ -28,15 +28,19 @@ from analysis.logformat import LogError
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 
 
-def chunk_records(data: bytes, wanted: Callable[[int], bool]) -> Iterator:
+def chunk_records(data: bytes, wanted: Callable[[int], bool],
+                  where: list | None = None) -> Iterator:
     """The Schema and Channel records of the chunk's ``data``, and its Message records whose
     channel id ``wanted`` accepts (asked as each message comes, so a Channel record given
-    earlier counts), in the chunk's order."""
+    earlier counts), in the chunk's order. With ``where`` (a list of one item), each Message
+    given has its data's place in ``data`` (first byte, length) put in ``where[0]`` first."""
     table, damaged = _scan(data)
     for op, start, length, channel in table:
         if op == Opcode.MESSAGE:
             if wanted(channel):
                 _, sequence, log_time, publish_time = _MESSAGE_HEAD.unpack_from(data, start)
+                if where is not None:
+                    where[0] = (start + 22, length - 22)
                 yield Message(channel_id=channel, log_time=log_time,
                               data=data[start + 22:start + length],
                               publish_time=publish_time, sequence=sequence)

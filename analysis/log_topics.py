@@ -81,12 +81,16 @@ class BlockHeads:
     def __init__(self) -> None:
         self.first, self.count = array("q"), array("q")
         self.repeats, self.chunk = array("q"), array("q")
+        self.offset, self.size = array("q"), array("q")
         self.broken = False
 
     def __len__(self) -> int:
         return len(self.first)
 
-    def add(self, msg: bytes, chunks: list, topic: str, problems: list[str]) -> None:
+    def add(self, msg: bytes, chunks: list, where: tuple[int, int], topic: str,
+            problems: list[str]) -> None:
+        """One block's message, found at ``where`` (first byte, length) in the data of the
+        chunk last appended to ``chunks``."""
         if self.broken:
             return
         try:
@@ -101,6 +105,8 @@ class BlockHeads:
         self.count.append(n)
         self.repeats.append(repeats)
         self.chunk.append(len(chunks) - 1)
+        self.offset.append(where[0])
+        self.size.append(where[1])
 
     def table(self, chunks: list, channel_id: int, channels: int | None,
               problems: list[str]) -> BlockTable:
@@ -123,4 +129,6 @@ class BlockHeads:
                                 "left out")
         return BlockTable(first[:keep].copy(), count[:keep].copy(),
                           np.frombuffer(self.chunk, np.int64)[:keep].copy(),
+                          np.frombuffer(self.offset, np.int64)[:keep].copy(),
+                          np.frombuffer(self.size, np.int64)[:keep].copy(),
                           np.array(chunks, np.int64).reshape(-1, 2), channel_id)

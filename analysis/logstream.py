@@ -87,12 +87,14 @@ _INDEXES = (Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX)
 
 def records(fh, ends: Ends | None = None,
             wanted: Callable[[int], bool] | None = None,
-            chunks: list[tuple[int, int]] | None = None) -> Iterator:
+            chunks: list[tuple[int, int]] | None = None, where: list | None = None
+            ) -> Iterator:
     """The records of an MCAP stream, chunks opened (boundedly), index records left out.
     With ``wanted``, a chunk's Message records whose channel id it refuses are skipped
     unread (:mod:`analysis.chunk_records`). With ``chunks``, each Chunk record's place in the
-    file (its content's first byte and its length, for :func:`chunk_messages`) is appended
-    to it before its records are given, and (-1, 0) before a message outside any chunk.
+    file (its content's first byte and its length, for :func:`chunk_data`) is appended
+    to it before its records are given, and (-1, 0) before a message outside any chunk; with
+    ``where`` too, a wanted message's place in its chunk's data (``chunk_records``).
     Raises the library's errors, ``EOFError`` or :class:`LogError` where the file is
     damaged."""
     ends = ends or Ends()
@@ -104,10 +106,12 @@ def records(fh, ends: Ends | None = None,
             if wanted is None:
                 yield from breakup_chunk(_opened(rec))
             else:
-                yield from chunk_records(_opened(rec).data, wanted)
+                yield from chunk_records(_opened(rec).data, wanted, where)
         else:
             if chunks is not None and isinstance(rec, Message):
                 chunks.append((-1, 0))  # a message outside any chunk: it has no chunk to name
+                if where is not None:
+                    where[0] = (-1, 0)
             if isinstance(rec, DataEnd):
                 ends.data_end = True
             elif isinstance(rec, Footer):
@@ -115,18 +119,15 @@ def records(fh, ends: Ends | None = None,
             yield rec
 
 
-def chunk_messages(fh, at: tuple[int, int], wanted: Callable[[int], bool]) -> Iterator:
-    """The wanted Message records of the chunk whose content lies at ``at`` (as
-    :func:`records` found it) in the open file ``fh``, read again."""
+def chunk_data(fh, at: tuple[int, int]) -> bytes:
+    """The records of the chunk whose content lies at ``at`` (as :func:`records` found it) in
+    the open file ``fh``, read again and decompressed."""
     offset, length = at
     fh.seek(offset)
     content = fh.read(length)
     if len(content) != length:
         raise LogError(f"the chunk at byte {offset} is cut off")
-    chunk = Chunk.read(ReadDataStream(io.BytesIO(content)))
-    for rec in chunk_records(_opened(chunk).data, wanted):
-        if isinstance(rec, Message):
-            yield rec
+    return _opened(Chunk.read(ReadDataStream(io.BytesIO(content)))).data
 
 
 def _opened(chunk: Chunk) -> Chunk:

@@ -203,16 +203,18 @@ def read(path: str | Path, *, samples: bool | str = True) -> Recording:
         builders = {t: TopicBuilder(t) for t in JSON_TOPICS}
         wanted = set(sample_topics) | set(JSON_TOPICS)
         problems: list[str] = []
+        where = [(-1, 0)]  # a wanted message's place in its chunk's data (on demand)
         try:
             # the channels of /signals (most of the records, plotted and never read) are
             # skipped unread
-            for rec in records(fh, ends, lambda cid: channels.get(cid, "") in wanted, chunks):
+            for rec in records(fh, ends, lambda cid: channels.get(cid, "") in wanted, chunks,
+                               where if on_demand else None):
                 if isinstance(rec, Message):
                     topic = channels.get(rec.channel_id, "")
                     if topic in builders:
                         builders[topic].add(rec.data, problems)
                     elif on_demand and topic in heads:
-                        heads[topic].add(rec.data, chunks, topic, problems)
+                        heads[topic].add(rec.data, chunks, where[0], topic, problems)
                     elif topic in messages:
                         messages[topic].append(rec.data)
                 elif isinstance(rec, Channel):

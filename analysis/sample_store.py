@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from analysis.logformat import LogError, decode_block, decode_drive
-from analysis.logstream import chunk_messages, open_log
+from analysis.logstream import chunk_data, open_log
 
 
 def message_head(msg: bytes) -> tuple[int, int, int]:
@@ -95,12 +95,16 @@ def drive_of(blocks: list) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class BlockTable:
-    """Where each logged block lies: its first sample index, its samples, and its chunk
-    (the row of ``chunks``, as (first byte, length) in the file)."""
+    """Where each logged block lies: its first sample index, its samples, its chunk (the row
+    of ``chunks``, as (first byte, length) in the file), and its message's first byte and
+    length in that chunk's decompressed records (``offset``, ``size``): a chunk read again
+    is sliced there, not walked record by record."""
 
     first: np.ndarray
     count: np.ndarray
     chunk: np.ndarray
+    offset: np.ndarray
+    size: np.ndarray
     chunks: np.ndarray
     channel_id: int
 
@@ -224,7 +228,10 @@ class SampleStore:
         out = []
         with open_log(self.path) as fh:
             for c in np.unique(table.chunk[b0:b1]):
-                msgs = self._chunk(fh, table, int(c))
+                try:
+                    msgs = self._chunk(fh, table, int(c))
+                except LogError as exc:  # the file changed since it was walked
+                    raise LogError(f"{self.path}: {exc}") from None
                 base = int(np.searchsorted(table.chunk, c, side="left"))
                 end = int(np.searchsorted(table.chunk, c, side="right"))
                 for b in range(max(b0, base), min(b1, end)):
@@ -236,16 +243,16 @@ class SampleStore:
         return out
 
     def _chunk(self, fh, table: BlockTable, c: int) -> list[bytes]:
+        """The messages of ``table``'s blocks in chunk ``c``, in order (the last chunk's kept
+        for the next call)."""
         key = (id(table), c)
         if self._cached[0] != key:
-            at = (int(table.chunks[c, 0]), int(table.chunks[c, 1]))
-            msgs: list[bytes] = []
-            try:
-                for m in chunk_messages(fh, at, lambda cid: cid == table.channel_id):
-                    msgs.append(m.data)
-            except LogError:
-                pass  # damage the first reading met and reported: its blocks end before it
-            self._cached = (key, msgs)
+            data = chunk_data(fh, (int(table.chunks[c, 0]), int(table.chunks[c, 1])))
+            lo = int(np.searchsorted(table.chunk, c, side="left"))
+            hi = int(np.searchsorted(table.chunk, c, side="right"))
+            self._cached = (key, [data[o:o + n] for o, n in
+                                  zip(table.offset[lo:hi].tolist(), table.size[lo:hi].tolist(),
+                                      strict=True)])
         return self._cached[1]
 
     def _decode_all(self):

@@ -52,6 +52,24 @@ def test_unwanted_messages_are_left_out_and_the_rest_kept_in_order():
         assert asked == [r.channel_id for r in breakup_chunk(chunk) if isinstance(r, Message)]
 
 
+def test_where_gives_each_messages_place_in_the_chunk():
+    # what the on-demand sample store slices a chunk read again by; against the library's
+    # own split of the chunk (the data is not found by searching: messages repeat)
+    for chunk in library_chunks():
+        where = [None]
+        places = []
+        for rec in chunk_records(chunk.data, lambda cid: cid != 2, where):
+            if isinstance(rec, Message):
+                places.append(where[0])
+        messages = [r for r in breakup_chunk(chunk)
+                    if isinstance(r, Message) and r.channel_id != 2]
+        assert len(places) == len(messages) > 0
+        for (first, length), m in zip(places, messages, strict=True):
+            assert chunk.data[first:first + length] == m.data
+        ends = [first + length for first, length in places]
+        assert ends == sorted(ends) and len(set(ends)) == len(ends)
+
+
 @pytest.mark.parametrize("damage", ["cut", "long", "short message"])
 def test_a_damaged_chunk_gives_its_records_up_to_the_damage_then_an_error(damage):
     chunk = max(library_chunks(), key=lambda c: len(c.data))
