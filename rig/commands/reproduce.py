@@ -27,12 +27,13 @@ def main(args) -> int:
 
 def _reproduce(args, out, t0: float, client, address: str) -> int:
     from rig.files.config import load_rig
-    from rig.offline.analyze import analysed as analysed_log
     from rig.run.metadata import software_version
     from rig.session.assemble import say
     from rig.workflows.campaign.executor import run_tasks
     from rig.workflows.campaign.store import ResultStore
+    from rig.workflows.campaign.tasks import analysed_rows
     from rig.workflows.reproduce.html import write_report
+    from rig.workflows.reproduce.orbits import ExactOrbits, wanted
     from rig.workflows.reproduce.runs import paper_runs
     from rig.workflows.reproduce.sections import dwell_sections, save_into, sweep_sections
     from rig.workflows.reproduce.theory import fig6_section, fig8_section
@@ -54,19 +55,31 @@ def _reproduce(args, out, t0: float, client, address: str) -> int:
         return 4
     progress(f"runs done in {time.monotonic() - t0:.0f} s; analysing their logs on the "
              "cluster")
-    logs = [str(out / "campaign" / store.rows([r.task.key])[0]["log"]) for r in runs]
-    futures = client.map(analysed_log, logs, pure=False)
-    analysed = {r.task.key: res for r, res in zip(runs, client.gather(futures), strict=True)}
+    # the runs wrote one row each (rows: outcome); each log is analysed here, once, for the
+    # figures and for the store's rows
+    folder = out / "campaign"
+    logs = [folder / store.rows([r.task.key])[0]["log"] for r in runs]
+    futures = client.map(analysed_rows, [r.task for r in runs], ["reproduce"] * len(runs), logs,
+                         relative_to=folder, pure=False)
+    analysed = {}
+    with store.locked():
+        for r, (results, rows) in zip(runs, client.gather(futures), strict=True):
+            store.put(r.task.key, rows)
+            analysed[r.task.key] = results
     rig, _ = load_rig()
 
     def motor_of(run):
         return rig.motor(spring_stiffness=run.spring_kn_m * 1e3, preload_ratio=run.preload)
 
+    def motor_at(spring, preload):
+        return rig.motor(spring_stiffness=spring, preload_ratio=preload)
+
+    orbits = ExactOrbits()  # the theory the sections compare with, made on the cluster
+    orbits.compute(client, wanted(runs, analysed, motor_of, motor_at))
     save = save_into(out)
-    sections = dwell_sections(runs, analysed, motor_of, save)
-    sections += sweep_sections(runs, analysed, motor_of, save)
-    sections.append(fig6_section(lambda k, p: rig.motor(spring_stiffness=k, preload_ratio=p),
-                                 save))
+    sections = dwell_sections(runs, analysed, motor_of, save, orbits)
+    sections += sweep_sections(runs, analysed, motor_of, save, orbits)
+    sections.append(fig6_section(motor_at, save, orbits))
     sections.append(fig8_section(save))
     sections.sort(key=lambda x: x.figure)
     took = time.monotonic() - t0

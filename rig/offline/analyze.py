@@ -131,18 +131,6 @@ def analyze(rec: Recording, steps: StepRegistry | None = None, *,
     return results
 
 
-def analysed(path: str | Path) -> list[StepResult]:
-    """The analysis of the log at ``path``, its samples read by the piece, without the step
-    data it was made from (what a cluster's worker hands back: the figures of ``rig
-    reproduce`` need the results only)."""
-    from analysis.recording import ON_DEMAND, read
-
-    results = analyze(read(path, samples=ON_DEMAND))
-    for r in results:
-        r.data = None
-    return results
-
-
 def plot(rec: Recording, results: list[StepResult], folder: str | Path,
          steps: StepRegistry | None = None) -> list[Path]:
     """Write each analysed step's figures into ``folder``; returns the files written."""

@@ -371,3 +371,32 @@ def test_the_table_is_written_task_by_task_in_memory_that_does_not_grow(tmp_path
 
     assert peak(big, big_keys) < 1.5 * peak(small, small_keys)
     assert pq.read_table(tmp_path / "big" / "results.parquet").num_rows == 400 * 200
+
+
+def test_a_run_task_with_outcome_rows_then_its_analysis_gives_the_rows_of_a_full_task(tmp_path):
+    """``rows: outcome`` (what rig reproduce runs): one row, the log and how the run ended;
+    analysed_rows on that log gives the rows a task that analyses its own log gives (the same
+    deterministic run, logged twice), and the step results its figures are drawn from."""
+    from rig.workflows.campaign.build import run_task
+    from rig.workflows.campaign.tasks import analysed_rows, execute
+
+    dwell = "- dwell: {frequency: 26 Hz, excitation: 10 mN, settle: 1 s, record: 1 s}"
+    sweep = DWELL.replace(dwell, "- level_sweep: {frequency: 16 Hz, excitation: {from: 0 mN, "
+                          "to: 4 mN}, modulation_frequency: 0.1 Hz}")
+    (tmp_path / "sweep.yaml").write_text(sweep)
+    full = execute(run_task(tmp_path / "sweep.yaml", sweep, "sim", "s"), "c", str(tmp_path / "f"))
+    task = run_task(tmp_path / "sweep.yaml", sweep, "sim", "s", rows="outcome")
+    [one] = execute(task, "c", str(tmp_path / "o"))
+    assert one["outcome"] == "completed" and one["window"] is None and one["log"]
+    results, rows = analysed_rows(task, "c", tmp_path / "o" / one["log"],
+                                  relative_to=tmp_path / "o")
+    [sweep_result] = [r for r in results if r.kind == "level_sweep"]
+    assert sweep_result.data is None and len(sweep_result.windows) > 20
+    assert len(rows) == len(full) > 20
+
+    def same(r):
+        return {k: v for k, v in r.items() if k not in ("task", "log")}
+
+    assert [same(r) for r in rows] == [same(r) for r in full]
+    assert [r["velocity_mm_s"] for r in rows if r["step_kind"] == "level_sweep"] == \
+        [w["velocity_amplitude_mm_s"] for w in sweep_result.windows]

@@ -16,9 +16,18 @@ ARTEFACTS = Path(__file__).resolve().parents[1] / "artefacts"
 
 
 @pytest.mark.slow
-def test_the_report_opens_whole_in_a_browser(tmp_path):
+def test_the_report_opens_whole_in_a_browser(tmp_path, monkeypatch):
     from rig.commands.reproduce import main
+    from rig.workflows.reproduce import orbits
 
+    made = []
+
+    class Seen(orbits.ExactOrbits):
+        def __init__(self):
+            super().__init__()
+            made.append(self)
+
+    monkeypatch.setattr(orbits, "ExactOrbits", Seen)
     out = tmp_path / "report"
     args = argparse.Namespace(out=str(out), quick=True, scheduler=None, workers=2, quiet=True)
     assert main(args) == 0
@@ -30,6 +39,18 @@ def test_the_report_opens_whole_in_a_browser(tmp_path):
     assert len(images) >= 7 and all((out / i).stat().st_size > 10_000 for i in images)
     assert "<script" not in text
     assert "QUICK" in text  # a shortened reproduction says so
+    # every exact orbit the sections drew was made on the cluster ahead of them
+    [theory] = made
+    assert theory.computed_here == 0 and len(theory._known) >= 8 + 3
+    # the runs wrote one row each; the store holds each log's analysis rows, made once
+    from rig.workflows.campaign.store import ResultStore
+
+    rows = ResultStore(out / "campaign").rows()
+    sweeps = [r for r in rows if r["step_kind"] == "level_sweep"]
+    assert {r["outcome"] for r in rows} == {"completed"}
+    assert len({r["task"] for r in sweeps}) == 24
+    assert all(r["excitation_mN"] is not None for r in sweeps)
+    assert {r["direction"] for r in sweeps} >= {"up", "down"}
     if chromium() is None:
         pytest.skip("no chromium: install Debian's chromium package (apt-get install chromium)"
                     " to check the page in a browser")

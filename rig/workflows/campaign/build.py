@@ -22,9 +22,12 @@ def _level_text(level: tuple[float, str]) -> str:
     return f"{value * 1e3:.6g} mN" if kind == "force" else f"{value:.6g} m/s^2"
 
 
-def run_task(path: Path, text: str, backend: str, label: str, log: str = "full") -> Task:
+def run_task(path: Path, text: str, backend: str, label: str, log: str = "full",
+             rows: str = "analysed") -> Task:
     """The task that runs one protocol (``text``, read as from ``path``), validated first;
-    ``log``: ``full`` or ``summary`` (no samples)."""
+    ``log``: ``full`` or ``summary`` (no samples); ``rows``: ``analysed`` (the rows of its
+    log's analysis) or ``outcome`` (one row: the log and how the run ended, for a caller that
+    analyses the log itself, :func:`rig.workflows.campaign.tasks.analysed_rows`)."""
     from rig.files.protocol import load_protocol
     from rig.files.yamlfile import read_text_file
 
@@ -34,6 +37,8 @@ def run_task(path: Path, text: str, backend: str, label: str, log: str = "full")
               "rig_text": read_text_file(rig), "backend": backend}
     if log != "full":  # (a full log's task keeps the key it always had)
         inputs["log"] = log
+    if rows != "analysed":
+        inputs["rows"] = rows
     return Task("run", label, as_json(inputs))
 
 

@@ -110,6 +110,11 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
                                      chunk_seconds=TASK_CHUNK_SECONDS,
                                      summary_log=i.get("log") == "summary")
     motor = proto.motor()
+    if i.get("rows") == "outcome":  # its log is analysed later, once (rig reproduce)
+        return [row(task, campaign, log=str(path.relative_to(folder)), outcome=res.outcome,
+                    error=None if res.outcome == "completed" else res.reason,
+                    spring_kN_m=motor.spring_stiffness / 1e3,
+                    preload_ratio=motor.preload_ratio)]
     rows = log_rows(task, campaign, path, relative_to=folder)
     for r in rows:
         r.update(spring_kN_m=motor.spring_stiffness / 1e3, preload_ratio=motor.preload_ratio)
@@ -122,20 +127,36 @@ def log_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None 
              ) -> list[dict]:
     """The rows of ``rig analyze`` on one log: a row per window of a level sweep, per result
     of the other steps."""
+    return analysed_rows(task, campaign, path, relative_to=relative_to)[1]
+
+
+def analysed_rows(task: Task, campaign: str, path: Path, *, relative_to: Path | None = None
+                  ) -> tuple[list, list[dict]]:
+    """The analysis of one log (its step results, without the step data they were made
+    from: what a worker hands back) and its rows (:func:`log_rows`). ``rig reproduce`` runs
+    its protocols with ``rows: outcome`` and calls this on the cluster once per log: its
+    figures need the results, its store the rows, and the analysis is made once for both."""
     from analysis.recording import ON_DEMAND, read
     from rig.offline.analyze import analyze
 
     rec = read(path, samples=ON_DEMAND)
-    shown = str(path.relative_to(relative_to)) if relative_to else str(path)
+    shown = str(Path(path).relative_to(relative_to)) if relative_to else str(path)
     base = {"log": shown, "outcome": rec.outcome,
             "error": "; ".join(rec.problems) or None}
     if rec.specimen is not None:  # the specimen the log holds
         base.update(spring_kN_m=rec.specimen.spring_stiffness_n_per_m / 1e3,
                     preload_ratio=rec.specimen.preload_ratio)
     if rec.summary:  # no samples: the live response windows are the rows
-        return _summary_rows(task, campaign, rec, base) or [row(task, campaign, **base)]
+        return [], _summary_rows(task, campaign, rec, base) or [row(task, campaign, **base)]
+    results = analyze(rec)
+    for r in results:
+        r.data = None
+    return results, _result_rows(task, campaign, base, results)
+
+
+def _result_rows(task: Task, campaign: str, base: dict, results: list) -> list[dict]:
     rows = []
-    for r in analyze(rec):
+    for r in results:
         # steps count from 1, as in rig analyze's text and JSON
         step = {"step": r.index + 1, "step_kind": r.kind,
                 "frequency_hz": r.frequency_hz or None}

@@ -51,7 +51,7 @@ def paper_runs(*, quick: bool = False) -> list[Run]:
             text = text.replace("modulation_frequency: 0.003 Hz", "modulation_frequency: 0.05 Hz")
             text = text.replace("settle: 5 s, record: 10 s", "settle: 1 s, record: 1 s")
         runs.append(Run(fig, float(spring), float(preload), freq,
-                        run_task(path, text, "sim", path.stem)))
+                        run_task(path, text, "sim", path.stem, rows="outcome")))
 
     for spring, _ in SPRINGS:
         add("3", f"dwell-fig3-26hz-k{spring}kN-p0.95.yaml", spring, "0.95", 26.0)

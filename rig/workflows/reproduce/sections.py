@@ -62,13 +62,21 @@ def orbit_curve(motor, frequency_hz: float, orbit, samples: int = 256):
     return t, g * motor.length, gp * motor.length * motor.omega0
 
 
-def _dwell(run, results):
+def dwell_item(results) -> dict:
+    """A dwell run's result: its step's last result."""
     [r] = [x for x in results if x.kind == "dwell"]
-    return r.results[-1], r.series
+    return r.results[-1]
 
 
-def dwell_sections(runs, analysed, motor_of, save) -> list[Section]:
-    """Figs 3 and 4: the dwells at 26 Hz, 30.4 mN."""
+def sweep_result(results):
+    """A sweep run's level sweep step result."""
+    [r] = [x for x in results if x.kind == "level_sweep"]
+    return r
+
+
+def dwell_sections(runs, analysed, motor_of, save, orbits=exact_orbits) -> list[Section]:
+    """Figs 3 and 4: the dwells at 26 Hz, 30.4 mN; ``orbits``: how the exact orbits at a
+    drive are had (:mod:`rig.workflows.reproduce.orbits`)."""
     out = []
     for fig, preload, statement in (
             ("3", 0.95, "Fig. 3 (26 Hz, preload ratio 0.95; measured): with the softest axial "
@@ -82,21 +90,22 @@ def dwell_sections(runs, analysed, motor_of, save) -> list[Section]:
         f = Figure(figsize=(10, 3.4))
         ax_t, ax_p = f.subplots(1, 2)
         for run in [r for r in runs if r.figure == fig]:
-            item, series = _dwell(run, analysed[run.task.key])
+            item = dwell_item(analysed[run.task.key])
+            [series] = [x.series for x in analysed[run.task.key] if x.kind == "dwell"]
             motor = motor_of(run)
             force = item["excitation_mN"] * 1e-3
-            orbits = exact_orbits(motor, 26.0, force)
+            stable = orbits(motor, 26.0, force)
             v = item["velocity_amplitude_mm_s"]
-            near = min(orbits, key=lambda o: abs(o.velocity_amplitude * 1e3 - v), default=None)
+            near = min(stable, key=lambda o: abs(o.velocity_amplitude * 1e3 - v), default=None)
             th = None if near is None else near.velocity_amplitude * 1e3
             k = f"k_d {run.spring_kn_m:g} kN/m (kappa {kappa_of(run.spring_kn_m):g})"
-            shown = "; ".join(f"{o.velocity_amplitude * 1e3:.1f}" for o in orbits)
+            shown = "; ".join(f"{o.velocity_amplitude * 1e3:.1f}" for o in stable)
             if item.get("periodic", True):
                 sim, diff = f"{v:.1f}", _pct(v, th) + " (from the nearest)"
             else:  # no steady state to compare with an orbit
                 sim, diff = f"{v:.1f}, not periodic at the drive frequency", "n/a"
                 near = None
-                if orbits:
+                if stable:
                     sec.notes.append(
                         f"{k}: started from rest, the simulated rig ends in motion that is not "
                         f"periodic at 26 Hz (cross-well), although a stable orbit of "
@@ -160,7 +169,7 @@ def _fig3_shape(series, f: float) -> list[dict]:
              "difference": f"{((peak / (w * w * x) - 1) * 100 - 21.2):+.1f} points"}]
 
 
-def sweep_sections(runs, analysed, motor_of, save) -> list[Section]:
+def sweep_sections(runs, analysed, motor_of, save, orbits=exact_orbits) -> list[Section]:
     """Figs 5 and 7: the 24 level sweeps against the exact branches."""
     out = []
     for fig, freq in (("5", 16.0), ("7", 26.0)):
@@ -176,7 +185,7 @@ def sweep_sections(runs, analysed, motor_of, save) -> list[Section]:
         at30 = {}
         for ax, (spring, kappa) in zip(axes, SPRINGS, strict=True):
             for run in [r for r in runs if r.figure == fig and r.spring_kn_m == float(spring)]:
-                [r] = [x for x in analysed[run.task.key] if x.kind == "level_sweep"]
+                r = sweep_result(analysed[run.task.key])
                 c = COLOURS[run.preload]
                 w = r.windows
                 for d, mk in (("up", "^"), ("down", "v")):
@@ -214,7 +223,7 @@ def sweep_sections(runs, analysed, motor_of, save) -> list[Section]:
                 up = [x for x in w if x["direction"] == "up" and x["periodic"]]
                 if up and run.preload == 0.95:
                     near = min(up, key=lambda x: abs(x["excitation_mN"] - 30.0))
-                    th = [o.velocity_amplitude * 1e3 for o in exact_orbits(
+                    th = [o.velocity_amplitude * 1e3 for o in orbits(
                         motor_of(run), freq, 30e-3)]
                     at30[kappa] = (near["velocity_amplitude_mm_s"], max(th, default=np.nan))
             ax.set_title(f"kappa {kappa:g} (k_d {spring} kN/m)", fontsize=8)

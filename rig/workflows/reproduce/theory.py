@@ -7,10 +7,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from rig.workflows.reproduce.orbits import FIG6
 from rig.workflows.reproduce.sections import COLOURS, Section, exact_orbits, orbit_curve
 
 
-def fig6_section(motor_at, save) -> Section:
+def fig6_section(motor_at, save, orbits=exact_orbits) -> Section:
     sec = Section("6", "Figure 6: coexisting responses, kappa 0.0053, 16 Hz, 5.82 mN",
                   "Fig. 6 (eq 4.10 integrated): the three preloads give responses of very "
                   "different amplitudes; at preload ratio 1.10 the motor is bistable, the level "
@@ -18,22 +19,23 @@ def fig6_section(motor_at, save) -> Section:
                   "either offset) are possible.")
     f = Figure(figsize=(10, 3.4))
     ax_t, ax_p = f.subplots(1, 2)
-    for p in (0.75, 0.95, 1.10):
-        motor = motor_at(42.1e3, p)
-        orbits = exact_orbits(motor, 16.0, 5.82e-3)
-        kinds = sorted({o.family for o in orbits})
+    spring, preloads, freq, force = FIG6
+    for p in preloads:
+        motor = motor_at(spring, p)
+        stable = orbits(motor, freq, force)
+        kinds = sorted({o.family for o in stable})
         sec.rows.append({"what": f"preload {p:g}: stable exact orbits (velocity mm/s, offset "
                                  "mm)", "paper": "", "theory": "; ".join(
                                      f"{o.family} {o.velocity_amplitude * 1e3:.1f}, "
-                                     f"{o.offset * 1e3:+.2f}" for o in orbits),
+                                     f"{o.offset * 1e3:+.2f}" for o in stable),
                          "simulated rig": "", "difference": ""})
         if p == 1.10:
-            ok = kinds == ["asymmetric"] and len(orbits) >= 2
+            ok = kinds == ["asymmetric"] and len(stable) >= 2
             sec.notes.append(f"Preload 1.10: the stable orbits are {', '.join(kinds)} "
-                             f"({len(orbits)}): " + ("as the paper says, asymmetric only, in "
+                             f"({len(stable)}): " + ("as the paper says, asymmetric only, in "
                              "mirror pairs." if ok else "not what the paper says."))
-        for o in orbits:
-            t, d, v = orbit_curve(motor, 16.0, o)
+        for o in stable:
+            t, d, v = orbit_curve(motor, freq, o)
             style = "--" if o.family == "asymmetric" else "-"
             ax_t.plot(np.concatenate([t, t + t[-1] + t[1]]) * 1e3, np.tile(d, 2) * 1e3, style,
                       color=COLOURS[p], lw=1)
