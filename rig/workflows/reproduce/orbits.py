@@ -12,7 +12,7 @@ zero, so the list and the sections cannot drift apart unseen).
 
 from __future__ import annotations
 
-from rig.workflows.reproduce.sections import dwell_item, exact_orbits, sweep_result
+from rig.workflows.reproduce.sections import dwell_step, exact_orbits, sweep_result
 
 #: Fig. 6's drive: 16 Hz, 5.82 mN, the softest suspension (42.1 kN/m) at three preloads.
 FIG6 = (42.1e3, (0.75, 0.95, 1.10), 16.0, 5.82e-3)
@@ -23,7 +23,7 @@ def wanted(runs, analysed, motor_of, motor_at) -> list[tuple]:
     out = []
     for run in runs:
         if run.figure in ("3", "4"):
-            item = dwell_item(analysed[run.task.key])
+            item = dwell_step(analysed[run.task.key]).results[-1]
             out.append((motor_of(run), 26.0, item["excitation_mN"] * 1e-3))
         elif run.preload == 0.95:
             r = sweep_result(analysed[run.task.key])

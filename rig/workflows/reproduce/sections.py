@@ -62,10 +62,10 @@ def orbit_curve(motor, frequency_hz: float, orbit, samples: int = 256):
     return t, g * motor.length, gp * motor.length * motor.omega0
 
 
-def dwell_item(results) -> dict:
-    """A dwell run's result: its step's last result."""
+def dwell_step(results):
+    """A dwell run's dwell step result (its last result is the steady response)."""
     [r] = [x for x in results if x.kind == "dwell"]
-    return r.results[-1]
+    return r
 
 
 def sweep_result(results):
@@ -90,8 +90,8 @@ def dwell_sections(runs, analysed, motor_of, save, orbits=exact_orbits) -> list[
         f = Figure(figsize=(10, 3.4))
         ax_t, ax_p = f.subplots(1, 2)
         for run in [r for r in runs if r.figure == fig]:
-            item = dwell_item(analysed[run.task.key])
-            [series] = [x.series for x in analysed[run.task.key] if x.kind == "dwell"]
+            step = dwell_step(analysed[run.task.key])
+            item, series = step.results[-1], step.series
             motor = motor_of(run)
             force = item["excitation_mN"] * 1e-3
             stable = orbits(motor, 26.0, force)
