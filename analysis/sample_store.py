@@ -125,7 +125,7 @@ class SampleStore:
         self._drive = None if drives is not None else (drive_index, drive)
         if raw is not None:
             self._starts = np.concatenate([[0], np.cumsum(raw.count)])
-        self._cached: tuple[int, list] = (-1, [])
+        self._cached: tuple[tuple[int, int] | None, bytes] = (None, b"")
 
     @classmethod
     def loaded(cls, channels: int, index, data, block_index, flags, drive_index, drive):
@@ -223,36 +223,30 @@ class SampleStore:
         return first, n, fl, vals
 
     def _blocks(self, table: BlockTable, b0: int, b1: int, decode: Callable) -> list:
-        """The decoded blocks b0 .. b1 - 1 of ``table``, chunk by chunk (the last chunk's
-        messages kept for the next call)."""
+        """The decoded blocks b0 .. b1 - 1 of ``table``, each sliced from its chunk's records
+        where the log's walk found it."""
         out = []
         with open_log(self.path) as fh:
-            for c in np.unique(table.chunk[b0:b1]):
+            for b in range(b0, b1):
                 try:
-                    msgs = self._chunk(fh, table, int(c))
+                    data = self._chunk(fh, table, int(table.chunk[b]))
                 except LogError as exc:  # the file changed since it was walked
                     raise LogError(f"{self.path}: {exc}") from None
-                base = int(np.searchsorted(table.chunk, c, side="left"))
-                end = int(np.searchsorted(table.chunk, c, side="right"))
-                for b in range(max(b0, base), min(b1, end)):
-                    try:
-                        out.append(decode(self._proto, msgs[b - base]))
-                    except (ValueError, IndexError) as exc:
-                        raise LogError(f"{self.path}: logged block {b} does not decode "
-                                       f"({exc})") from None
+                at = int(table.offset[b])
+                try:
+                    out.append(decode(self._proto, data[at:at + int(table.size[b])]))
+                except (ValueError, IndexError) as exc:
+                    raise LogError(f"{self.path}: logged block {b} does not decode "
+                                   f"({exc})") from None
         return out
 
-    def _chunk(self, fh, table: BlockTable, c: int) -> list[bytes]:
-        """The messages of ``table``'s blocks in chunk ``c``, in order (the last chunk's kept
-        for the next call)."""
+    def _chunk(self, fh, table: BlockTable, c: int) -> bytes:
+        """The decompressed records of chunk ``c`` of ``table`` (the last one kept for the
+        next block and the next call)."""
         key = (id(table), c)
         if self._cached[0] != key:
-            data = chunk_data(fh, (int(table.chunks[c, 0]), int(table.chunks[c, 1])))
-            lo = int(np.searchsorted(table.chunk, c, side="left"))
-            hi = int(np.searchsorted(table.chunk, c, side="right"))
-            self._cached = (key, [data[o:o + n] for o, n in
-                                  zip(table.offset[lo:hi].tolist(), table.size[lo:hi].tolist(),
-                                      strict=True)])
+            self._cached = (key, chunk_data(fh, (int(table.chunks[c, 0]),
+                                                 int(table.chunks[c, 1]))))
         return self._cached[1]
 
     def _decode_all(self):

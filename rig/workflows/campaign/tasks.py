@@ -111,11 +111,9 @@ def _run(task: Task, campaign: str, folder: Path) -> list[dict]:
                                      summary_log=i.get("log") == "summary")
     motor = proto.motor()
     if i.get("rows") == "outcome":  # its log is analysed later, once (rig reproduce)
-        return [row(task, campaign, log=str(path.relative_to(folder)), outcome=res.outcome,
-                    error=None if res.outcome == "completed" else res.reason,
-                    spring_kN_m=motor.spring_stiffness / 1e3,
-                    preload_ratio=motor.preload_ratio)]
-    rows = log_rows(task, campaign, path, relative_to=folder)
+        rows = [row(task, campaign, log=str(path.relative_to(folder)), outcome="completed")]
+    else:
+        rows = log_rows(task, campaign, path, relative_to=folder)
     for r in rows:
         r.update(spring_kN_m=motor.spring_stiffness / 1e3, preload_ratio=motor.preload_ratio)
         if r["outcome"] == "completed" and res.outcome != "completed":
