@@ -14,6 +14,12 @@ import math
 import re
 import sys
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from rig.files.unit_table import KNOWN
+
+if TYPE_CHECKING:
+    import pint
 
 
 def _import_pint():
@@ -22,17 +28,14 @@ def _import_pint():
     makes. pint asks ``importlib.util.find_spec("dask")``, which answers None while
     ``sys.modules["dask"]`` is None; dask itself is left importable afterwards."""
     if "dask" in sys.modules:  # already imported (a campaign's worker): nothing to save
-        import pint
+        import pint  # noqa: PLC0415 - loaded only for a unit the table does not know
         return pint
     sys.modules["dask"] = None
     try:
-        import pint
+        import pint  # noqa: PLC0415
     finally:
         del sys.modules["dask"]
     return pint
-
-
-pint = _import_pint()
 
 #: The dimensions the product uses, each with its SI unit.
 DIMENSIONS = {
@@ -81,8 +84,10 @@ class QuantityError(ValueError):
 
 @functools.lru_cache(maxsize=1)
 def registry() -> pint.UnitRegistry:
-    """The unit registry, built once per process. pint's own cache (in the user's cache
-    folder) makes that 10 ms instead of 200 ms after the first time."""
+    """The unit registry, built once per process, when a unit is not in
+    :data:`rig.files.unit_table.KNOWN`. pint's own cache (in the user's cache folder) makes
+    that 10 ms instead of 200 ms after the first time."""
+    pint = _import_pint()
     try:
         ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True, cache_folder=":auto:")
     except OSError:  # no writable cache folder: build it from the definitions
@@ -165,29 +170,43 @@ def _parse_text(raw: str, expected: tuple[str, ...]) -> Quantity:
     if unit_text and _UNIT.fullmatch(unit_text) is None:
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {unit_text!r} is "
                             "not a unit (names, '/', '*', '^' with a small power)")
-    ureg = registry()
     gravity = any(e in expected for e in ("acceleration", "sensitivity_accel",
                                           "acceleration_psd"))
     if gravity and _SHOUTED_G.search(unit_text):
         raise QuantityError(f"{raw!r}: 'G' is the gauss, and 'mg' the milligram; did you mean "
                             "g (standard gravity) or milli-g (write 'mg_n' or '0.001 g')?")
     src = _LONE_G.sub("g_n", unit_text) if gravity else unit_text
+    known = KNOWN.get(src)
+    if known is not None:  # pint's answer, without loading pint (rig.files.unit_table)
+        dim, scale = known
+        _check_dimension(raw, dim, not src, expected)
+        return _finite(raw, number * scale, dim)
+    ureg = registry()
     try:
         q = ureg.Quantity(number, ureg.parse_units(src) if src else ureg.dimensionless)
         dim = _dimension_of(q)
         unitless = q.unitless
     except Exception as exc:  # pint raises several unrelated types for bad input
         raise QuantityError(f"cannot read {raw!r} as a quantity ({allowed}): {exc}") from None
-    if dim == "dimensionless" and "dimensionless" not in expected and unitless:
-        example = _example(expected[0])
-        raise QuantityError(f"{raw!r} has no unit; expected {allowed}, e.g. '{example}'")
-    if dim not in expected:
-        raise QuantityError(f"{raw!r} is a {dim}; expected {allowed}")
+    _check_dimension(raw, dim, unitless, expected)
     unit = DIMENSIONS[dim]
     try:
         value = float(q.to(unit).magnitude) if unit else float(q.to("").magnitude)
     except Exception as exc:  # e.g. logarithmic units that do not convert
         raise QuantityError(f"cannot read {raw!r} as {dim}: {exc}") from None
+    return _finite(raw, value, dim)
+
+
+def _check_dimension(raw: str, dim: str, unitless: bool, expected: tuple[str, ...]) -> None:
+    allowed = " or ".join(expected)
+    if dim == "dimensionless" and "dimensionless" not in expected and unitless:
+        example = _example(expected[0])
+        raise QuantityError(f"{raw!r} has no unit; expected {allowed}, e.g. '{example}'")
+    if dim not in expected:
+        raise QuantityError(f"{raw!r} is a {dim}; expected {allowed}")
+
+
+def _finite(raw: str, value: float, dim: str) -> Quantity:
     if not math.isfinite(value):
         raise QuantityError(f"{raw!r} is not a finite number")
     return Quantity(value, dim)

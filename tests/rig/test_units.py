@@ -72,9 +72,10 @@ def test_milli_g_can_be_written_and_grams_stay_grams():
 def test_pint_is_loaded_without_dask_and_dask_still_loads_after_it():
     """rig.files.units keeps pint from importing dask (0.1 s of every command's start); a campaign
     imports dask afterwards, in the same process, and pint still reads units."""
-    script = ("import sys\nimport rig.files.units as u\nbefore = 'dask' in sys.modules\n"
+    script = ("import sys\nimport rig.files.units as u\nureg = u.registry()\n"
+              "before = 'dask' in sys.modules\n"
               "import dask, distributed\nimport pint.compat\n"
-              "print(before, pint.compat.HAS_DASK, u.registry()('16 Hz').to('1/s').magnitude)")
+              "print(before, pint.compat.HAS_DASK, ureg('16 Hz').to('1/s').magnitude)")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          timeout=60, check=True)
     assert out.stdout.split() == ["False", "False", "16.0"], out.stdout + out.stderr

@@ -1,6 +1,6 @@
 """Every verb loads only what it uses: each runs in a fresh interpreter, and the libraries it
 must not load are looked for in ``sys.modules`` afterwards (a library loaded is start-up time a
-person waits for: scipy.signal 1.3 s, numba 0.3 s and more, matplotlib 0.5 s)."""
+person waits for: scipy.signal 1.3 s, numba 0.3 s and more, matplotlib 0.5 s, pint 0.17 s)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden" / "rig-log-3-dwell.mcap"
 HEAVY = ("numpy", "scipy", "scipy.signal", "scipy.optimize", "numba", "matplotlib", "dask",
-         "distributed", "pyarrow", "foxglove", "pydantic")
+         "distributed", "pyarrow", "foxglove", "pydantic", "pint")
 SCRIPT = f"""
 import contextlib, io, json, sys
 HEAVY = {HEAVY!r}
@@ -37,14 +37,14 @@ def _loaded(*argv: str, cwd: Path) -> tuple[int, set[str]]:
 
 
 @pytest.mark.parametrize(("argv", "forbidden"), [
-    (("--help",), {"numpy", "scipy", "numba", "matplotlib", "pydantic"}),
+    (("--help",), {"numpy", "scipy", "numba", "matplotlib", "pydantic", "pint"}),
     (("check", "protocols/sweep-16hz-k42.1kN-p0.95.yaml"),
-     {"numba", "scipy.signal", "matplotlib", "dask", "foxglove"}),
-    (("info", str(GOLDEN)), {"numba", "scipy", "matplotlib", "dask"}),
+     {"numba", "scipy.signal", "matplotlib", "dask", "foxglove", "pint"}),
+    (("info", str(GOLDEN)), {"numba", "scipy", "matplotlib", "dask", "pint"}),
     (("predict", "--frequency", "16Hz", "--spring", "42.1kN/m", "--preload-ratio", "0.95",
-      "--excitation", "5mN"), {"matplotlib", "dask", "scipy.signal"}),
+      "--excitation", "5mN"), {"matplotlib", "dask", "scipy.signal", "pint"}),
     (("run", "protocols/dwell-fig3-26hz-k42.1kN-p0.95.yaml", "--yes", "--quiet"),
-     {"scipy.signal", "matplotlib", "dask"}),
+     {"scipy.signal", "matplotlib", "dask", "pint"}),
 ], ids=["help", "check", "info", "predict", "run"])
 def test_a_verb_loads_only_what_it_uses(argv, forbidden, tmp_path):
     args = [a if not a.startswith("protocols/") else str(ROOT / a) for a in argv]
