@@ -33,7 +33,7 @@ def _reproduce(args, out, t0: float, client, address: str) -> int:
     from rig.workflows.campaign.store import ResultStore
     from rig.workflows.campaign.tasks import analysed_rows
     from rig.workflows.reproduce.html import write_report
-    from rig.workflows.reproduce.orbits import ExactOrbits, wanted
+    from rig.workflows.reproduce.orbits import ExactOrbits, ahead, from_dwells
     from rig.workflows.reproduce.runs import paper_runs
     from rig.workflows.reproduce.sections import dwell_sections, save_into, sweep_sections
     from rig.workflows.reproduce.theory import fig6_section, fig8_section
@@ -61,11 +61,6 @@ def _reproduce(args, out, t0: float, client, address: str) -> int:
     logs = [folder / store.rows([r.task.key])[0]["log"] for r in runs]
     futures = client.map(analysed_rows, [r.task for r in runs], ["reproduce"] * len(runs), logs,
                          relative_to=folder, pure=False)
-    analysed = {}
-    with store.locked():
-        for r, (results, rows) in zip(runs, client.gather(futures), strict=True):
-            store.put(r.task.key, rows)
-            analysed[r.task.key] = results
     rig, _ = load_rig()
 
     def motor_of(run):
@@ -74,8 +69,16 @@ def _reproduce(args, out, t0: float, client, address: str) -> int:
     def motor_at(spring, preload):
         return rig.motor(spring_stiffness=spring, preload_ratio=preload)
 
-    orbits = ExactOrbits()  # the theory the sections compare with, made on the cluster
-    orbits.compute(client, wanted(runs, analysed, motor_of, motor_at))
+    # the theory the sections compare with, made on the cluster: behind the analyses, and
+    # each dwell's from its own analysis (rig.workflows.reproduce.orbits)
+    orbits = ExactOrbits()
+    orbits.submit(client, ahead(runs, motor_of, motor_at))
+    analysed = {}
+    with store.locked():
+        for r, (results, rows) in zip(runs, client.gather(futures), strict=True):
+            store.put(r.task.key, rows)
+            analysed[r.task.key] = results
+    orbits.add(from_dwells(runs, analysed, motor_of))
     save = save_into(out)
     sections = dwell_sections(runs, analysed, motor_of, save, orbits)
     sections += sweep_sections(runs, analysed, motor_of, save, orbits)

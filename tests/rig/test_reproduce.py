@@ -42,6 +42,18 @@ def test_the_report_opens_whole_in_a_browser(tmp_path, monkeypatch):
     # every exact orbit the sections drew was made on the cluster ahead of them
     [theory] = made
     assert theory.computed_here == 0 and len(theory._known) >= 8 + 3
+    # a dwell's orbits, read off its analysis's diagram, are those made for the drive alone
+    from rig.workflows.reproduce.orbits import SWEEP_FORCE
+    from rig.workflows.reproduce.sections import exact_orbits
+
+    dwells = [k for k in theory._known if k[1] == 26.0 and k[2] != SWEEP_FORCE]
+    assert len(dwells) == 8
+    for key in dwells[:2]:  # the stiffest spring's, of Fig. 3 and of Fig. 4
+        alone = exact_orbits(*key)
+        assert len(alone) == len(theory._known[key]) >= 1, key
+        for a, b in zip(alone, theory._known[key], strict=True):
+            assert a.family == b.family
+            assert a.velocity_amplitude == pytest.approx(b.velocity_amplitude, rel=1e-9)
     # the runs wrote one row each; the store holds each log's analysis rows, made once
     from rig.workflows.campaign.store import ResultStore
 
