@@ -17,7 +17,7 @@ from rig.errors import UsageError
 def main(args) -> int:
     from rig.files.config import load_rig
     from rig.files.current import accept, resolve
-    from rig.session.assemble import say
+    from rig.session.say import say
 
     path = Path(args.revision)
     if not path.is_file():

@@ -39,7 +39,7 @@ def options(args):
 def main(args) -> int:
     from rig.files.config import builtin_rig_path
     from rig.run.prompts import AutoConfirm
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.subscribers.console import ConsolePrompter
     from rig.workflows.calibration import WORKFLOWS, calibrate
 

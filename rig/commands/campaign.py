@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 def run_and_report(tasks, folder: Path, name: str, args) -> int:
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.workflows.campaign.executor import run_tasks, scheduler_address
     from rig.workflows.campaign.store import ResultStore
 
@@ -30,7 +30,7 @@ def run_and_report(tasks, folder: Path, name: str, args) -> int:
 
 
 def main(args) -> int:
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.workflows.campaign.build import tasks_of
     from rig.workflows.campaign.spec import load_campaign
 

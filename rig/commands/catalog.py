@@ -22,7 +22,7 @@ SHOWN = ("start_utc", "outcome", "protocol", "spring_kN_m", "preload_ratio", "op
 
 def main(args) -> int:
     from rig.offline import catalog as cat
-    from rig.session.assemble import say
+    from rig.session.say import say
 
     archive = Path(args.archive)
     if not archive.is_dir():

@@ -69,7 +69,7 @@ def _plot_profiles(pl, folder: str) -> None:
     from analysis.plots import save
     from analysis.profile_figure import profile_figure
     from rig.commands.common import output_folder
-    from rig.session.assemble import say
+    from rig.session.say import say
 
     output_folder(folder, "--plot")
     proto = pl.protocol

@@ -30,7 +30,7 @@ def _identity(p: Path) -> dict:
 
 def main(args) -> int:
     from rig.commands.campaign import run_and_report
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.workflows.campaign.tasks import Task
 
     logs = logs_of(args.logs)

@@ -8,7 +8,7 @@ import sys
 
 def main(args) -> int:
     from rig.offline.report import report_log
-    from rig.session.assemble import say
+    from rig.session.say import say
 
     say(f"report: {report_log(args.log, args.out)}", sys.stdout)
     return 0

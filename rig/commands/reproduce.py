@@ -28,7 +28,7 @@ def main(args) -> int:
 def _reproduce(args, out, t0: float, client, address: str) -> int:
     from rig.files.config import load_rig
     from rig.run.metadata import software_version
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.workflows.campaign.executor import run_tasks
     from rig.workflows.campaign.store import ResultStore
     from rig.workflows.campaign.tasks import analysed_rows

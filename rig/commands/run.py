@@ -19,7 +19,8 @@ EXIT_CODES = {"completed": 0, "error": 3, "aborted": 4, "interrupted": 130}
 def main(args) -> int:
     from rig.planning.plan import plan
     from rig.run.prompts import AutoConfirm
-    from rig.session.assemble import run_protocol, say
+    from rig.session.assemble import run_protocol
+    from rig.session.say import say
     from rig.subscribers.console import ConsolePrompter, LiveDisplay
 
     proto = load(args)
@@ -78,7 +79,7 @@ def main(args) -> int:
 
 def _live_view(address: str):
     """The live view's server, started before anything runs, with a warning off loopback."""
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.subscribers.live_view import LiveView, parse_address
 
     try:
@@ -108,7 +109,7 @@ def next_steps(outcome: str, log) -> str:
 
 def _supervised(args, proto) -> int:
     """Run the worker under the supervisor (``rig.session.supervisor``); say what it saw."""
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.session.supervisor import supervise
 
     # the worker is this very command with --worker: no option of rig run can be lost

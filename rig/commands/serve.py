@@ -9,7 +9,7 @@ from rig.errors import UsageError
 
 def main(args) -> int:
     from rig.offline.replay import Replay
-    from rig.session.assemble import say
+    from rig.session.say import say
     from rig.subscribers.live_view import parse_address
 
     try:

@@ -8,7 +8,6 @@ engine for a plan and a backend with the subscribers they choose.
 from __future__ import annotations
 
 import contextlib
-import os
 import re
 import sys
 import time
@@ -33,6 +32,7 @@ from rig.run.metadata import audit_record, build_metadata, safety_record
 from rig.run.prompts import AutoConfirm, Prompter
 from rig.run.settings import EngineSettings
 from rig.run.signals import stop_on_signals
+from rig.session.say import say
 from rig.session.supervisor import announce
 from rig.subscribers.live_response import LiveResponse
 from rig.subscribers.recorder import CHUNK_SECONDS, Recorder
@@ -151,25 +151,6 @@ def create_log(out: str | None, protocol_name: str) -> tuple[Path, BinaryIO]:
             raise UsageError(f"--out {folder}: cannot create the log there "
                              f"({exc.strerror or exc})") from None
     raise UsageError(f"{folder}: no free log name for {stem} (10,000 runs in one second?)")
-
-
-def say(text: str, stream) -> None:
-    """Print for a person; a closed pipe or a dead terminal silences the stream for the rest of
-    the process (it is pointed at the null device) instead of ending the run."""
-    try:
-        print(text, file=stream, flush=True)
-    except (OSError, ValueError):  # BrokenPipeError, EIO after SIGHUP, a closed file
-        silence(stream)
-
-
-def silence(stream) -> None:
-    try:
-        fd = stream.fileno()
-        null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(null, fd)
-        os.close(null)
-    except (OSError, ValueError):
-        pass
 
 
 def run_protocol(plan: Plan, *, backend_spec: str = "sim", out: str | None = None,
