@@ -49,6 +49,18 @@ EXTEND = 3
 @njit(cache=True, nogil=True)
 def _settle(starts, eta, eta_a, a, b, z, omega, periods, steps, keep, out, peaks):
     h = 2.0 * math.pi / omega / steps
+    # The drive at each step's start and middle, the same every period (the phase restarts at
+    # 0 each period and advances by the same additions): made once, not 3 cosines a step. A
+    # step's end is the next step's start (tau + h is the next tau, the same float), so the
+    # values are bit for bit those computed in the loop.
+    drive = np.empty(steps + 1)
+    drive_half = np.empty(steps)
+    tau = 0.0
+    for k in range(steps):
+        drive[k] = z * math.cos(omega * tau)
+        drive_half[k] = z * math.cos(omega * (tau + 0.5 * h))
+        drive[k + 1] = z * math.cos(omega * (tau + h))
+        tau += h
     for i in range(starts.shape[0]):
         g, gp = starts[i, 0], starts[i, 1]
         for n in range(periods):
@@ -57,12 +69,9 @@ def _settle(starts, eta, eta_a, a, b, z, omega, periods, steps, keep, out, peaks
                 out[i, n - periods + keep, 0] = g
                 out[i, n - periods + keep, 1] = gp
                 peaks[i, n - periods + keep] = abs(gp)
-            tau = 0.0
-            for _ in range(steps):
+            for k in range(steps):
                 # classical RK4 of g'' + eta g' + eta_a g'|g'| + a g + b g^3 = z cos(omega tau)
-                c0 = z * math.cos(omega * tau)
-                ch = z * math.cos(omega * (tau + 0.5 * h))
-                c1 = z * math.cos(omega * (tau + h))
+                c0, ch, c1 = drive[k], drive_half[k], drive[k + 1]
                 k1g, k1v = gp, c0 - eta * gp - eta_a * gp * abs(gp) - a * g - b * g * g * g
                 g2, v2 = g + 0.5 * h * k1g, gp + 0.5 * h * k1v
                 k2g, k2v = v2, ch - eta * v2 - eta_a * v2 * abs(v2) - a * g2 - b * g2 * g2 * g2
@@ -72,7 +81,6 @@ def _settle(starts, eta, eta_a, a, b, z, omega, periods, steps, keep, out, peaks
                 k4g, k4v = v4, c1 - eta * v4 - eta_a * v4 * abs(v4) - a * g4 - b * g4 * g4 * g4
                 g += h / 6.0 * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
                 gp += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-                tau += h
                 if last and abs(gp) > peaks[i, n - periods + keep]:
                     peaks[i, n - periods + keep] = abs(gp)
             if not (abs(g) < 1e6 and abs(gp) < 1e6):  # escaped: not an attractor of the beam
