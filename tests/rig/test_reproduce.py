@@ -43,10 +43,9 @@ def test_the_report_opens_whole_in_a_browser(tmp_path, monkeypatch):
     [theory] = made
     assert theory.computed_here == 0 and len(theory._known) >= 8 + 3
     # a dwell's orbits, read off its analysis's diagram, are those made for the drive alone
-    from rig.workflows.reproduce.orbits import SWEEP_FORCE
-    from rig.workflows.reproduce.sections import exact_orbits
+    from rig.workflows.reproduce.sections import AMPLIFICATION_FORCE, exact_orbits
 
-    dwells = [k for k in theory._known if k[1] == 26.0 and k[2] != SWEEP_FORCE]
+    dwells = [k for k in theory._known if k[1] == 26.0 and k[2] != AMPLIFICATION_FORCE]
     assert len(dwells) == 8
     for key in dwells[:2]:  # the stiffest spring's, of Fig. 3 and of Fig. 4
         alone = exact_orbits(*key)

@@ -10,8 +10,8 @@ continuation of about half a second to a second.
   and that start besides. :func:`from_dwells` reads the orbits at the level off it.
 - The others do not depend on any analysis: :func:`ahead` lists them, and
   :meth:`ExactOrbits.submit` puts them on the cluster behind the logs' analyses, so they fill
-  its last seconds instead of following them (each sweep at preload 0.95 is asked for; the
-  sections draw those whose up sweep has periodic windows).
+  its last seconds instead of following them (Fig. 5's two sweeps of its amplification at
+  30 mN are asked for; the section uses them when their up sweeps have periodic windows).
 
 The sections then look each one up. A drive neither submitted nor read off a dwell's analysis
 is computed where it is asked (:attr:`ExactOrbits.computed_here` counts them: a test holds it
@@ -20,18 +20,23 @@ at zero, so the lists and the sections cannot drift apart unseen).
 
 from __future__ import annotations
 
-from rig.workflows.reproduce.sections import dwell_step, exact_orbits
+from rig.workflows.reproduce.sections import (
+    AMPLIFICATION,
+    AMPLIFICATION_FORCE,
+    dwell_step,
+    exact_orbits,
+    kappa_of,
+)
 
 #: Fig. 6's drive: 16 Hz, 5.82 mN, the softest suspension (42.1 kN/m) at three preloads.
 FIG6 = (42.1e3, (0.75, 0.95, 1.10), 16.0, 5.82e-3)
-#: The level of the sweeps' compared orbits, N.
-SWEEP_FORCE = 30e-3
 
 
 def ahead(runs, motor_of, motor_at) -> list[tuple]:
     """(motor, frequency Hz, force N) of the orbits that do not wait for an analysis."""
-    out = [(motor_of(run), run.frequency_hz, SWEEP_FORCE) for run in runs
-           if run.figure in ("5", "7") and run.preload == 0.95]
+    out = [(motor_of(run), run.frequency_hz, AMPLIFICATION_FORCE) for run in runs
+           if run.figure == "5" and run.preload == 0.95
+           and kappa_of(run.spring_kn_m) in AMPLIFICATION]
     spring, preloads, freq, force = FIG6
     return out + [(motor_at(spring, p), freq, force) for p in preloads]
 

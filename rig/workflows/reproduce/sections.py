@@ -31,6 +31,12 @@ class Section:
     notes: list[str] = field(default_factory=list)
 
 
+#: Fig. 5's amplification at 30 mN, preload 0.95: from kappa 0.0426 to 0.0053 (the sweeps
+#: whose exact orbits at that level the report compares), and the level, N.
+AMPLIFICATION = (0.0426, 0.0053)
+AMPLIFICATION_FORCE = 30e-3
+
+
 def kappa_of(spring_kn_m: float) -> float:
     return dict((float(s), k) for s, k in SPRINGS)[spring_kn_m]
 
@@ -221,10 +227,10 @@ def sweep_sections(runs, analysed, motor_of, save, orbits=exact_orbits) -> list[
                                           f"{b.velocity_amplitude * 1e3:.0f} mm/s",
                                 "simulated rig": "", "difference": ""})
                 up = [x for x in w if x["direction"] == "up" and x["periodic"]]
-                if up and run.preload == 0.95:
+                if up and run.preload == 0.95 and fig == "5" and kappa in AMPLIFICATION:
                     near = min(up, key=lambda x: abs(x["excitation_mN"] - 30.0))
                     th = [o.velocity_amplitude * 1e3 for o in orbits(
-                        motor_of(run), freq, 30e-3)]
+                        motor_of(run), freq, AMPLIFICATION_FORCE)]
                     at30[kappa] = (near["velocity_amplitude_mm_s"], max(th, default=np.nan))
             ax.set_title(f"kappa {kappa:g} (k_d {spring} kN/m)", fontsize=8)
             ax.set_xlabel("excitation F_m (mN)")
@@ -238,8 +244,9 @@ def sweep_sections(runs, analysed, motor_of, save, orbits=exact_orbits) -> list[
         f.suptitle(f"Fig. {fig} on the simulated rig: {freq:g} Hz", fontsize=9)
         f.tight_layout()
         sec.images.append(save(f, f"fig{fig}.png"))
-        if fig == "5" and 0.0426 in at30 and 0.0053 in at30:
-            m, t = at30[0.0053][0] / at30[0.0426][0], at30[0.0053][1] / at30[0.0426][1]
+        if all(k in at30 for k in AMPLIFICATION):
+            low, high = (at30[k] for k in AMPLIFICATION)
+            m, t = high[0] / low[0], high[1] / low[1]
             sec.rows.insert(0, {"what": "amplification at 30 mN, preload 0.95, kappa 0.0426 -> "
                                 "0.0053 (up sweep)", "paper": "3.6 (measured)",
                                 "theory": f"{t:.2f}", "simulated rig": f"{m:.2f}",
