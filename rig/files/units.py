@@ -1,7 +1,9 @@
 """Quantities as people write them (``16 Hz``, ``30.4 mN``, ``0.5 g``, ``42.1 kN/m``), in SI.
 
 The text is read by a strict grammar first: one plain decimal number, then a unit expression
-(``mm/s/V``, ``kg/m^3``, ``V/(m/s^2)``) that pint resolves. Nothing is ever evaluated as
+(``mm/s/V``, ``kg/m^3``, ``V/(m/s^2)``) that pint resolves (the common ones are looked up in
+:mod:`rig.files.unit_table`, pint's own answers, so that pint is imported only for a unit
+written otherwise). Nothing is ever evaluated as
 arithmetic: ``9**9**9 mN`` or ``10**400 mN`` is refused at once, not computed. This module
 adds what a vibration lab means: ``g`` next to an acceleration is standard gravity (pint reads
 it as the gram), and an excitation may be given as a modal force or as a base acceleration.
@@ -23,16 +25,17 @@ if TYPE_CHECKING:
 
 
 def _import_pint():
-    """pint, without the dask it imports whenever dask is installed (campaigns need it): about
-    0.1 s of every command's start, for dask arrays in quantities, which this project never
-    makes. pint asks ``importlib.util.find_spec("dask")``, which answers None while
-    ``sys.modules["dask"]`` is None; dask itself is left importable afterwards."""
+    """pint, imported for the first unit the table does not know, without the dask it imports
+    whenever dask is installed (campaigns need it): about 0.1 s, for dask arrays in quantities,
+    which this project never makes. pint asks ``importlib.util.find_spec("dask")``, which
+    answers None while ``sys.modules["dask"]`` is None; dask itself is left importable
+    afterwards."""
     if "dask" in sys.modules:  # already imported (a campaign's worker): nothing to save
-        import pint  # noqa: PLC0415 - loaded only for a unit the table does not know
+        import pint
         return pint
     sys.modules["dask"] = None
     try:
-        import pint  # noqa: PLC0415
+        import pint
     finally:
         del sys.modules["dask"]
     return pint

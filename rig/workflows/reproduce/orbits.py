@@ -1,8 +1,8 @@
 """The exact orbits the report's sections ask for, made on the cluster beside the analyses.
 
 Each figure compares runs with the stable exact orbits of eq 4.10 at a drive: a dwell's
-measured level, 30 mN on the sweeps at preload 0.95, Fig. 6's three preloads. Each is a
-continuation of about half a second to a second.
+measured level, 30 mN on the two sweeps of Fig. 5's amplification (preload 0.95), Fig. 6's
+three preloads. Each is a continuation of a fraction of a second to a second.
 
 - A dwell's orbits come from its own analysis: to label the dwell's response, the analysis made
   the exact diagram to 1.05 times the measured level with a start of its own at that level
