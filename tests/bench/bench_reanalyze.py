@@ -5,8 +5,10 @@ over ``--rounds`` rounds (3; in the order 1 2, 2 1, 1 2, ...).
 Two archives: 10 sweeps of 10 different specimens (the shipped ``sweep-*.yaml`` at 16 Hz and
 26 Hz), whose exact diagrams are 10 separate computations, and 10 copies of one log, whose
 diagram is computed once per worker process and then reused. Target: 2 workers at least 1.6x
-as fast as 1 on 10 logs. Run: ``python tests/bench/bench_reanalyze.py [--rounds 3]``. Not a
-timed test.
+as fast as 1 on 10 logs. ``--paper`` adds the 24 level sweeps of the paper (every shipped
+``sweep-*.yaml``: 24 specimens and drives), an archive large enough that the cluster's fixed
+start and end weigh less. Run: ``python tests/bench/bench_reanalyze.py [--rounds 3]
+[--paper]``. Not a timed test.
 """
 
 from __future__ import annotations
@@ -37,11 +39,13 @@ def stats(xs) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--paper", action="store_true", help="also the paper's 24 sweeps")
     args = ap.parse_args()
-    protocols = sorted((ROOT / "protocols").glob("sweep-*.yaml"))[::2][:10]
+    sweeps = sorted((ROOT / "protocols").glob("sweep-*.yaml"))
+    protocols = sweeps[::2][:10]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        many, one = work / "specimens", work / "copies"
+        many, one, paper = work / "specimens", work / "copies", work / "paper"
         many.mkdir()
         one.mkdir()
         for p in protocols:
@@ -50,9 +54,15 @@ def main() -> None:
         first = sorted(many.glob("*.mcap"))[0]
         for k in range(10):
             shutil.copy(first, one / f"copy{k}.mcap")
-        print(f"rig reanalyze of 10 logs, whole process, s (min / median / max over "
-              f"{args.rounds} rounds)")
-        for name, folder in (("10 specimens", many), ("10 copies of one log", one)):
+        archives = [("10 specimens", many), ("10 copies of one log", one)]
+        if args.paper:
+            paper.mkdir()
+            for p in sweeps:
+                timed(["run", str(p), "--yes", "--quiet", "--out",
+                       str(paper / f"{p.stem}.mcap")], work)
+            archives.append((f"the paper's {len(sweeps)} sweeps", paper))
+        print(f"rig reanalyze, whole process, s (min / median / max over {args.rounds} rounds)")
+        for name, folder in archives:
             times = {1: [], 2: []}
             for r in range(args.rounds):
                 for w in ((1, 2) if r % 2 == 0 else (2, 1)):
