@@ -130,13 +130,25 @@ def base_motion(
         accel, sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS, first_index=first_index
     )
     t = (first_index + np.arange(accel.size)) / sample_rate_hz
-    w = 2.0 * math.pi * frequency_hz
-    vel = np.zeros(accel.size)
-    disp = np.zeros(accel.size)
+    return motion_of(base_phasors(fit, ac_coupling_hz), t, frequency_hz)
+
+
+def base_phasors(fit, ac_coupling_hz: float | None) -> np.ndarray:
+    """The base acceleration's harmonic phasors from its fit, the AC coupling taken out."""
     phasors = fit.phasors
     if ac_coupling_hz is not None:
         ks = np.arange(1, phasors.size + 1)
-        phasors = phasors / ac_coupling_response(ks * frequency_hz, ac_coupling_hz)
+        phasors = phasors / ac_coupling_response(ks * fit.frequency_hz, ac_coupling_hz)
+    return phasors
+
+
+def motion_of(phasors: np.ndarray, t: np.ndarray, frequency_hz: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and displacement (zero mean) at the times ``t`` (s) of an acceleration with
+    these harmonic phasors."""
+    w = 2.0 * math.pi * frequency_hz
+    vel = np.zeros(t.size)
+    disp = np.zeros(t.size)
     for k, ph_k in enumerate(phasors, start=1):
         amp, ph = abs(ph_k), np.angle(ph_k)
         arg = k * w * t + ph
@@ -215,6 +227,21 @@ def steady_response(
                        first_index=first_index).amplitude
     a2 = fit_harmonics(filtered[half:], sample_rate_hz, frequency_hz, n_harmonics=N_HARMONICS,
                        first_index=first_index + half).amplitude
+    return steady_verdict(fit_v, fit_d, fit_f, (a1, a2),
+                          displacement_reference=displacement_reference,
+                          periodic_tolerance=periodic_tolerance,
+                          min_harmonic_share=min_harmonic_share)
+
+
+def steady_verdict(fit_v, fit_d, fit_f, halves: tuple[float, float], *,
+                   displacement_reference: float = 0.0, periodic_tolerance: float = 0.1,
+                   min_harmonic_share: float = MIN_HARMONIC_SHARE) -> SteadyResponse:
+    """The steady response from the fits :func:`steady_response` makes: of the velocity, the
+    displacement and the low-passed velocity (each with :data:`N_HARMONICS`), and the
+    low-passed velocity's fundamental amplitude over each half of the record (however the
+    fits were made: of the whole record, or a piece at a time)."""
+    frequency_hz = fit_v.frequency_hz
+    a1, a2 = halves
     drift = abs(a1 - a2) / max(a1, a2, 1e-300)
     share = 1.0 - (fit_f.residual_rms / max(fit_f.rms, 1e-300)) ** 2
     aperiodic = 1.0 - share

@@ -8,12 +8,18 @@ from rig.planning.steps.base import RecordedSegment, StepData, StepResult
 
 #: The time-series plot of a steady step shows its last this many seconds.
 PLOT_LAST_S = 0.5
+#: A recorded segment longer than this (s) is analysed a piece at a time
+#: (:mod:`analysis.steady_pieces`): a soak's record is never held whole. Its series for the
+#: figures is then its last ``analysis.steady_pieces.KEEP_S`` seconds.
+PIECES_OVER_S = 60.0
 
 
 def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     """The steady response of one recorded segment, and its series for the plot."""
     from analysis.steady import base_acceleration_amplitude, relative_motion, steady_response
 
+    if seg.columns > PIECES_OVER_S * data.rate:
+        return _steady_item_of_pieces(data, seg)
     f, rate, first = seg.frequency_hz, data.rate, seg.first_index
     v, d = relative_motion(seg.acceleration, seg.velocity, seg.displacement, rate, f,
                            frame=data.frame, first_index=first,
@@ -30,6 +36,38 @@ def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     if not sr.periodic:
         item["note"] = "not periodic at the drive frequency"
     return item, {"t": seg.t, "velocity": v, "displacement": d}
+
+
+def _steady_item_of_pieces(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
+    """:func:`steady_item` of a long segment, read a piece at a time."""
+    import numpy as np
+
+    from analysis.steady_pieces import phase_deg, steady_of_pieces
+    from rig.files.channels import SHOWN
+
+    f = seg.frequency_hz
+    names = seg.further()
+    got = steady_of_pieces(seg.pieces, seg.columns, data.rate, f, frame=data.frame,
+                           first_index=seg.first_index, ac_coupling_hz=data.ac_coupling_hz,
+                           displacement_reference=data.rest_displacement, further=tuple(names))
+    sr, (t0, t1) = got.response, (seg.pieces(0, 1)["t"], seg.pieces(seg.columns - 1,
+                                                                     seg.columns)["t"])
+    item = {"frequency_hz": f, "t_start_s": float(t0[0]), "t_end_s": float(t1[-1]),
+            "excitation_mN": data.participation * got.base_amplitude * 1e3,
+            **{k: x for k, x in sr.as_report().items() if k != "frequency_hz"},
+            "phase_deg": phase_deg(got.velocity_phasor, got.acceleration_phasor, f,
+                                   data.ac_coupling_hz)}
+    pa = got.acceleration_phasor
+    for name in names:
+        _, unit = seg.channel_info[name]
+        label, scale = SHOWN.get(unit, (unit, 1.0))
+        p = got.further[name]
+        item[f"{name}_amplitude_{label}"] = float(abs(p) * scale)
+        item[f"{name}_phase_deg"] = float(np.degrees(np.angle(p / pa))) if abs(pa) > 0 else \
+            float("nan")
+    if not sr.periodic:
+        item["note"] = "not periodic at the drive frequency"
+    return item, got.tail
 
 
 def further_channels(data: StepData, seg: RecordedSegment) -> dict:
