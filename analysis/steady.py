@@ -145,15 +145,20 @@ def base_phasors(fit, ac_coupling_hz: float | None) -> np.ndarray:
 def motion_of(phasors: np.ndarray, t: np.ndarray, frequency_hz: float
               ) -> tuple[np.ndarray, np.ndarray]:
     """Velocity and displacement (zero mean) at the times ``t`` (s) of an acceleration with
-    these harmonic phasors."""
+    these harmonic phasors: harmonic k, ``P_k exp(j k W t)``, integrates to velocity
+    ``Im(P_k z^k) / (k W)`` and displacement ``-Re(P_k z^k) / (k W)^2`` with
+    ``z = exp(j W t)``, whose powers are made by multiplication (two trigonometric calls a
+    sample, not two a harmonic; the rounding grows as k, about 1e-15)."""
     w = 2.0 * math.pi * frequency_hz
     vel = np.zeros(t.size)
     disp = np.zeros(t.size)
+    z1 = np.exp(1j * w * t)
+    z = z1
     for k, ph_k in enumerate(phasors, start=1):
-        amp, ph = abs(ph_k), np.angle(ph_k)
-        arg = k * w * t + ph
-        vel += amp / (k * w) * np.sin(arg)
-        disp -= amp / (k * w) ** 2 * np.cos(arg)
+        c = ph_k * z
+        vel += c.imag / (k * w)
+        disp -= c.real / (k * w) ** 2
+        z = z * z1
     return vel, disp
 
 

@@ -72,19 +72,18 @@ def steady_of_pieces(read: Callable[[int, int], dict], columns: int, rate: float
         raise ValueError(f"frame must be 'lab' or 'table', got {frame!r}")
     step = max(64, int((piece_s or PIECE_S) * rate))
     spans = [(a, min(a + step, columns)) for a in range(0, columns, step)]
-    sums = {name: HarmonicSums(rate, frequency_hz, n) for name, n in
-            (("base", N_HARMONICS), ("amplitude", 3), ("phase", 1))}
-    channels = {name: HarmonicSums(rate, frequency_hz, 1) for name in further}
+    # pass 1: the accelerometer's 15 harmonics (whose leading 3 and 1 are the excitation's and
+    # the phase reference's fits) and each further channel's, one design for all of them
+    inputs = HarmonicSums(rate, frequency_hz, N_HARMONICS, 1 + len(further))
     for a, b in spans:
         p = read(a, b)
-        for s in sums.values():
-            s.add(p["acceleration"], first_index + a)
-        for name, s in channels.items():
-            s.add(p["channels"][name], first_index + a)
-    base = base_phasors(sums["base"].fit(), ac_coupling_hz) if frame == "lab" else None
-    fits = {name: HarmonicSums(rate, frequency_hz, N_HARMONICS) for name in
-            ("velocity", "displacement", "filtered", "first half", "second half")}
-    velocity_1 = HarmonicSums(rate, frequency_hz, 1)
+        inputs.add(np.vstack([p["acceleration"], *(p["channels"][n] for n in further)]),
+                   first_index + a)
+    base = base_phasors(inputs.fit(), ac_coupling_hz) if frame == "lab" else None
+    # pass 2: the relative velocity, displacement and low-passed velocity (one design), and
+    # the low-passed velocity's first half (its second half is the whole less the first)
+    motion = HarmonicSums(rate, frequency_hz, N_HARMONICS, 3)
+    first_half = HarmonicSums(rate, frequency_hz, N_HARMONICS)
     margin, half = int(round(PIECE_MARGIN_S * rate)), columns // 2
     tail_from = max(0, columns - int(round(KEEP_S * rate)))  # read at the call, as PIECE_S
     tail: dict[str, list] = {"t": [], "velocity": [], "displacement": []}
@@ -97,29 +96,26 @@ def steady_of_pieces(read: Callable[[int, int], dict], columns: int, rate: float
             v, d = v - bv, d - bd
         filtered = _lowpassed(v, rate)
         inner = slice(a - lo, b - lo)
-        fits["velocity"].add(v[inner], first_index + a)
-        fits["displacement"].add(d[inner], first_index + a)
-        fits["filtered"].add(filtered[inner], first_index + a)
-        velocity_1.add(v[inner], first_index + a)
-        cut = min(max(half, a), b)  # the halves' border within the piece
-        fits["first half"].add(filtered[a - lo:cut - lo], first_index + a)
-        fits["second half"].add(filtered[cut - lo:b - lo], first_index + cut)
+        motion.add(np.vstack([v[inner], d[inner], filtered[inner]]), first_index + a)
+        if a < half:
+            first_half.add(filtered[a - lo:min(b, half) - lo], first_index + a)
         if b > tail_from:
             keep = slice(max(a, tail_from) - lo, b - lo)
             for key, x in (("t", p["t"]), ("velocity", v), ("displacement", d)):
                 tail[key].append(np.array(x[keep]))
-    response = steady_verdict(fits["velocity"].fit(), fits["displacement"].fit(),
-                              fits["filtered"].fit(), (fits["first half"].fit().amplitude,
-                                                       fits["second half"].fit().amplitude),
+    second_half = motion.signal(2).minus(first_half)
+    response = steady_verdict(motion.fit(0), motion.fit(1), motion.fit(2),
+                              (first_half.fit().amplitude, second_half.fit().amplitude),
                               displacement_reference=displacement_reference)
-    amplitude = sums["amplitude"].fit().amplitude
+    amplitude = inputs.fit(0, 3).amplitude
     if ac_coupling_hz is not None:
         amplitude /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
     return SteadyOfPieces(
         response=response, base_amplitude=amplitude,
-        velocity_phasor=complex(velocity_1.fit().phasors[0]),
-        acceleration_phasor=complex(sums["phase"].fit().phasors[0]),
-        further={name: complex(s.fit().phasors[0]) for name, s in channels.items()},
+        velocity_phasor=complex(motion.fit(0, 1).phasors[0]),
+        acceleration_phasor=complex(inputs.fit(0, 1).phasors[0]),
+        further={name: complex(inputs.fit(1 + i, 1).phasors[0])
+                 for i, name in enumerate(further)},
         tail={key: np.concatenate(parts) if parts else np.empty(0)
               for key, parts in tail.items()})
 

@@ -39,3 +39,31 @@ def test_harmonics_at_or_above_nyquist_are_dropped_as_fit_harmonics_drops_them()
     sums = HarmonicSums(rate, f, 15)
     sums.add(x, 0)
     assert sums.fit().amplitudes.size == fit_harmonics(x, rate, f, n_harmonics=15).amplitudes.size
+
+
+def test_records_sharing_a_design_fewer_harmonics_and_a_second_half():
+    """Several records at once, the leading block for fewer harmonics, and the whole less the
+    first half: each the fit_harmonics of its own record."""
+    rate, f, first = 4266.67, 26.0, 777
+    rng = np.random.default_rng(5)
+    t = (first + np.arange(30_001)) / rate
+    w = 2 * np.pi * f
+    x = np.vstack([np.cos(w * t) + 0.3 * np.sin(2 * w * t) + 0.02 * rng.standard_normal(t.size),
+                   -0.5 + 0.1 * np.cos(3 * w * t + 1.0) + 0.01 * rng.standard_normal(t.size)])
+    half = t.size // 2
+    both, first_half = HarmonicSums(rate, f, 15, signals=2), HarmonicSums(rate, f, 15)
+    for a in range(0, t.size, 7000):
+        b = min(a + 7000, t.size)
+        both.add(x[:, a:b], first + a)
+        if a < half:
+            first_half.add(x[1, a:min(b, half)], first + a)
+    cases = [(both.fit(0), fit_harmonics(x[0], rate, f, n_harmonics=15, first_index=first)),
+             (both.fit(1, 3), fit_harmonics(x[1], rate, f, n_harmonics=3, first_index=first)),
+             (both.fit(0, 1), fit_harmonics(x[0], rate, f, n_harmonics=1, first_index=first)),
+             (both.signal(1).minus(first_half).fit(),
+              fit_harmonics(x[1, half:], rate, f, n_harmonics=15, first_index=first + half))]
+    for part, whole in cases:
+        assert part.amplitudes.size == whole.amplitudes.size
+        np.testing.assert_allclose(part.amplitudes, whole.amplitudes, rtol=1e-9, atol=1e-12)
+        assert part.offset == pytest.approx(whole.offset, rel=1e-9)
+        assert part.residual_rms == pytest.approx(whole.residual_rms, rel=1e-6)
