@@ -4,6 +4,8 @@
   (the same protocol with its triangle at 0.0003 Hz: 3336 s): peak resident memory (the
   kernel's high-water mark of the process, ``ru_maxrss``) and wall time, min / median / max
   over ``--runs`` runs (5); the target is the long log's peak within 1.2x of the short one's.
+- ``rig analyze`` of a dwell whose record is 300 s and 3000 s (a soak: the Fig. 3 dwell's
+  protocol with a longer record), read by pieces: the same figures;
 - a campaign of ``--small`` (20) and of ``--large`` (200) level sweeps on a Dask local cluster
   of 2 workers, each size in a process of its own: the peak of that process (the client: it
   streams the rows to the Parquet table) and of each worker. Short sweeps (a 0.03 Hz
@@ -31,6 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 SWEEP = ROOT / "protocols" / "sweep-16hz-k42.1kN-p0.95.yaml"
+DWELL = ROOT / "protocols" / "dwell-fig3-26hz-k42.1kN-p0.95.yaml"
 
 
 def process(argv: list[str], cwd: Path) -> tuple[float, float]:
@@ -69,6 +72,26 @@ def analyze_logs(work: Path, runs: int) -> None:
               f"{stats([w for w, _ in got])} s, {stats([m for _, m in got], '{:.0f}')} MB")
     print(f"  peak, long against short: {peaks['3336 s'] / peaks['336 s']:.2f}x "
           "(target at most 1.2x)")
+
+
+def analyze_soaks(work: Path, runs: int) -> None:
+    """A dwell's record of 300 s and of 3000 s (the Fig. 3 protocol's), analysed by pieces."""
+    rig = [sys.executable, "-m", "rig.cli"]
+    text = DWELL.read_text().replace("rig: rigs/", f"rig: {DWELL.parent}/rigs/")
+    peaks = {}
+    print("rig analyze of a long dwell, whole process: wall s and peak resident MB, min / "
+          f"median / max over {runs} runs")
+    for record in (300, 3000):
+        proto, log = work / f"soak{record}.yaml", work / f"soak{record}.mcap"
+        soak = text.replace("record: 10 s", f"record: {record} s")
+        assert soak != text
+        proto.write_text(soak)
+        process([*rig, "run", str(proto), "--yes", "--quiet", "--out", str(log)], work)
+        got = [process([*rig, "analyze", str(log)], work) for _ in range(runs)]
+        peaks[record] = statistics.median(m for _, m in got)
+        print(f"  {record} s record ({log.stat().st_size / 1e6:.0f} MB log): "
+              f"{stats([w for w, _ in got])} s, {stats([m for _, m in got], '{:.0f}')} MB")
+    print(f"  peak, long against short: {peaks[3000] / peaks[300]:.2f}x")
 
 
 def campaign_child(n: int, folder: str) -> None:
@@ -140,6 +163,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_analyze:
             analyze_logs(Path(tmp), args.runs)
+            analyze_soaks(Path(tmp), args.runs)
         if not args.skip_campaign:
             campaigns(Path(tmp), args.small, args.large)
 
