@@ -40,10 +40,7 @@ def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
 
 def _steady_item_of_pieces(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     """:func:`steady_item` of a long segment, read a piece at a time."""
-    import numpy as np
-
     from analysis.steady_pieces import phase_deg, steady_of_pieces
-    from rig.files.channels import SHOWN
 
     f = seg.frequency_hz
     names = seg.further()
@@ -57,14 +54,7 @@ def _steady_item_of_pieces(data: StepData, seg: RecordedSegment) -> tuple[dict, 
             **{k: x for k, x in sr.as_report().items() if k != "frequency_hz"},
             "phase_deg": phase_deg(got.velocity_phasor, got.acceleration_phasor, f,
                                    data.ac_coupling_hz)}
-    pa = got.acceleration_phasor
-    for name in names:
-        _, unit = seg.channel_info[name]
-        label, scale = SHOWN.get(unit, (unit, 1.0))
-        p = got.further[name]
-        item[f"{name}_amplitude_{label}"] = float(abs(p) * scale)
-        item[f"{name}_phase_deg"] = float(np.degrees(np.angle(p / pa))) if abs(pa) > 0 else \
-            float("nan")
+    item.update(further_items(seg, got.further, got.acceleration_phasor))
     if not sr.periodic:
         item["note"] = "not periodic at the drive frequency"
     return item, got.tail
@@ -73,23 +63,30 @@ def _steady_item_of_pieces(data: StepData, seg: RecordedSegment) -> tuple[dict, 
 def further_channels(data: StepData, seg: RecordedSegment) -> dict:
     """Each further channel's fundamental at the drive frequency (amplitude in people's
     units, phase to the base acceleration's, degrees)."""
-    import numpy as np
-
     from analysis.harmonics import fit_harmonics
-    from rig.files.channels import SHOWN
 
-    out = {}
     f, first = seg.frequency_hz, seg.first_index
     names = seg.further()
     if not names:
-        return out
+        return {}
     pa = fit_harmonics(seg.acceleration, data.rate, f, n_harmonics=1,
                        first_index=first).phasors[0]
-    for name in names:
+    return further_items(seg, {name: fit_harmonics(seg.channels[name], data.rate, f,
+                                                   n_harmonics=1, first_index=first).phasors[0]
+                               for name in names}, pa)
+
+
+def further_items(seg: RecordedSegment, phasors: dict, pa: complex) -> dict:
+    """The item's fields of the further channels' fundamental ``phasors`` (SI, by name): the
+    amplitude in people's units, and the phase to the base acceleration's ``pa``, degrees."""
+    import numpy as np
+
+    from rig.files.channels import SHOWN
+
+    out = {}
+    for name, p in phasors.items():
         _, unit = seg.channel_info[name]
         label, scale = SHOWN.get(unit, (unit, 1.0))
-        p = fit_harmonics(seg.channels[name], data.rate, f, n_harmonics=1,
-                          first_index=first).phasors[0]
         out[f"{name}_amplitude_{label}"] = float(abs(p) * scale)
         out[f"{name}_phase_deg"] = float(np.degrees(np.angle(p / pa))) if abs(pa) > 0 else \
             float("nan")
@@ -99,18 +96,14 @@ def further_channels(data: StepData, seg: RecordedSegment) -> dict:
 def _phase_deg(data: StepData, seg: RecordedSegment, v) -> float:
     """Phase of the beam's velocity fundamental to the base acceleration's, degrees (the
     accelerometer's AC coupling taken out)."""
-    import numpy as np
-
     from analysis.harmonics import fit_harmonics
-    from analysis.steady import ac_coupling_response
+    from analysis.steady_pieces import phase_deg
 
     f, first = seg.frequency_hz, seg.first_index
     pv = fit_harmonics(v, data.rate, f, n_harmonics=1, first_index=first).phasors[0]
     pa = fit_harmonics(seg.acceleration, data.rate, f, n_harmonics=1,
                        first_index=first).phasors[0]
-    if data.ac_coupling_hz > 0:
-        pa = pa / ac_coupling_response(f, data.ac_coupling_hz)
-    return float(np.degrees(np.angle(pv / pa))) if abs(pa) > 0 else float("nan")
+    return phase_deg(pv, pa, f, data.ac_coupling_hz)
 
 
 def steady_results(data: StepData) -> StepResult:
