@@ -12,8 +12,6 @@ to 1e-9 of the whole record's), in memory of one piece.
 - A fit of fewer harmonics is the leading block of the same sums (its columns are the first of
   the design), so one set of sums serves the 15 harmonics of the base motion, the 3 of the
   excitation and the fundamental of a phase.
-- The design's cosines and sines are the powers of ``exp(j W t)`` (two trigonometric calls a
-  sample, not thirty; their rounding grows as the harmonic's number, about 1e-15).
 - The residual comes from the sums too (``x^T x - c^T A^T x``): in double precision that is
   exact to about 1e-12 of the signal's power, far below the shares the steady analysis tells
   apart.
@@ -25,7 +23,7 @@ import math
 
 import numpy as np
 
-from analysis.harmonics import HarmonicFit
+from analysis.harmonics import HarmonicFit, design_matrix, harmonics_kept
 
 #: Samples whose design matrix is made at once (31 columns for 15 harmonics: 1 MB).
 CHUNK = 4096
@@ -37,22 +35,15 @@ class HarmonicSums:
 
     def __init__(self, sample_rate_hz: float, frequency_hz: float, n_harmonics: int,
                  signals: int = 1) -> None:
-        if not 0 < frequency_hz < sample_rate_hz / 2:
-            raise ValueError(f"frequency {frequency_hz:g} Hz outside (0, Nyquist="
-                             f"{sample_rate_hz / 2:g} Hz)")
         self.rate = float(sample_rate_hz)
         self.frequency_hz = float(frequency_hz)
-        self.n_h = self._clipped(n_harmonics)
+        self.n_h = harmonics_kept(self.rate, self.frequency_hz, n_harmonics)
         m = 2 * self.n_h + 1
         self._ata = np.zeros((m, m))
         self._atx = np.zeros((m, signals))
         self._xtx = np.zeros(signals)
         self._sx = np.zeros(signals)
         self.count = 0
-
-    def _clipped(self, n_harmonics: int) -> int:
-        """As fit_harmonics: the harmonics at or above Nyquist are dropped."""
-        return max(1, min(n_harmonics, math.ceil(self.rate / 2 / self.frequency_hz) - 1))
 
     def add(self, x: np.ndarray, first_index: int) -> None:
         """A piece of the records, (signals, n) or (n,) for one: their samples and the sample
@@ -61,7 +52,8 @@ class HarmonicSums:
         w = 2.0 * math.pi * self.frequency_hz
         for k in range(0, x.shape[1], CHUNK):
             xk = x[:, k:k + CHUNK]
-            a = _design((first_index + k + np.arange(xk.shape[1])) / self.rate, w, self.n_h)
+            a = design_matrix((first_index + k + np.arange(xk.shape[1])) / self.rate, w,
+                              self.n_h)
             self._ata += a.T @ a
             self._atx += a.T @ xk.T
             self._xtx += np.einsum("ij,ij->i", xk, xk)
@@ -91,7 +83,7 @@ class HarmonicSums:
         if self.count < 4:
             raise ValueError(f"need a record of at least 4 samples, got {self.count}")
         m = 2 * (self.n_h if n_harmonics is None else
-                 min(self._clipped(n_harmonics), self.n_h)) + 1
+                 min(harmonics_kept(self.rate, self.frequency_hz, n_harmonics), self.n_h)) + 1
         atx, xtx, sx = self._atx[:m, signal], float(self._xtx[signal]), float(self._sx[signal])
         coef = np.linalg.solve(self._ata[:m, :m], atx)
         a, b = coef[1::2], coef[2::2]
@@ -102,16 +94,3 @@ class HarmonicSums:
                            phases=np.arctan2(-b, a), residual_rms=math.sqrt(residual / n),
                            rms=math.sqrt(centred / n))
 
-
-def _design(t: np.ndarray, w: float, n_harmonics: int) -> np.ndarray:
-    """Columns 1, cos(k W t), sin(k W t) for k = 1..n (as analysis.harmonics' design), the
-    harmonics as powers of exp(j W t)."""
-    z1 = np.exp(1j * w * t)
-    out = np.empty((t.size, 2 * n_harmonics + 1))
-    out[:, 0] = 1.0
-    z = z1
-    for k in range(1, n_harmonics + 1):
-        out[:, 2 * k - 1] = z.real
-        out[:, 2 * k] = z.imag
-        z = z * z1
-    return out

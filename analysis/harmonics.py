@@ -61,12 +61,28 @@ class HarmonicFit:
         return float(self.amplitudes[k - 1] / a1) if a1 > 0 else math.inf
 
 
-def _design(t: np.ndarray, w: float, n_harmonics: int) -> np.ndarray:
-    cols = [np.ones_like(t)]
+def harmonics_kept(sample_rate_hz: float, frequency_hz: float, n_harmonics: int) -> int:
+    """How many of ``n_harmonics`` lie below Nyquist (at least the fundamental, which must)."""
+    if not 0 < frequency_hz < sample_rate_hz / 2:
+        raise ValueError(
+            f"frequency {frequency_hz:g} Hz outside (0, Nyquist={sample_rate_hz / 2:g} Hz)"
+        )
+    return max(1, min(n_harmonics, math.ceil(sample_rate_hz / 2 / frequency_hz) - 1))
+
+
+def design_matrix(t: np.ndarray, w: float, n_harmonics: int) -> np.ndarray:
+    """The columns 1, cos(k W t), sin(k W t) for k = 1..n at the times ``t``. The harmonics
+    are the powers of ``exp(j W t)``: two trigonometric calls a sample, not two a harmonic
+    (the rounding grows as the harmonic's number, about 1e-15)."""
+    z1 = np.exp(1j * w * t)
+    out = np.empty((t.size, 2 * n_harmonics + 1))
+    out[:, 0] = 1.0
+    z = z1
     for k in range(1, n_harmonics + 1):
-        cols.append(np.cos(k * w * t))
-        cols.append(np.sin(k * w * t))
-    return np.column_stack(cols)
+        out[:, 2 * k - 1] = z.real
+        out[:, 2 * k] = z.imag
+        z = z * z1
+    return out
 
 
 def fit_harmonics(
@@ -95,14 +111,10 @@ def fit_harmonics(
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 1 or x.size < 4:
         raise ValueError(f"need a 1-D record of at least 4 samples, got shape {x.shape}")
-    if not 0 < frequency_hz < sample_rate_hz / 2:
-        raise ValueError(
-            f"frequency {frequency_hz:g} Hz outside (0, Nyquist={sample_rate_hz / 2:g} Hz)"
-        )
-    n_h = max(1, min(n_harmonics, math.ceil(sample_rate_hz / 2 / frequency_hz) - 1))
+    n_h = harmonics_kept(sample_rate_hz, frequency_hz, n_harmonics)
     t = (first_index + np.arange(x.size)) / sample_rate_hz
     w = 2.0 * math.pi * frequency_hz
-    design = _design(t, w, n_h)
+    design = design_matrix(t, w, n_h)
     coef, *_ = np.linalg.lstsq(design, x, rcond=None)
     a = coef[1::2]
     b = coef[2::2]

@@ -105,11 +105,16 @@ def base_acceleration_amplitude(
 ) -> float:
     """Fundamental amplitude of the base acceleration (m/s^2), the IEPE AC coupling's gain
     at the drive frequency taken out (the excitation a modal force is computed from)."""
-    amp = fit_harmonics(accel, sample_rate_hz, frequency_hz, n_harmonics=3,
-                        first_index=first_index).amplitude
+    return coupled_out(fit_harmonics(accel, sample_rate_hz, frequency_hz, n_harmonics=3,
+                                     first_index=first_index).amplitude,
+                       frequency_hz, ac_coupling_hz)
+
+
+def coupled_out(amplitude: float, frequency_hz: float, ac_coupling_hz: float | None) -> float:
+    """An accelerometer's fundamental amplitude with the AC coupling's gain taken out."""
     if ac_coupling_hz is not None:
-        amp /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
-    return amp
+        amplitude /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
+    return amplitude
 
 
 def base_motion(

@@ -35,6 +35,7 @@ from analysis.steady import (
     _lowpassed,
     ac_coupling_response,
     base_phasors,
+    coupled_out,
     motion_of,
     steady_verdict,
 )
@@ -107,11 +108,9 @@ def steady_of_pieces(read: Callable[[int, int], dict], columns: int, rate: float
     response = steady_verdict(motion.fit(0), motion.fit(1), motion.fit(2),
                               (first_half.fit().amplitude, second_half.fit().amplitude),
                               displacement_reference=displacement_reference)
-    amplitude = inputs.fit(0, 3).amplitude
-    if ac_coupling_hz is not None:
-        amplitude /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
     return SteadyOfPieces(
-        response=response, base_amplitude=amplitude,
+        response=response,
+        base_amplitude=coupled_out(inputs.fit(0, 3).amplitude, frequency_hz, ac_coupling_hz),
         velocity_phasor=complex(motion.fit(0, 1).phasors[0]),
         acceleration_phasor=complex(inputs.fit(0, 1).phasors[0]),
         further={name: complex(inputs.fit(1 + i, 1).phasors[0])

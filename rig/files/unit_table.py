@@ -5,10 +5,10 @@ for the two dozen units a protocol and its rig file use. Each entry here is one 
 as :func:`rig.files.units.parse_quantity` hands it to pint (a lone ``g`` already made ``g_n``
 where an acceleration is meant), with the dimension pint finds for it and its scale to that
 dimension's SI unit: the quantity is ``number * scale``. A unit not listed is read by pint, as
-every unit was before; an entry is never a different answer from pint's. ``tests/rig/test_units.py``
-asks pint for every entry (its dimension, its scale, and the value of many numbers in it, which
-must be pint's to the last bit) and checks that the shipped protocols and rig files are read
-without loading pint.
+every unit was before; an entry is never a different answer from pint's.
+``tests/rig/test_unit_table.py`` asks pint for every entry (its dimension, its scale, and the
+value of many numbers in it, which must be pint's to the last bit) and checks that the shipped
+protocols and rig files are read without loading pint.
 """
 
 from __future__ import annotations
