@@ -75,10 +75,15 @@ class SteadyResponse:
 
 
 def ac_coupling_response(
-    frequency_hz: float | np.ndarray, corner_hz: float
+    frequency_hz: float | np.ndarray, corner_hz: float | None
 ) -> complex | np.ndarray:
-    """Response of an analog first-order AC coupling, ``j f/f_c / (1 + j f/f_c)``."""
-    r = 1j * np.asarray(frequency_hz) / corner_hz
+    """Response of an analog first-order AC coupling, ``j f/f_c / (1 + j f/f_c)``; 1 for a
+    DC-coupled channel (``corner_hz`` 0 or None: the limit as the corner goes to 0 Hz), so
+    that every caller can divide by it whatever the channel."""
+    f = np.asarray(frequency_hz)
+    if corner_hz is None or corner_hz <= 0:
+        return np.ones(f.shape, complex) if f.ndim else complex(1.0)
+    r = 1j * f / corner_hz
     return r / (1.0 + r)
 
 
@@ -88,11 +93,19 @@ def relative_phasors(acceleration: complex, velocity: complex, frequency_hz: flo
     coupled), and the beam velocity's relative to its supports (a lab-frame vibrometer's with
     the base velocity ``A / j omega`` taken out), at one frequency: a controller's form of
     :func:`relative_motion`."""
-    a = acceleration
-    if ac_coupling_hz > 0:
-        a = a / complex(ac_coupling_response(frequency_hz, ac_coupling_hz))
+    a = acceleration / complex(ac_coupling_response(frequency_hz, ac_coupling_hz))
     v = velocity - a / (2j * math.pi * frequency_hz) if lab else velocity
     return a, v
+
+
+def phase_deg(velocity: complex, acceleration: complex, frequency_hz: float,
+              ac_coupling_hz: float) -> float:
+    """The velocity fundamental's phase to the base acceleration's, degrees, the
+    accelerometer's AC coupling taken out (``ac_coupling_hz`` 0: none)."""
+    acceleration = acceleration / ac_coupling_response(frequency_hz, ac_coupling_hz)
+    if abs(acceleration) == 0:
+        return math.nan
+    return float(np.degrees(np.angle(velocity / acceleration)))
 
 
 def base_acceleration_amplitude(
@@ -112,9 +125,7 @@ def base_acceleration_amplitude(
 
 def coupled_out(amplitude: float, frequency_hz: float, ac_coupling_hz: float | None) -> float:
     """An accelerometer's fundamental amplitude with the AC coupling's gain taken out."""
-    if ac_coupling_hz is not None:
-        amplitude /= abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
-    return amplitude
+    return amplitude / abs(ac_coupling_response(frequency_hz, ac_coupling_hz))
 
 
 def base_motion(
@@ -140,11 +151,8 @@ def base_motion(
 
 def base_phasors(fit, ac_coupling_hz: float | None) -> np.ndarray:
     """The base acceleration's harmonic phasors from its fit, the AC coupling taken out."""
-    phasors = fit.phasors
-    if ac_coupling_hz is not None:
-        ks = np.arange(1, phasors.size + 1)
-        phasors = phasors / ac_coupling_response(ks * fit.frequency_hz, ac_coupling_hz)
-    return phasors
+    ks = np.arange(1, fit.phasors.size + 1)
+    return fit.phasors / ac_coupling_response(ks * fit.frequency_hz, ac_coupling_hz)
 
 
 def motion_of(phasors: np.ndarray, t: np.ndarray, frequency_hz: float

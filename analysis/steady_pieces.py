@@ -22,7 +22,6 @@ dwell analysed whole (1e-9), and its memory under a part of the samples' size.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -33,7 +32,6 @@ from analysis.steady import (
     N_HARMONICS,
     SteadyResponse,
     _lowpassed,
-    ac_coupling_response,
     base_phasors,
     coupled_out,
     motion_of,
@@ -117,14 +115,3 @@ def steady_of_pieces(read: Callable[[int, int], dict], columns: int, rate: float
                  for i, name in enumerate(further)},
         tail={key: np.concatenate(parts) if parts else np.empty(0)
               for key, parts in tail.items()})
-
-
-def phase_deg(velocity: complex, acceleration: complex, frequency_hz: float,
-              ac_coupling_hz: float) -> float:
-    """The velocity fundamental's phase to the base acceleration's, degrees, the
-    accelerometer's AC coupling taken out (``ac_coupling_hz`` 0: none)."""
-    if ac_coupling_hz > 0:
-        acceleration = acceleration / ac_coupling_response(frequency_hz, ac_coupling_hz)
-    if abs(acceleration) == 0:
-        return math.nan
-    return float(np.degrees(np.angle(velocity / acceleration)))

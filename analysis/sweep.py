@@ -283,9 +283,7 @@ def _responses(ph, offset, f, participation, frame, ac_coupling_hz, displacement
     complex amplitudes ``ph`` (3, W, H) and offsets (3, W) at the drive frequency ``f``):
     the base motion subtracted harmonic by harmonic where the vibrometer sees the lab."""
     h = ph.shape[2]
-    acc = ph[0]
-    if ac_coupling_hz is not None:
-        acc = acc / ac_coupling_response(np.arange(1, h + 1) * f, ac_coupling_hz)
+    acc = ph[0] / ac_coupling_response(np.arange(1, h + 1) * f, ac_coupling_hz)
     vel = ph[1]
     disp = ph[2]
     if frame == "lab":

@@ -81,9 +81,7 @@ def swept_response(law: SweepLaw, drive_index: int, first_index: int, accelerati
     stride = max(1, int(round((step_s or 0.25 / bandwidth_hz) * rate)))
     keep = np.flatnonzero(inside)[::stride]
     f = law.frequency(t_in[keep])
-    a = est[0, keep]
-    if ac_coupling_hz > 0:
-        a = a / ac_coupling_response(f, ac_coupling_hz)
+    a = est[0, keep] / ac_coupling_response(f, ac_coupling_hz)
     v, d = est[1, keep], est[2, keep]
     if frame == "lab":
         jw = 2j * np.pi * f

@@ -44,9 +44,8 @@ def _point(data: StepData, seg) -> dict:
     v, d = relative_motion(seg.acceleration, seg.velocity, seg.displacement, rate, f,
                            frame=data.frame, first_index=first,
                            ac_coupling_hz=data.ac_coupling_hz)
-    a = fit_harmonics(seg.acceleration, rate, f, n_harmonics=3, first_index=first).phasors[0]
-    if data.ac_coupling_hz:
-        a = a / complex(ac_coupling_response(f, data.ac_coupling_hz))
+    a = fit_harmonics(seg.acceleration, rate, f, n_harmonics=3, first_index=first).phasors[0] \
+        / complex(ac_coupling_response(f, data.ac_coupling_hz))
     vel = fit_harmonics(v, rate, f, n_harmonics=3, first_index=first).phasors[0]
     disp = fit_harmonics(d, rate, f, n_harmonics=3, first_index=first).phasors[0]
     errs = [c["phase_deg"] - c["phase_target_deg"] for c in recs

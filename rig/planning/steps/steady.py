@@ -40,7 +40,8 @@ def steady_item(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
 
 def _steady_item_of_pieces(data: StepData, seg: RecordedSegment) -> tuple[dict, dict]:
     """:func:`steady_item` of a long segment, read a piece at a time."""
-    from analysis.steady_pieces import phase_deg, steady_of_pieces
+    from analysis.steady import phase_deg
+    from analysis.steady_pieces import steady_of_pieces
 
     f = seg.frequency_hz
     names = seg.further()
@@ -97,7 +98,7 @@ def _phase_deg(data: StepData, seg: RecordedSegment, v) -> float:
     """Phase of the beam's velocity fundamental to the base acceleration's, degrees (the
     accelerometer's AC coupling taken out)."""
     from analysis.harmonics import fit_harmonics
-    from analysis.steady_pieces import phase_deg
+    from analysis.steady import phase_deg
 
     f, first = seg.frequency_hz, seg.first_index
     pv = fit_harmonics(v, data.rate, f, n_harmonics=1, first_index=first).phasors[0]

@@ -40,9 +40,7 @@ def segment_phasors(rec) -> list[SegmentPhasors]:
             drive = rec.samples.drive_at(d_first + np.arange(m))
             u = fit_harmonics(drive, rate, f, n_harmonics=1, first_index=d_first).phasors[0] \
                 if np.any(drive) else 0j
-            a = fa.phasors[0]
-            if data.ac_coupling_hz > 0:
-                a = a / ac_coupling_response(f, data.ac_coupling_hz)
+            a = fa.phasors[0] / ac_coupling_response(f, data.ac_coupling_hz)
             out.append(SegmentPhasors(f, complex(a), complex(fv.phasors[0]), complex(u),
                                       fa.residual_rms))
     return out
